@@ -1,0 +1,1 @@
+"""Simulated robot cell (PyBullet): two 6-DOF arms, workpiece, people, F/T sensor, laser distance sensor, laser scanner and two cameras, as ROS 2 topics."""

@@ -1,0 +1,106 @@
+"""Shared fixtures: an isolated DDS domain per test session and real node
+processes that are always cleaned up, even when a test fails.
+
+Node-graph tests (shared/DESIGN.md, DEVELOPERS.md): each pytest process gets
+its own ``ROS_DOMAIN_ID`` and localhost-only discovery, so concurrent test
+runs on the same machine never hear each other. Child nodes are started in
+their own process group and killed as a group at teardown.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIG = ROOT / "config"
+VENV_BIN = Path(sys.executable).parent
+
+
+def _domain_id() -> int:
+    # 10..99: inside the range Fast DDS maps to fixed ports on Linux, away from 0 (the default)
+    return 10 + os.getpid() % 90
+
+
+# Set before anything imports rclpy, so in-process test nodes join the same isolated domain.
+os.environ["ROS_DOMAIN_ID"] = os.environ.get("ITASC_TEST_DOMAIN_ID", str(_domain_id()))
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+os.environ.setdefault("ITASC_CONFIG_DIR", str(CONFIG))
+
+
+@pytest.fixture(scope="session")
+def ros_env() -> dict[str, str]:
+    """Environment for child node processes: the same isolated domain as this test process."""
+    env = dict(os.environ)
+    env["PATH"] = f"{VENV_BIN}{os.pathsep}{env.get('PATH', '')}"
+    env["PYTHONUNBUFFERED"] = "1"
+    return env
+
+
+class NodeProcess:
+    """A real node process with its output captured to a log file."""
+
+    def __init__(self, cmd: list[str], env: dict[str, str], log_path: Path):
+        self.cmd = cmd
+        self.log_path = log_path
+        self._log = open(log_path, "wb")
+        self.proc = subprocess.Popen(
+            cmd, env=env, stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True
+        )
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def log(self) -> str:
+        self._log.flush()
+        return self.log_path.read_text(errors="replace")
+
+    def stop(self, timeout: float = 5.0) -> int | None:
+        """SIGINT the process group, then SIGKILL what is left."""
+        if self.proc.poll() is None:
+            try:
+                os.killpg(self.proc.pid, signal.SIGINT)
+                self.proc.wait(timeout=timeout)
+            except (ProcessLookupError, subprocess.TimeoutExpired):
+                pass
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        self.proc.wait()
+        self._log.close()
+        return self.proc.returncode
+
+
+@pytest.fixture
+def launch(ros_env: dict[str, str], tmp_path: Path) -> Iterator:
+    """``launch(cmd, name=...)`` starts a node process; all are stopped at teardown."""
+    started: list[NodeProcess] = []
+
+    def _launch(cmd: list[str], name: str | None = None, env: dict[str, str] | None = None) -> NodeProcess:
+        name = name or Path(cmd[0]).name
+        p = NodeProcess(cmd, env or ros_env, tmp_path / f"{name}.{len(started)}.log")
+        started.append(p)
+        return p
+
+    yield _launch
+    for p in reversed(started):
+        p.stop()
+
+
+def wait_for(predicate, timeout: float, period: float = 0.05, what: str = "condition") -> None:
+    """Poll ``predicate`` until true or fail the test after ``timeout`` seconds (wall clock)."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return
+        time.sleep(period)
+    raise AssertionError(f"timed out after {timeout:.1f} s waiting for {what}")
