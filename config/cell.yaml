@@ -14,8 +14,8 @@
 #  * robot 2 stands opposite (base yaw = pi); its probe axis points along
 #    -x_world into the plate. In robot2_tool0 the workpiece material lies on
 #    the +y side of the probe at the contact point: the laser distance beam
-#    (+y offset) lands on the plate, camera 2 (-y offset) looks past the
-#    probe at the edge. The contour is followed counter-clockwise seen from
+#    (+y offset) lands on the plate; camera 2 sits on the same side, so the
+#    contact point (on the probe's +y side) is not hidden behind the probe. The contour is followed counter-clockwise seen from
 #    +z of the workpiece (material on the left of the direction of motion).
 #  * the people walk on the -y_world side, where the fixed laser scanner
 #    looks towards the robots; camera 1 looks along -y_world.
@@ -61,18 +61,20 @@ tools:
     rpy: [0.0, 0.0, 0.0]
     geometry: {cylinder: {radius: 0.01, length: 0.20}, rgba: [0.85, 0.85, 0.85, 1.0], xyz: [0.0, 0.0, -0.10]}
   camera2_optical_frame:
-    # optical axis parallel to the probe axis, 50 mm beside it: a fronto-parallel
-    # view of the front plane with the contact point off-centre
+    # optical axis parallel to the probe axis, 55 mm beside it: a fronto-parallel
+    # view of the front plane (working distance 0.175 m) with the contact point
+    # 45 mm off the optical axis, towards -v (up in the image)
     parent: robot2_tool0
-    xyz: [0.0, -0.05, 0.06]
+    xyz: [0.0, 0.055, 0.06]
     rpy: [0.0, 0.0, 0.0]
-    geometry: {box: {size: [0.04, 0.04, 0.05]}, rgba: [0.1, 0.1, 0.1, 1.0], xyz: [0.0, 0.0, -0.03]}
+    geometry: {box: {size: [0.03, 0.03, 0.05]}, rgba: [0.1, 0.1, 0.1, 1.0], xyz: [0.0, 0.0, -0.03]}
   laser_distance:
-    # beam along +z, parallel to the probe axis at a 50 mm lateral offset
+    # beam along +z, parallel to the probe axis at a 30 mm lateral offset,
+    # landing 20 mm inside the contour at the contact point
     parent: robot2_tool0
-    xyz: [0.0, 0.05, 0.06]
+    xyz: [0.0, 0.03, 0.06]
     rpy: [0.0, 0.0, 0.0]
-    geometry: {box: {size: [0.03, 0.03, 0.04]}, rgba: [0.8, 0.1, 0.1, 1.0], xyz: [0.0, 0.0, -0.02]}
+    geometry: {box: {size: [0.02, 0.02, 0.04]}, rgba: [0.8, 0.1, 0.1, 1.0], xyz: [0.0, 0.0, -0.02]}
 
 # Fixed in the world.
 fixed_frames:
