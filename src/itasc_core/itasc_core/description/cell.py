@@ -15,10 +15,11 @@ from __future__ import annotations
 import copy
 import warnings
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 import yaml
@@ -104,7 +105,12 @@ class CellErrors:
 
 def _origin(parent_el: ET.Element, T: np.ndarray) -> None:
     xyz, rpy = matrix_to_xyz_rpy(T)
-    ET.SubElement(parent_el, "origin", xyz=" ".join(f"{v:.9g}" for v in xyz), rpy=" ".join(f"{v:.9g}" for v in rpy))
+    ET.SubElement(parent_el, "origin", xyz=_numbers(xyz), rpy=_numbers(rpy))
+
+
+def _numbers(values: list[float]) -> str:
+    # 17 significant digits: a zero calibration error stays exactly zero after the round trip
+    return " ".join(f"{v:.17g}" for v in values)
 
 
 def _geometry(link: ET.Element, spec: Mapping[str, Any], name: str) -> None:
