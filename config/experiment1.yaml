@@ -1,0 +1,26 @@
+# Experiment 1 of the paper (shared/TASK.md section 5): three people (one
+# standing, two walking), all constraints on. `itasc-experiment experiment1`.
+duration: 160.0          # sim s: the whole contour (about 1.5 m at 0.01 m/s) after the approach
+ready_timeout: 90.0      # wall s for every node to show up
+sim_node: sim_bridge
+ready_topics: [/clock, /joint_states, /scan, /camera2/image_raw, /people/poses, /contour/tangent,
+               /joint_velocity_controller/commands]
+record:
+  args: [--all]
+nodes:
+  sim_bridge:
+    executable: itasc-sim-bridge
+    params_files: [sim.yaml]
+    parameters: {people_scenario: people/experiment1.yaml}
+  people_tracker:
+    executable: itasc-people-tracker
+    params_files: [tracker.yaml]
+    parameters: {use_sim_time: true}
+  contour_estimator:
+    executable: itasc-contour-estimator
+    params_files: [vision.yaml]
+    parameters: {use_sim_time: true}
+  solver:
+    executable: itasc-solver
+    params_files: [solver.yaml]
+    parameters: {use_sim_time: true}

@@ -1,0 +1,74 @@
+"""The launcher's process management: every child stopped, nothing left behind."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+
+from itasc_core.launcher import ChildSpec, ProcessGroup, ros_args
+
+# a child that ignores SIGINT and starts a grandchild: the worst case for clean-up
+STUBBORN = """
+import signal, subprocess, sys, time
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+g = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(600)"])
+print("grandchild", g.pid, flush=True)
+time.sleep(600)
+"""
+
+POLITE = """
+import signal, sys, time
+signal.signal(signal.SIGINT, lambda *a: sys.exit(0))
+print("up", flush=True)
+time.sleep(600)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    # a zombie is gone for our purposes
+    stat = Path(f"/proc/{pid}/stat")
+    return stat.exists() and stat.read_text().split()[2] != "Z"
+
+
+def _wait_line(child, prefix: str, timeout: float = 10.0) -> str:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for line in child.log_tail(5).splitlines():
+            if line.startswith(prefix):
+                return line
+        time.sleep(0.05)
+    raise AssertionError(f"{child.name} never printed {prefix!r}: {child.log_tail()}")
+
+
+def test_stop_all_leaves_nothing_behind(tmp_path: Path) -> None:
+    group = ProcessGroup(tmp_path)
+    polite = group.start(ChildSpec("polite", [sys.executable, "-c", POLITE]))
+    stubborn = group.start(ChildSpec("stubborn", [sys.executable, "-c", STUBBORN]))
+    _wait_line(polite, "up")
+    grandchild = int(_wait_line(stubborn, "grandchild").split()[1])
+    codes = group.stop_all(grace=1.0)
+    assert codes["polite"] == 0  # stopped by SIGINT, cleanly
+    assert codes["stubborn"] is not None and codes["stubborn"] != 0  # needed SIGTERM
+    for pid in (polite.proc.pid, stubborn.proc.pid, grandchild):
+        assert not _alive(pid), pid
+
+
+def test_dead_required_child_is_reported_with_its_log(tmp_path: Path) -> None:
+    group = ProcessGroup(tmp_path)
+    child = group.start(ChildSpec("crash", [sys.executable, "-c", "print('boom: bad config'); raise SystemExit(3)"]))
+    child.proc.wait(timeout=10)
+    assert group.dead() == [child]
+    assert "boom: bad config" in child.log_tail()
+    group.stop_all()
+
+
+def test_ros_args_render_parameter_overrides() -> None:
+    args = ros_args([Path("a.yaml")], {"lockstep": True, "rate": 2.5, "xs": [1, 2]})
+    assert args == ["--ros-args", "--params-file", "a.yaml", "-p", "lockstep:=true", "-p", "rate:=2.5",
+                    "-p", "xs:=[1,2]"]
