@@ -1,0 +1,1 @@
+"""Evaluation of recorded runs against the simulated cell's ground truth."""

@@ -1,0 +1,135 @@
+"""Figures of a run measured against ground truth (issue 7 item 5), on plain arrays.
+
+Everything here compares what really happened in the simulated cell (its
+``/tf`` and ``/sim/ground_truth/*``) with what the task asked for; nothing
+uses the solver's own estimates except where the estimate itself is judged
+(the estimated contour and its curvature).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+@dataclass
+class Polyline:
+    """A closed or open 2D curve sampled densely, with arc length."""
+
+    points: np.ndarray  # (N, 2)
+    closed: bool = True
+
+    def __post_init__(self) -> None:
+        p = np.asarray(self.points, dtype=float)
+        if self.closed and np.linalg.norm(p[0] - p[-1]) > 1e-12:
+            p = np.vstack([p, p[:1]])
+        self.points = p
+        seg = np.diff(p, axis=0)
+        self._seg = seg
+        self._seg_len = np.linalg.norm(seg, axis=1)
+        self.s = np.concatenate([[0.0], np.cumsum(self._seg_len)])
+        self._tree = cKDTree(p)
+
+    def at(self, s: np.ndarray) -> np.ndarray:
+        """Points at arc lengths ``s``."""
+        return np.column_stack([np.interp(s, self.s, self.points[:, 0]), np.interp(s, self.s, self.points[:, 1])])
+
+    @property
+    def length(self) -> float:
+        return float(self.s[-1])
+
+    def closest(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For points ``q`` (M, 2): arc length, distance and unit tangent of the closest curve point."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        _, idx = self._tree.query(q)
+        best_s = np.empty(len(q))
+        best_d = np.full(len(q), np.inf)
+        best_t = np.zeros((len(q), 2))
+        n_seg = len(self._seg)
+        for shift in (-1, 0):  # the two segments around the nearest vertex
+            k = np.clip(idx + shift, 0, n_seg - 1)
+            a = self.points[k]
+            v = self._seg[k]
+            L2 = np.maximum(np.einsum("ij,ij->i", v, v), 1e-30)
+            u = np.clip(np.einsum("ij,ij->i", q - a, v) / L2, 0.0, 1.0)
+            foot = a + u[:, None] * v
+            d = np.linalg.norm(q - foot, axis=1)
+            better = d < best_d
+            best_d[better] = d[better]
+            best_s[better] = (self.s[k] + u * self._seg_len[k])[better]
+            best_t[better] = (v / np.sqrt(L2)[:, None])[better]
+        return best_s, best_d, best_t
+
+
+def rms(x: np.ndarray) -> float:
+    x = np.asarray(x, dtype=float)
+    return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
+
+
+def unwrap_arc(s: np.ndarray, length: float) -> np.ndarray:
+    """Arc length along a closed curve made continuous across the start point."""
+    return np.unwrap(np.asarray(s) * (2 * np.pi / length)) * (length / (2 * np.pi))
+
+
+def window_speeds(t: np.ndarray, s: np.ndarray, window: float = 1.0) -> np.ndarray:
+    """Mean speed over consecutive windows of ``window`` seconds."""
+    if len(t) < 2:
+        return np.array([])
+    edges = np.arange(t[0], t[-1] + 1e-9, window)
+    si = np.interp(edges, t, s)
+    return np.diff(si) / window
+
+
+def rigid_align_2d(src: np.ndarray, curve: Polyline, iterations: int = 50) -> tuple[np.ndarray, np.ndarray, float]:
+    """Rigid transform (R 2x2, t 2) that best lays ``src`` points onto ``curve``.
+
+    Point-to-line ICP (Gauss-Newton on the angle and the translation): it does
+    not stall when points slide along the curve, as point-to-point ICP does.
+    Returns (R, t, angle). The robots' calibration error shifts the whole
+    estimated contour; its shape is judged after this alignment (paper Fig. 6a).
+    """
+    src = np.asarray(src, dtype=float)
+    x = np.zeros(3)  # angle, tx, ty
+    for _ in range(iterations):
+        c, s_ = np.cos(x[0]), np.sin(x[0])
+        R = np.array([[c, -s_], [s_, c]])
+        moved = src @ R.T + x[1:]
+        arc, _, tangent = curve.closest(moved)
+        foot = curve.at(arc)
+        normal = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+        r = np.einsum("ij,ij->i", moved - foot, normal)
+        d_moved_d_angle = src @ np.array([[-s_, c], [-c, -s_]])  # rows of dR/d angle @ p
+        J = np.column_stack([np.einsum("ij,ij->i", d_moved_d_angle, normal), normal])
+        step = np.linalg.lstsq(J, -r, rcond=None)[0]
+        x += step
+        if np.abs(step).max() < 1e-12:
+            break
+    c, s_ = np.cos(x[0]), np.sin(x[0])
+    return np.array([[c, -s_], [s_, c]]), x[1:].copy(), float(x[0])
+
+
+def path_curvature(points: np.ndarray, window: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """Arc length and curvature of a sampled 2D path, by a least-squares fit of the tangent angle.
+
+    The tangent angle is differentiated over a moving ``window`` of arc
+    length (m) so that sampling noise does not dominate.
+    """
+    p = np.asarray(points, dtype=float)
+    seg = np.diff(p, axis=0)
+    keep = np.linalg.norm(seg, axis=1) > 1e-9
+    seg = seg[keep]
+    ds = np.linalg.norm(seg, axis=1)
+    s_mid = np.concatenate([[0.0], np.cumsum(ds)])[:-1] + ds / 2
+    ang = np.unwrap(np.arctan2(seg[:, 1], seg[:, 0]))
+    kappa = np.full(len(ang), np.nan)
+    half = window / 2
+    lo = np.searchsorted(s_mid, s_mid - half)
+    hi = np.searchsorted(s_mid, s_mid + half)
+    for i in range(len(ang)):
+        a, b = lo[i], hi[i]
+        if b - a >= 3:
+            x = s_mid[a:b] - s_mid[a:b].mean()
+            kappa[i] = float(np.dot(x, ang[a:b] - ang[a:b].mean()) / max(np.dot(x, x), 1e-30))
+    return s_mid, kappa

@@ -1,0 +1,285 @@
+"""Plots and ``metrics.json`` of a recorded experiment, measured against the sim's ground truth.
+
+Figures (paper numbering, shared/TASK.md section 5): Fig. 6a estimated
+contour against the true one (both experiments when both are in the output
+root), Fig. 6b curvature along the arc length, Fig. 7 estimated people
+positions against ground truth, Fig. 8 outputs y2..y10 against their desired
+values, and the contact force.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from itasc_core.analysis.bag_reader import read_messages
+from itasc_core.analysis.metrics import (
+    Polyline,
+    path_curvature,
+    rigid_align_2d,
+    rms,
+    unwrap_arc,
+    window_speeds,
+)
+from itasc_core.analysis.tf_tree import TfTree
+from itasc_core.description.cell import load_cell_config
+
+GT_CONTOUR = "/sim/ground_truth/contour"
+GT_PEOPLE = "/sim/ground_truth/people"
+TOPICS = [
+    "/tf", "/tf_static", GT_CONTOUR, GT_PEOPLE, "/itasc/outputs", "/itasc/desired",
+    "/itasc/contour_estimate", "/people/poses", "/ft_sensor/wrench",
+]
+# o2a = probe frame turned by pi about its y axis: x along the contour, z out of the front plane
+R_PROBE_TO_O2A = Rotation.from_euler("y", np.pi).as_matrix()
+
+
+@dataclass
+class Series:
+    """Time series gathered while replaying the bag."""
+
+    t: list[float] = field(default_factory=list)
+    tip_wp: list[np.ndarray] = field(default_factory=list)  # probe tip in the true workpiece frame
+    R_wp_o2a: list[np.ndarray] = field(default_factory=list)
+    flange_xy: list[np.ndarray] = field(default_factory=list)  # robot 1's flange, world
+    T_cam1: list[np.ndarray] = field(default_factory=list)  # camera 1 optical frame in world
+    people_t: list[float] = field(default_factory=list)
+    people: list[np.ndarray] = field(default_factory=list)  # (N, 3) heads, world
+    est_people_t: list[float] = field(default_factory=list)
+    est_people: list[np.ndarray] = field(default_factory=list)
+    out_t: list[float] = field(default_factory=list)
+    outputs: list[np.ndarray] = field(default_factory=list)
+    des_t: list[float] = field(default_factory=list)
+    desired: list[np.ndarray] = field(default_factory=list)
+    labels: list[str] = field(default_factory=list)
+    contour_true: np.ndarray | None = None
+    contour_est: np.ndarray | None = None
+
+
+def gather(bag: Path) -> Series:
+    tf = TfTree()
+    s = Series()
+    for m in read_messages(bag, TOPICS):
+        if m.topic in ("/tf", "/tf_static"):
+            tf.add_message(m.msg)
+            if m.topic == "/tf" and tf.knows("probe") and tf.knows("workpiece"):
+                T_wp_probe = tf.pose("probe", "workpiece")
+                s.t.append(m.stamp)
+                s.tip_wp.append(T_wp_probe[:3, 3].copy())
+                s.R_wp_o2a.append(T_wp_probe[:3, :3] @ R_PROBE_TO_O2A)
+                s.flange_xy.append(tf.pose("robot1_tool0")[:2, 3].copy())
+                s.T_cam1.append(tf.pose("camera1_optical_frame"))
+        elif m.topic == GT_CONTOUR:
+            s.contour_true = np.array([[p.pose.position.x, p.pose.position.y] for p in m.msg.poses])
+        elif m.topic == GT_PEOPLE:
+            s.people_t.append(m.stamp)
+            s.people.append(np.array([[p.position.x, p.position.y, p.position.z] for p in m.msg.poses]).reshape(-1, 3))
+        elif m.topic == "/people/poses":
+            s.est_people_t.append(m.stamp)
+            s.est_people.append(np.array([[p.position.x, p.position.y] for p in m.msg.poses]).reshape(-1, 2))
+        elif m.topic in ("/itasc/outputs", "/itasc/desired"):
+            if not s.labels and m.msg.layout.dim:
+                s.labels = m.msg.layout.dim[0].label.split(",")
+            target_t, target = (s.out_t, s.outputs) if m.topic == "/itasc/outputs" else (s.des_t, s.desired)
+            target_t.append(m.log_time)
+            target.append(np.asarray(m.msg.data, dtype=float))
+        elif m.topic == "/itasc/contour_estimate":
+            s.contour_est = np.array([[p.pose.position.x, p.pose.position.y] for p in m.msg.poses]).reshape(-1, 2)
+    return s
+
+
+def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0,
+             speed: float = 0.01, force: float = 30.0, depth: float = 0.01) -> dict[str, Any]:
+    """The figures of issue 7 item 5 from 5 s after first contact."""
+    if s.contour_true is None or not s.t:
+        raise ValueError("the bag lacks /tf with the probe and workpiece or the true contour")
+    curve = Polyline(s.contour_true)
+    t = np.asarray(s.t)
+    tip = np.asarray(s.tip_wp)
+    arc, dist, tangent = curve.closest(tip[:, :2])
+    # outside the plate the probe axis is `dist` from the contour: penetration R - dist (where below the plane)
+    inside = _inside(curve, tip[:, :2])
+    signed = np.where(inside, -dist, dist)
+    penetration = np.where(tip[:, 2] < 0, np.maximum(0.0, radius - signed), 0.0)
+    contact_force = stiffness * penetration
+    touching = np.flatnonzero(penetration > 0)
+    m: dict[str, Any] = {"samples": len(t), "duration_s": float(t[-1] - t[0])}
+    if touching.size == 0:
+        m["contact"] = False
+        return m
+    t_contact = t[touching[0]]
+    ev = t >= t_contact + settle
+    m.update(contact=True, first_contact_s=float(t_contact - t[0]), evaluated_from_s=float(t_contact + settle - t[0]))
+    if not ev.any():
+        return m
+    m["contact_force_mean_N"] = float(contact_force[ev].mean())
+    m["contact_force_rms_error_N"] = rms(contact_force[ev] - force)
+    m["depth_rms_error_mm"] = 1e3 * rms(-tip[ev, 2] - depth)
+    # orientation of o2a w.r.t. the true contour frame (x tangent, y into the material, z = plane normal)
+    n_in = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+    R_c = np.zeros((len(t), 3, 3))
+    R_c[:, :2, 0] = tangent
+    R_c[:, :2, 1] = n_in
+    R_c[:, 2, 2] = 1.0
+    R_rel = np.einsum("nji,njk->nik", R_c, np.asarray(s.R_wp_o2a))
+    angles = Rotation.from_matrix(R_rel[ev]).as_euler("ZXY")
+    m["orientation_rms_deg"] = {k: float(np.degrees(rms(angles[:, i]))) for i, k in enumerate(("theta", "phi", "psi"))}
+    s_cont = unwrap_arc(arc, curve.length)
+    speeds = window_speeds(t[ev], s_cont[ev])
+    m["arc_length_m"] = float(abs(s_cont[ev][-1] - s_cont[ev][0]))
+    if speeds.size:
+        m["speed_mean_mps"] = float(abs(np.mean(speeds)))
+        m["speed_1s_min_mps"] = float(np.min(np.abs(speeds)))
+        m["speed_1s_max_mps"] = float(np.max(np.abs(speeds)))
+        m["speed_within_5pct"] = bool(abs(m["speed_mean_mps"] - speed) <= 0.05 * speed)
+    m.update(_people_metrics(s, t))
+    m.update(_contour_metrics(s, curve))
+    return m
+
+
+def _inside(curve: Polyline, q: np.ndarray) -> np.ndarray:
+    from matplotlib.path import Path as MplPath
+
+    return MplPath(curve.points).contains_points(q)
+
+
+def _people_metrics(s: Series, t: np.ndarray) -> dict[str, Any]:
+    if not s.people:
+        return {}
+    flange = np.asarray(s.flange_xy)
+    min_d = np.inf
+    cam_err = []
+    for tp, heads in zip(s.people_t, s.people, strict=True):
+        if heads.size == 0:
+            continue
+        i = min(int(np.searchsorted(t, tp)), len(t) - 1)
+        d = np.linalg.norm(heads[:, :2] - flange[i], axis=1)
+        min_d = min(min_d, float(d.min()))
+        closest = heads[int(np.argmin(d))]
+        p_cam = np.linalg.solve(s.T_cam1[i], np.append(closest, 1.0))[:3]
+        cam_err.append(np.hypot(p_cam[0], p_cam[1]))
+    return {"min_person_distance_m": min_d, "camera1_head_offset_rms_m": rms(np.asarray(cam_err))}
+
+
+def _contour_metrics(s: Series, curve: Polyline) -> dict[str, Any]:
+    if s.contour_est is None or len(s.contour_est) < 10:
+        return {}
+    R, tr, ang = rigid_align_2d(s.contour_est, curve)
+    aligned = s.contour_est @ R.T + tr
+    arc, dist, _ = curve.closest(aligned)
+    out = {
+        "contour_max_error_mm": 1e3 * float(dist.max()),
+        "contour_rms_error_mm": 1e3 * rms(dist),
+        "contour_offset": {"x_mm": 1e3 * float(tr[0]), "y_mm": 1e3 * float(tr[1]), "angle_deg": float(np.degrees(ang))},
+    }
+    s_est, k_est = path_curvature(aligned)
+    s_true, k_true = path_curvature(curve.points)
+    arc_mid, _, _ = curve.closest(np.column_stack([np.interp(s_est, _arc(aligned), aligned[:, 0]),
+                                                   np.interp(s_est, _arc(aligned), aligned[:, 1])]))
+    k_ref = np.interp(arc_mid, s_true, np.nan_to_num(k_true), period=curve.length)
+    ok = np.isfinite(k_est)
+    if ok.any():
+        out["curvature_rms_error_pct"] = 100 * rms(k_est[ok] - k_ref[ok]) / max(rms(k_ref[ok]), 1e-9)
+    return out
+
+
+def _arc(p: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+
+
+def write_report(bag: Path, out: Path, experiment: str, stiffness: float = 5000.0) -> dict[str, Any]:
+    """Read the bag, write ``metrics.json`` and the PNG figures into ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")  # plots must not need a screen
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    s = gather(bag)
+    radius = float(load_cell_config()["probe"]["radius"])
+    metrics = evaluate(s, stiffness, radius)
+    metrics["experiment"] = experiment
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    if s.contour_true is not None and s.contour_est is not None:
+        np.savez(out / "contour.npz", true=s.contour_true, estimate=s.contour_est)
+    _plot_contours(plt, out)
+    if s.contour_true is not None and s.contour_est is not None and len(s.contour_est) >= 10:
+        curve = Polyline(s.contour_true)
+        R, tr, _ = rigid_align_2d(s.contour_est, curve)
+        se, ke = path_curvature(s.contour_est @ R.T + tr)
+        st, kt = path_curvature(curve.points)
+        fig, ax = plt.subplots(figsize=(8, 4))
+        ax.plot(st, kt, "k-", label="true")
+        ax.plot(se, ke, "r-", label="estimated")
+        ax.set(xlabel="arc length s [m]", ylabel="curvature [1/m]", title=f"Fig. 6b: curvature ({experiment})")
+        ax.legend()
+        fig.savefig(out / "fig6b_curvature.png", dpi=120, bbox_inches="tight")
+        plt.close(fig)
+    if s.people:
+        fig, ax = plt.subplots(figsize=(7, 6))
+        for heads in s.people[::5]:
+            ax.plot(heads[:, 0], heads[:, 1], "k.", ms=1)
+        for est in s.est_people[::2]:
+            ax.plot(est[:, 0], est[:, 1], "r.", ms=1)
+        ax.plot([], [], "k.", label="ground truth")
+        ax.plot([], [], "r.", label="tracker estimate")
+        ax.set(xlabel="x [m]", ylabel="y [m]", title="Fig. 7: people positions", aspect="equal")
+        ax.legend()
+        fig.savefig(out / "fig7_people.png", dpi=120, bbox_inches="tight")
+        plt.close(fig)
+    if s.outputs and s.desired:
+        _plot_outputs(plt, s, out)
+    if s.t:
+        t = np.asarray(s.t)
+        tip = np.asarray(s.tip_wp)
+        curve = Polyline(s.contour_true) if s.contour_true is not None else None
+        if curve is not None:
+            _, dist, _ = curve.closest(tip[:, :2])
+            signed = np.where(_inside(curve, tip[:, :2]), -dist, dist)
+            force = stiffness * np.where(tip[:, 2] < 0, np.maximum(0.0, radius - signed), 0.0)
+            fig, ax = plt.subplots(figsize=(8, 3))
+            ax.plot(t - t[0], force)
+            ax.axhline(30.0, color="k", ls="--", lw=0.8)
+            ax.set(xlabel="t [s]", ylabel="contact force [N]", title="Contact force (true geometry)")
+            fig.savefig(out / "contact_force.png", dpi=120, bbox_inches="tight")
+            plt.close(fig)
+    return metrics
+
+
+def _plot_contours(plt: Any, out: Path) -> None:
+    """Fig. 6a from every experiment folder beside ``out`` that has a contour."""
+    runs = {p.parent.name: np.load(p) for p in sorted(out.parent.glob("*/contour.npz"))}
+    if not runs:
+        return
+    fig, ax = plt.subplots(figsize=(6, 6))
+    first = next(iter(runs.values()))
+    ax.plot(first["true"][:, 0], first["true"][:, 1], "k-", lw=2, label="true contour")
+    for name, run in runs.items():
+        ax.plot(run["estimate"][:, 0], run["estimate"][:, 1], lw=1, label=f"estimated ({name})")
+    ax.set(xlabel="x [m]", ylabel="y [m]", title="Fig. 6a: estimated contour (workpiece frame)", aspect="equal")
+    ax.legend()
+    fig.savefig(out / "fig6a_contour.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+def _plot_outputs(plt: Any, s: Series, out: Path) -> None:
+    y = np.asarray(s.outputs)
+    yd = np.asarray(s.desired)
+    t0 = s.out_t[0]
+    names = s.labels or [f"y{i + 1}" for i in range(y.shape[1])]
+    idx = list(range(1, min(10, y.shape[1])))  # y2..y10
+    fig, axes = plt.subplots(len(idx), 1, figsize=(8, 1.6 * len(idx)), sharex=True)
+    for ax, i in zip(np.atleast_1d(axes), idx, strict=True):
+        ax.plot(np.asarray(s.out_t) - t0, y[:, i], label="output")
+        ax.plot(np.asarray(s.des_t) - t0, yd[:, i], "--", label="desired")
+        ax.set_ylabel(names[i] if i < len(names) else f"y{i + 1}")
+    np.atleast_1d(axes)[-1].set_xlabel("t [s]")
+    np.atleast_1d(axes)[0].legend(loc="upper right")
+    fig.suptitle("Fig. 8: outputs y2..y10 against desired")
+    fig.savefig(out / "fig8_outputs.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)

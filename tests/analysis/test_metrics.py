@@ -1,0 +1,49 @@
+"""Evaluation maths on curves with known answers."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from itasc_core.analysis.metrics import Polyline, path_curvature, rigid_align_2d, unwrap_arc, window_speeds
+
+
+def _ellipse(n: int = 2000, a: float = 0.3, b: float = 0.2) -> np.ndarray:
+    th = np.linspace(0, 2 * np.pi, n, endpoint=False)
+    return np.column_stack([a * np.cos(th), b * np.sin(th)])
+
+
+def test_closest_point_on_a_circle() -> None:
+    th = np.linspace(0, 2 * np.pi, 3000, endpoint=False)
+    circle = Polyline(0.25 * np.column_stack([np.cos(th), np.sin(th)]))
+    q = np.array([[0.3, 0.0], [0.0, 0.2], [-0.26, 0.0]])
+    s, d, t = circle.closest(q)
+    np.testing.assert_allclose(d, [0.05, 0.05, 0.01], atol=1e-6)
+    np.testing.assert_allclose(s, [0.0, 0.25 * np.pi / 2, 0.25 * np.pi], atol=1e-4)
+    np.testing.assert_allclose(np.abs(t[1]), [1.0, 0.0], atol=2e-3)
+    assert circle.length == pytest.approx(2 * np.pi * 0.25, rel=1e-5)
+
+
+def test_curvature_of_a_circle() -> None:
+    th = np.linspace(0, 2 * np.pi, 1500)
+    s, k = path_curvature(0.1 * np.column_stack([np.cos(th), np.sin(th)]), window=0.02)
+    assert np.nanmedian(k) == pytest.approx(10.0, rel=1e-3)
+
+
+def test_rigid_alignment_recovers_a_known_offset() -> None:
+    curve = Polyline(_ellipse())
+    ang = np.radians(2.0)
+    R = np.array([[np.cos(ang), -np.sin(ang)], [np.sin(ang), np.cos(ang)]])
+    est = (_ellipse(400)[:300] - [0.004, -0.003]) @ R  # a 3/4 arc, rotated and shifted
+    Rf, tf, angf = rigid_align_2d(est, curve)
+    _, d, _ = curve.closest(est @ Rf.T + tf)
+    assert d.max() < 1e-4
+    assert np.degrees(angf) == pytest.approx(2.0, abs=0.05)
+
+
+def test_speed_along_an_unwrapped_arc() -> None:
+    L = 1.6
+    t = np.linspace(0, 20, 2001)
+    s = (1.5 + 0.01 * t) % L  # crosses the start point
+    speeds = window_speeds(t, unwrap_arc(s, L))
+    np.testing.assert_allclose(speeds, 0.01, atol=1e-9)
