@@ -1,0 +1,522 @@
+"""The iTASC control law: prioritised, weighted, damped least squares with inequalities.
+
+Implements the velocity-resolved control law of shared/TASK.md section 1 (the
+paper's eqs. (20)-(22)):
+
+.. math::
+
+    \\dot q_d = A_W^\\# (\\dot y^\\circ_d - B \\hat{\\dot\\chi}_u),
+    \\qquad \\dot y^\\circ_d = \\dot y_d + K_p (y_d - \\hat y)          (20), (21)
+
+The caller (the task model's controller) forms the right-hand side
+``ydot°_d - B chidot_u`` and passes it as the bounds of each :class:`Level`:
+``lower == upper`` for an equality row, one finite bound for an inequality row
+``y >= y_min`` (its bound is ``K_p (y_min - y) - B chidot_u``).
+
+Weighted pseudo-inverse (``W_y`` per row, ``W_q`` per joint):
+
+.. math::
+
+    A_W^\\# = W_q^{-1/2} (W_y^{1/2} A W_q^{-1/2})^\\# W_y^{1/2}
+
+so every level is solved in the scaled variable ``u = W_q^{1/2} qdot`` with
+rows scaled by ``sqrt(w)``; a weight of 0 drops the row (experiment 2 switches
+loops b and c off that way).
+
+Priorities (eq. (22), generalised recursively): level ``k`` is solved in the
+null space of levels ``1..k-1``,
+
+.. math::
+
+    u_k = u_{k-1} + Z_{k-1} (M_k Z_{k-1})^\\# (b_k - M_k u_{k-1}),
+
+with ``Z`` an orthonormal basis of the remaining null space (cheaper and better
+conditioned than the projector ``N = I - A^# A``, and identical in effect:
+``N = Z Z^T``). The basis shrinks by the directions a level uses, so a lower
+level can never change the velocities of a higher one.
+
+Damping (singularity robustness): each singular value ``s_i`` of a projected
+level is inverted as ``s_i / (s_i^2 + lambda_i^2)`` with
+``lambda_i^2 = (1 - (s_i / eps)^2) lambda_max^2`` for ``s_i < eps`` and 0
+otherwise (Maciejewski & Klein / Nakamura & Hanafusa, applied per singular
+direction after Chiaverini): away from singularities the inverse is exact.
+
+Inequalities by an active set: an inequality row takes no degree of freedom
+until the solution would violate it; then it becomes a hard row of its level,
+solved before that level's equality rows (so a minimum distance beats the
+level's equalities when they conflict). It is released only when the solution
+without it satisfies its bound by ``hysteresis``; the active set is kept from
+one call to the next (warm start), so a sequence of steps along a boundary does
+not chatter.
+
+Joint velocity limits are a box above all levels handled by the same active
+set: a joint that would exceed its limit is fixed at the limit and the levels
+are solved with the remaining joints (saturation in the null space, after
+Flacco, De Luca & Khatib 2012). When the highest level is infeasible with the
+box, its equality targets are scaled down by the largest factor that is
+feasible, and the factor is reported as :attr:`SolveResult.scale`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg import lapack
+
+__all__ = ["Level", "PrioritySolver", "SolveResult"]
+
+
+@dataclass
+class Level:
+    """One strict priority level: ``lower <= A @ qdot <= upper`` in least squares.
+
+    Attributes:
+        A: ``(m, n)`` rows on ``qdot`` (the task model's ``A``, eq. (20)).
+        lower: ``(m,)`` lower bound on ``A @ qdot`` [row units / s]. Equality rows:
+            ``lower == upper``. ``-inf`` for a ``<=`` row.
+        upper: ``(m,)`` upper bound; ``+inf`` for a ``>=`` row.
+        weights: ``(m,)`` diagonal of ``W_y``, ``>= 0``. Within a level, rows that
+            conflict are traded off in proportion to their weights; 0 switches a
+            row off entirely.
+        name: optional label used in diagnostics.
+    """
+
+    A: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    weights: np.ndarray
+    name: str = ""
+
+    @classmethod
+    def equality(cls, A: np.ndarray, target: np.ndarray, weights: np.ndarray | None = None,
+                 name: str = "") -> Level:
+        """Rows ``A @ qdot = target`` (each weighted by ``weights``, default 1)."""
+        A = np.atleast_2d(np.asarray(A, dtype=float))
+        target = np.asarray(target, dtype=float).reshape(-1)
+        w = np.ones(A.shape[0]) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
+        return cls(A, target.copy(), target.copy(), w, name)
+
+    @classmethod
+    def inequality(cls, A: np.ndarray, lower: np.ndarray | None = None, upper: np.ndarray | None = None,
+                   weights: np.ndarray | None = None, name: str = "") -> Level:
+        """Rows ``lower <= A @ qdot <= upper`` (a missing side is unbounded)."""
+        A = np.atleast_2d(np.asarray(A, dtype=float))
+        m = A.shape[0]
+        lo = np.full(m, -np.inf) if lower is None else np.broadcast_to(np.asarray(lower, float), (m,)).copy()
+        hi = np.full(m, np.inf) if upper is None else np.broadcast_to(np.asarray(upper, float), (m,)).copy()
+        w = np.ones(m) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
+        return cls(A, lo, hi, w, name)
+
+    @classmethod
+    def stack(cls, levels: Sequence[Level], name: str = "") -> Level:
+        """Several constraint sets merged into one level (same priority)."""
+        return cls(np.vstack([lv.A for lv in levels]), np.concatenate([lv.lower for lv in levels]),
+                   np.concatenate([lv.upper for lv in levels]),
+                   np.concatenate([lv.weights for lv in levels]), name)
+
+
+@dataclass
+class SolveResult:
+    """The joint velocities and what the solver did to get them.
+
+    Attributes:
+        qdot: ``(n,)`` desired joint velocities [rad/s].
+        active: per level, ``(m,)`` bool mask of the inequality rows whose bound is
+            active (equality rows are always False).
+        saturated: ``(n,)`` bool, joints held at a velocity limit.
+        scale: factor (0..1] applied to the highest level's equality targets
+            because they were infeasible within the joint velocity limits; 1.0
+            when feasible.
+        feasible: False when the highest level had to be scaled.
+        sigma_min: per level, smallest singular value of the level's projected
+            equality rows (weighted); ``inf`` when the level has no rows or no
+            freedom left. Its drop towards 0 announces a singularity.
+        damping: per level, the largest ``lambda`` used (0 away from singularities).
+        residual: per level, weighted norm of the equality rows' error
+            ``||W^1/2 (A qdot - target)||``.
+        iterations: active-set iterations (hierarchy solves) in this call.
+        dropped: per level, bool mask of rows ignored because of NaN/inf in ``A``,
+            NaN bounds or ``lower > upper``; a caller should report them.
+        backend: "nullspace" or "daqp".
+    """
+
+    qdot: np.ndarray
+    active: list[np.ndarray]
+    saturated: np.ndarray
+    scale: float = 1.0
+    feasible: bool = True
+    sigma_min: list[float] = field(default_factory=list)
+    damping: list[float] = field(default_factory=list)
+    residual: list[float] = field(default_factory=list)
+    iterations: int = 0
+    dropped: list[np.ndarray] = field(default_factory=list)
+    backend: str = "nullspace"
+
+
+class _Prepared:
+    """A level in the scaled variable ``u = W_q^1/2 qdot`` with rows scaled by ``sqrt(w)``."""
+
+    __slots__ = ("m", "eq", "ineq", "Meq", "beq", "Min", "lo", "hi", "sw_in", "norm_in", "dropped")
+
+    def __init__(self, level: Level, n: int, wq_isqrt: np.ndarray) -> None:
+        A = level.A if isinstance(level.A, np.ndarray) else np.asarray(level.A, dtype=float)
+        if A.ndim != 2 or A.shape[1] != n:
+            raise ValueError(f"level {level.name!r}: A must be (m, {n}), got {A.shape}")
+        m = A.shape[0]
+        lower = np.asarray(level.lower, dtype=float).reshape(-1)
+        upper = np.asarray(level.upper, dtype=float).reshape(-1)
+        weights = np.asarray(level.weights, dtype=float).reshape(-1)
+        if lower.shape[0] != m or upper.shape[0] != m or weights.shape[0] != m:
+            raise ValueError(f"level {level.name!r}: lower/upper/weights need {m} entries, got "
+                             f"{lower.shape[0]}/{upper.shape[0]}/{weights.shape[0]}")
+        self.m = m
+        # NaN compares False, so `lower <= upper` also rejects NaN bounds
+        good = np.isfinite(A).all(axis=1) & (lower <= upper) & np.isfinite(weights)
+        use = good & (weights > 0.0)
+        eq = use & (lower == upper) & (np.abs(lower) < np.inf)
+        self.dropped = ~good
+        sw = np.sqrt(np.where(use, weights, 0.0))
+        M = (A * wq_isqrt) * sw[:, None]
+        if eq.all():  # the common case of a pure equality level: no fancy indexing
+            self.eq = np.arange(m)
+            self.Meq = M
+            self.beq = lower * sw
+            self.ineq = _EMPTY_INT
+            self.Min = _EMPTY_ROWS[n]
+            self.sw_in = self.lo = self.hi = self.norm_in = _EMPTY
+            return
+        ineq = use & ~eq & ((lower > -np.inf) | (upper < np.inf))
+        self.eq = np.flatnonzero(eq)
+        self.ineq = np.flatnonzero(ineq)
+        self.Meq = M[self.eq]
+        self.beq = lower[self.eq] * sw[self.eq]
+        self.Min = M[self.ineq]
+        self.sw_in = sw[self.ineq]
+        self.lo = lower[self.ineq] * self.sw_in
+        self.hi = upper[self.ineq] * self.sw_in
+        self.norm_in = np.maximum(np.sqrt(np.einsum("ij,ij->i", self.Min, self.Min)), 1e-12)
+
+
+class _EmptyRows(dict):
+    """(0, n) matrices, one per n, shared by every level without inequality rows."""
+
+    def __missing__(self, n: int) -> np.ndarray:
+        self[n] = np.zeros((0, n))
+        return self[n]
+
+
+_EMPTY = np.zeros(0)
+_EMPTY_INT = np.zeros(0, dtype=np.intp)
+_EMPTY_ROWS = _EmptyRows()
+_EMPTY_STATE = np.zeros(0, dtype=np.int8)
+
+
+def _svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Full SVD straight from LAPACK: the numpy wrapper costs more than the factorisation here."""
+    U, s, Vt, info = lapack.dgesdd(M, compute_uv=1, full_matrices=1)
+    if info != 0:  # divide and conquer rarely fails; the QR-iteration driver is the standard fallback
+        U, s, Vt = np.linalg.svd(M, full_matrices=True)
+    return U, s, Vt
+
+
+class PrioritySolver:
+    """Prioritised weighted damped least squares with inequality rows and joint velocity limits.
+
+    Args:
+        n: number of joints.
+        joint_weights: diagonal of ``W_q`` (``(n,)`` or scalar, > 0) [cost / (rad/s)^2]: a
+            heavier joint moves less when the levels leave freedom.
+        qdot_max: joint velocity limit [rad/s], ``(n,)`` or scalar; ``None`` for no limit.
+        qdot_min: lower joint velocity limit, default ``-qdot_max``.
+        eps: singular value below which damping starts [weighted row units per scaled
+            joint unit]. Raise it to get away from singularities earlier.
+        lambda_max: damping reached at an exact singularity; joint speeds near a
+            singularity stay below about ``|rhs| / min(eps, 2 lambda_max)``.
+        hysteresis: margin [row units / s, rad/s for the joint box] by which an active
+            inequality must be satisfied without it before it is released.
+        backend: "nullspace" (this module) or "daqp" (a hierarchical QP, see qp_backend).
+        max_iterations: cap on hierarchy solves per call (active set changes).
+    """
+
+    def __init__(self, n: int, joint_weights: np.ndarray | float | None = None,
+                 qdot_max: np.ndarray | float | None = None, qdot_min: np.ndarray | float | None = None,
+                 eps: float = 0.02, lambda_max: float = 0.05, hysteresis: float = 1e-3,
+                 backend: str = "nullspace", max_iterations: int | None = None,
+                 rank_tol: float = 1e-9) -> None:
+        if n < 1:
+            raise ValueError("n must be >= 1")
+        self.n = n
+        wq = np.ones(n) if joint_weights is None else np.broadcast_to(
+            np.asarray(joint_weights, dtype=float), (n,)).copy()
+        if not (np.all(np.isfinite(wq)) and np.all(wq > 0)):
+            raise ValueError("joint_weights must be finite and > 0")
+        self.joint_weights = wq
+        self._wq_sqrt = np.sqrt(wq)
+        self._wq_isqrt = 1.0 / self._wq_sqrt
+        self.qdot_min, self.qdot_max = self._limits(qdot_min, qdot_max)
+        if eps <= 0 or lambda_max < 0:
+            raise ValueError("eps must be > 0 and lambda_max >= 0")
+        self.eps = float(eps)
+        self.lambda_max = float(lambda_max)
+        self.hysteresis = float(hysteresis)
+        self.rank_tol = float(rank_tol)
+        if backend not in ("nullspace", "daqp"):
+            raise ValueError(f"backend must be 'nullspace' or 'daqp', got {backend!r}")
+        self.backend = backend
+        self.max_iterations = max_iterations
+        self._eye = np.eye(n)
+        self._signature: tuple[int, ...] | None = None
+        self._states: list[np.ndarray] = []
+        self._box_state = np.zeros(n, dtype=np.int8)
+        self._daqp = None
+        self._solves = 0
+
+    # ------------------------------------------------------------------ set-up helpers
+    def _limits(self, qdot_min, qdot_max) -> tuple[np.ndarray | None, np.ndarray | None]:
+        if qdot_max is None and qdot_min is None:
+            return None, None
+        hi = np.full(self.n, np.inf) if qdot_max is None else np.broadcast_to(
+            np.asarray(qdot_max, dtype=float), (self.n,)).copy()
+        lo = -hi if qdot_min is None else np.broadcast_to(np.asarray(qdot_min, dtype=float), (self.n,)).copy()
+        if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo > hi):
+            raise ValueError("joint velocity limits must satisfy qdot_min <= qdot_max (no NaN)")
+        return lo, hi
+
+    def reset(self) -> None:
+        """Forget the active set (e.g. after the task changed)."""
+        self._signature = None
+
+    # ------------------------------------------------------------------ public API
+    def solve(self, levels: Sequence[Level], qdot_min: np.ndarray | float | None = None,
+              qdot_max: np.ndarray | float | None = None) -> SolveResult:
+        """Joint velocities for the levels, highest priority first (eqs. (20)-(22)).
+
+        ``qdot_min``/``qdot_max`` override the constructor's limits for this call.
+        Raises ValueError for wrongly shaped input; rows with NaN are dropped and
+        reported in :attr:`SolveResult.dropped`.
+        """
+        if qdot_min is None and qdot_max is None:
+            lo_q, hi_q = self.qdot_min, self.qdot_max
+        else:
+            lo_q, hi_q = self._limits(qdot_min, qdot_max)
+        prep = [_Prepared(lv, self.n, self._wq_isqrt) for lv in levels]
+        signature = tuple(p.m for p in prep)
+        if signature != self._signature:
+            self._signature = signature
+            self._states = [np.zeros(p.m, dtype=np.int8) for p in prep]
+            self._box_state = np.zeros(self.n, dtype=np.int8)
+        if self.backend == "daqp":
+            from itasc_core.control.qp_backend import solve_daqp
+            return solve_daqp(self, prep, lo_q, hi_q)
+        has_box = lo_q is not None
+        if has_box:
+            box_lo, box_hi = lo_q * self._wq_sqrt, hi_q * self._wq_sqrt
+        else:
+            box_lo = box_hi = None
+            self._box_state[:] = 0
+        states = [s[p.ineq] if p.ineq.shape[0] else _EMPTY_STATE for s, p in zip(self._states, prep, strict=True)]
+        box = self._box_state
+        u, diag, iters = self._active_set(prep, states, box, box_lo, box_hi, None)
+        scale = 1.0
+        if has_box and box.any() and prep:
+            scale, u, diag, more = self._scale_if_infeasible(prep, states, box, box_lo, box_hi, u, diag)
+            iters += more
+        active = []
+        for s, p, st in zip(self._states, prep, states, strict=True):
+            if p.ineq.shape[0] or s.any():
+                s[:] = 0
+                s[p.ineq] = st
+            active.append(s != 0)
+        return SolveResult(qdot=u * self._wq_isqrt, active=active, saturated=box != 0, scale=scale,
+                           feasible=scale >= 1.0, sigma_min=diag[0], damping=diag[1], residual=diag[2],
+                           iterations=iters, dropped=[p.dropped for p in prep], backend="nullspace")
+
+    # ------------------------------------------------------------------ the hierarchy
+    def _stage(self, M: np.ndarray, b: np.ndarray, u: np.ndarray, Z: np.ndarray | None
+               ) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """One strict level solved in the null space ``Z`` of the levels above it."""
+        MZ = M if Z is None else M @ Z
+        r = b - M @ u
+        U, s, Vt = _svd(MZ)
+        k = s.shape[0]
+        if k == 0:
+            return u, Z if Z is not None else self._eye, np.inf, 0.0
+        s_min = float(s[-1])
+        eps = self.eps
+        if s_min >= eps:  # away from singularities: the exact pseudo-inverse
+            inv = 1.0 / s
+            lam = 0.0
+        else:
+            lam2 = (1.0 - (np.minimum(s, eps) / eps) ** 2) * self.lambda_max ** 2
+            denom = s * s + lam2
+            inv = np.divide(s, denom, out=np.zeros_like(s), where=denom > 0.0)
+            lam = float(np.sqrt(lam2[-1]))
+        z = Vt[:k].T @ (inv * (U[:, :k].T @ r))
+        rank = k if s_min > self.rank_tol else int(np.count_nonzero(s > self.rank_tol))
+        if Z is None:
+            return u + z, Vt[rank:].T, s_min, lam
+        return u + Z @ z, Z @ Vt[rank:].T, s_min, lam
+
+    def _hierarchy(self, prep: list[_Prepared], states: list[np.ndarray], box: np.ndarray,
+                   box_lo, box_hi, scale_top: float | None) -> tuple[np.ndarray, tuple[list, list, list]]:
+        self._solves += 1
+        n = self.n
+        u = np.zeros(n)
+        Z: np.ndarray | None = None
+        fixed = box != 0
+        if fixed.any():
+            u[fixed] = np.where(box[fixed] > 0, box_hi[fixed], box_lo[fixed])
+            Z = self._eye[:, ~fixed]
+        sig, lam, res = [], [], []
+        for k, p in enumerate(prep):
+            st = states[k]
+            free_dims = n if Z is None else Z.shape[1]
+            if free_dims and st.shape[0] and st.any():
+                act = st != 0
+                g = np.where(st[act] > 0, p.hi[act], p.lo[act])
+                u, Z, _, _ = self._stage(p.Min[act], g, u, Z)
+                free_dims = Z.shape[1]
+            beq = p.beq if (scale_top is None or k != 0) else p.beq * scale_top
+            if p.Meq.shape[0] and free_dims:
+                u, Z, smin, lmax = self._stage(p.Meq, beq, u, Z)
+            else:
+                smin, lmax = np.inf, 0.0
+            sig.append(smin)
+            lam.append(lmax)
+            if p.Meq.shape[0]:
+                e = p.Meq @ u - beq
+                res.append(float(np.sqrt(e @ e)))
+            else:
+                res.append(0.0)
+        return u, (sig, lam, res)
+
+    def _most_violated(self, prep, states, box, box_lo, box_hi, u):
+        """(group, row, side) of the worst violated inactive row; group -1 is the joint box."""
+        if box_lo is not None:
+            free = box == 0
+            over = np.where(free, u - box_hi, -np.inf)
+            under = np.where(free, box_lo - u, -np.inf)
+            tol = 1e-9 * (1.0 + np.abs(box_hi))
+            worst = np.maximum(over, under) - tol
+            j = int(np.argmax(worst))
+            if worst[j] > 0.0:
+                return -1, j, 1 if over[j] >= under[j] else -1
+        for k, p in enumerate(prep):
+            if not p.ineq.shape[0]:
+                continue
+            st = states[k]
+            val = p.Min @ u
+            inactive = st == 0
+            below = np.where(inactive & np.isfinite(p.lo), p.lo - val, -np.inf)
+            above = np.where(inactive & np.isfinite(p.hi), val - p.hi, -np.inf)
+            tol_lo = 1e-9 * (1.0 + np.abs(np.where(np.isfinite(p.lo), p.lo, 0.0)))
+            tol_hi = 1e-9 * (1.0 + np.abs(np.where(np.isfinite(p.hi), p.hi, 0.0)))
+            worst = np.maximum(below - tol_lo, above - tol_hi) / p.norm_in
+            i = int(np.argmax(worst))
+            if worst[i] > 0.0:
+                return k, i, -1 if below[i] - tol_lo[i] >= above[i] - tol_hi[i] else 1
+        return None
+
+    def _releasable(self, prep, states, box, box_lo, box_hi, scale_top):
+        """First active row that the solution without it satisfies by ``hysteresis``."""
+        candidates = [(-1, int(j)) for j in np.flatnonzero(box)] if box_lo is not None else []
+        for k, st in enumerate(states):
+            if st.shape[0]:
+                candidates.extend((k, int(i)) for i in np.flatnonzero(st))
+        if not candidates:
+            return None
+        h = self.hysteresis
+        for k, i in candidates:
+            if k < 0:
+                side = box[i]
+                box[i] = 0
+                u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
+                q = u[i]
+                ok = (q <= box_hi[i] - h * self._wq_sqrt[i]) if side > 0 else (q >= box_lo[i] + h * self._wq_sqrt[i])
+                if ok:
+                    return u, diag
+                box[i] = side
+            else:
+                st = states[k]
+                side = st[i]
+                st[i] = 0
+                u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
+                p = prep[k]
+                val = p.Min[i] @ u
+                margin = h * p.sw_in[i]
+                ok = (val <= p.hi[i] - margin) if side > 0 else (val >= p.lo[i] + margin)
+                if ok:
+                    return u, diag
+                st[i] = side
+        return None
+
+    def _active_set(self, prep, states, box, box_lo, box_hi, scale_top):
+        """Add the worst violated row, re-solve; when nothing is violated, try releases."""
+        n_rows = sum(p.ineq.shape[0] for p in prep) + (self.n if box_lo is not None else 0)
+        cap = self.max_iterations or (4 * n_rows + 4)
+        start = self._solves
+        u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
+        while self._solves - start < cap:
+            worst = self._most_violated(prep, states, box, box_lo, box_hi, u)
+            if worst is not None:
+                k, i, side = worst
+                if k < 0:
+                    box[i] = side
+                else:
+                    states[k][i] = side
+                u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
+                continue
+            released = self._releasable(prep, states, box, box_lo, box_hi, scale_top)
+            if released is None:
+                break
+            u, diag = released
+        return u, diag, self._solves - start
+
+    def _scale_if_infeasible(self, prep, states, box, box_lo, box_hi, u, diag):
+        """Largest factor on the top level's equality targets that the joint box allows."""
+        top = prep[0]
+        if not top.Meq.shape[0]:
+            return 1.0, u, diag, 0
+
+        def free_residual(scale: float) -> float:
+            # the top level alone, without the box: what it could achieve anyway (damping, conflicts)
+            uu = np.zeros(self.n)
+            Z = None
+            st = states[0]
+            if st.any():
+                act = st != 0
+                g = np.where(st[act] > 0, top.hi[act], top.lo[act])
+                uu, Z, _, _ = self._stage(top.Min[act], g, uu, Z)
+            if Z is None or Z.shape[1]:
+                uu, Z, _, _ = self._stage(top.Meq, top.beq * scale, uu, Z)
+            return float(np.linalg.norm(top.Meq @ uu - top.beq * scale))
+
+        def feasible(res: float, scale: float) -> bool:
+            return res <= free_residual(scale) + 1e-7 * (1.0 + scale * float(np.linalg.norm(top.beq)))
+
+        if feasible(diag[2][0], 1.0):
+            return 1.0, u, diag, 0
+        lo, hi = 0.0, 1.0
+        best = None
+        iters = 0
+        saved = [s.copy() for s in states], box.copy()
+        for _ in range(14):
+            mid = 0.5 * (lo + hi)
+            uu, dd, it = self._active_set(prep, states, box, box_lo, box_hi, mid)
+            iters += it
+            if feasible(dd[2][0], mid):
+                lo, best = mid, (uu, dd, [s.copy() for s in states], box.copy())
+            else:
+                hi = mid
+        if best is None:
+            for s, s0 in zip(states, saved[0], strict=True):
+                s[:] = s0
+            box[:] = saved[1]
+            return 0.0, u, diag, iters
+        uu, dd, st_best, box_best = best
+        for s, s0 in zip(states, st_best, strict=True):
+            s[:] = s0
+        box[:] = box_best
+        return lo, uu, dd, iters
