@@ -1,11 +1,11 @@
 # The README's two commands: `make run` (the main job) and `make test`.
 # Both create or reuse .venv/ through scripts/setup_env.sh (idempotent, quick
-# when nothing changed).
+# when nothing changed): pinned wheels, the four packages, generated tf2_msgs.
 SHELL := /bin/bash
 VENV := .venv
 PY := $(VENV)/bin/python
 
-.PHONY: run test setup lint bench clean-venv
+.PHONY: run test setup ws lint bench clean-venv
 
 setup:
 	@bash scripts/setup_env.sh
@@ -13,8 +13,14 @@ setup:
 run: setup
 	@source scripts/env.sh && $(VENV)/bin/itasc-sim-bridge --duration 60 --ros-args --params-file config/sim.yaml
 
+# pytest exits 5 when it collected no test: that is a failure here, never a pass.
 test: setup
-	@source scripts/env.sh && $(PY) -m pytest $(PYTEST_ARGS)
+	@source scripts/env.sh && { $(PY) -m pytest $(PYTEST_ARGS); rc=$$?; \
+	  if [ $$rc -eq 5 ]; then echo "[test] error: pytest collected no tests" >&2; fi; exit $$rc; }
+
+# The colcon workspace (ros2_ws/build, install, log), as `ros2 run` users build it.
+ws: setup
+	@bash scripts/build_ws.sh
 
 lint: setup
 	@$(VENV)/bin/ruff check src tests benchmarks

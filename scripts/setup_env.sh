@@ -1,29 +1,69 @@
 #!/usr/bin/env bash
 # Create or reuse .venv/ with everything the project needs, from the package
-# registry only. Idempotent: a stamp of the inputs makes a second run quick.
+# registry only, on a machine that has python3 (3.10-3.13, with venv), cmake
+# and gcc/g++. No root needed.
+#   1. pinned dependencies (requirements.lock: ROS 2 Jazzy wheels, pin, pybullet, ...)
+#   2. the four packages of src/, editable
+#   3. interfaces without a wheel (tf2_msgs), generated into the venv (build_interfaces.sh)
+# Idempotent: each step has a stamp of its inputs, so a second run does nothing
+# and takes well under a second.
+# Environment: PYTHON (interpreter for a new venv, default python3),
+# ITASC_VENV (default <repo>/.venv).
 set -euo pipefail
-root="$(cd "$(dirname "$0")/.." && pwd)"
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
-venv="$root/.venv"
+venv="${ITASC_VENV:-$root/.venv}"
 py="${PYTHON:-python3}"
+stamps="$venv/var/itasc-setup"
 
-inputs_hash() {
-  cat requirements.lock scripts/setup_env.sh src/*/setup.py src/*/setup.cfg src/*/package.xml 2>/dev/null | sha256sum | cut -d' ' -f1
+die() { echo "[setup] error: $*" >&2; exit 1; }
+
+hash_of() { cat "$@" | sha256sum | cut -d' ' -f1; }
+
+# True when the stamp of step $1 matches hash $2.
+fresh() { [ -f "$stamps/$1" ] && [ "$(cat "$stamps/$1")" = "$2" ]; }
+mark() { mkdir -p "$stamps" && echo "$2" > "$stamps/$1"; }
+
+pip_install() {
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-input "$@"
 }
 
 if [ ! -x "$venv/bin/python" ]; then
-  echo "[setup] creating $venv"
-  "$py" -m venv "$venv"
+  command -v "$py" >/dev/null 2>&1 || die "'$py' not found: install Python 3.10-3.13 or set PYTHON=/path/to/python3"
+  "$py" -c 'import sys; sys.exit(not ((3, 10) <= sys.version_info[:2] <= (3, 13)))' \
+    || die "$("$py" -V 2>&1) found; the ROS 2 Jazzy wheels exist for CPython 3.10-3.13: set PYTHON=python3.11 (for example)"
+  echo "[setup] creating $venv with $("$py" -V 2>&1)"
+  "$py" -m venv "$venv" || die "'$py -m venv' failed: install the venv module (e.g. apt-get install python3-venv)"
 fi
-stamp="$venv/.itasc-setup-stamp"
-want="$(inputs_hash)"
-if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
-  exit 0
+
+deps_hash="$(hash_of requirements.lock)"
+if ! fresh deps "$deps_hash"; then
+  echo "[setup] installing pinned dependencies into $venv (requirements.lock)"
+  pip_install -r requirements.lock || die "pip could not install requirements.lock (network? see the messages above)"
+  mark deps "$deps_hash"
 fi
-echo "[setup] installing pinned dependencies into $venv"
-"$venv/bin/python" -m pip install -q --disable-pip-version-check -r requirements.lock
-echo "[setup] installing the four packages (editable)"
-"$venv/bin/python" -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation \
-  -e src/itasc_core -e src/itasc_people_tracker -e src/itasc_contour_vision -e src/itasc_sim_bridge
-echo "$want" > "$stamp"
-echo "[setup] done"
+
+pkgs_hash="$(hash_of src/*/setup.py src/*/setup.cfg src/*/package.xml)"
+if ! fresh packages "$pkgs_hash"; then
+  echo "[setup] installing the four packages (editable)"
+  pip_install --no-deps --no-build-isolation \
+    -e src/itasc_core -e src/itasc_people_tracker -e src/itasc_contour_vision -e src/itasc_sim_bridge
+  mark packages "$pkgs_hash"
+fi
+
+site="$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"
+if ! cmp -s scripts/itasc_venv.pth "$site/itasc_venv.pth"; then
+  cp scripts/itasc_venv.pth "$site/itasc_venv.pth"
+fi
+
+# Rebuilt when its sources, the generator wheels or this script change, or when
+# its installed files have gone (e.g. a pip reinstall of the venv).
+ifc_hash="$(hash_of requirements.lock scripts/build_interfaces.sh $(find interfaces -type f | LC_ALL=C sort))"
+if ! fresh interfaces "$ifc_hash" || [ ! -f "$site/tf2_msgs/msg/_tf_message.py" ] \
+    || [ ! -f "$venv/lib/libtf2_msgs__rosidl_typesupport_fastrtps_c.so" ]; then
+  bash scripts/build_interfaces.sh "$venv"
+  mark interfaces "$ifc_hash"
+fi
+
+# The stamp of the previous single-stamp version of this script.
+rm -f "$venv/.itasc-setup-stamp"
