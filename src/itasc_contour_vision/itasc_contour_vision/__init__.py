@@ -1,1 +1,6 @@
-"""Vision contour estimator: cue integration, flood fill with an automatic threshold, natural cubic spline, knot tracking with an ISEF edge detector; tangent and curvature at the contact point."""
+"""Vision contour estimator (camera 2).
+
+Cue integration, flood fill with an automatic threshold, natural cubic spline,
+knot tracking with an ISEF edge detector; tangent and curvature of the contour
+at the contact point (shared/TASK.md section 4).
+"""
