@@ -136,7 +136,10 @@ class SolveResult:
         damping: per level, the largest ``lambda`` used (0 away from singularities).
         residual: per level, weighted norm of the equality rows' error
             ``||W^1/2 (A qdot - target)||``.
-        iterations: active-set iterations (hierarchy solves) in this call.
+        level_scale: per level, the fraction of its contribution that fitted in the joint
+            box: 1.0 normally; the top level's entry equals ``scale``; a lower level
+            that had to be cut is scaled by ``alpha < 1`` and the levels below it get 0.
+        iterations: hierarchy solves in this call (active-set and saturation changes).
         dropped: per level, bool mask of rows ignored because of NaN/inf in ``A``,
             NaN bounds or ``lower > upper``; a caller should report them.
         backend: "nullspace" or "daqp".
@@ -150,6 +153,7 @@ class SolveResult:
     sigma_min: list[float] = field(default_factory=list)
     damping: list[float] = field(default_factory=list)
     residual: list[float] = field(default_factory=list)
+    level_scale: list[float] = field(default_factory=list)
     iterations: int = 0
     dropped: list[np.ndarray] = field(default_factory=list)
     backend: str = "nullspace"
@@ -316,13 +320,16 @@ class PrioritySolver:
         else:
             box_lo = box_hi = None
             self._box_state[:] = 0
-        states = [s[p.ineq] if p.ineq.shape[0] else _EMPTY_STATE for s, p in zip(self._states, prep, strict=True)]
         box = self._box_state
-        u, diag, iters = self._active_set(prep, states, box, box_lo, box_hi, None)
+        box[:] = 0  # joint saturation is rebuilt at every call (see _releasable)
+        states = [s[p.ineq] if p.ineq.shape[0] else _EMPTY_STATE for s, p in zip(self._states, prep, strict=True)]
+        start = self._solves
+        u, diag = self._active_set(prep, states, box, box_lo, box_hi, None)
         scale = 1.0
-        if has_box and box.any() and prep:
-            scale, u, diag, more = self._scale_if_infeasible(prep, states, box, box_lo, box_hi, u, diag)
-            iters += more
+        level_scale = [1.0] * len(prep)
+        if has_box and self._box_violation(u, box, box_lo, box_hi) is not None:
+            u, diag, scale, level_scale = self._sns(prep, states, box, box_lo, box_hi)
+        iters = self._solves - start
         active = []
         for s, p, st in zip(self._states, prep, states, strict=True):
             if p.ineq.shape[0] or s.any():
@@ -331,7 +338,8 @@ class PrioritySolver:
             active.append(s != 0)
         return SolveResult(qdot=u * self._wq_isqrt, active=active, saturated=box != 0, scale=scale,
                            feasible=scale >= 1.0, sigma_min=diag[0], damping=diag[1], residual=diag[2],
-                           iterations=iters, dropped=[p.dropped for p in prep], backend="nullspace")
+                           level_scale=level_scale, iterations=iters, dropped=[p.dropped for p in prep],
+                           backend="nullspace")
 
     # ------------------------------------------------------------------ the hierarchy
     def _stage(self, M: np.ndarray, b: np.ndarray, u: np.ndarray, Z: np.ndarray | None
@@ -392,27 +400,18 @@ class PrioritySolver:
                 res.append(0.0)
         return u, (sig, lam, res)
 
-    def _most_violated(self, prep, states, box, box_lo, box_hi, u):
-        """(group, row, side) of the worst violated inactive row; group -1 is the joint box."""
-        if box_lo is not None:
-            free = box == 0
-            over = np.where(free, u - box_hi, -np.inf)
-            under = np.where(free, box_lo - u, -np.inf)
-            tol = 1e-9 * (1.0 + np.abs(box_hi))
-            worst = np.maximum(over, under) - tol
-            j = int(np.argmax(worst))
-            if worst[j] > 0.0:
-                return -1, j, 1 if over[j] >= under[j] else -1
+    def _most_violated(self, prep, states, u):
+        """(level, row, side) of the worst violated inactive inequality row, or None."""
         for k, p in enumerate(prep):
             if not p.ineq.shape[0]:
                 continue
             st = states[k]
             val = p.Min @ u
             inactive = st == 0
-            below = np.where(inactive & np.isfinite(p.lo), p.lo - val, -np.inf)
-            above = np.where(inactive & np.isfinite(p.hi), val - p.hi, -np.inf)
-            tol_lo = 1e-9 * (1.0 + np.abs(np.where(np.isfinite(p.lo), p.lo, 0.0)))
-            tol_hi = 1e-9 * (1.0 + np.abs(np.where(np.isfinite(p.hi), p.hi, 0.0)))
+            below = np.where(inactive & (p.lo > -np.inf), p.lo - val, -np.inf)
+            above = np.where(inactive & (p.hi < np.inf), val - p.hi, -np.inf)
+            tol_lo = 1e-9 * (1.0 + np.abs(np.where(p.lo > -np.inf, p.lo, 0.0)))
+            tol_hi = 1e-9 * (1.0 + np.abs(np.where(p.hi < np.inf, p.hi, 0.0)))
             worst = np.maximum(below - tol_lo, above - tol_hi) / p.norm_in
             i = int(np.argmax(worst))
             if worst[i] > 0.0:
@@ -420,8 +419,12 @@ class PrioritySolver:
         return None
 
     def _releasable(self, prep, states, box, box_lo, box_hi, scale_top):
-        """First active row that the solution without it satisfies by ``hysteresis``."""
-        candidates = [(-1, int(j)) for j in np.flatnonzero(box)] if box_lo is not None else []
+        """First active inequality row that the solution without it satisfies by ``hysteresis``.
+
+        Joints in the box are never released within a call: the box starts empty at
+        every call and only grows (SNS), which bounds the work by ``n`` saturations.
+        """
+        candidates = []
         for k, st in enumerate(states):
             if st.shape[0]:
                 candidates.extend((k, int(i)) for i in np.flatnonzero(st))
@@ -429,94 +432,154 @@ class PrioritySolver:
             return None
         h = self.hysteresis
         for k, i in candidates:
-            if k < 0:
-                side = box[i]
-                box[i] = 0
-                u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
-                q = u[i]
-                ok = (q <= box_hi[i] - h * self._wq_sqrt[i]) if side > 0 else (q >= box_lo[i] + h * self._wq_sqrt[i])
-                if ok:
-                    return u, diag
-                box[i] = side
-            else:
-                st = states[k]
-                side = st[i]
-                st[i] = 0
-                u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
-                p = prep[k]
-                val = p.Min[i] @ u
-                margin = h * p.sw_in[i]
-                ok = (val <= p.hi[i] - margin) if side > 0 else (val >= p.lo[i] + margin)
-                if ok:
-                    return u, diag
-                st[i] = side
+            st = states[k]
+            side = st[i]
+            st[i] = 0
+            u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
+            p = prep[k]
+            val = p.Min[i] @ u
+            margin = h * p.sw_in[i]
+            ok = (val <= p.hi[i] - margin) if side > 0 else (val >= p.lo[i] + margin)
+            if ok:
+                return u, diag
+            st[i] = side
         return None
 
     def _active_set(self, prep, states, box, box_lo, box_hi, scale_top):
-        """Add the worst violated row, re-solve; when nothing is violated, try releases."""
-        n_rows = sum(p.ineq.shape[0] for p in prep) + (self.n if box_lo is not None else 0)
+        """Inequality active set for fixed joint saturation: add the worst violated row and
+        re-solve; when nothing is violated, try releases (hysteresis)."""
+        n_rows = sum(p.ineq.shape[0] for p in prep)
         cap = self.max_iterations or (4 * n_rows + 4)
         start = self._solves
         u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
         while self._solves - start < cap:
-            worst = self._most_violated(prep, states, box, box_lo, box_hi, u)
+            worst = self._most_violated(prep, states, u)
             if worst is not None:
                 k, i, side = worst
-                if k < 0:
-                    box[i] = side
-                else:
-                    states[k][i] = side
+                states[k][i] = side
                 u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
                 continue
             released = self._releasable(prep, states, box, box_lo, box_hi, scale_top)
             if released is None:
                 break
             u, diag = released
-        return u, diag, self._solves - start
+        return u, diag
 
-    def _scale_if_infeasible(self, prep, states, box, box_lo, box_hi, u, diag):
-        """Largest factor on the top level's equality targets that the joint box allows."""
-        top = prep[0]
-        if not top.Meq.shape[0]:
-            return 1.0, u, diag, 0
+    # ------------------------------------------------------------------ joint velocity limits
+    @staticmethod
+    def _box_violation(u, box, box_lo, box_hi):
+        """(joint, side) of the free joint furthest beyond its limit, relative to the limit."""
+        free = box == 0
+        scale = 1.0 + np.minimum(np.abs(box_lo), np.abs(box_hi))
+        over = np.where(free, (u - box_hi) / scale, -np.inf)
+        under = np.where(free, (box_lo - u) / scale, -np.inf)
+        worst = np.maximum(over, under)
+        j = int(np.argmax(worst))
+        if worst[j] > 1e-12:
+            return j, 1 if over[j] >= under[j] else -1
+        return None
 
-        def free_residual(scale: float) -> float:
-            # the top level alone, without the box: what it could achieve anyway (damping, conflicts)
-            uu = np.zeros(self.n)
-            Z = None
-            st = states[0]
-            if st.any():
-                act = st != 0
-                g = np.where(st[act] > 0, top.hi[act], top.lo[act])
-                uu, Z, _, _ = self._stage(top.Min[act], g, uu, Z)
-            if Z is None or Z.shape[1]:
-                uu, Z, _, _ = self._stage(top.Meq, top.beq * scale, uu, Z)
-            return float(np.linalg.norm(top.Meq @ uu - top.beq * scale))
+    @staticmethod
+    def _box_step(u_from, u_to, box_lo, box_hi) -> float:
+        """Largest alpha in [0, 1] keeping ``u_from + alpha (u_to - u_from)`` inside the box."""
+        d = u_to - u_from
+        with np.errstate(divide="ignore", invalid="ignore"):
+            up = np.where(d > 1e-15, (box_hi - u_from) / d, np.inf)
+            down = np.where(d < -1e-15, (box_lo - u_from) / d, np.inf)
+        return float(np.clip(min(up.min(), down.min(), 1.0), 0.0, 1.0))
 
-        def feasible(res: float, scale: float) -> bool:
-            return res <= free_residual(scale) + 1e-7 * (1.0 + scale * float(np.linalg.norm(top.beq)))
+    def _saturate(self, prep, states, box, box_lo, box_hi, scale_top):
+        """Levels ``prep`` with joints saturated one at a time until the box holds (SNS)."""
+        u, diag = self._active_set(prep, states, box, box_lo, box_hi, scale_top)
+        while (worst := self._box_violation(u, box, box_lo, box_hi)) is not None:
+            box[worst[0]] = worst[1]
+            u, diag = self._active_set(prep, states, box, box_lo, box_hi, scale_top)
+        return u, diag
 
-        if feasible(diag[2][0], 1.0):
-            return 1.0, u, diag, 0
+    def _free_residual(self, top: _Prepared, st: np.ndarray, scale: float) -> float:
+        """The top level alone without the box: what it achieves anyway (damping, conflicts)."""
+        u = np.zeros(self.n)
+        Z = None
+        if st.shape[0] and st.any():
+            act = st != 0
+            g = np.where(st[act] > 0, top.hi[act], top.lo[act])
+            u, Z, _, _ = self._stage(top.Min[act], g, u, Z)
+        if Z is None or Z.shape[1]:
+            u, Z, _, _ = self._stage(top.Meq, top.beq * scale, u, Z)
+        e = top.Meq @ u - top.beq * scale
+        return float(np.sqrt(e @ e))
+
+    def _top_feasible(self, top: _Prepared, st: np.ndarray, residual: float, scale: float) -> bool:
+        tol = 1e-7 * (1.0 + scale * float(np.sqrt(top.beq @ top.beq)))
+        return residual <= self._free_residual(top, st, scale) + tol
+
+    def _scale_top(self, prep, states, box, box_lo, box_hi):
+        """Largest factor on the top level's equality targets that the joint box allows (bisection:
+        the feasible factors form an interval [0, s*] because the box is convex and holds 0)."""
         lo, hi = 0.0, 1.0
         best = None
-        iters = 0
-        saved = [s.copy() for s in states], box.copy()
         for _ in range(14):
             mid = 0.5 * (lo + hi)
-            uu, dd, it = self._active_set(prep, states, box, box_lo, box_hi, mid)
-            iters += it
-            if feasible(dd[2][0], mid):
-                lo, best = mid, (uu, dd, [s.copy() for s in states], box.copy())
+            box[:] = 0
+            u, diag = self._saturate(prep, states, box, box_lo, box_hi, mid)
+            if self._top_feasible(prep[0], states[0], diag[2][0], mid):
+                lo, best = mid, (u, diag, box.copy())
             else:
                 hi = mid
         if best is None:
-            for s, s0 in zip(states, saved[0], strict=True):
-                s[:] = s0
-            box[:] = saved[1]
-            return 0.0, u, diag, iters
-        uu, dd, st_best, box_best = best
-        for s, s0 in zip(states, st_best, strict=True):
-            s[:] = s0
-        box[:] = box_best
-        return lo, uu, dd, iters
+            box[:] = 0
+            u, diag = self._saturate(prep, states, box, box_lo, box_hi, 0.0)
+            return 0.0, u, diag
+        box[:] = best[2]
+        return lo, best[0], best[1]
+
+    def _sns(self, prep, states, box, box_lo, box_hi):
+        """Saturation in the null space, level by level (after Flacco et al. 2012).
+
+        A joint saturated for level ``k`` is only kept when it costs the levels above
+        ``k`` nothing; otherwise level ``k``'s contribution is scaled down to fit the
+        box and the levels below it get no motion. The top level instead has its
+        targets scaled (``scale``) when it cannot be met within the box.
+        """
+        box[:] = 0
+        K = len(prep)
+        level_scale = [1.0] * K
+        scale_top: float | None = None
+        top_scale = 1.0
+        u = np.zeros(self.n)
+        diag: tuple[list, list, list] = ([], [], [])
+        for k in range(K):
+            sub, sst = prep[: k + 1], states[: k + 1]
+            u_k, diag_k = self._active_set(sub, sst, box, box_lo, box_hi, scale_top)
+            while (worst := self._box_violation(u_k, box, box_lo, box_hi)) is not None:
+                box[worst[0]] = worst[1]
+                u2, diag2 = self._active_set(sub, sst, box, box_lo, box_hi, scale_top)
+                if k > 0 and any(r2 > r + 1e-9 * (1.0 + r) for r2, r in zip(diag2[2][:k], diag_k[2][:k],
+                                                                            strict=True)):
+                    box[worst[0]] = 0
+                    alpha = self._box_step(u, u_k, box_lo, box_hi)
+                    level_scale[k] = alpha
+                    for i in range(k + 1, K):
+                        level_scale[i] = 0.0
+                    u = u + alpha * (u_k - u)
+                    return u, self._pad(diag_k, prep, u, scale_top), top_scale, level_scale
+                u_k, diag_k = u2, diag2
+            if k == 0 and prep[0].Meq.shape[0] and box.any() and not self._top_feasible(
+                    prep[0], states[0], diag_k[2][0], 1.0):
+                top_scale, u_k, diag_k = self._scale_top(sub, sst, box, box_lo, box_hi)
+                scale_top = top_scale
+                level_scale[0] = top_scale
+            u, diag = u_k, diag_k
+        return u, diag, top_scale, level_scale
+
+    def _pad(self, diag, prep, u, scale_top):
+        """Diagnostics for all levels when the lower ones were cut off."""
+        sig, lam, res = list(diag[0]), list(diag[1]), list(diag[2])
+        for k in range(len(sig), len(prep)):
+            p = prep[k]
+            sig.append(np.inf)
+            lam.append(0.0)
+            beq = p.beq if (scale_top is None or k != 0) else p.beq * scale_top
+            e = p.Meq @ u - beq
+            res.append(float(np.sqrt(e @ e)) if p.Meq.shape[0] else 0.0)
+        return sig, lam, res
