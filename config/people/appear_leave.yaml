@@ -9,7 +9,7 @@ persons:
     leave: end
     path:
       - {xy: [1.8, -1.6], pause: 10.0}
-      - {xy: [0.3, -4.3], speed: 1.0}
+      - {xy: [-0.2, -4.3], speed: 1.0}
   - id: 2
     appear: 2.0
     leave: end
@@ -40,5 +40,5 @@ persons:
     shirt_rgba: [0.60, 0.20, 0.70, 1.0]
     path:
       - {xy: [-2.8, -1.0]}
-      - {xy: [2.0, -1.0], speed: 0.6}
-      - {xy: [2.0, -4.3], speed: 0.6}
+      - {xy: [2.8, -1.0], speed: 0.6}
+      - {xy: [2.8, -4.3], speed: 0.6}

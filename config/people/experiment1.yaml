@@ -9,7 +9,7 @@
 #  * person 3 walks a loop that crosses person 2's line twice, comes to
 #    0.47 m (horizontally) from robot 1's flange, so that the 0.7 m
 #    minimum-distance constraint (y7) must act, waits there and leaves again.
-# Both loops have different periods (17.7 s and about 35 s), so the walkers'
+# Both loops have different periods (20.2 s and 19.8 s), so the walkers'
 # encounters change from lap to lap over the 240 s run.
 duration: 240.0
 persons:
@@ -24,8 +24,8 @@ persons:
     shirt_rgba: [0.15, 0.55, 0.20, 1.0]
     path:
       - {xy: [-1.8, -2.0], pause: 1.7}
-      - {xy: [3.8, -2.0], speed: 1.0, pause: 2.0}
-      - {xy: [-1.8, -2.0], speed: 0.8, pause: 1.4}
+      - {xy: [3.8, -2.0], speed: 1.0, pause: 3.4}
+      - {xy: [-1.8, -2.0], speed: 0.8, pause: 2.5}
   - id: 3
     loop: true
     gait_frequency: 0.85
@@ -35,8 +35,9 @@ persons:
     path:
       - {xy: [3.6, -3.0]}
       - {xy: [1.0, -1.2], speed: 0.7}
-      - {xy: [0.87, -0.47], speed: 0.5, pause: 4.0}
+      - {xy: [0.87, -0.47], speed: 0.5, pause: 3.2}
       - {xy: [-1.0, -1.0], speed: 0.9}
-      - {xy: [-1.2, -2.8], speed: 1.1, pause: 1.5}
-      - {xy: [0.8, -3.2], speed: 1.0}
-      - {xy: [3.6, -3.0], speed: 1.2, pause: 2.0}
+      - {xy: [-1.2, -2.8], speed: 1.1, pause: 1.4}
+      - {xy: [0.6, -2.9], speed: 1.0}
+      - {xy: [2.0, -3.3], speed: 1.0}
+      - {xy: [3.6, -3.0], speed: 1.2, pause: 0.8}
