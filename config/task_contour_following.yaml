@@ -1,0 +1,54 @@
+# The paper's task (shared/TASK.md section 3): contour following among people.
+# Read by itasc_core.tasks.contour_following.build(); the solver node passes
+# the same values as ROS parameters (weights, gains, desired values may change
+# while running). Units: m, rad, s, N.
+contour_following:
+  speed: 0.01            # y2 = s: desired sdot along the contour [m/s] (chosen, TASK.md 5)
+  force: 30.0            # desired contact force [N] (chosen, TASK.md 5)
+  stiffness: 5000.0      # K, contact stiffness [N/m]: y3 = force / K = 0.006 m
+  depth: 0.01            # y1 = z: contact point below the front plane [m] (chosen)
+  min_distance: 0.7      # y7 = x_b >= 0.7 m (horizontal, end effector of robot 1 to the closest person)
+  head_height: 1.7       # o2c -> f2c: head height above the floor [m]
+  # Feedback gains K_p [1/s] of eq. (21); y2 is velocity-only (no feedback).
+  gains:
+    y1: 2.0
+    y3: 2.0
+    y4: 2.0
+    y5: 2.0
+    y6: 2.0
+    y7: 2.0
+    y8: 1.0
+    y9: 1.0
+    y10: 1.0
+    secondary: 0.5
+  # W_y diagonal. Experiment 2 sets y7..y10 (loops b and c) to 0.
+  weights:
+    y1: 1.0
+    y2: 1.0
+    y3: 1.0
+    y4: 1.0
+    y5: 1.0
+    y6: 1.0
+    y7: 1.0
+    y8: 1.0
+    y9: 1.0
+    y10: 1.0
+    secondary: 1.0
+  # Measurement noise (standard deviations) per reading.
+  noise:
+    force: 1.0           # z1 [N]
+    theta_force: 0.05    # z2 [rad] (friction biases it: kept larger than the camera's)
+    theta_camera: 0.03   # z3 [rad] at confidence 1
+    laser: 0.0005        # z6 [m]
+  # Constant-velocity motion model of the uncertainty coordinates:
+  # order y_u, theta_u, x_p, y_p, h_u, alpha_u, beta_u.
+  ekf:
+    accel_noise: [0.002, 0.05, 1.0, 1.0, 1.0e-5, 1.0e-4, 1.0e-4]   # [unit/s^2] spectral std
+    P0_pos: [1.0e-4, 0.01, 4.0, 4.0, 1.0e-4, 1.0e-3, 1.0e-3]
+    P0_vel: [1.0e-6, 1.0e-4, 1.0, 1.0, 1.0e-8, 1.0e-8, 1.0e-8]
+    gate: 9.0            # innovation gate (squared Mahalanobis distance)
+  approach:
+    speed: 0.005         # guarded approach: penetration rate until contact [m/s]
+    contact_force: 5.0   # contact established above this force [N]
+  person_timeout: 0.5    # s without a tracker estimate: loops b and c are switched off
+  laser_timeout: 0.2     # s without a laser reading: loop d's coordinates are held at 0

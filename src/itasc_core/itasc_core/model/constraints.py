@@ -1,0 +1,74 @@
+"""Outputs and constraints (shared/TASK.md section 1, paper eqs. (7), (13), (18)-(21)).
+
+An :class:`Output` is a feature coordinate of a loop or a joint, scaled and
+offset: ``y = gain * coordinate + offset`` (so ``y = C_q q + C_f chi_f + c``).
+A :class:`Constraint` puts a desired value on an output:
+
+* ``"eq"``:  ``y = y_d``; velocity reference ``ydot_d + K_p (y_d - y_hat)`` (eq. (21)).
+* ``"ge"`` / ``"le"``: ``y >= y_d`` / ``y <= y_d``; the same reference is a
+  bound on ``ydot`` (``ydot >= ydot_d + K_p (y_d - y_hat)``), so the constraint
+  only acts when the output would cross its limit (the solver's active set).
+* ``"vel"``: velocity only (``y2 = s`` of loop a): ``ydot = ydot_d``, no feedback.
+
+``desired`` is a constant or a trajectory ``t -> (y_d, ydot_d)``. ``gain``
+(``K_p``, 1/s), ``weight`` (``W_y`` diagonal; 0 switches the constraint off)
+and ``level`` (0 = primary, 1 = secondary, ...) may be changed between
+control steps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+KINDS = ("eq", "ge", "le", "vel")
+
+
+@dataclass
+class Output:
+    """``y = gain * coordinate + offset``; ``loop = None`` means ``coordinate`` is a joint name."""
+
+    name: str
+    loop: str | None
+    coordinate: str
+    gain: float = 1.0
+    offset: float = 0.0
+    unit: str = ""
+
+
+Trajectory = Callable[[float], tuple[float, float]]
+
+
+@dataclass
+class Constraint:
+    """A constraint on one output. See the module docstring for the kinds."""
+
+    name: str
+    output: str
+    kind: str = "eq"
+    desired: float | Trajectory = 0.0
+    gain: float = 1.0
+    weight: float = 1.0
+    level: int = 0
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"constraint {self.name}: kind must be one of {KINDS}, got {self.kind!r}")
+        if self.weight < 0.0 or self.gain < 0.0:
+            raise ValueError(f"constraint {self.name}: weight and gain must be >= 0")
+
+    def reference(self, t: float) -> tuple[float, float]:
+        """``(y_d, ydot_d)`` at time ``t``. For ``"vel"`` a constant ``desired`` is the velocity."""
+        if callable(self.desired):
+            y_d, yd_d = self.desired(t)
+            return float(y_d), float(yd_d)
+        if self.kind == "vel":
+            return 0.0, float(self.desired)
+        return float(self.desired), 0.0
+
+    def velocity_reference(self, t: float, y_hat: float) -> float:
+        """``ydot_d + K_p (y_d - y_hat)`` (eq. (21)); only ``ydot_d`` for a velocity-only constraint."""
+        y_d, yd_d = self.reference(t)
+        if self.kind == "vel":
+            return yd_d
+        return yd_d + self.gain * (y_d - y_hat)

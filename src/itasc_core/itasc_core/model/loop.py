@@ -1,0 +1,206 @@
+"""Kinematic loops ``o1 -> f1 -> f2 -> o2`` and their loop closure (shared/TASK.md section 1).
+
+A :class:`Loop` is written as two paths that must end at the same pose:
+
+* ``path``: from the scene frame that carries ``o1`` (plus a fixed offset)
+  through the uncertainty coordinates of ``o1`` (object pose, paper eq. (2)
+  ``chi_uI``), the feature chain ``chi_fI`` to ``f1``, the feature uncertainty
+  ``chi_uII``, ``chi_fII`` to ``f2``, ``chi_fIII`` to ``o2``;
+* ``o2_path``: from the scene frame that carries ``o2`` (plus a fixed offset)
+  through the uncertainty of ``o2``'s own pose (e.g. a person's position in
+  the world: ``o2`` attached to the world).
+
+Closure: ``T_w_path(q, chi_f, chi_u) = T_w_o2path(q, chi_u)``. With spatial
+twists (world frame, world origin; :mod:`itasc_core.model.robots`) the
+derivative of the closure is
+
+    J_q qdot + J_f chidot_f + J_u chidot_u = 0,
+    J_q = J_o1(q) - J_o2(q)   (the robots' Jacobians of the bodies carrying o1, o2),
+    J_f = columns of the feature motions of ``path``,
+    J_u = columns of the uncertainty motions of ``path`` minus those of ``o2_path``,
+
+all analytic (Pinocchio for ``J_q``, :mod:`itasc_core.model.chains` for the
+rest). The loop-closure solve (:meth:`LoopModel.close`) is Newton on ``chi_f``:
+``J_f dchi_f = -log6(T_path T_o2path^-1)``; it initialises ``chi_f`` and
+corrects its drift every control step. From it, ``dchi_f/dq = -J_f^-1 J_q``
+and ``dchi_f/dchi_u = -J_f^-1 J_u``, from which :mod:`itasc_core.model.task`
+derives ``A`` and ``B`` and :mod:`itasc_core.estimation.measurements` the
+measurement Jacobians.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from itasc_core.model.chains import Arc, CompiledChain, Fixed, Item, Motion
+from itasc_core.model.robots import RobotScene
+
+
+@dataclass
+class Attachment:
+    """Where a loop's object frame is carried: a scene frame (``None`` = the world) and a fixed offset."""
+
+    frame: str | None = None
+    offset: np.ndarray = field(default_factory=lambda: np.eye(4))
+
+
+@dataclass
+class Loop:
+    """A kinematic loop of the task model (paper section IV).
+
+    ``feature_groups`` names the feature coordinates of the sub-motions
+    ``(chi_fI, chi_fII, chi_fIII)``: six in total. Any other coordinate that
+    occurs in ``path`` or ``o2_path`` must be one of the task's uncertainty
+    coordinates. ``initial_guess(scene, chi_u)`` (optional) gives a starting
+    ``chi_f`` for the Newton solve, e.g. in closed form from the frame poses.
+    """
+
+    name: str
+    o1: Attachment
+    o2: Attachment
+    feature_groups: tuple[Sequence[str], Sequence[str], Sequence[str]]
+    path: list[Item]
+    o2_path: list[Item] = field(default_factory=list)
+    initial_guess: Callable[[RobotScene, np.ndarray], np.ndarray] | None = None
+    description: str = ""
+
+    @property
+    def feature_coordinates(self) -> list[str]:
+        return [c for g in self.feature_groups for c in g]
+
+    def coordinates_used(self) -> set[str]:
+        return {it.coordinate for it in (*self.path, *self.o2_path) if isinstance(it, Motion | Arc)}
+
+
+class LoopModel:
+    """A :class:`Loop` bound to a scene and to the task's uncertainty coordinates; evaluates the closure."""
+
+    def __init__(self, loop: Loop, scene: RobotScene, uncertainty: Sequence[str]):
+        self.loop = loop
+        self.scene = scene
+        self.names = loop.feature_coordinates
+        if len(self.names) != 6 or len(set(self.names)) != 6:
+            raise ValueError(f"loop {loop.name}: needs six distinct feature coordinates, got {self.names}")
+        index: dict[str, tuple[int, int]] = {c: (0, i) for i, c in enumerate(self.names)}
+        for j, u in enumerate(uncertainty):
+            if u in index:
+                raise ValueError(f"loop {loop.name}: {u!r} is both a feature and an uncertainty coordinate")
+            index[u] = (1, j)
+        if any(index[c][0] == 0 for it in loop.o2_path if isinstance(it, Motion | Arc) for c in [it.coordinate]
+               if c in index):
+            raise ValueError(f"loop {loop.name}: o2_path may only hold uncertainty coordinates")
+        self._path = CompiledChain(loop.path, index)
+        self._o2_path = CompiledChain(loop.o2_path, index)
+        self.uncertainty_indices = sorted({index[c][1] for c in loop.coordinates_used() if index[c][0] == 1})
+        self.nu = len(uncertainty)
+        self._fid1 = None if loop.o1.frame is None else scene.frame_id(loop.o1.frame)
+        self._fid2 = None if loop.o2.frame is None else scene.frame_id(loop.o2.frame)
+        self.chi_f = np.zeros(6)
+        self.J_f = np.zeros((6, 6))
+        self.J_u = np.zeros((6, self.nu))
+        self.J_q = np.zeros((6, scene.n))
+        self.T_path = np.eye(4)
+        self.T_o2 = np.eye(4)
+        self.closure_error = np.zeros(6)
+        #: dchi_f/dq = -J_f^-1 J_q and dchi_f/dchi_u = -J_f^-1 J_u at the last evaluation
+        self.dchi_f_dq = np.zeros((6, scene.n))
+        self.dchi_f_du = np.zeros((6, self.nu))
+        self._zero_u = np.zeros((6, self.nu))
+
+    def _attach(self, fid: int | None, att: Attachment) -> tuple[np.ndarray, np.ndarray | None]:
+        if fid is None:
+            return att.offset, None
+        return self.scene.pose(fid) @ att.offset, self.scene.jacobian(fid)
+
+    def evaluate(self, chi_u: np.ndarray, chi_f: np.ndarray | None = None) -> np.ndarray:
+        """Poses, ``J_f``, ``J_u``, ``J_q`` and the closure error at the scene's current ``q``.
+
+        Returns the closure error ``log6(T_path T_o2path^-1)`` (spatial, 6,).
+        """
+        if chi_f is not None:
+            self.chi_f[:] = chi_f
+        self.J_f.fill(0.0)
+        self.J_u.fill(0.0)
+        T1, J1 = self._attach(self._fid1, self.loop.o1)
+        T2, J2 = self._attach(self._fid2, self.loop.o2)
+        self.T_path = self._path.evaluate(T1, (self.chi_f, chi_u), (self.J_f, self.J_u))
+        self.T_o2 = self._o2_path.evaluate(T2, (self.chi_f, chi_u), (self.J_f, self.J_u), sign=-1.0)
+        if J1 is None and J2 is None:
+            self.J_q.fill(0.0)
+        elif J2 is None:
+            self.J_q[:] = J1
+        elif J1 is None:
+            np.negative(J2, out=self.J_q)
+        else:
+            np.subtract(J1, J2, out=self.J_q)
+        M = self.T_path @ _inv(self.T_o2)
+        self.closure_error = pin.log6(M).vector
+        return self.closure_error
+
+    def derivatives(self) -> None:
+        """``dchi_f/dq`` and ``dchi_f/dchi_u`` from the last evaluation (one 6x6 factorisation)."""
+        rhs = np.hstack((self.J_q, self.J_u))
+        sol = np.linalg.solve(self.J_f, rhs)
+        n = self.scene.n
+        np.negative(sol[:, :n], out=self.dchi_f_dq)
+        np.negative(sol[:, n:], out=self.dchi_f_du)
+
+    def close(self, chi_u: np.ndarray, chi_f0: np.ndarray | None = None, tol: float = 1e-12,
+              max_iter: int = 30) -> np.ndarray:
+        """Full loop-closure solve (initialisation): Newton on ``chi_f`` until the closure error < ``tol``.
+
+        Raises ``RuntimeError`` when it does not converge (a singular chain or
+        an unreachable loop): the caller must say what to fix.
+        """
+        if chi_f0 is not None:
+            self.chi_f[:] = chi_f0
+        elif self.loop.initial_guess is not None:
+            self.chi_f[:] = self.loop.initial_guess(self.scene, chi_u)
+        for _ in range(max_iter):
+            e = self.evaluate(chi_u)
+            if np.linalg.norm(e) < tol:
+                self.derivatives()
+                return self.chi_f.copy()
+            step = np.linalg.lstsq(self.J_f, -e, rcond=None)[0]
+            # limit the step so that a poor initial guess does not jump across Euler branches
+            nrm = np.linalg.norm(step)
+            if nrm > 0.5:
+                step *= 0.5 / nrm
+            self.chi_f += step
+        e = self.evaluate(chi_u)
+        if np.linalg.norm(e) < max(tol, 1e-9):
+            self.derivatives()
+            return self.chi_f.copy()
+        raise RuntimeError(
+            f"loop {self.loop.name}: the loop closure did not converge (error {np.linalg.norm(e):.3g}); "
+            "check the initial guess, the frames and that the chain is not singular here"
+        )
+
+    def correct(self, chi_u: np.ndarray) -> float:
+        """One evaluation + one Newton step (drift correction at each control step); returns |error| before it.
+
+        The Jacobians stay those of the evaluation point: the step is of the
+        order of the (already small, predicted-away) drift, so their change is
+        second order.
+        """
+        e = self.evaluate(chi_u)
+        self.derivatives()
+        # dchi_f = -J_f^-1 e, reusing the derivative solve's structure
+        self.chi_f -= np.linalg.solve(self.J_f, e)
+        return float(np.linalg.norm(e))
+
+
+def _inv(T: np.ndarray) -> np.ndarray:
+    out = np.empty((4, 4))
+    Rt = T[:3, :3].T
+    out[:3, :3] = Rt
+    out[:3, 3] = -Rt @ T[:3, 3]
+    out[3] = (0.0, 0.0, 0.0, 1.0)
+    return out
+
+
+__all__ = ["Attachment", "Loop", "LoopModel", "Fixed"]

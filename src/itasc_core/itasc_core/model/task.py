@@ -1,0 +1,311 @@
+"""A task: loops + outputs + constraints + measurements, and the derivation of ``A`` and ``B``.
+
+For every loop (:mod:`itasc_core.model.loop`) the closure gives
+``dchi_f/dq = -J_f^-1 J_q`` and ``dchi_f/dchi_u = -J_f^-1 J_u``. Stacking the
+loops (``chi_f`` = all loops' feature coordinates, loop after loop) and with
+the outputs ``y = C_q q + C_f chi_f + c`` (:class:`~itasc_core.model.constraints.Output`):
+
+    A = C_q - C_f J_f^-1 J_q,        B = -C_f J_f^-1 J_u       (shared/TASK.md section 1)
+
+so that ``ydot = A qdot + B chidot_u``. :meth:`Task.levels` turns the
+constraints into the solver's priority levels with right-hand side
+``ydot_d + K_p (y_d - y_hat) - B chidot_u_hat`` (paper eqs. (20)-(22)),
+inequalities as one-sided bounds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from itasc_core.control.solver import Level
+from itasc_core.model.constraints import Constraint, Output
+from itasc_core.model.loop import Loop, LoopModel
+from itasc_core.model.robots import RobotScene
+
+if TYPE_CHECKING:
+    from itasc_core.estimation.measurements import Measurement
+
+
+@dataclass
+class TaskCounts:
+    """The sizes that shared/TASK.md's "Totals" talk about."""
+
+    loops: int
+    joints: int
+    primary_constraints: int
+    inequality_constraints: int
+    secondary_constraints: int
+    uncertainty_coordinates: int
+    measurements: int
+    feature_coordinates: int
+    levels: int
+
+
+@dataclass
+class Task:
+    """The geometric task model of one application, with its constraints and measurements.
+
+    Build it once (:mod:`itasc_core.tasks` has the paper's task and a second
+    one), call :meth:`initialise` with the first joint positions, then
+    :meth:`update` and :meth:`levels` every control step.
+    ``model_updates`` are called by the controller after the estimator's
+    correction (loop a's contour integration uses this).
+    """
+
+    name: str
+    scene: RobotScene
+    loops: list[Loop]
+    uncertainty: list[str]
+    outputs: list[Output]
+    constraints: list[Constraint]
+    measurements: list[Measurement] = field(default_factory=list)
+    description: str = ""
+    model_updates: list[Callable[..., None]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        n = self.scene.n
+        names = [lp.name for lp in self.loops]
+        if len(set(names)) != len(names):
+            raise ValueError(f"task {self.name}: loop names must be unique, got {names}")
+        if len(set(self.uncertainty)) != len(self.uncertainty):
+            raise ValueError(f"task {self.name}: uncertainty coordinate names must be unique")
+        self.models = [LoopModel(lp, self.scene, self.uncertainty) for lp in self.loops]
+        self.loop_index = {lp.name: i for i, lp in enumerate(self.loops)}
+        self.nf = 6 * len(self.loops)
+        self.nu = len(self.uncertainty)
+        m = len(self.outputs)
+        self.output_index = {o.name: i for i, o in enumerate(self.outputs)}
+        if len(self.output_index) != m:
+            raise ValueError(f"task {self.name}: output names must be unique")
+        self.C_q = np.zeros((m, n))
+        self.C_f = np.zeros((m, self.nf))
+        self.c = np.zeros(m)
+        for i, o in enumerate(self.outputs):
+            self.c[i] = o.offset
+            if o.loop is None:
+                if o.coordinate not in self.scene.joint_names:
+                    raise ValueError(f"output {o.name}: {o.coordinate!r} is not a joint of the scene")
+                self.C_q[i, self.scene.joint_names.index(o.coordinate)] = o.gain
+            else:
+                li = self.loop_index.get(o.loop)
+                if li is None:
+                    raise ValueError(f"output {o.name}: no loop {o.loop!r}")
+                feats = self.loops[li].feature_coordinates
+                if o.coordinate not in feats:
+                    raise ValueError(f"output {o.name}: loop {o.loop} has no feature coordinate {o.coordinate!r}")
+                self.C_f[i, 6 * li + feats.index(o.coordinate)] = o.gain
+        for con in self.constraints:
+            if con.output not in self.output_index:
+                raise ValueError(f"constraint {con.name}: no output {con.output!r}")
+        self.constraint_index = {c.name: i for i, c in enumerate(self.constraints)}
+        self.chi_f = np.zeros(self.nf)
+        self.dchi_f_dq = np.zeros((self.nf, n))
+        self.dchi_f_du = np.zeros((self.nf, self.nu))
+        self.A = np.zeros((m, n))
+        self.B = np.zeros((m, self.nu))
+        self.y = np.zeros(m)
+        self.q = np.zeros(n)
+        self.chi_u = np.zeros(self.nu)
+        self._initialised = False
+        self.refresh()
+
+    # ------------------------------------------------------------------ constraints at run time
+    def refresh(self) -> None:
+        """Re-read the constraints (kinds, levels, weights, gains, desired values) into arrays.
+
+        Called by the ``set_*`` methods; call it after changing a
+        :class:`Constraint` directly.
+        """
+        cons = self.constraints
+        self._levels_of = sorted({c.level for c in cons})
+        self._rows = [np.array([self.output_index[c.output] for c in cons if c.level == lv], dtype=int)
+                      for lv in self._levels_of]
+        self._members = [[c for c in cons if c.level == lv] for lv in self._levels_of]
+        self._arrays = []
+        for members in self._members:
+            kinds = np.array([c.kind for c in members])
+            self._arrays.append({
+                "weights": np.array([c.weight for c in members], dtype=float),
+                "gain": np.array([0.0 if c.kind == "vel" else c.gain for c in members], dtype=float),
+                "ge": kinds == "ge", "le": kinds == "le",
+                "traj": [i for i, c in enumerate(members) if callable(c.desired)],
+                "y_d": np.array([c.reference(0.0)[0] for c in members], dtype=float),
+                "yd_d": np.array([c.reference(0.0)[1] for c in members], dtype=float),
+            })
+
+    def constraint(self, name: str) -> Constraint:
+        try:
+            return self.constraints[self.constraint_index[name]]
+        except KeyError:
+            raise KeyError(f"task {self.name} has no constraint {name!r}") from None
+
+    def set_weight(self, name: str, weight: float) -> None:
+        """Change a constraint's weight (0 switches it off; experiment 2)."""
+        if not weight >= 0.0:
+            raise ValueError(f"weight of {name} must be >= 0, got {weight}")
+        self.constraint(name).weight = float(weight)
+        self.refresh()
+
+    def set_gain(self, name: str, gain: float) -> None:
+        if not gain >= 0.0:
+            raise ValueError(f"gain of {name} must be >= 0, got {gain}")
+        self.constraint(name).gain = float(gain)
+        self.refresh()
+
+    def set_desired(self, name: str, desired) -> None:
+        """A new desired value (or velocity for ``"vel"``) or trajectory ``t -> (y_d, ydot_d)``."""
+        self.constraint(name).desired = desired
+        self.refresh()
+
+    def set_level(self, name: str, level: int) -> None:
+        self.constraint(name).level = int(level)
+        self.refresh()
+
+    def set_kind(self, name: str, kind: str) -> None:
+        c = self.constraint(name)
+        c.kind = kind
+        c.__post_init__()
+        self.refresh()
+
+    # ------------------------------------------------------------------ the model
+    def loop_model(self, name: str) -> LoopModel:
+        return self.models[self.loop_index[name]]
+
+    def initialise(self, q: np.ndarray, chi_u: np.ndarray | None = None) -> None:
+        """Close every loop from scratch (Newton from each loop's initial guess)."""
+        chi_u = np.zeros(self.nu) if chi_u is None else np.asarray(chi_u, dtype=float)
+        self.scene.update(q)
+        for i, lm in enumerate(self.models):
+            self.chi_f[6 * i:6 * i + 6] = lm.close(chi_u)
+        self.q = self.scene.q.copy()
+        self.chi_u = chi_u.copy()
+        self._stack()
+        self._initialised = True
+
+    def update(self, q: np.ndarray, chi_u: np.ndarray) -> None:
+        """One control step of the model: ``chi_f`` consistent with ``(q, chi_u)``, then ``J``'s, ``A``, ``B``, ``y``.
+
+        ``chi_f`` is first predicted to first order from the last step's
+        ``dchi_f/dq`` and ``dchi_f/dchi_u``, then corrected by one Newton step
+        of the loop closure (drift correction).
+        """
+        if not self._initialised:
+            self.initialise(q, chi_u)
+            return
+        q = np.asarray(q, dtype=float)
+        chi_u = np.asarray(chi_u, dtype=float)
+        self.chi_f += self.dchi_f_dq @ (q - self.q) + self.dchi_f_du @ (chi_u - self.chi_u)
+        self.scene.update(q)
+        for i, lm in enumerate(self.models):
+            lm.chi_f[:] = self.chi_f[6 * i:6 * i + 6]
+            lm.correct(chi_u)
+        self.q = q.copy()
+        self.chi_u = chi_u.copy()
+        self._stack()
+
+    def shift_uncertainty(self, chi_u: np.ndarray) -> None:
+        """The estimator changed ``chi_u``: move ``chi_f`` and ``y`` along to first order (loops stay closed)."""
+        chi_u = np.asarray(chi_u, dtype=float)
+        d = chi_u - self.chi_u
+        if np.any(d):
+            self.chi_f += self.dchi_f_du @ d
+            for i, lm in enumerate(self.models):
+                lm.chi_f[:] = self.chi_f[6 * i:6 * i + 6]
+            self.chi_u = chi_u.copy()
+            self.y = self.C_q @ self.q + self.C_f @ self.chi_f + self.c
+
+    def _stack(self) -> None:
+        for i, lm in enumerate(self.models):
+            s = slice(6 * i, 6 * i + 6)
+            self.chi_f[s] = lm.chi_f
+            self.dchi_f_dq[s] = lm.dchi_f_dq
+            self.dchi_f_du[s] = lm.dchi_f_du
+        # A = C_q - C_f J_f^-1 J_q ; B = -C_f J_f^-1 J_u  (dchi_f/dq, dchi_f/du carry the minus signs)
+        np.add(self.C_q, self.C_f @ self.dchi_f_dq, out=self.A)
+        np.matmul(self.C_f, self.dchi_f_du, out=self.B)
+        self.y = self.C_q @ self.q + self.C_f @ self.chi_f + self.c
+
+    def feature(self, loop: str, coordinate: str) -> float:
+        """Current value of one feature coordinate."""
+        li = self.loop_index[loop]
+        return float(self.chi_f[6 * li + self.loops[li].feature_coordinates.index(coordinate)])
+
+    def output(self, name: str) -> float:
+        return float(self.y[self.output_index[name]])
+
+    # ------------------------------------------------------------------ control
+    def desired(self, t: float) -> np.ndarray:
+        """Desired value of every constrained output (NaN for outputs without a position reference)."""
+        out = np.full(len(self.outputs), np.nan)
+        for c in self.constraints:
+            if c.kind != "vel":
+                out[self.output_index[c.output]] = c.reference(t)[0]
+        return out
+
+    def levels(self, t: float, chidot_u: np.ndarray | None = None) -> list[Level]:
+        """The solver's priority levels, highest first: rows of ``A`` with bounds
+        ``ydot_d + K_p (y_d - y_hat) - B chidot_u`` (eqs. (20), (21))."""
+        Bu = self.B @ chidot_u if chidot_u is not None else None
+        out = []
+        for lv, rows, members, arr in zip(self._levels_of, self._rows, self._members, self._arrays, strict=True):
+            y_d, yd_d = arr["y_d"], arr["yd_d"]
+            if arr["traj"]:
+                y_d, yd_d = y_d.copy(), yd_d.copy()
+                for i in arr["traj"]:
+                    y_d[i], yd_d[i] = members[i].reference(t)
+            rhs = yd_d + arr["gain"] * (y_d - self.y[rows])
+            if Bu is not None:
+                rhs -= Bu[rows]
+            lower = rhs.copy()
+            upper = rhs
+            lower[arr["le"]] = -np.inf
+            upper[arr["ge"]] = np.inf
+            out.append(Level(self.A[rows], lower, upper, arr["weights"], name=f"level {lv}"))
+        return out
+
+    def counts(self) -> TaskCounts:
+        lv0 = min((c.level for c in self.constraints), default=0)
+        primary = [c for c in self.constraints if c.level == lv0]
+        return TaskCounts(
+            loops=len(self.loops),
+            joints=self.scene.n,
+            primary_constraints=len(primary),
+            inequality_constraints=sum(c.kind in ("ge", "le") for c in self.constraints),
+            secondary_constraints=sum(c.level > lv0 for c in self.constraints),
+            uncertainty_coordinates=self.nu,
+            measurements=len(self.measurements),
+            feature_coordinates=self.nf,
+            levels=len({c.level for c in self.constraints}),
+        )
+
+    def summary(self) -> dict:
+        """A JSON-friendly description: counts, loops, coordinates, constraints, measurements."""
+        cnt = self.counts()
+        return {
+            "task": self.name,
+            "description": self.description,
+            **{k: v for k, v in cnt.__dict__.items()},
+            "joint_names": list(self.scene.joint_names),
+            "loop_list": [
+                {"name": lp.name, "o1": lp.o1.frame or "world", "o2": lp.o2.frame or "world",
+                 "chi_fI": list(lp.feature_groups[0]), "chi_fII": list(lp.feature_groups[1]),
+                 "chi_fIII": list(lp.feature_groups[2]),
+                 "uncertainty": [self.uncertainty[j] for j in self.models[i].uncertainty_indices],
+                 "description": lp.description}
+                for i, lp in enumerate(self.loops)],
+            "uncertainty_list": list(self.uncertainty),
+            "constraint_list": [
+                {"name": c.name, "output": c.output, "kind": c.kind, "level": c.level, "weight": c.weight,
+                 "gain": c.gain, "desired": None if callable(c.desired) else c.desired}
+                for c in self.constraints],
+            "measurement_list": [m.describe() for m in self.measurements],
+        }
+
+
+def stack_levels(levels: Sequence[Level]) -> Level:
+    """All levels as one (for a single-level comparison)."""
+    return Level.stack(levels)

@@ -1,0 +1,352 @@
+"""The paper's task: contour following among people (shared/TASK.md section 3).
+
+Four loops, written with the task API of :mod:`itasc_core.model`:
+
+* **a** contour following. ``o1a`` = the real workpiece frame (the modelled
+  ``workpiece`` frame of robot 1 followed by loop d's plane uncertainty
+  ``(h_u, alpha_u, beta_u)``: ``Tz Rx Ry``); ``o2a`` = ``probe`` rotated pi
+  about its y axis, so its z points out of the plate like ``o1a``'s and the
+  desired ``y4 = y5 = y6 = 0`` is the natural pose. ``chi_fI = (s, z)``: the
+  unknown contour has no position coordinate, so the modelled contact frame
+  ``f1a'`` is a stored pose (the accumulated contour) followed by an
+  :class:`~itasc_core.model.chains.Arc` of the current curvature estimate
+  (``s`` lives only at velocity level and is folded into the stored pose every
+  step, :class:`ContourModel`) and a translation ``-z`` (depth below the front
+  plane). ``chi_uII = (y_u, theta_u)``: ``Ty Rz`` from the modelled to the real
+  contour frame ``f1a`` (x = tangent, y = into the material: the contour runs
+  counter-clockwise seen from the workpiece's +z). ``chi_fII = (y, theta, phi,
+  psi)``: ``Ty(y - 2R)`` then ZXY Euler angles to ``f2a = o2a``.
+  **Sign of y (chosen):** the probe axis is at distance ``d`` from the real
+  contour on the -y side, and ``y = 2R - d``, so ``y3 = y - R = R - d`` is the
+  penetration depth and ``z1 = K (y - R)`` the contact force magnitude.
+* **b** minimum distance. ``o1b = o1a``; ``chi_fI = (alpha, beta, gamma, z_b)``:
+  ``o1b`` w.r.t. the floor frame ``f1b`` below it is ``Tz(z_b) Rz Rx Rz`` (ZXZ),
+  entered inverted because ``chi_fI`` runs from ``o1`` to ``f1``; ``chi_fII =
+  (psi_b, x_b)``: ``Rz(psi_b) Tx(x_b) Rz(pi)`` reaches ``f2b`` (at the person,
+  z up, x pointing back to ``f1b``) and ``Rz(-psi_b) Rz(-pi)`` turns it to
+  ``o2b``, which is oriented as the world (so ``f1b`` comes out world-aligned
+  and ``psi_b`` is the person's direction in it); ``o2b`` = world +
+  ``Tx(x_p) Ty(y_p)`` (the person on the floor). ``o1b``'s z is horizontal,
+  so ``beta = pi/2``, far from the ZXZ singularity.
+* **c** camera pointing. ``o1c = o1a``, then the (modelled) fixed pose of
+  ``camera1_optical_frame`` relative to the workpiece (the plane uncertainty
+  enters and leaves again: it cancels, as it physically must);
+  ``chi_fII = (x_c, y_c, z_c, phi_c, theta_c, psi_c)``: the head position in
+  the camera frame, then the XYZ Euler angles about the camera's fixed axes,
+  i.e. the moving-axes chain ``Rz(psi_c) Ry(theta_c) Rx(phi_c)``: ``psi_c`` is
+  the roll about the optical axis (the person upright in the image at
+  ``psi_c = 0``) and the singular ``theta_c = +-pi/2`` would need the person
+  to lie along the optical axis' normal plane. ``f2c`` = head = ``o2c``
+  ``Tz(head_height) Rx(pi)``.
+* **d** laser distance. ``o1d`` = the modelled workpiece frame + the plane
+  uncertainty; ``chi_fI = (x_d, y_d)`` spot in the plane; ``chi_fII =
+  (gamma_d, alpha_d, beta_d, d)``: ``Rz Rx Ry`` then ``Tz(d)`` (distance along
+  the beam) and a fixed ``Rx(pi)`` to ``o2d = f2d = laser_distance`` (beam +z).
+
+Totals: 10 primary constraints (1 inequality), 7 uncertainty coordinates,
+6 measurements, 12 secondary constraints, 12 joints, 4 loops.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+from scipy.spatial.transform import Rotation
+
+from itasc_core.description import cell
+from itasc_core.estimation.measurements import Measurement
+from itasc_core.model import chains as ch
+from itasc_core.model.chains import Arc, Fixed
+from itasc_core.model.constraints import Constraint, Output
+from itasc_core.model.loop import Attachment, Loop
+from itasc_core.model.robots import RobotScene
+from itasc_core.model.task import Task
+
+UNCERTAINTY = ["y_u", "theta_u", "x_p", "y_p", "h_u", "alpha_u", "beta_u"]
+PLANE = ["h_u", "alpha_u", "beta_u"]
+LOOP_A = (("s", "z"), ("y", "theta", "phi", "psi"), ())
+LOOP_B = (("alpha", "beta", "gamma", "z_b"), ("psi_b", "x_b"), ())
+LOOP_C = ((), ("x_c", "y_c", "z_c", "phi_c", "theta_c", "psi_c"), ())
+LOOP_D = (("x_d", "y_d"), ("gamma_d", "alpha_d", "beta_d", "d"), ())
+PRIMARY = [f"y{i}" for i in range(1, 11)]
+#: constraints that need a person estimate (loops b and c)
+PERSON_CONSTRAINTS = ["y7", "y8", "y9", "y10"]
+
+
+def load_config(path: str | Path | None = None) -> dict[str, Any]:
+    """``config/task_contour_following.yaml`` (the ``contour_following`` section)."""
+    path = Path(path) if path is not None else cell.find_config_dir() / "task_contour_following.yaml"
+    with open(path, encoding="utf-8") as f:
+        doc = yaml.safe_load(f)
+    if not isinstance(doc, dict) or "contour_following" not in doc:
+        raise ValueError(f"{path}: no 'contour_following' section")
+    return doc["contour_following"]
+
+
+def _trans(x: float = 0.0, y: float = 0.0, z: float = 0.0) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def _rot(axis: str, angle: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_euler(axis, angle).as_matrix()
+    return T
+
+
+def plane_uncertainty() -> list:
+    """Loop d's uncertainty from the modelled to the real workpiece frame: ``Tz(h_u) Rx(alpha_u) Ry(beta_u)``."""
+    return [ch.T("z", "h_u"), ch.R("x", "alpha_u"), ch.R("y", "beta_u")]
+
+
+@dataclass
+class ContourModel:
+    """Loop a's estimated contour (unknown shape): the stored pose of ``f1a'`` in the real workpiece frame.
+
+    Every step (:meth:`model_update`) the arc length travelled (``s``, found
+    by the loop closure from ``sdot``) is folded into the stored pose with the
+    current curvature, and so is the estimated contour error
+    ``(y_u, theta_u)``, which the estimator then continues from 0. The
+    contact points form :attr:`path` (x, y in the workpiece frame; Fig. 6a).
+    """
+
+    radius: float
+    base: Fixed = field(default_factory=Fixed)
+    arc: Arc = field(default_factory=lambda: Arc("s"))
+    s_total: float = 0.0
+    path: list[tuple[float, float, float]] = field(default_factory=list)  # (s, x, y)
+    curvature: list[tuple[float, float]] = field(default_factory=list)  # (s, kappa)
+    path_spacing: float = 0.001
+
+    def set_curvature(self, kappa: float) -> None:
+        if math.isfinite(kappa):
+            self.arc.kappa = float(kappa)
+
+    def _record(self) -> None:
+        x, y = float(self.base.T[0, 3]), float(self.base.T[1, 3])
+        if not self.path or math.hypot(x - self.path[-1][1], y - self.path[-1][2]) >= self.path_spacing:
+            self.path.append((self.s_total, x, y))
+            self.curvature.append((self.s_total, self.arc.kappa))
+
+    def initialise(self, scene: RobotScene, chi_u: np.ndarray, y: float | None = None, theta: float = 0.0,
+                   reset_path: bool = True) -> np.ndarray:
+        """Place ``f1a'`` so that the loop closes with ``s = 0``, ``y`` (default ``R``: just touching), ``theta``,
+        the probe's present depth and tilts; returns loop a's ``chi_f``.
+
+        Used at start (the model contour touches the probe) and again when
+        contact is established (``y = R + F/K``, ``theta`` from the force).
+        """
+        y = self.radius if y is None else y
+        u = dict(zip(UNCERTAINTY, chi_u, strict=True))
+        T_o1 = scene.pose("workpiece") @ ch.chain_pose(plane_uncertainty(), u)
+        T_o2 = scene.pose("probe") @ _rot("y", math.pi)
+        rel = ch.invert(T_o1) @ T_o2  # o2a in the real workpiece frame
+        R_rel = rel[:3, :3]
+        # tilts of the probe relative to the plane: f2 = f1 Rz(theta) Rx(phi) Ry(psi) with f1's z = plane normal
+        _, phi, psi = Rotation.from_matrix(R_rel).as_euler("ZXY")
+        yaw_f2 = Rotation.from_matrix(R_rel).as_euler("ZXY")[0]
+        yaw_f1 = yaw_f2 - theta
+        # f1 frame: z = plane normal, rotated by yaw_f1; probe axis is at f1 y = y - 2R
+        Rf1 = Rotation.from_euler("z", yaw_f1).as_matrix()
+        tip = rel[:3, 3]
+        z_depth = -tip[2]
+        foot = np.array([tip[0], tip[1], 0.0]) - Rf1[:, 1] * (y - 2.0 * self.radius)
+        f1 = np.eye(4)
+        f1[:3, :3] = Rf1
+        f1[:3, 3] = foot
+        # f1 (real) = base Tz(-z) Ty(y_u) Rz(theta_u): the uncertainty is folded in, so base = f1 Tz(z) U_a^-1
+        Ua = ch.chain_pose([ch.T("y", "y_u"), ch.R("z", "theta_u")], u)
+        self.base.T = f1 @ _trans(z=z_depth) @ ch.invert(Ua)
+        self.base.T[2, 3] = 0.0
+        if reset_path:
+            self.path.clear()
+            self.curvature.clear()
+            self.s_total = 0.0
+        self._record()
+        return np.array([0.0, z_depth, y, theta, phi, psi])
+
+    def model_update(self, task: Task, shift_uncertainty) -> None:
+        """Fold ``s`` and ``(y_u, theta_u)`` into the stored contour pose (controller hook, after correction).
+
+        ``shift_uncertainty(indices, delta)`` subtracts the folded part from
+        the estimator's state (the estimate itself, not its covariance).
+        """
+        lm = task.loop_model("a")
+        s = float(lm.chi_f[0])
+        iu = [task.uncertainty.index("y_u"), task.uncertainty.index("theta_u")]
+        yu, thu = float(task.chi_u[iu[0]]), float(task.chi_u[iu[1]])
+        T = self.base.T @ ch.arc_pose(s, self.arc.kappa)
+        # Tz(-z) commutes with Ty and Rz, so the contour error folds in right after the arc
+        T = T @ _trans(y=yu) @ _rot("z", thu)
+        self.base.T = T
+        self.s_total += s
+        lm.chi_f[0] = 0.0
+        task.chi_f[6 * task.loop_index["a"]] = 0.0
+        chi_u = task.chi_u.copy()
+        chi_u[iu] = 0.0
+        if yu != 0.0 or thu != 0.0:
+            shift_uncertainty(np.array(iu), -np.array([yu, thu]))
+        # chi_f relative to the (unchanged) real f1 stays valid; record the new point
+        task.chi_u = chi_u
+        self._record()
+
+
+def _guess_b(scene: RobotScene, chi_u: np.ndarray) -> np.ndarray:
+    u = dict(zip(UNCERTAINTY, chi_u, strict=True))
+    P = scene.pose("workpiece") @ ch.chain_pose(plane_uncertainty(), u)
+    alpha, beta, gamma = Rotation.from_matrix(P[:3, :3]).as_euler("ZXZ")
+    dx, dy = u["x_p"] - P[0, 3], u["y_p"] - P[1, 3]
+    return np.array([alpha, beta, gamma, P[2, 3], math.atan2(dy, dx), math.hypot(dx, dy)])
+
+
+def _guess_c(head_height: float):
+    def guess(scene: RobotScene, chi_u: np.ndarray) -> np.ndarray:
+        u = dict(zip(UNCERTAINTY, chi_u, strict=True))
+        head = _trans(u["x_p"], u["y_p"], head_height) @ _rot("x", math.pi)
+        rel = ch.invert(scene.pose("camera1_optical_frame")) @ head
+        psi, theta, phi = Rotation.from_matrix(rel[:3, :3]).as_euler("ZYX")
+        return np.array([*rel[:3, 3], phi, theta, psi])
+    return guess
+
+
+def _guess_d(scene: RobotScene, chi_u: np.ndarray) -> np.ndarray:
+    u = dict(zip(UNCERTAINTY, chi_u, strict=True))
+    plane = scene.pose("workpiece") @ ch.chain_pose(plane_uncertainty(), u)
+    rel = ch.invert(plane) @ scene.pose("laser_distance") @ ch.invert(_rot("x", math.pi))
+    gamma, alpha, beta = Rotation.from_matrix(rel[:3, :3]).as_euler("ZXY")
+    Rr, p = rel[:3, :3], rel[:3, 3]
+    d = p[2] / Rr[2, 2]
+    return np.array([p[0] - d * Rr[0, 2], p[1] - d * Rr[1, 2], gamma, alpha, beta, d])
+
+
+class ContourFollowingTask(Task):
+    """:class:`~itasc_core.model.task.Task` plus loop a's :class:`ContourModel` and the task's parameters."""
+
+    contour: ContourModel
+    params: dict
+
+
+def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | None = None,
+          scene: RobotScene | None = None) -> ContourFollowingTask:
+    """The paper's task on the nominal cell model (``config/cell.yaml`` + ``config/task_contour_following.yaml``)."""
+    cfg = dict(load_config() if cfg is None else cfg)
+    cell_cfg = cell.load_cell_config() if cell_cfg is None else cell_cfg
+    scene = RobotScene.from_cell(cell_cfg) if scene is None else scene
+    Rp = float(cell_cfg["probe"]["radius"])
+    K = float(cfg["stiffness"])
+    head = float(cfg["head_height"])
+    contour = ContourModel(radius=Rp)
+
+    loop_a = Loop(
+        "a", Attachment("workpiece"), Attachment("probe", _rot("y", math.pi)), LOOP_A,
+        path=[*plane_uncertainty(), contour.base, contour.arc, ch.T("z", "z", -1.0),
+              ch.T("y", "y_u"), ch.R("z", "theta_u"),
+              Fixed(_trans(y=-2.0 * Rp)), ch.T("y", "y"), *ch.euler("ZXY", ("theta", "phi", "psi"))],
+        initial_guess=lambda sc, u: contour.initialise(sc, u),
+        description="contour following: workpiece (+ plane uncertainty) -> contact point -> probe")
+    loop_b = Loop(
+        "b", Attachment("workpiece"), Attachment(None), LOOP_B,
+        path=[*plane_uncertainty(),
+              *ch.inverse([ch.T("z", "z_b"), *ch.euler("ZXZ", ("alpha", "beta", "gamma"))]),
+              ch.R("z", "psi_b"), ch.T("x", "x_b"), Fixed(_rot("z", math.pi)),
+              ch.R("z", "psi_b", -1.0), Fixed(_rot("z", -math.pi))],
+        o2_path=[ch.T("x", "x_p"), ch.T("y", "y_p")],
+        initial_guess=_guess_b,
+        description="minimum distance: end effector of robot 1 -> floor -> closest person")
+    scene.update(cell.nominal_posture(cell_cfg))
+    wp_cam = ch.invert(scene.pose("workpiece")) @ scene.pose("camera1_optical_frame")
+    loop_c = Loop(
+        "c", Attachment("workpiece"), Attachment(None), LOOP_C,
+        path=[*plane_uncertainty(), *ch.inverse(plane_uncertainty()), Fixed(wp_cam),
+              ch.T("x", "x_c"), ch.T("y", "y_c"), ch.T("z", "z_c"),
+              *ch.euler("ZYX", ("psi_c", "theta_c", "phi_c")),
+              Fixed(ch.invert(_trans(z=head) @ _rot("x", math.pi)))],
+        o2_path=[ch.T("x", "x_p"), ch.T("y", "y_p")],
+        initial_guess=_guess_c(head),
+        description="camera 1 pointing: camera 1 -> head of the closest person")
+    loop_d = Loop(
+        "d", Attachment("workpiece"), Attachment("laser_distance"), LOOP_D,
+        path=[*plane_uncertainty(), ch.T("x", "x_d"), ch.T("y", "y_d"),
+              *ch.euler("ZXY", ("gamma_d", "alpha_d", "beta_d")), ch.T("z", "d"), Fixed(_rot("x", math.pi))],
+        initial_guess=_guess_d,
+        description="laser distance: front plane -> laser spot -> laser sensor")
+
+    outputs = [
+        Output("y1", "a", "z", unit="m"), Output("y2", "a", "s", unit="m"),
+        Output("y3", "a", "y", offset=-Rp, unit="m"), Output("y4", "a", "theta", unit="rad"),
+        Output("y5", "a", "phi", unit="rad"), Output("y6", "a", "psi", unit="rad"),
+        Output("y7", "b", "x_b", unit="m"), Output("y8", "c", "x_c", unit="m"),
+        Output("y9", "c", "y_c", unit="m"), Output("y10", "c", "psi_c", unit="rad"),
+    ]
+    g, w = cfg["gains"], cfg["weights"]
+    desired = {"y1": float(cfg["depth"]), "y2": float(cfg["speed"]), "y3": float(cfg["force"]) / K,
+               "y7": float(cfg["min_distance"])}
+    kinds = {"y2": "vel", "y7": "ge"}
+    constraints = [Constraint(n, n, kinds.get(n, "eq"), desired.get(n, 0.0), float(g.get(n, 0.0)),
+                              float(w[n]), 0) for n in PRIMARY]
+    nominal = cell.nominal_posture(cell_cfg)
+    for i, jn in enumerate(scene.joint_names):
+        outputs.append(Output(f"ys{i + 1}", None, jn, unit="rad"))
+        constraints.append(Constraint(f"ys{i + 1}", f"ys{i + 1}", "eq", float(nominal[i]),
+                                      float(g["secondary"]), float(w["secondary"]), 1))
+    noise = cfg["noise"]
+    measurements = [
+        Measurement("z1", "feature", "y", "a", gain=K, offset=-K * Rp, variance=noise["force"] ** 2, unit="N"),
+        Measurement("z2", "feature", "theta", "a", variance=noise["theta_force"] ** 2, unit="rad"),
+        Measurement("z3", "feature", "theta", "a", variance=noise["theta_camera"] ** 2, unit="rad"),
+        Measurement("z4", "uncertainty", "x_p", unit="m", external=True),
+        Measurement("z5", "uncertainty", "y_p", unit="m", external=True),
+        Measurement("z6", "feature", "d", "d", variance=noise["laser"] ** 2, unit="m"),
+    ]
+    task = ContourFollowingTask(
+        name="contour_following", scene=scene, loops=[loop_a, loop_b, loop_c, loop_d],
+        uncertainty=list(UNCERTAINTY), outputs=outputs, constraints=constraints, measurements=measurements,
+        description="contour following among people (shared/TASK.md section 3)")
+    task.contour = contour
+    task.params = {**cfg, "radius": Rp}
+    task.model_updates.append(contour.model_update)
+    return task
+
+
+def contact_force(force_ft: np.ndarray, R_world_ft: np.ndarray, mass: float, com_force_bias: np.ndarray | None = None,
+                  g: float = 9.81) -> np.ndarray:
+    """The contact force on the probe in the ``ft_sensor`` frame: reading - bias - the probe's weight.
+
+    Convention: the sensor reads the force the probe exerts... on the
+    measuring flange is the negative of what the workpiece exerts on the probe
+    at rest, so with ``reading = F_contact + m g_ft + bias`` (``g_ft`` = gravity
+    in the sensor frame) the contact force is recovered by subtraction.
+    """
+    f = np.asarray(force_ft, dtype=float) - (0.0 if com_force_bias is None else np.asarray(com_force_bias))
+    return f - mass * (R_world_ft.T @ np.array([0.0, 0.0, -g]))
+
+
+def force_measurements(contact_ft: np.ndarray) -> tuple[float, float]:
+    """``(z1, z2)`` from the contact force in the probe/F-T frame (same orientation).
+
+    The workpiece pushes the probe along ``-y`` of ``f1a``; in the probe frame
+    that is ``|F| (sin theta, -cos theta)``, so ``z1 = |F_xy|`` and
+    ``z2 = atan2(F_x, -F_y)`` (friction along the tangent biases ``z2``).
+    """
+    fx, fy = float(contact_ft[0]), float(contact_ft[1])
+    return math.hypot(fx, fy), math.atan2(fx, -fy)
+
+
+def camera_theta(image_angle: float, R_o2a_camera: np.ndarray) -> float:
+    """``z3 = theta`` from camera 2's tangent angle (``/contour/tangent`` x: from +u towards +v).
+
+    The tangent line's direction in the camera frame is mapped into ``o2a``;
+    the tangent makes the angle ``-theta`` with ``o2a``'s x axis, taken
+    modulo pi (a line has no direction) into [-pi/2, pi/2).
+    """
+    d_cam = np.array([math.cos(image_angle), math.sin(image_angle), 0.0])
+    d = R_o2a_camera @ d_cam
+    th = -math.atan2(d[1], d[0])
+    return (th + math.pi / 2) % math.pi - math.pi / 2
