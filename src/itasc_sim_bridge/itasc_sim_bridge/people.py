@@ -444,8 +444,12 @@ def _quiet_c_stdout() -> Iterator[None]:
         os.close(devnull)
 
 
-def _load_cell_robots(client: int) -> int:
-    """The cell's arms at the nominal posture (their bases and links are in the scan plane)."""
+def load_nominal_cell(client: int) -> int:
+    """Load the nominal cell URDF (both arms, tools) at the nominal posture; returns its body id.
+
+    For headless scenes without the sim node (:func:`simulate_scans`, tests): the arms' bases
+    are in the scan plane and the arm carries camera 1.
+    """
     from itasc_core.description.cell import build_cell_urdf, joint_names, load_cell_config, nominal_posture
 
     cfg = load_cell_config()
@@ -506,7 +510,7 @@ def simulate_scans(
     try:
         build_environment(client, env_cfg)
         if with_robots:
-            _load_cell_robots(client)
+            load_nominal_cell(client)
         people = People(client, scenario, seed=seed)
         scanner = LaserScanner(client, _scanner_pose_from_cell(), seed=seed, **dict(scanner_kwargs or {}))
         n = int(math.floor(duration * rate + 1e-9))
