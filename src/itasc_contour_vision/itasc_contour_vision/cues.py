@@ -12,7 +12,7 @@ and the integrated map is the reliability-weighted mean
 calls the whole image "foreground" discriminates nothing and gets
 ``w_c = 1 - mean_x s_c -> 0``). Motion and defocus are therefore switched off
 automatically when the camera is still or the scene has no texture, and hue
-loses weight where saturation is too low for hue to be defined.
+does not vote where saturation is too low for hue to be defined.
 
 Images are RGB (HxWx3 uint8) or intensity only (HxW uint8); intensity-only
 images use intensity, defocus and motion (a degraded mode: lighting changes
@@ -135,7 +135,8 @@ def learn_cue_model(cues: CueImages, seed: tuple[float, float], radius: int = 6,
         model.sigma[name] = max(sigma_scale * 1.4826 * spread, _SIGMA_FLOOR[name])
     for name in names:
         sim = cue_similarity(cues, model, name)
-        w = 1.0 - float(sim.mean())
+        conf = cue_confidence(cues, name)
+        w = 1.0 - float(np.sum(sim * conf) / max(float(np.sum(conf * np.ones_like(sim))), 1e-9))
         if name == "hue":
             # a grey workpiece has no usable hue
             w *= min(1.0, float(np.median(cues.saturation[rows, cols])) / _MIN_SATURATION_FOR_HUE)
@@ -146,29 +147,32 @@ def learn_cue_model(cues: CueImages, seed: tuple[float, float], radius: int = 6,
 def cue_similarity(cues: CueImages, model: CueModel, name: str) -> np.ndarray:
     """``s_c`` in [0, 1] for one cue."""
     d = _cue_distance(cues, name, model.centre[name]) / model.sigma[name]
-    s = np.exp(-0.5 * d * d)
+    return np.exp(-0.5 * d * d).astype(np.float32)
+
+
+def cue_confidence(cues: CueImages, name: str) -> np.ndarray | float:
+    """Per-pixel confidence of a cue's vote: hue is undefined where saturation is low, the rest always count."""
     if name == "hue":
-        # where saturation is low, hue says nothing: neutral 0.5 instead of a random vote
-        conf = np.clip(cues.saturation / _MIN_SATURATION_FOR_HUE, 0.0, 1.0)
-        s = conf * s + (1.0 - conf) * 0.5
-    return s.astype(np.float32)
+        return np.clip(cues.saturation / _MIN_SATURATION_FOR_HUE, 0.0, 1.0)
+    return 1.0
 
 
 def integrate_cues(cues: CueImages, model: CueModel, names: tuple[str, ...] | None = None) -> np.ndarray:
-    """Integrated foreground map ``M`` in [0, 1] (float32 HxW); ``names`` restricts the cues used."""
+    """Integrated foreground map ``M`` in [0, 1] (float32 HxW); ``names`` restricts the cues used.
+
+    ``M = sum_c w_c a_c s_c / sum_c w_c a_c`` with the per-pixel confidence
+    ``a_c`` (:func:`cue_confidence`): a grey pixel's hue neither supports nor
+    rejects the workpiece.
+    """
     names = names or model.names
     total = np.zeros(cues.shape, dtype=np.float32)
-    wsum = 0.0
-    for name in names:
-        w = model.weight.get(name, 0.0)
-        if w <= 1e-3:
-            continue
+    wsum = np.zeros(cues.shape, dtype=np.float32)
+    used = [n for n in names if model.weight.get(n, 0.0) > 1e-3]
+    if not used:
+        # no cue discriminates anything: fall back to the plain appearance cues
+        used = [n for n in names if n in ("hue", "saturation", "intensity")]
+    for name in used:
+        w = max(model.weight.get(name, 0.0), 1e-3) * cue_confidence(cues, name)
         total += w * cue_similarity(cues, model, name)
         wsum += w
-    if wsum <= 0.0:
-        # no cue discriminates anything: fall back to the plain appearance cues
-        for name in names:
-            if name in ("hue", "saturation", "intensity"):
-                total += cue_similarity(cues, model, name)
-                wsum += 1.0
-    return total / max(wsum, 1e-9)
+    return total / np.maximum(wsum, 1e-9)

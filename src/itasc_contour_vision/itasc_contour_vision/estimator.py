@@ -47,7 +47,8 @@ class CameraModel:
     @classmethod
     def from_fov(cls, width: int, height: int, fov_y_deg: float) -> CameraModel:
         f = (height / 2.0) / np.tan(np.radians(fov_y_deg) / 2.0)
-        return cls(width, height, f, f, width / 2.0, height / 2.0)
+        # ROS convention: integer pixel coordinates at pixel centres
+        return cls(width, height, f, f, (width - 1) / 2.0, (height - 1) / 2.0)
 
     @property
     def focal(self) -> float:
@@ -102,6 +103,7 @@ class EstimatorParams:
     min_mask_pixels: int = 200
     tracker: TrackerParams = field(default_factory=TrackerParams)
     curvature_window: float = 0.5  # averaging window of the curvature, in knot spacings
+    map_blur: float = 1.5  # px, Gaussian sigma on the integrated cue map before the flood fill
 
 
 @dataclass
@@ -180,7 +182,8 @@ class ContourEstimator:
         cues = compute_cues(image, self._previous_intensity)
         self._previous_intensity = cues.intensity
         model = learn_cue_model(cues, (seed_px[0], seed_px[1]))
-        cue_map = integrate_cues(cues, model)
+        # pixel noise punches holes into the map that the fill would mistake for valleys
+        cue_map = cv2.GaussianBlur(integrate_cues(cues, model), (0, 0), self.params.map_blur)
         seg = segment(cue_map, (seed_px[0], seed_px[1]), excluded=self.occluded,
                       min_pixels=self.params.min_mask_pixels)
         self.segmentation = seg

@@ -12,8 +12,12 @@ picks the threshold by a voting "quality number" over four criteria:
 * whether the mask reaches the image border (the less the better: a fill that
   leaked into the background runs round the whole image).
 
-Each criterion is normalised to [0, 1] over the ladder and the quality number is
-their weighted mean; the best threshold wins.
+Each criterion ranks the thresholds of the ladder (a Borda count: rank 0 for
+the worst, 1 for the best, ties share their mean rank); the quality number is
+the weighted mean of the four ranks and the best threshold wins. Ranks rather
+than raw values keep one criterion's scale (pixel counts) from drowning the
+others, so a fill that leaks wins on count but loses on mean value, border
+and the jump, while the threshold just before a leak wins on the jump.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+from scipy.stats import rankdata
 
 
 @dataclass
@@ -60,11 +65,11 @@ def _border_fraction(mask: np.ndarray) -> float:
     return touched / float(2 * (h + w) - 4)
 
 
-def _normalise(x: np.ndarray) -> np.ndarray:
-    lo, hi = float(np.min(x)), float(np.max(x))
-    if hi - lo <= 1e-12:
-        return np.full_like(x, 0.5, dtype=np.float64)
-    return (x - lo) / (hi - lo)
+def _rank(x: np.ndarray) -> np.ndarray:
+    """Borda score in [0, 1]: 1 for the largest value, ties share their mean rank."""
+    if len(x) < 2:
+        return np.ones(len(x))
+    return (rankdata(x, method="average") - 1.0) / (len(x) - 1.0)
 
 
 def flood_fill(cue_map: np.ndarray, seed: tuple[float, float], threshold: float,
@@ -88,12 +93,20 @@ def segment(cue_map: np.ndarray, seed: tuple[float, float], thresholds: np.ndarr
             min_pixels: int = 50) -> Segmentation:
     """Flood fill from ``seed`` at the threshold with the best quality number.
 
-    ``thresholds``: the ladder (default 0.95 .. 0.05 in steps of 0.05), tried
-    from high to low; ``excluded``: pixels never segmented (e.g. the probe);
-    masks smaller than ``min_pixels`` get quality 0.
+    ``thresholds``: the ladder, tried from high to low; by default steps of
+    0.05 from just below the seed's own cue values (the 5th percentile in a
+    15 x 15 patch: a threshold that cuts into the seed's distribution only
+    measures noise) down to 0.05; ``excluded``: pixels never segmented (e.g.
+    the probe); masks smaller than ``min_pixels`` get quality 0.
     """
     weights = weights or VoteWeights()
-    ladder = np.sort(np.asarray(thresholds if thresholds is not None else np.arange(0.95, 0.0, -0.05)))[::-1]
+    if thresholds is None:
+        h, w = cue_map.shape
+        u, v = int(round(seed[0])), int(round(seed[1]))
+        patch = cue_map[max(0, v - 7):min(h, v + 8), max(0, u - 7):min(w, u + 8)]
+        top = min(0.95, float(np.percentile(patch, 5)) - 0.02) if patch.size else 0.95
+        thresholds = np.arange(max(top, 0.1), 0.025, -0.05)
+    ladder = np.sort(np.asarray(thresholds))[::-1]
     masks: list[np.ndarray] = []
     stats: list[ThresholdStats] = []
     for t in ladder:
@@ -107,10 +120,11 @@ def segment(cue_map: np.ndarray, seed: tuple[float, float], thresholds: np.ndarr
         stats[k].jump = stats[k + 1].count - stats[k].count
     if not stats:
         raise ValueError("empty threshold ladder")
-    count = _normalise(np.array([s.count for s in stats], dtype=np.float64))
-    jump = _normalise(np.array([s.jump for s in stats], dtype=np.float64))
-    mean = _normalise(np.array([s.mean_cue for s in stats], dtype=np.float64))
-    border = 1.0 - np.array([s.border_fraction for s in stats], dtype=np.float64)
+    count = _rank(np.array([s.count for s in stats], dtype=np.float64))
+    # relative jump: a leak of 1000 px means more for a small mask than for a large one
+    jump = _rank(np.array([s.jump / max(s.count, 1) for s in stats], dtype=np.float64))
+    mean = _rank(np.array([s.mean_cue for s in stats], dtype=np.float64))
+    border = _rank(-np.array([s.border_fraction for s in stats], dtype=np.float64))
     total_w = weights.count + weights.jump + weights.mean_cue + weights.border
     quality = (weights.count * count + weights.jump * jump + weights.mean_cue * mean
                + weights.border * border) / total_w
