@@ -1,0 +1,375 @@
+"""Extended Kalman filter on the uncertainty coordinates (the model update and estimation block).
+
+shared/TASK.md section 1 (the paper's section VI): the state is the vector of
+uncertainty coordinates and their velocities,
+
+.. math::
+
+    x = [\\chi_u, \\dot\\chi_u] \\in R^{2 n_u},
+
+with a constant velocity motion model ``ddot chi_u = 0`` driven by discrete
+white-noise acceleration of standard deviation ``accel_noise`` per coordinate
+(Bar-Shalom, *Estimation with Applications to Tracking and Navigation*, p. 274;
+filterpy's ``Q_discrete_white_noise(2, dt, var, order_by_dim=False)``):
+
+.. math::
+
+    F = \\begin{bmatrix} I & dt I \\\\ 0 & I \\end{bmatrix},\\qquad
+    Q = \\begin{bmatrix} dt^4/4\\, \\Sigma_a & dt^3/2\\, \\Sigma_a \\\\
+                         dt^3/2\\, \\Sigma_a & dt^2\\, \\Sigma_a \\end{bmatrix}.
+
+Measurement equations ``z = h(q, chi_f, chi_u)`` come from the task model
+(estimation/measurements.py): the caller passes the predicted measurement ``h``
+at the current estimate and its Jacobian ``H_u = dh/dchi_u``, so the filter
+itself stays generic. Each sensor updates when its measurement arrives
+(:meth:`UncertaintyEKF.update` with the measurement's time predicts to it
+first); a chi-square gate on the innovation's Mahalanobis distance rejects
+outliers. External estimators (the people tracker, the vision) set their
+coordinates directly with :meth:`UncertaintyEKF.set_external`, with their own
+covariance and velocity, instead of being filtered a second time as if they
+were raw measurements. :meth:`UncertaintyEKF.hold` keeps coordinates at a value
+while nothing observes them (loop d without a laser reading, as in the paper).
+
+Attributes are named as in filterpy and the textbook: ``x``, ``P``, ``F``,
+``Q``, and after an update ``y`` (innovation), ``S``, ``K``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import lru_cache
+
+import numpy as np
+from scipy.stats import chi2
+
+__all__ = ["UncertaintyEKF"]
+
+Index = int | str | slice | Sequence[int] | Sequence[str] | np.ndarray
+
+
+@lru_cache(maxsize=256)
+def _gate_threshold(prob: float, dof: int) -> float:
+    # chi2.ppf costs ~50 us; the (probability, dimension) pairs in a task are few
+    return float(chi2.ppf(prob, dof)) if prob < 1.0 else np.inf
+
+
+def _as_matrix(value, k: int, what: str) -> np.ndarray:
+    """A covariance given as scalar (variance), ``(k,)`` (variances) or ``(k, k)``."""
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0:
+        return np.eye(k) * float(a)
+    if a.shape == (k,):
+        return np.diag(a)
+    if a.shape == (k, k):
+        return 0.5 * (a + a.T)
+    raise ValueError(f"{what}: expected a scalar, ({k},) or ({k}, {k}), got shape {a.shape}")
+
+
+class UncertaintyEKF:
+    """EKF with a constant velocity model on named uncertainty coordinates ``chi_u``.
+
+    Args:
+        names: the uncertainty coordinates' names, in state order (``n_u`` of them).
+        accel_noise: ``(n_u,)`` or scalar standard deviation of the white-noise
+            acceleration of each coordinate [unit / s^2]. Raise it for coordinates
+            that change quickly (a walking person), lower it for calibration-like
+            ones (the front plane's pose); it sets how fast old measurements fade.
+        P0_pos: initial covariance of ``chi_u`` [unit^2] (scalar, ``(n_u,)`` or
+            ``(n_u, n_u)``): how wrong the model may be before any measurement.
+        P0_vel: initial covariance of ``chidot_u`` [(unit/s)^2].
+        t0: time of the initial estimate [s] (the time base of :meth:`predict_to`).
+        max_lag: a measurement older than the estimate by up to this much [s] is
+            applied at the estimate's time; an older one is rejected.
+    """
+
+    def __init__(self, names: Sequence[str], accel_noise: np.ndarray | float, P0_pos, P0_vel,
+                 t0: float | None = None, max_lag: float = 0.1) -> None:
+        self.names = list(names)
+        nu = len(self.names)
+        if nu == 0:
+            raise ValueError("UncertaintyEKF needs at least one uncertainty coordinate")
+        if len(set(self.names)) != nu:
+            raise ValueError(f"duplicate uncertainty coordinate names: {self.names}")
+        self.nu = nu
+        sa = np.broadcast_to(np.asarray(accel_noise, dtype=float), (nu,)).copy()
+        if not np.all(np.isfinite(sa)) or np.any(sa < 0):
+            raise ValueError("accel_noise must be finite and >= 0")
+        self.accel_noise = sa
+        self._var_a = sa * sa
+        self._P0_pos = _as_matrix(P0_pos, nu, "P0_pos")
+        self._P0_vel = _as_matrix(P0_vel, nu, "P0_vel")
+        self._index = {name: i for i, name in enumerate(self.names)}
+        self.max_lag = float(max_lag)
+        n = 2 * nu
+        self.x = np.zeros(n)
+        self.P = np.zeros((n, n))
+        self.F = np.eye(n)
+        self.Q = np.zeros((n, n))
+        self._I = np.eye(n)
+        self._diag = np.arange(nu)
+        self.held = np.zeros(nu, dtype=bool)
+        self._held_value = np.zeros(nu)
+        self.y = np.zeros(0)
+        self.S = np.zeros((0, 0))
+        self.K = np.zeros((n, 0))
+        self.mahalanobis2 = 0.0
+        self.accepted = 0
+        self.rejected = 0
+        self.t: float | None = t0
+        self.reset()
+
+    # ------------------------------------------------------------------ state
+    @property
+    def chi_u(self) -> np.ndarray:
+        """Estimated uncertainty coordinates ``chi_u_hat`` (a copy)."""
+        return self.x[: self.nu].copy()
+
+    @property
+    def chidot_u(self) -> np.ndarray:
+        """Estimated velocities ``chidot_u_hat`` (a copy), for the ``B chidot_u`` term of eq. (20)."""
+        return self.x[self.nu:].copy()
+
+    @property
+    def P_pos(self) -> np.ndarray:
+        """Covariance of ``chi_u`` (a copy)."""
+        return self.P[: self.nu, : self.nu].copy()
+
+    def reset(self, chi_u: np.ndarray | None = None, chidot_u: np.ndarray | None = None) -> None:
+        """Back to the prior: the given state (default 0) with covariances ``P0_pos``, ``P0_vel``."""
+        nu = self.nu
+        self.x[:nu] = 0.0 if chi_u is None else np.asarray(chi_u, dtype=float)
+        self.x[nu:] = 0.0 if chidot_u is None else np.asarray(chidot_u, dtype=float)
+        self.P[:] = 0.0
+        self.P[:nu, :nu] = self._P0_pos
+        self.P[nu:, nu:] = self._P0_vel
+        self.held[:] = False
+
+    def indices(self, idx: Index) -> np.ndarray:
+        """Integer positions of coordinates given by index, slice, name or a sequence of them."""
+        if isinstance(idx, str):
+            return np.array([self._index[idx]])
+        if isinstance(idx, slice):
+            return np.arange(self.nu)[idx]
+        if isinstance(idx, (int, np.integer)):
+            return np.array([int(idx)])
+        items = list(idx)
+        if items and isinstance(items[0], str):
+            return np.array([self._index[s] for s in items])
+        out = np.asarray(items, dtype=int)
+        if np.any(out < 0) or np.any(out >= self.nu):
+            raise IndexError(f"uncertainty coordinate index out of range 0..{self.nu - 1}: {out}")
+        return out
+
+    # ------------------------------------------------------------------ prediction
+    def predict(self, dt: float) -> None:
+        """Constant velocity prediction over ``dt`` [s]: ``x = F x``, ``P = F P F^T + Q``."""
+        if not np.isfinite(dt) or dt < 0.0:
+            raise ValueError(f"predict: dt must be finite and >= 0, got {dt}")
+        if dt == 0.0:
+            return
+        nu = self.nu
+        x, P = self.x, self.P
+        x[:nu] += dt * x[nu:]
+        # F P F^T without forming F: P is [[A, B], [B^T, C]] with F = [[I, dt I], [0, I]]
+        A = P[:nu, :nu]
+        B = P[:nu, nu:]
+        C = P[nu:, nu:]
+        B_dt = B * dt
+        A += B_dt + B_dt.T + (dt * dt) * C
+        B += dt * C
+        P[nu:, :nu] = B.T
+        d = self._diag
+        q = self._var_a
+        A[d, d] += 0.25 * dt ** 4 * q
+        B[d, d] += 0.5 * dt ** 3 * q
+        P[nu + d, d] += 0.5 * dt ** 3 * q
+        C[d, d] += dt * dt * q
+        if self.held.any():
+            self._apply_hold()
+        if self.t is not None:
+            self.t += dt
+
+    def predict_to(self, t: float) -> bool:
+        """Predict to time ``t`` [s]; False (and no change) if ``t`` is older than the estimate."""
+        if self.t is None:
+            self.t = float(t)
+            return True
+        dt = float(t) - self.t
+        if dt < 0.0:
+            return False
+        self.predict(dt)
+        self.t = float(t)
+        return True
+
+    def process_noise(self, dt: float) -> np.ndarray:
+        """``Q`` over ``dt`` (for inspection; :meth:`predict` adds it without forming it)."""
+        nu = self.nu
+        Q = np.zeros((2 * nu, 2 * nu))
+        d = self._diag
+        q = self._var_a
+        Q[d, d] = 0.25 * dt ** 4 * q
+        Q[d, nu + d] = Q[nu + d, d] = 0.5 * dt ** 3 * q
+        Q[nu + d, nu + d] = dt * dt * q
+        return Q
+
+    # ------------------------------------------------------------------ correction
+    def update(self, z: np.ndarray, h: np.ndarray, H_u: np.ndarray, R: np.ndarray, gate: float = 0.999,
+               t: float | None = None, angular: np.ndarray | None = None) -> bool:
+        """Correct with one sensor's measurement ``z`` (EKF update, Joseph form).
+
+        Args:
+            z: ``(m,)`` measurement.
+            h: ``(m,)`` predicted measurement ``h(q, chi_f, chi_u_hat)`` at the current estimate.
+            H_u: ``(m, n_u)`` Jacobian ``dh/dchi_u`` at the current estimate.
+            R: measurement noise covariance (scalar, ``(m,)`` variances or ``(m, m)``).
+            gate: probability of the chi-square acceptance region for the innovation's
+                squared Mahalanobis distance ``y^T S^-1 y`` (``m`` degrees of freedom);
+                1.0 disables gating.
+            t: the measurement's time: the estimate is predicted to it first and ``h``
+                corrected to first order (``h + H_u (chi_u(t) - chi_u)``), so ``h`` and
+                ``H_u`` may be computed before the call.
+            angular: ``(m,)`` bool, rows whose innovation is an angle (wrapped to [-pi, pi)).
+
+        Returns:
+            True if applied; False if gated out, stale, or the input held NaN/inf.
+        """
+        z = np.asarray(z, dtype=float).reshape(-1)
+        h = np.asarray(h, dtype=float).reshape(-1)
+        m = z.shape[0]
+        H_u = np.asarray(H_u, dtype=float).reshape(m, -1) if m else np.zeros((0, self.nu))
+        if h.shape[0] != m or H_u.shape != (m, self.nu):
+            raise ValueError(f"update: z {z.shape}, h {h.shape} and H_u {H_u.shape} do not match "
+                             f"({m} measurements, {self.nu} uncertainty coordinates)")
+        Rm = np.asarray(R, dtype=float)
+        Rm = np.diag(np.broadcast_to(Rm, (m,))) if Rm.ndim <= 1 else Rm
+        if Rm.shape != (m, m):
+            raise ValueError(f"update: R must be scalar, ({m},) or ({m}, {m}), got {Rm.shape}")
+        if m == 0 or not (np.isfinite(z).all() and np.isfinite(h).all() and np.isfinite(H_u).all()
+                          and np.isfinite(Rm).all()):
+            self.rejected += 1
+            return False
+        nu = self.nu
+        if t is not None and self.t is not None:
+            if t < self.t - self.max_lag:
+                self.rejected += 1
+                return False
+            if t > self.t:
+                before = self.x[:nu].copy()
+                self.predict_to(t)
+                h = h + H_u @ (self.x[:nu] - before)
+        elif t is not None:
+            self.t = float(t)
+        if self.held.any():
+            observed = self.held & (np.abs(H_u).sum(axis=0) > 0.0)
+            if observed.any():
+                self.release(np.flatnonzero(observed))
+            H_u = H_u.copy()
+            H_u[:, self.held] = 0.0
+        y = z - h
+        if angular is not None:
+            ang = np.asarray(angular, dtype=bool)
+            y[ang] = (y[ang] + np.pi) % (2.0 * np.pi) - np.pi
+        P = self.P
+        PHt = P[:, :nu] @ H_u.T  # H = [H_u, 0]: only the position columns of P enter
+        S = H_u @ PHt[:nu] + Rm
+        try:
+            S_inv_y = np.linalg.solve(S, y)
+        except np.linalg.LinAlgError:
+            self.rejected += 1
+            return False
+        d2 = float(y @ S_inv_y)
+        self.mahalanobis2 = d2
+        if not np.isfinite(d2) or d2 > _gate_threshold(float(gate), m):
+            self.rejected += 1
+            return False
+        K = np.linalg.solve(S, PHt.T).T  # S is symmetric: K = P H^T S^-1
+        self.x += K @ y
+        # Joseph form (I - K H) P (I - K H)^T + K R K^T: keeps P symmetric positive definite
+        IKH = self._I.copy()
+        IKH[:, :nu] -= K @ H_u
+        P_new = IKH @ P @ IKH.T + K @ Rm @ K.T
+        self.P[:] = 0.5 * (P_new + P_new.T)
+        self.y, self.S, self.K = y, S, K
+        self.accepted += 1
+        return True
+
+    def nis(self) -> float:
+        """Normalised innovation squared of the last update (chi-square, ``m`` dof, if consistent)."""
+        return self.mahalanobis2
+
+    # ------------------------------------------------------------------ external estimators, hold
+    def set_external(self, idx: Index, value, velocity=None, cov_pos=None, cov_vel=None) -> None:
+        """Take an external estimator's own estimate for some coordinates (TASK.md: the people
+        tracker's position and velocity, the vision's contour tangent).
+
+        The estimate replaces the filter's, with its covariance; its cross-covariance with the
+        other coordinates is set to zero (the external estimator is independent of them). This
+        is deliberately not a measurement update: the external estimate is already filtered,
+        and filtering it again would count its information twice.
+
+        Args:
+            idx: the coordinates (indices or names).
+            value: their estimate.
+            velocity: their velocity estimate; ``None`` keeps the filter's velocity and its
+                variance (an estimator that gives no velocity, like the vision).
+            cov_pos: covariance of ``value`` (scalar, ``(k,)`` or ``(k, k)``); ``None`` keeps
+                the filter's.
+            cov_vel: covariance of ``velocity``; ``None`` with a velocity given uses ``P0_vel``.
+        """
+        ix = self.indices(idx)
+        k = ix.shape[0]
+        nu = self.nu
+        value = np.broadcast_to(np.asarray(value, dtype=float), (k,))
+        if not np.isfinite(value).all():
+            raise ValueError(f"set_external: non-finite value for {[self.names[i] for i in ix]}")
+        self.held[ix] = False
+        self.x[ix] = value
+        pos = ix
+        vel = ix + nu
+        if cov_pos is not None:
+            self._decouple(pos)
+            self.P[np.ix_(pos, pos)] = _as_matrix(cov_pos, k, "cov_pos")
+        if velocity is not None:
+            velocity = np.broadcast_to(np.asarray(velocity, dtype=float), (k,))
+            if not np.isfinite(velocity).all():
+                raise ValueError("set_external: non-finite velocity")
+            self.x[vel] = velocity
+            self._decouple(vel)
+            cv = self._P0_vel[np.ix_(ix, ix)] if cov_vel is None else _as_matrix(cov_vel, k, "cov_vel")
+            self.P[np.ix_(vel, vel)] = cv
+        if cov_pos is not None and velocity is not None:
+            self.P[np.ix_(pos, vel)] = 0.0
+            self.P[np.ix_(vel, pos)] = 0.0
+
+    def hold(self, idx: Index, value=0.0) -> None:
+        """Hold coordinates at ``value`` with zero velocity while nothing observes them.
+
+        The paper sets loop d's front-plane coordinates to zero when no laser reading is
+        available. A held coordinate keeps its value through :meth:`predict`; its covariance
+        is reset to the prior and decoupled, so when a measurement observes it again (an
+        update whose ``H_u`` has a nonzero column for it), it is released and estimated from
+        the prior rather than from a stale, overconfident value.
+        """
+        ix = self.indices(idx)
+        self.held[ix] = True
+        self._held_value[ix] = np.broadcast_to(np.asarray(value, dtype=float), (ix.shape[0],))
+        self._apply_hold()
+
+    def release(self, idx: Index) -> None:
+        """Stop holding coordinates (done automatically by an update that observes them)."""
+        self.held[self.indices(idx)] = False
+
+    def _apply_hold(self) -> None:
+        ix = np.flatnonzero(self.held)
+        nu = self.nu
+        self.x[ix] = self._held_value[ix]
+        self.x[ix + nu] = 0.0
+        both = np.concatenate([ix, ix + nu])
+        self._decouple(both)
+        self.P[np.ix_(ix, ix)] = self._P0_pos[np.ix_(ix, ix)]
+        self.P[np.ix_(ix + nu, ix + nu)] = self._P0_vel[np.ix_(ix, ix)]
+
+    def _decouple(self, rows: np.ndarray) -> None:
+        """Zero the covariance between ``rows`` and every other state (rows' own block is reset by the caller)."""
+        self.P[rows, :] = 0.0
+        self.P[:, rows] = 0.0
