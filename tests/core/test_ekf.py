@@ -133,7 +133,7 @@ def test_set_external_takes_the_estimate_without_double_counting() -> None:
     assert ekf.chidot_u[1] == v_before and ekf.P[5, 5] == pv_before
 
 
-def test_hold_keeps_coordinates_at_zero_until_observed() -> None:
+def test_hold_keeps_coordinates_at_zero_until_released() -> None:
     names = ["y_u", "theta_u", "h_u", "alpha_u", "beta_u"]
     ekf = UncertaintyEKF(names, accel_noise=0.1, P0_pos=0.01, P0_vel=0.001)
     ekf.x[2:5] = [0.3, 0.1, -0.1]
@@ -141,15 +141,17 @@ def test_hold_keeps_coordinates_at_zero_until_observed() -> None:
     ekf.hold(["h_u", "alpha_u", "beta_u"])
     for _ in range(20):
         ekf.predict(0.02)
-        H = np.array([[1.0, 0.0, 0.0, 0.0, 0.0]])  # only the force sees y_u
+        H = np.array([[1.0, 0.0, 0.3, 0.2, 0.0]])  # the force: y_u, and through loop a the plane's pose
         ekf.update(np.array([0.01]), ekf.chi_u[:1], H, 1e-4)
     np.testing.assert_array_equal(ekf.chi_u[2:], 0.0)
     np.testing.assert_array_equal(ekf.chidot_u[2:], 0.0)
     np.testing.assert_allclose(np.diag(ekf.P_pos)[2:], 0.01)  # back at the prior, not shrunk or grown
-    # a laser reading observes them: released and estimated again
+    assert ekf.chi_u[0] > 0.0  # while y_u was estimated
+    # the laser is back: released and estimated again, from the prior
+    ekf.release(["h_u", "alpha_u", "beta_u"])
+    assert not ekf.held.any()
     H = np.array([[0.0, 0.0, 1.0, 0.1, -0.2]])
     assert ekf.update(np.array([0.004]), np.array([0.0]), H, 1e-6)
-    assert not ekf.held.any()
     assert ekf.chi_u[2] > 0.0
 
 

@@ -259,10 +259,7 @@ class UncertaintyEKF:
                 h = h + H_u @ (self.x[:nu] - before)
         elif t is not None:
             self.t = float(t)
-        if self.held.any():
-            observed = self.held & (np.abs(H_u).sum(axis=0) > 0.0)
-            if observed.any():
-                self.release(np.flatnonzero(observed))
+        if self.held.any():  # held coordinates take no correction, whoever else observes them
             H_u = H_u.copy()
             H_u[:, self.held] = 0.0
         y = z - h
@@ -345,10 +342,11 @@ class UncertaintyEKF:
         """Hold coordinates at ``value`` with zero velocity while nothing observes them.
 
         The paper sets loop d's front-plane coordinates to zero when no laser reading is
-        available. A held coordinate keeps its value through :meth:`predict`; its covariance
-        is reset to the prior and decoupled, so when a measurement observes it again (an
-        update whose ``H_u`` has a nonzero column for it), it is released and estimated from
-        the prior rather than from a stale, overconfident value.
+        available. A held coordinate keeps its value through :meth:`predict` and takes no
+        correction from :meth:`update` (other sensors' equations may depend on it: loop d's
+        coordinates enter loops a, b and c); its covariance is reset to the prior and
+        decoupled, so after :meth:`release` (its own sensor is back) it is estimated from the
+        prior rather than from a stale, overconfident value.
         """
         ix = self.indices(idx)
         self.held[ix] = True
@@ -356,7 +354,7 @@ class UncertaintyEKF:
         self._apply_hold()
 
     def release(self, idx: Index) -> None:
-        """Stop holding coordinates (done automatically by an update that observes them)."""
+        """Stop holding coordinates (their sensor delivers again)."""
         self.held[self.indices(idx)] = False
 
     def _apply_hold(self) -> None:
