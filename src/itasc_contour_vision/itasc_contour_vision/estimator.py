@@ -102,7 +102,8 @@ class EstimatorParams:
     bad_frames_to_reinit: int = 3
     min_mask_pixels: int = 200
     tracker: TrackerParams = field(default_factory=TrackerParams)
-    curvature_window: float = 0.5  # averaging window of the curvature, in knot spacings
+    curvature_window: float = 0.5  # averaging window of the curvature, in curvature knot spacings
+    curvature_knot_fraction: float = 0.2  # knot spacing of the curvature spline, fraction of the image width
     map_blur: float = 1.5  # px, Gaussian sigma on the integrated cue map before the flood fill
 
 
@@ -315,9 +316,7 @@ class ContourEstimator:
         c = self.contact_pixel
         tc = s.closest_parameter(c)
         angle = s.line_angle(tc)
-        half = 0.5 * self.params.curvature_window * self.tracker.params.knot_spacing
-        tw = np.linspace(max(s.t[0], tc - half), min(s.t[-1], tc + half), 9)
-        kappa_px = float(np.mean(s.signed_curvature(tw, self.material_side)))
+        kappa_px = self._curvature_px(s, tc)
         kappa = kappa_px * self.camera.focal / self.params.working_distance
         res = self.last_track
         quality = res.quality if res is not None else 0.0
@@ -330,6 +329,32 @@ class ContourEstimator:
         return ContourEstimate(angle=angle, curvature=float(kappa), confidence=float(np.clip(conf, 0, 1)),
                                contact_point=s(tc), path=path, knots=s.knots.copy(), quality=quality,
                                reinitialised=reinit)
+
+    def _curvature_px(self, s: NaturalSpline, tc: float) -> float:
+        """Signed curvature (1/px) at the contact from a natural spline with sparser knots.
+
+        The tracking spline's knots must be dense enough to follow the contour
+        from frame to frame, but its second derivative then carries the edge
+        noise amplified by ``1/h^2``; the same voted edge points, fitted with
+        knots ``curvature_knot_fraction * width`` apart, give the curvature
+        (the tangent keeps the tracking spline).
+        """
+        res = self.last_track
+        hc = max(self.tracker.params.knot_spacing, self.params.curvature_knot_fraction * self.camera.width)
+        half = 0.5 * self.params.curvature_window * hc
+        if res is not None and len(res.points) >= 8:
+            pts = res.points
+            t = chord_parameters(pts)
+            if t[-1] > hc:
+                nk = max(2, int(round(t[-1] / hc)) + 1)
+                cs = fit_natural_spline(pts, t, np.linspace(0.0, t[-1], nk), smoothing=1e-3)
+                c = cs.closest_parameter(s(tc))
+                tw = np.linspace(max(cs.t[0], c - half), min(cs.t[-1], c + half), 9)
+                # the normal of the refit may be flipped with respect to the tracking spline
+                flip = float(np.sign(np.dot(cs.normal(c)[0], s.normal(tc)[0])) or 1.0)
+                return float(np.mean(cs.signed_curvature(tw, self.material_side))) * flip
+        tw = np.linspace(max(s.t[0], tc - half), min(s.t[-1], tc + half), 9)
+        return float(np.mean(s.signed_curvature(tw, self.material_side)))
 
     # -- display --------------------------------------------------------------------
     def debug_image(self, image: np.ndarray, estimate: ContourEstimate | None) -> np.ndarray:

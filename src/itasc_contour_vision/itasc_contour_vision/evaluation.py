@@ -54,6 +54,7 @@ class CameraTwoScene:
 
     def __init__(self, width: int = 320, height: int = 240, fov_y_deg: float = 60.0, workpiece=None):
         import pybullet as pb
+
         from itasc_core.description.cell import build_cell_urdf, load_cell_config, nominal_posture, pose_matrix
         from itasc_sim_bridge.environment import build_environment, load_environment_config
         from itasc_sim_bridge.workpiece import Workpiece, plate_mesh
