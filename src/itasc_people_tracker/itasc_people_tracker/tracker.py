@@ -1,0 +1,476 @@
+"""The people-tracking pipeline (shared/TASK.md section 4): scan -> background -> VBC -> (S)JPDAF -> tracks.
+
+:class:`PeopleTracker` is pure (no ROS): :meth:`PeopleTracker.step` takes one
+scan as arrays with its stamp and returns a :class:`TrackerOutput`. Steps:
+
+1. clean the ranges (``nan``/``-inf``/below ``range_min`` = unusable,
+   ``+inf``/above ``range_max`` = no return) and check the scan geometry;
+2. foreground beams from the :class:`~.background.BackgroundModel`;
+3. foreground points to ``world`` through ``scanner_pose``, clustered by
+   :class:`~.vbc.VariationalClustering`, warm-started from the tracks'
+   predictions; a cluster centre is moved away from the scanner by
+   ``surface_offset`` because the scanner sees the front of the legs, while a
+   person's position is the torso centre;
+4. each track's detection probability from visibility: outside the field of
+   view or range, or behind nearer returns (occluded), it is small, so the
+   filters coast through occlusions and keep their id;
+5. association and update with the JPDAF (Kalman) or the sample-based JPDAF
+   (particles), ``method`` selects;
+6. track birth from unassociated clusters (tentative until ``confirm_hits``
+   detections and ``confirm_min_travel`` of walking, which keeps new static
+   objects out), death after misses while visible, after ``max_coast`` unseen,
+   or when the person-count posterior (:mod:`.person_count`) is confident there
+   are fewer persons than tracks;
+7. the background learns from the scan, except on beams that hit tracked
+   persons who have walked (so a person who then stands still is not absorbed).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.stats import chi2
+
+from .background import BackgroundConfig, BackgroundModel, looks_like_leg_pair
+from .jpdaf import KalmanBank, jpdaf_step
+from .person_count import CountConfig, PersonCount
+from .sjpdaf import ParticleBank, sjpdaf_step
+from .vbc import VariationalClustering, VBCConfig
+
+
+@dataclass
+class TrackerConfig:
+    """Parameters of the pipeline (the sub-models have their own dataclasses).
+
+    method: "jpdaf" (Kalman filters) or "sjpdaf" (particle filters).
+    scanner_pose: [x, y, z, yaw] of the scanner in world [m, rad].
+    process_noise: q of the constant-velocity model [m^2/s^3]; larger follows turns faster.
+    measurement_std: std of a person cluster's centre [m].
+    gate_probability: P_G, sets the chi-square gate.
+    detection_probability: P_D of a visible person; occluded_detection_probability when occluded.
+    clutter_density: lambda, false clusters per square metre per scan [1/m^2].
+    surface_offset: shift of a cluster centre away from the scanner to the torso centre [m].
+    min_cluster_points, birth_min_points: points a cluster needs to be a measurement / start a track.
+    confirm_hits, confirm_min_travel: detections [scans] and distance walked [m] to confirm a track.
+    tentative_max_misses: consecutive misses [scans] that end a tentative track.
+    delete_visible_miss: time unseen while visible that ends a confirmed track [s].
+    max_coast: time unseen (occluded) that ends a confirmed track [s].
+    max_position_std: a track whose position std exceeds this is ended [m].
+    merge_distance, merge_time: two tracks closer than this for this long are merged [m, s].
+    protect_radius: beams within this of a walked track are not learned as background [m].
+    """
+
+    method: str = "jpdaf"
+    scanner_pose: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    process_noise: float = 2.0
+    measurement_std: float = 0.08
+    gate_probability: float = 0.999
+    detection_probability: float = 0.9
+    occluded_detection_probability: float = 0.05
+    clutter_density: float = 0.02
+    surface_offset: float = 0.05
+    min_cluster_points: int = 2
+    birth_min_points: int = 3
+    birth_velocity_std: float = 1.0
+    confirm_hits: int = 5
+    confirm_min_travel: float = 0.2
+    tentative_max_misses: int = 3
+    delete_visible_miss: float = 0.6
+    max_coast: float = 3.0
+    max_position_std: float = 1.0
+    merge_distance: float = 0.3
+    merge_time: float = 0.5
+    protect_radius: float = 0.45
+    n_particles: int = 200
+    max_exact_events: int = 2000
+    k_best: int = 64
+    max_gap: float = 2.0
+    background: BackgroundConfig = field(default_factory=BackgroundConfig)
+    clustering: VBCConfig = field(default_factory=VBCConfig)
+    count: CountConfig = field(default_factory=CountConfig)
+
+
+@dataclass
+class TrackEstimate:
+    """A person: position and velocity in world with covariances."""
+
+    track_id: int
+    position: np.ndarray  # (2,) [m]
+    velocity: np.ndarray  # (2,) [m/s]
+    position_covariance: np.ndarray  # (2, 2) [m^2]
+    velocity_covariance: np.ndarray  # (2, 2) [m^2/s^2]
+    confirmed: bool = True
+
+
+@dataclass
+class TrackerOutput:
+    """Result of one scan; ``stamp`` is the scan's stamp [s]."""
+
+    stamp: float
+    tracks: list[TrackEstimate]
+    removed: list[int]
+    closest: TrackEstimate | None
+    person_count: int
+    count_posterior: np.ndarray
+    n_foreground: int = 0
+    clusters: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    learning: bool = False
+    processed: bool = True
+    warnings: list[str] = field(default_factory=list)
+    step_time: float = 0.0
+    stats: dict = field(default_factory=dict)
+
+
+@dataclass
+class _Track:
+    track_id: int
+    born: float
+    origin: np.ndarray
+    confirmed: bool = False
+    hits: int = 1
+    misses: int = 0
+    last_seen: float = 0.0
+    visible_miss: float = 0.0
+    travel: float = 0.0
+    close_time: float = 0.0
+    detection_probability: float = 0.9
+    wide_hits: int = 0  # detections as a person-wide cluster (two legs), not a narrow post
+
+    def person_like(self, min_travel: float) -> bool:
+        return self.confirmed or self.travel >= min_travel or self.wide_hits > 0
+
+
+@dataclass(frozen=True)
+class ScanGeometry:
+    n_beams: int
+    angle_min: float
+    angle_increment: float
+    range_max: float
+
+
+class PeopleTracker:
+    """Background subtraction, VBC, (S)JPDAF and person count over a stream of scans."""
+
+    def __init__(self, config: TrackerConfig | None = None):
+        self.config = config or TrackerConfig()
+        if self.config.method not in ("jpdaf", "sjpdaf"):
+            raise ValueError(f"method must be 'jpdaf' or 'sjpdaf', got {self.config.method!r}")
+        self.reference = np.array(self.config.scanner_pose[:2], dtype=float)
+        self.gate = float(chi2.ppf(self.config.gate_probability, df=2))
+        self._reset()
+
+    # ------------------------------------------------------------------ state
+    def _reset(self) -> None:
+        c = self.config
+        if c.method == "jpdaf":
+            self.bank = KalmanBank(c.process_noise, c.measurement_std)
+        else:
+            self.bank = ParticleBank(c.process_noise, c.measurement_std, c.n_particles)
+        self.tracks: dict[int, _Track] = {}
+        self.next_id = getattr(self, "next_id", 1)  # ids are never reused, even across a reset
+        self.background: BackgroundModel | None = None
+        self.geometry: ScanGeometry | None = None
+        self.vbc = VariationalClustering(c.clustering)
+        self.count = PersonCount(c.count)
+        self.last_stamp: float | None = None
+
+    def set_reference(self, xy: np.ndarray) -> None:
+        """The point (world x, y) the closest person is measured from."""
+        self.reference = np.asarray(xy, dtype=float)[:2].copy()
+
+    def set_scanner_pose(self, pose: tuple[float, float, float, float]) -> None:
+        self.config.scanner_pose = tuple(float(v) for v in pose)
+
+    def _scanner_transform(self) -> tuple[np.ndarray, np.ndarray]:
+        x, y, _, yaw = self.config.scanner_pose
+        c, s = np.cos(yaw), np.sin(yaw)
+        return np.array([[c, -s], [s, c]]), np.array([x, y])
+
+    # ------------------------------------------------------------------ outputs
+    def _estimate(self, tid: int) -> TrackEstimate:
+        x, P = self.bank.mean_cov(tid)
+        return TrackEstimate(
+            tid, x[:2].copy(), x[2:].copy(), P[:2, :2].copy(), P[2:, 2:].copy(), self.tracks[tid].confirmed
+        )
+
+    def _output(self, stamp: float, removed: list[int], warnings: list[str], processed: bool, **kw) -> TrackerOutput:
+        tracks = [self._estimate(t) for t, tr in self.tracks.items() if tr.confirmed]
+        closest = None
+        if tracks:
+            d = [np.linalg.norm(t.position - self.reference) for t in tracks]
+            closest = tracks[int(np.argmin(d))]
+        return TrackerOutput(
+            stamp=stamp,
+            tracks=tracks,
+            removed=removed,
+            closest=closest,
+            person_count=self.count.estimate,
+            count_posterior=self.count.posterior.copy(),
+            learning=self.background is not None and self.background.learning,
+            processed=processed,
+            warnings=warnings,
+            **kw,
+        )
+
+    def _drop(self, tid: int, removed: list[int]) -> None:
+        tr = self.tracks.pop(tid)
+        self.bank.remove(tid)
+        if tr.confirmed:
+            removed.append(tid)
+
+    # ------------------------------------------------------------------ input checks
+    def _clean(
+        self,
+        ranges: np.ndarray,
+        angle_min: float,
+        angle_max: float | None,
+        angle_increment: float,
+        range_min: float,
+        range_max: float,
+        warnings: list[str],
+    ) -> tuple[np.ndarray, ScanGeometry] | None:
+        r = np.asarray(ranges, dtype=float).ravel()
+        if r.size == 0:
+            warnings.append("empty scan ignored")
+            return None
+        if not (np.isfinite(angle_increment) and abs(angle_increment) > 1e-9 and np.isfinite(angle_min)):
+            warnings.append(f"scan ignored: angle_increment {angle_increment} / angle_min {angle_min} unusable")
+            return None
+        if angle_max is not None and np.isfinite(angle_max):
+            expected = int(round((angle_max - angle_min) / angle_increment)) + 1
+            if abs(expected - r.size) > 1:
+                warnings.append(
+                    f"scan ignored: {r.size} ranges but the angles give {expected} beams "
+                    f"(angle_min {angle_min:.4f}, angle_max {angle_max:.4f}, increment {angle_increment:.6f})"
+                )
+                return None
+        if not (np.isfinite(range_max) and range_max > 0.0):
+            warnings.append(f"scan ignored: range_max {range_max} unusable")
+            return None
+        rmin = range_min if np.isfinite(range_min) and range_min >= 0.0 else 0.0
+        bad = np.isnan(r) | (r < rmin) | (r == -np.inf)
+        n_bad = int(bad.sum())
+        out = np.where(r > range_max, np.inf, r)
+        out[bad] = np.nan
+        if n_bad:
+            warnings.append(f"{n_bad} of {r.size} ranges unusable (NaN, negative or below range_min)")
+        return out, ScanGeometry(r.size, float(angle_min), float(angle_increment), float(range_max))
+
+    # ------------------------------------------------------------------ the step
+    def step(
+        self,
+        stamp: float,
+        ranges: np.ndarray,
+        angle_min: float,
+        angle_increment: float,
+        range_min: float = 0.0,
+        range_max: float = 8.0,
+        angle_max: float | None = None,
+    ) -> TrackerOutput:
+        """Process one scan taken at ``stamp`` [s] (the scan's header stamp)."""
+        t0 = time.perf_counter()
+        c = self.config
+        warnings: list[str] = []
+        removed: list[int] = []
+        if not np.isfinite(stamp):
+            warnings.append(f"scan ignored: stamp {stamp} not finite")
+            return self._output(float("nan"), removed, warnings, False)
+        cleaned = self._clean(ranges, angle_min, angle_max, angle_increment, range_min, range_max, warnings)
+        if cleaned is None:
+            return self._output(stamp, removed, warnings, False)
+        r, geom = cleaned
+        if self.geometry is not None and geom != self.geometry:
+            warnings.append(f"scan geometry changed ({self.geometry} -> {geom}): background and tracks restarted")
+            for tid in list(self.tracks):
+                self._drop(tid, removed)
+            self._reset()
+        if self.last_stamp is not None:
+            dt = stamp - self.last_stamp
+            if dt <= 0.0:
+                if dt < -1.0:
+                    warnings.append(f"time jumped back by {-dt:.2f} s: tracker restarted")
+                    for tid in list(self.tracks):
+                        self._drop(tid, removed)
+                    self._reset()
+                else:
+                    warnings.append(f"scan ignored: stamp {stamp:.3f} not after the previous {self.last_stamp:.3f}")
+                    return self._output(stamp, removed, warnings, False)
+        if self.geometry is None:
+            self.geometry = geom
+            self.background = BackgroundModel(geom.n_beams, geom.range_max, c.background)
+            self.background.angles = geom.angle_min + geom.angle_increment * np.arange(geom.n_beams)
+        dt = 0.0 if self.last_stamp is None else stamp - self.last_stamp
+        if dt > c.max_gap:
+            warnings.append(f"{dt:.2f} s since the previous scan")
+        self.last_stamp = stamp
+        bg = self.background
+        assert bg is not None
+        angles = geom.angle_min + geom.angle_increment * np.arange(geom.n_beams)
+
+        # predict
+        if dt > 0.0:
+            self.bank.predict(dt)
+            self.count.predict(dt)
+        Rw, tw = self._scanner_transform()
+        ids = list(self.tracks)
+        pred = np.array([self.bank.mean_cov(t)[0][:2] for t in ids]).reshape(-1, 2)
+
+        # foreground points and clusters
+        fg = bg.foreground(r)
+        n_fg = int(fg.sum())
+        pts_s = np.stack([r[fg] * np.cos(angles[fg]), r[fg] * np.sin(angles[fg])], axis=1)
+        pts_w = pts_s @ Rw.T + tw
+        Z = np.zeros((0, 2))
+        counts = np.zeros(0)
+        wide = np.zeros(0, dtype=bool)
+        if len(pts_w):
+            cl = self.vbc.fit(pts_w, init_means=pred if len(pred) else None)
+            ok = np.flatnonzero(cl.counts >= c.min_cluster_points)
+            Z, counts = cl.means[ok], cl.counts[ok]
+            wide = np.array([looks_like_leg_pair(pts_w[cl.labels == k], c.background) for k in ok], dtype=bool)
+            if len(Z):
+                away = Z - tw
+                away /= np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-6)
+                Z = Z + c.surface_offset * away
+
+        # visibility -> detection probability per track
+        pd = np.array([self._detection_probability(p, r, geom, Rw, tw) for p in pred])
+        for tid, p in zip(ids, pd, strict=True):
+            self.tracks[tid].detection_probability = p
+
+        # association and update
+        stats: dict = {}
+        if ids:
+            step_fn = jpdaf_step if c.method == "jpdaf" else sjpdaf_step
+            clutter = max(c.clutter_density, 1e-6)
+            beta, stats = step_fn(
+                self.bank, ids, Z, pd, self.gate, c.gate_probability, clutter, c.max_exact_events, c.k_best
+            )
+        else:
+            beta = np.zeros((0, len(Z) + 1))
+
+        # track management
+        for i, tid in enumerate(ids):
+            tr = self.tracks[tid]
+            x, P = self.bank.mean_cov(tid)
+            tr.travel = max(tr.travel, float(np.linalg.norm(x[:2] - tr.origin)))
+            if 1.0 - beta[i, 0] > 0.5:
+                if wide[int(np.argmax(beta[i, 1:]))]:
+                    tr.wide_hits += 1
+                tr.hits += 1
+                tr.misses = 0
+                tr.last_seen = stamp
+                tr.visible_miss = 0.0
+            else:
+                tr.misses += 1
+                if pd[i] >= 0.5 * c.detection_probability:
+                    tr.visible_miss += dt
+            if not tr.confirmed:
+                if tr.misses > c.tentative_max_misses:
+                    self._drop(tid, removed)
+                    continue
+                if tr.hits >= c.confirm_hits and (
+                    tr.travel >= c.confirm_min_travel or tr.wide_hits >= c.confirm_hits
+                ):
+                    tr.confirmed = True
+            else:
+                std = float(np.sqrt(np.max(np.linalg.eigvalsh(P[:2, :2]))))
+                if (
+                    tr.visible_miss > c.delete_visible_miss
+                    or stamp - tr.last_seen > c.max_coast
+                    or std > c.max_position_std
+                    or pd[i] < 0.02 and stamp - tr.last_seen > 0.5
+                ):
+                    self._drop(tid, removed)
+        self._merge(stamp, dt, removed)
+
+        # births from clusters no track explains
+        explained = beta[:, 1:].sum(axis=0) if len(ids) else np.zeros(len(Z))
+        for j in range(len(Z)):
+            if explained[j] < 0.2 and counts[j] >= c.birth_min_points:
+                near = [
+                    tid for tid in self.tracks if np.linalg.norm(self.bank.mean_cov(tid)[0][:2] - Z[j]) < c.merge_distance
+                ]
+                if near:
+                    continue
+                tid = self.next_id
+                self.next_id += 1
+                self.bank.add(tid, Z[j], c.birth_velocity_std)
+                self.tracks[tid] = _Track(
+                    tid, born=stamp, origin=Z[j].copy(), last_seen=stamp, wide_hits=int(wide[j])
+                )
+
+        # person count, and deaths/confirmations it is confident about
+        confirmed = [t for t, tr in self.tracks.items() if tr.confirmed]
+        self.count.update(len(Z), np.array([self.tracks[t].detection_probability for t in confirmed]))
+        post = self.count.posterior
+        if confirmed and post[: len(confirmed)].sum() > 0.95:
+            stale = max(confirmed, key=lambda t: stamp - self.tracks[t].last_seen)
+            if stamp - self.tracks[stale].last_seen > 0.3:
+                self._drop(stale, removed)
+
+        # background learning, protecting tracks that look like persons
+        protect = np.zeros(geom.n_beams, dtype=bool)
+        walked = [
+            self.bank.mean_cov(t)[0][:2] for t, tr in self.tracks.items() if tr.person_like(c.confirm_min_travel)
+        ]
+        valid = np.isfinite(r)
+        if walked and valid.any():
+            pw = np.stack([r[valid] * np.cos(angles[valid]), r[valid] * np.sin(angles[valid])], axis=1) @ Rw.T + tw
+            d = np.linalg.norm(pw[:, None, :] - np.array(walked)[None, :, :], axis=2).min(axis=1)
+            protect[np.flatnonzero(valid)[d < c.protect_radius]] = True
+        bg.update(r, dt, protect)
+
+        stats = dict(stats)
+        return self._output(
+            stamp,
+            removed,
+            warnings,
+            True,
+            n_foreground=n_fg,
+            clusters=Z,
+            step_time=time.perf_counter() - t0,
+            stats=stats,
+        )
+
+    def _detection_probability(
+        self, p_world: np.ndarray, r: np.ndarray, geom: ScanGeometry, Rw: np.ndarray, tw: np.ndarray
+    ) -> float:
+        c = self.config
+        ps = Rw.T @ (p_world - tw)
+        rng = float(np.hypot(ps[0], ps[1]))
+        bearing = float(np.arctan2(ps[1], ps[0]))
+        k = (bearing - geom.angle_min) / geom.angle_increment
+        if rng > geom.range_max - 0.3 or k < 0 or k > geom.n_beams - 1:
+            return 0.01
+        half = max(1, int(np.ceil(np.arctan2(0.2, max(rng, 0.1)) / abs(geom.angle_increment))))
+        lo, hi = max(0, int(k) - half), min(geom.n_beams, int(k) + half + 1)
+        window = r[lo:hi]
+        window = window[~np.isnan(window)]
+        if window.size and np.all(window < rng - 0.35):
+            return c.occluded_detection_probability
+        return c.detection_probability
+
+    def _merge(self, stamp: float, dt: float, removed: list[int]) -> None:
+        """Two tracks that sit on one person for merge_time: keep the older one."""
+        c = self.config
+        ids = sorted(self.tracks)
+        if len(ids) < 2:
+            return
+        pos = np.array([self.bank.mean_cov(t)[0][:2] for t in ids])
+        d = np.linalg.norm(pos[:, None] - pos[None], axis=2)
+        close = set()
+        for a in range(len(ids)):
+            for b in range(a + 1, len(ids)):
+                if d[a, b] < c.merge_distance:
+                    close.add(ids[b])  # ids are increasing: b is the younger track
+        for tid, tr in list(self.tracks.items()):
+            if tid in close:
+                tr.close_time += dt
+                if tr.close_time > c.merge_time or not tr.confirmed:
+                    self._drop(tid, removed)
+            else:
+                tr.close_time = 0.0
+
