@@ -1,0 +1,135 @@
+"""The simulated cell's settings: one flat table of parameters.
+
+The same names are the sim bridge node's ROS parameters (dotted names, as a
+``--params-file`` YAML with nested mappings gives them) and the keys
+:func:`load_sim_config` reads from ``config/sim.yaml``, so a :class:`Scene`
+built without ROS (tests, benchmarks) runs exactly the configured cell.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+#: Every parameter with its default. Rates are in Hz of sim time; they must divide ``physics_rate``.
+DEFAULTS: dict[str, Any] = {
+    "physics_rate": 1000.0,
+    "real_time_factor": 1.0,          # 0: as fast as possible
+    "lockstep": False,                # each control period waits for the next command
+    "lockstep_timeout": 1.0,          # wall seconds to wait for it
+    "duration": 0.0,                  # sim seconds; 0: run until stopped
+    "seed": 0,
+    "command_timeout": 0.1,           # sim seconds without a command before the arms brake to rest
+    "joint_names": [""],              # [""]: the contract names robot1_joint_1..robot2_joint_6
+    "command_topics": ["/joint_velocity_controller/commands"],
+    "acceleration_limits": [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0],
+    "initial_posture": [0.0],         # [0.0]: the nominal posture of cell.yaml
+    "cell_config": "",                # "": config/cell.yaml
+    "workpiece_config": "",           # "": config/workpiece.yaml
+    "environment_config": "",         # "": config/environment.yaml; "none": no room
+    "people_scenario": "experiment1", # a name in config/people/, a path, or "none"
+    "calibration.robot2_base": [0.0] * 6,   # true base = nominal * error [dx dy dz droll dpitch dyaw]
+    "calibration.workpiece": [0.0] * 6,     # true workpiece frame = nominal * error
+    "rates.joint_states": 250.0,
+    "rates.clock": 250.0,
+    "rates.ft_sensor": 250.0,
+    "rates.laser_distance": 50.0,
+    "rates.scan": 25.0,
+    "rates.camera1": 10.0,
+    "rates.camera2": 10.0,
+    "rates.tf": 50.0,
+    "rates.ground_truth_people": 25.0,
+    "rates.diagnostics": 1.0,
+    "ft.stiffness": 5000.0,
+    "ft.friction": 0.02,
+    "ft.bias": [0.0] * 6,
+    "ft.noise_force_std": 0.0,
+    "ft.noise_torque_std": 0.0,
+    "laser_distance.range_min": 0.03,
+    "laser_distance.range_max": 0.6,
+    "laser_distance.noise_std": 0.0,
+    "laser_distance.field_of_view": 0.002,
+    "scan.n_beams": 361,
+    "scan.fov_deg": 180.0,
+    "scan.range_min": 0.05,
+    "scan.range_max": 8.0,
+    "scan.noise_std": 0.01,
+    "camera.width": 320,
+    "camera.height": 240,
+    "camera.fov_y_deg": 50.0,
+    "camera.near": 0.02,
+    "camera.far": 10.0,
+    "camera.noise_std": 2.0,
+}
+
+#: Rate keys and the topic each one drives.
+RATE_KEYS = [k for k in DEFAULTS if k.startswith("rates.")]
+
+
+def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested mappings to dotted keys, as ROS 2 reads a parameter file."""
+    out: dict[str, Any] = {}
+    for k, v in tree.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, Mapping):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def merge(values: Mapping[str, Any]) -> dict[str, Any]:
+    """``DEFAULTS`` overridden by ``values``; unknown keys and wrong types raise ``ValueError``."""
+    cfg = dict(DEFAULTS)
+    for k, v in values.items():
+        if k not in DEFAULTS:
+            raise ValueError(f"unknown sim parameter {k!r} (known: {', '.join(sorted(DEFAULTS))})")
+        d = DEFAULTS[k]
+        if isinstance(d, bool):
+            if not isinstance(v, bool):
+                raise ValueError(f"sim parameter {k!r} must be true or false, got {v!r}")
+        elif isinstance(d, (int, float)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ValueError(f"sim parameter {k!r} must be a number, got {v!r}")
+            v = type(d)(v) if isinstance(d, float) or float(v).is_integer() else v
+        elif isinstance(d, list):
+            if not isinstance(v, (list, tuple)):
+                raise ValueError(f"sim parameter {k!r} must be a list, got {v!r}")
+            v = list(v)
+        cfg[k] = v
+    return cfg
+
+
+def load_sim_config(path: str | Path | None = None, node_name: str = "sim_bridge") -> dict[str, Any]:
+    """Read the ``ros__parameters`` of ``node_name`` (or ``/**``) from a ROS 2 parameter file."""
+    if path is None:
+        from itasc_core.description.cell import find_config_dir
+
+        path = find_config_dir() / "sim.yaml"
+    with open(path, encoding="utf-8") as f:
+        doc = yaml.safe_load(f) or {}
+    for key in (node_name, f"/{node_name}", "/**"):
+        if key in doc and "ros__parameters" in doc[key]:
+            return merge(flatten(doc[key]["ros__parameters"]))
+    raise ValueError(f"{path}: no '{node_name}: ros__parameters:' section")
+
+
+def config_file(value: str, default_name: str, subdir: str = "") -> Path | None:
+    """Resolve a file parameter: ``""`` = the project's default, ``"none"`` = none, a bare name in ``subdir``."""
+    from itasc_core.description.cell import find_config_dir
+
+    if value.lower() == "none":
+        return None
+    base = find_config_dir() / subdir if subdir else find_config_dir()
+    if value == "":
+        return base / default_name
+    path = Path(value)
+    if path.is_file():
+        return path
+    for cand in (base / value, base / f"{value}.yaml"):
+        if cand.is_file():
+            return cand
+    raise FileNotFoundError(f"cannot find {value!r} (looked in {base} too)")

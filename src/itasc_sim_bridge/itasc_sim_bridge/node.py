@@ -1,0 +1,528 @@
+"""The sim bridge node: the simulated robot cell (:class:`Scene`) on the ROS 2 graph.
+
+Publishes the cell's topics of the interface contract (shared/DESIGN.md
+section 4) with sim-time stamps and accepts joint velocity commands. The
+simulation runs in its own thread, in control periods of one ``/joint_states``
+period (4 physics steps at the defaults); the executor runs in the main
+thread and only stores the commands, which the sim thread applies at the next
+control period. With ``lockstep`` the sim thread waits (up to
+``lockstep_timeout`` wall seconds) after each ``/joint_states`` for the next
+command, so a slow solver on a loaded machine sees the same run as a fast one.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+USAGE = """usage: itasc-sim-bridge [--duration S] [--help] [--ros-args --params-file config/sim.yaml ...]
+
+The simulated iTASC robot cell (PyBullet): two 6-DOF arms, the workpiece, people,
+F/T sensor, laser distance sensor, laser scanner and two cameras, published as
+ROS 2 topics in sim time (/clock).
+
+options:
+  --duration S   stop after S seconds of sim time (overrides the `duration` parameter; 0 = run until Ctrl-C)
+  -h, --help     print this help and exit
+
+Parameters (see config/sim.yaml): real_time_factor (1.0; 0 = as fast as possible),
+lockstep, lockstep_timeout, seed, joint_names, command_topics, rates.*, ft.*,
+laser_distance.*, scan.*, camera.*, calibration.robot2_base, calibration.workpiece,
+people_scenario, workpiece_config, environment_config.
+"""
+
+
+def split_cli(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """``(own options, ROS arguments)``: the ROS part runs from ``--ros-args`` to ``--`` or the end."""
+    own: list[str] = []
+    ros: list[str] = []
+    in_ros = False
+    for a in argv:
+        if a == "--ros-args":
+            in_ros = True
+            ros.append(a)
+        elif in_ros and a == "--":
+            in_ros = False
+        elif in_ros:
+            ros.append(a)
+        else:
+            own.append(a)
+    return own, ros
+
+
+def parse_own_args(own: Sequence[str]) -> dict[str, Any]:
+    """``--duration S`` and ``--help``; raises ``SystemExit(2)`` with a message on anything else."""
+    out: dict[str, Any] = {"help": False, "duration": None}
+    it = iter(own)
+    for a in it:
+        if a in ("-h", "--help"):
+            out["help"] = True
+        elif a == "--duration" or a.startswith("--duration="):
+            v = a.split("=", 1)[1] if "=" in a else next(it, None)
+            try:
+                out["duration"] = float(v)
+            except (TypeError, ValueError):
+                raise SystemExit(f"itasc-sim-bridge: --duration needs a number of seconds, got {v!r}") from None
+            if not math.isfinite(out["duration"]) or out["duration"] < 0:
+                raise SystemExit("itasc-sim-bridge: --duration must be >= 0")
+        else:
+            raise SystemExit(f"itasc-sim-bridge: unknown option {a!r} (see --help)")
+    return out
+
+
+def period_steps(rate: float, physics_rate: float, name: str) -> int:
+    """Physics steps between two publications at ``rate`` Hz; 0 = off. Must divide exactly."""
+    if rate <= 0.0:
+        return 0
+    n = physics_rate / rate
+    if abs(n - round(n)) > 1e-9 or round(n) < 1:
+        raise ValueError(f"{name} = {rate} Hz does not divide physics_rate = {physics_rate} Hz")
+    return int(round(n))
+
+
+def command_layout(
+    contract: Sequence[str], names: Sequence[str], topics: Sequence[str]
+) -> tuple[list[int], list[list[int]]]:
+    """Map the configured ``joint_names`` and ``command_topics`` onto the contract joint order.
+
+    Returns the contract index of each configured name and, per topic, the
+    contract indices its values drive. Names that are a permutation of the
+    contract names are matched by name; other names (a foreign cell's
+    ``joint_a1``..) rename the contract joints in order.
+    """
+    names = list(contract) if list(names) in ([""], []) else list(names)
+    if len(names) != len(contract):
+        raise ValueError(f"joint_names needs {len(contract)} names, got {len(names)}")
+    if len(set(names)) != len(names):
+        raise ValueError("joint_names has duplicates")
+    idx = [contract.index(n) for n in names] if set(names) == set(contract) else list(range(len(contract)))
+    if not topics or len(contract) % len(topics):
+        raise ValueError(f"command_topics: {len(contract)} joints do not split evenly over {len(topics)} topics")
+    m = len(contract) // len(topics)
+    return idx, [idx[k * m:(k + 1) * m] for k in range(len(topics))]
+
+
+class SimBridge:
+    """The ROS side of the cell: parameters, publishers, subscriptions and the sim thread."""
+
+    def __init__(self, duration: float | None = None):
+        import rclpy
+        from rcl_interfaces.msg import ParameterDescriptor
+        from rclpy.node import Node
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        from itasc_sim_bridge.config import DEFAULTS, merge
+        from itasc_sim_bridge.scene import Scene
+
+        self.rclpy = rclpy
+        self.node = node = Node("sim_bridge")
+        dyn = ParameterDescriptor(dynamic_typing=True)
+        values = {k: node.declare_parameter(k, v, dyn).value for k, v in DEFAULTS.items()}
+        self.params = prm = merge(values)
+        if duration is not None:
+            prm["duration"] = duration
+        self.log = node.get_logger()
+
+        self.scene = Scene(prm)
+        self.names = names = list(prm["joint_names"])
+        self.contract_index, self.topic_index = command_layout(
+            self.scene.joint_names, names, prm["command_topics"]
+        )
+        if names in ([""], []):
+            self.names = list(self.scene.joint_names)
+
+        self.qos_sensor = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
+        self.qos_reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        self.qos_latched = QoSProfile(
+            depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+        )
+        self._make_publishers()
+        self._lock = threading.Condition()
+        self._pending: dict[int, np.ndarray] = {}
+        self._fresh: set[int] = set()
+        self.stats = {"commands": 0, "rejected": 0, "lockstep_timeouts": 0, "step_time": 0.0, "rtf": 0.0}
+        from std_msgs.msg import Float64MultiArray
+
+        for k, topic in enumerate(prm["command_topics"]):
+            node.create_subscription(
+                Float64MultiArray, topic, lambda msg, k=k: self._on_command(k, msg), self.qos_reliable
+            )
+        pr = float(prm["physics_rate"])
+        self.periods = {key[6:]: period_steps(float(prm[key]), pr, key) for key in prm if key.startswith("rates.")}
+        if self.periods["joint_states"] == 0:
+            raise ValueError("rates.joint_states must be > 0: it is the control period")
+        self.done = threading.Event()
+        self.failed: BaseException | None = None
+        self._publish_latched()
+
+    # --- publishers -----------------------------------------------------------------------
+    def _make_publishers(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PoseArray, WrenchStamped
+        from nav_msgs.msg import Path
+        from rosgraph_msgs.msg import Clock
+        from sensor_msgs.msg import CameraInfo, Image, JointState, LaserScan, Range
+        from std_msgs.msg import String
+
+        n = self.node
+        self.pub = {
+            "joint_states": n.create_publisher(JointState, "/joint_states", self.qos_reliable),
+            "clock": n.create_publisher(Clock, "/clock", self.qos_sensor),
+            "ft_sensor": n.create_publisher(WrenchStamped, "/ft_sensor/wrench", self.qos_sensor),
+            "laser_distance": n.create_publisher(Range, "/laser_distance/range", self.qos_sensor),
+            "scan": n.create_publisher(LaserScan, "/scan", self.qos_sensor),
+            "robot_description": n.create_publisher(String, "/robot_description", self.qos_latched),
+            "ground_truth_people": n.create_publisher(PoseArray, "/sim/ground_truth/people", self.qos_reliable),
+            "ground_truth_contour": n.create_publisher(Path, "/sim/ground_truth/contour", self.qos_latched),
+            "diagnostics": n.create_publisher(DiagnosticArray, "/diagnostics", self.qos_reliable),
+        }
+        for cam in self.scene.cameras:
+            self.pub[f"{cam}/image"] = n.create_publisher(Image, f"/{cam}/image_raw", self.qos_sensor)
+            self.pub[f"{cam}/info"] = n.create_publisher(CameraInfo, f"/{cam}/camera_info", self.qos_sensor)
+        try:
+            from tf2_msgs.msg import TFMessage
+        except ImportError:
+            self.log.warning("tf2_msgs is not installed: /tf and /tf_static are not published (run make setup)")
+            self.tf_type = None
+        else:
+            from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+            self.tf_type = TFMessage
+            self.pub["tf"] = n.create_publisher(
+                TFMessage, "/tf", QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+            )
+            self.pub["tf_static"] = n.create_publisher(TFMessage, "/tf_static", self.qos_latched)
+
+    def _stamp(self, t: float) -> Any:
+        from builtin_interfaces.msg import Time
+
+        ns = int(round(t * 1e9))
+        return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+    def _publish_latched(self) -> None:
+        from geometry_msgs.msg import PoseStamped
+        from nav_msgs.msg import Path
+        from std_msgs.msg import String
+
+        self.pub["robot_description"].publish(String(data=self.scene.nominal_urdf))
+        c = self.scene.workpiece.contour
+        stamp = self._stamp(self.scene.time)
+        path = Path()
+        path.header.frame_id = "workpiece"
+        path.header.stamp = stamp
+        n_pts = int(np.ceil(c.length / 0.005))  # a pose every 5 mm of arc
+        s_all = np.arange(n_pts) * (c.length / n_pts)
+        for xy, t in zip(c.point(s_all), c.tangent(s_all), strict=True):
+            ps = PoseStamped()
+            ps.header = path.header
+            ps.pose.position.x, ps.pose.position.y = float(xy[0]), float(xy[1])
+            # x along the tangent, z along the plate normal: a yaw about z
+            yaw = math.atan2(t[1], t[0])
+            ps.pose.orientation.z, ps.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
+            path.poses.append(ps)
+        self.pub["ground_truth_contour"].publish(path)
+        if self.tf_type is not None:
+            self.pub["tf_static"].publish(self.tf_type(transforms=[
+                self._transform(par, ch, stamp) for par, ch, fixed in self.scene.frames() if fixed
+            ]))
+
+    def _transform(self, parent: str, child: str, stamp: Any) -> Any:
+        from geometry_msgs.msg import TransformStamped
+        from scipy.spatial.transform import Rotation
+
+        T = self.scene.relative_pose(parent, child)
+        msg = TransformStamped()
+        msg.header.stamp = stamp
+        msg.header.frame_id = parent
+        msg.child_frame_id = child
+        msg.transform.translation.x, msg.transform.translation.y, msg.transform.translation.z = map(
+            float, T[:3, 3]
+        )
+        q = Rotation.from_matrix(T[:3, :3]).as_quat()
+        r = msg.transform.rotation
+        r.x, r.y, r.z, r.w = map(float, q)
+        return msg
+
+    # --- commands ---------------------------------------------------------------------------
+    def _on_command(self, k: int, msg: Any) -> None:
+        values = np.asarray(msg.data, dtype=float)
+        want = len(self.topic_index[k])
+        topic = self.params["command_topics"][k]
+        if values.shape != (want,) or not np.all(np.isfinite(values)):
+            self.stats["rejected"] += 1
+            why = f"{values.size} values, expected {want}" if values.shape != (want,) else "NaN or inf values"
+            self.log.warning(f"rejected command on {topic}: {why}; the arms keep their last command",
+                             throttle_duration_sec=1.0)
+            return
+        with self._lock:
+            self._pending[k] = values
+            self._fresh.add(k)
+            self.stats["commands"] += 1
+            self._lock.notify_all()
+
+    def _apply_commands(self) -> None:
+        with self._lock:
+            pending, self._pending = self._pending, {}
+        for k, values in pending.items():
+            self.scene.command(values, self.topic_index[k])
+
+    def _wait_lockstep(self) -> None:
+        need = set(range(len(self.topic_index)))
+        deadline = time.monotonic() + float(self.params["lockstep_timeout"])
+        with self._lock:
+            while not need <= self._fresh and not self.done.is_set():
+                left = deadline - time.monotonic()
+                if left <= 0.0:
+                    self.stats["lockstep_timeouts"] += 1
+                    break
+                self._lock.wait(min(left, 0.05))
+            self._fresh.clear()
+
+    # --- the sim thread ------------------------------------------------------------------------
+    def run(self) -> None:
+        """The sim loop; returns when ``duration`` is reached or :attr:`done` is set."""
+        try:
+            self._loop()
+        except BaseException as e:  # noqa: BLE001 - reported by main(), which exits non-zero
+            self.failed = e
+        finally:
+            self.done.set()
+
+    def _loop(self) -> None:
+        prm = self.params
+        scene = self.scene
+        per_control = self.periods["joint_states"]
+        rtf = float(prm["real_time_factor"])
+        duration = float(prm["duration"])
+        self._publish_due(0)
+        wall0, sim0 = time.monotonic(), scene.time
+        stat_wall, stat_sim, busy = wall0, sim0, 0.0
+        while not self.done.is_set():
+            if prm["lockstep"]:
+                self._wait_lockstep()
+            t_busy = time.monotonic()
+            self._apply_commands()
+            for _ in range(per_control):
+                scene.step()
+                self._publish_due(scene.step_count)
+            now = time.monotonic()
+            busy += now - t_busy
+            if now - stat_wall >= 1.0:
+                self.stats["rtf"] = (scene.time - stat_sim) / (now - stat_wall)
+                self.stats["step_time"] = busy / max(1, round((scene.time - stat_sim) / scene.dt))
+                stat_wall, stat_sim, busy = now, scene.time, 0.0
+            if duration > 0.0 and scene.time >= duration - 1e-9:
+                break
+            if rtf > 0.0:
+                ahead = wall0 + (scene.time - sim0) / rtf - time.monotonic()
+                if ahead > 0.0:
+                    time.sleep(ahead)
+                elif ahead < -0.5:
+                    # far behind (a loaded machine): run on at best speed, do not sprint to catch up
+                    wall0, sim0 = time.monotonic(), scene.time
+
+    def _due(self, key: str, k: int) -> bool:
+        n = self.periods.get(key, 0)
+        return n > 0 and k % n == 0
+
+    def _publish_due(self, k: int) -> None:
+        t = self.scene.time
+        stamp = self._stamp(t)
+        if self._due("clock", k):
+            from rosgraph_msgs.msg import Clock
+
+            self.pub["clock"].publish(Clock(clock=stamp))
+        if self._due("ft_sensor", k):
+            self._publish_ft(stamp)
+        if self._due("laser_distance", k):
+            self._publish_range(stamp)
+        if self._due("scan", k):
+            self._publish_scan(stamp)
+        for cam in self.scene.cameras:
+            if self._due(cam, k):
+                self._publish_camera(cam, stamp)
+        if self._due("tf", k) and self.tf_type is not None:
+            self.pub["tf"].publish(self.tf_type(transforms=[
+                self._transform(par, ch, stamp) for par, ch, fixed in self.scene.frames() if not fixed
+            ]))
+        if self._due("ground_truth_people", k) and self.scene.people is not None:
+            self._publish_people(stamp)
+        if self._due("diagnostics", k):
+            self._publish_diagnostics(stamp)
+        # last: a lockstep client computing from this state sees every other sample of the instant
+        if self._due("joint_states", k):
+            from sensor_msgs.msg import JointState
+
+            j = self.scene.joints
+            msg = JointState(name=self.names)
+            msg.header.stamp = stamp
+            msg.position = j.q[self.contract_index].tolist()
+            msg.velocity = j.qdot[self.contract_index].tolist()
+            self.pub["joint_states"].publish(msg)
+
+    def _publish_ft(self, stamp: Any) -> None:
+        from geometry_msgs.msg import WrenchStamped
+
+        w = self.scene.ft_wrench()
+        msg = WrenchStamped()
+        msg.header.stamp = stamp
+        msg.header.frame_id = "ft_sensor"
+        f, tq = msg.wrench.force, msg.wrench.torque
+        f.x, f.y, f.z, tq.x, tq.y, tq.z = map(float, w)
+        self.pub["ft_sensor"].publish(msg)
+
+    def _publish_range(self, stamp: Any) -> None:
+        from sensor_msgs.msg import Range
+
+        las = self.scene.laser
+        msg = Range(radiation_type=Range.INFRARED, field_of_view=las.field_of_view,
+                    min_range=las.range_min, max_range=las.range_max, range=self.scene.laser_range())
+        msg.header.stamp = stamp
+        msg.header.frame_id = "laser_distance"
+        self.pub["laser_distance"].publish(msg)
+
+    def _publish_scan(self, stamp: Any) -> None:
+        from sensor_msgs.msg import LaserScan
+
+        sc = self.scene.scanner
+        ranges = self.scene.scan()
+        msg = LaserScan(angle_min=sc.angle_min, angle_max=sc.angle_max, angle_increment=sc.angle_increment,
+                        time_increment=0.0, scan_time=self.periods["scan"] * self.scene.dt,
+                        range_min=sc.range_min, range_max=sc.range_max)
+        msg.ranges = ranges.astype(np.float32).tolist()
+        msg.header.stamp = stamp
+        msg.header.frame_id = "laser_scanner"
+        self.pub["scan"].publish(msg)
+
+    def _publish_camera(self, cam: str, stamp: Any) -> None:
+        from sensor_msgs.msg import CameraInfo, Image
+
+        img = self.scene.render(cam)
+        frame = f"{cam}_optical_frame"
+        msg = Image(height=img.shape[0], width=img.shape[1], encoding="rgb8", is_bigendian=0,
+                    step=img.shape[1] * 3)
+        msg.data = np.ascontiguousarray(img, dtype=np.uint8).tobytes()
+        msg.header.stamp = stamp
+        msg.header.frame_id = frame
+        self.pub[f"{cam}/image"].publish(msg)
+        K = self.scene.cameras[cam].intrinsics()
+        info = CameraInfo(width=int(K["width"]), height=int(K["height"]), distortion_model=K["distortion_model"])
+        info.header = msg.header
+        info.k = np.asarray(K["K"], dtype=float).reshape(-1).tolist()
+        info.d = np.asarray(K["D"], dtype=float).reshape(-1).tolist()
+        info.r = np.asarray(K["R"], dtype=float).reshape(-1).tolist()
+        info.p = np.asarray(K["P"], dtype=float).reshape(-1).tolist()
+        self.pub[f"{cam}/info"].publish(info)
+
+    def _publish_people(self, stamp: Any) -> None:
+        from geometry_msgs.msg import Pose, PoseArray
+
+        msg = PoseArray()
+        msg.header.stamp = stamp
+        msg.header.frame_id = "world"
+        for h in self.scene.head_positions():
+            pose = Pose()
+            pose.position.x, pose.position.y, pose.position.z = map(float, h)
+            pose.orientation.w = 1.0
+            msg.poses.append(pose)
+        self.pub["ground_truth_people"].publish(msg)
+
+    def _publish_diagnostics(self, stamp: Any) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+        s = self.stats
+        j = self.scene.joints
+        contact = self.scene.ft.contact
+        status = DiagnosticStatus(name="sim_bridge: cell", hardware_id="itasc_sim")
+        faults = []
+        if s["lockstep_timeouts"]:
+            faults.append(f"{s['lockstep_timeouts']} lockstep timeouts")
+        if s["rejected"]:
+            faults.append(f"{s['rejected']} rejected commands")
+        status.level = DiagnosticStatus.WARN if faults else DiagnosticStatus.OK
+        status.message = "; ".join(faults) or "running"
+        kv = {
+            "sim_time": f"{self.scene.time:.3f}",
+            "real_time_factor": f"{s['rtf']:.3f}",
+            "step_time_ms": f"{1e3 * s['step_time']:.4f}",
+            "commands_received": str(s["commands"]),
+            "commands_rejected": str(s["rejected"]),
+            "lockstep": str(bool(self.params["lockstep"])),
+            "lockstep_timeouts": str(s["lockstep_timeouts"]),
+            "watchdog_joints": str(int(np.count_nonzero(j.watchdog_active))),
+            "contact": str(contact is not None),
+            "penetration_m": f"{contact.penetration if contact is not None else 0.0:.6f}",
+        }
+        status.values = [KeyValue(key=k, value=v) for k, v in kv.items()]
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = stamp
+        self.pub["diagnostics"].publish(msg)
+
+    def close(self) -> None:
+        self.scene.close()
+        self.node.destroy_node()
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``itasc-sim-bridge`` / ``ros2 run itasc_sim_bridge sim_bridge``."""
+    argv = list(sys.argv if argv is None else argv)
+    own, ros_args = split_cli(argv[1:])
+    try:
+        opts = parse_own_args(own)
+    except SystemExit as e:
+        print(e, file=sys.stderr)
+        return 2
+    if opts["help"]:
+        print(USAGE)
+        return 0
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init(args=[argv[0], *ros_args])
+    bridge = None
+    code = 0
+    try:
+        try:
+            bridge = SimBridge(opts["duration"])
+        except (ValueError, FileNotFoundError, KeyError) as e:
+            print(f"itasc-sim-bridge: configuration error: {e}", file=sys.stderr)
+            return 1
+        executor = SingleThreadedExecutor()
+        executor.add_node(bridge.node)
+        sim = threading.Thread(target=bridge.run, name="sim", daemon=True)
+        sim.start()
+        interrupted = False
+        try:
+            while rclpy.ok() and not bridge.done.is_set():
+                executor.spin_once(timeout_sec=0.05)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            interrupted = True
+        interrupted = interrupted or not rclpy.ok()
+        bridge.done.set()
+        sim.join(timeout=5.0)
+        if bridge.failed is not None and not interrupted:
+            bridge.log.error(f"simulation failed: {bridge.failed!r}")
+            code = 1
+        else:
+            bridge.log.info(f"stopped at sim time {bridge.scene.time:.3f} s")
+        # let the last messages (and latched topics) drain before the node goes
+        if not interrupted:
+            for _ in range(5):
+                executor.spin_once(timeout_sec=0.01)
+    finally:
+        if bridge is not None:
+            bridge.close()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
