@@ -21,6 +21,12 @@ contour_following:
     y9: 1.0
     y10: 1.0
     secondary: 0.5
+  # Bounds on the feedback term K_p (y_d - y_hat) [unit/s]: a person far off the
+  # optical axis is brought in at a bounded rate instead of a joint-limit jump.
+  max_feedback:
+    y8: 0.2
+    y9: 0.2
+    y10: 0.3
   # W_y diagonal. Experiment 2 sets y7..y10 (loops b and c) to 0.
   weights:
     y1: 1.0
@@ -43,10 +49,10 @@ contour_following:
   # Constant-velocity motion model of the uncertainty coordinates:
   # order y_u, theta_u, x_p, y_p, h_u, alpha_u, beta_u.
   ekf:
-    accel_noise: [0.002, 0.05, 1.0, 1.0, 1.0e-5, 1.0e-4, 1.0e-4]   # [unit/s^2] spectral std
+    accel_noise: [0.002, 0.05, 1.0, 1.0, 1.0e-6, 1.0e-6, 1.0e-6]   # [unit/s^2] spectral std
     P0_pos: [1.0e-4, 0.01, 4.0, 4.0, 1.0e-4, 1.0e-3, 1.0e-3]
     P0_vel: [1.0e-6, 1.0e-4, 1.0, 1.0, 1.0e-8, 1.0e-8, 1.0e-8]
-    gate: 9.0            # innovation gate (squared Mahalanobis distance)
+    gate: 0.999          # innovation gate: chi-square acceptance probability
   approach:
     speed: 0.005         # guarded approach: penetration rate until contact [m/s]
     contact_force: 5.0   # contact established above this force [N]

@@ -13,7 +13,7 @@ A :class:`Constraint` puts a desired value on an output:
 ``desired`` is a constant or a trajectory ``t -> (y_d, ydot_d)``. ``gain``
 (``K_p``, 1/s), ``weight`` (``W_y`` diagonal; 0 switches the constraint off)
 and ``level`` (0 = primary, 1 = secondary, ...) may be changed between
-control steps.
+control steps; ``max_feedback`` optionally bounds the feedback term.
 """
 
 from __future__ import annotations
@@ -50,6 +50,9 @@ class Constraint:
     gain: float = 1.0
     weight: float = 1.0
     level: int = 0
+    #: bound on the feedback term ``|K_p (y_d - y_hat)|`` [unit/s]; None: unbounded. A large
+    #: initial error (a person far off the optical axis) then gives a bounded rate, not a jump.
+    max_feedback: float | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -71,4 +74,7 @@ class Constraint:
         y_d, yd_d = self.reference(t)
         if self.kind == "vel":
             return yd_d
-        return yd_d + self.gain * (y_d - y_hat)
+        fb = self.gain * (y_d - y_hat)
+        if self.max_feedback is not None:
+            fb = min(max(fb, -self.max_feedback), self.max_feedback)
+        return yd_d + fb

@@ -135,6 +135,7 @@ class Task:
                 "traj": [i for i, c in enumerate(members) if callable(c.desired)],
                 "y_d": np.array([c.reference(0.0)[0] for c in members], dtype=float),
                 "yd_d": np.array([c.reference(0.0)[1] for c in members], dtype=float),
+                "clip": np.array([np.inf if c.max_feedback is None else c.max_feedback for c in members]),
             })
 
     def constraint(self, name: str) -> Constraint:
@@ -218,6 +219,17 @@ class Task:
             self.chi_u = chi_u.copy()
             self.y = self.C_q @ self.q + self.C_f @ self.chi_f + self.c
 
+    def reclose(self, loop: str, chi_f0: np.ndarray | None = None) -> None:
+        """Close one loop from scratch (e.g. after its model changed) and restack ``A``, ``B``, ``y``."""
+        i = self.loop_index[loop]
+        lm = self.models[i]
+        self.chi_f[6 * i:6 * i + 6] = lm.close(self.chi_u, chi_f0=lm.chi_f.copy() if chi_f0 is None else chi_f0)
+        for j, other in enumerate(self.models):
+            if j != i:
+                other.evaluate(self.chi_u)
+                other.derivatives()
+        self._stack()
+
     def _stack(self) -> None:
         for i, lm in enumerate(self.models):
             s = slice(6 * i, 6 * i + 6)
@@ -257,7 +269,9 @@ class Task:
                 y_d, yd_d = y_d.copy(), yd_d.copy()
                 for i in arr["traj"]:
                     y_d[i], yd_d[i] = members[i].reference(t)
-            rhs = yd_d + arr["gain"] * (y_d - self.y[rows])
+            fb = arr["gain"] * (y_d - self.y[rows])
+            np.clip(fb, -arr["clip"], arr["clip"], out=fb)
+            rhs = yd_d + fb
             if Bu is not None:
                 rhs -= Bu[rows]
             lower = rhs.copy()

@@ -35,9 +35,13 @@ Four loops, written with the task API of :mod:`itasc_core.model`:
   the camera frame, then the XYZ Euler angles about the camera's fixed axes,
   i.e. the moving-axes chain ``Rz(psi_c) Ry(theta_c) Rx(phi_c)``: ``psi_c`` is
   the roll about the optical axis (the person upright in the image at
-  ``psi_c = 0``) and the singular ``theta_c = +-pi/2`` would need the person
-  to lie along the optical axis' normal plane. ``f2c`` = head = ``o2c``
-  ``Tz(head_height) Rx(pi)``.
+  ``psi_c = 0``); the singular ``theta_c = +-pi/2`` would need the camera's
+  x axis vertical. ``f2c`` = head = ``o2c Tz(head_height) Ry(pi)``: TASK.md's
+  "rotated pi about x" is for a camera looking along +y of the world; camera
+  1 of this cell looks along -y (config/cell.yaml), where a rotation pi about
+  y gives the same frame relative to the camera (``phi_c = -pi/2``,
+  ``theta_c = psi_c = 0`` for an upright person in the image centre), while
+  pi about x would put the upright person at the wrap-around ``psi_c = pi``.
 * **d** laser distance. ``o1d`` = the modelled workpiece frame + the plane
   uncertainty; ``chi_fI = (x_d, y_d)`` spot in the plane; ``chi_fII =
   (gamma_d, alpha_d, beta_d, d)``: ``Rz Rx Ry`` then ``Tz(d)`` (distance along
@@ -209,7 +213,7 @@ def _guess_b(scene: RobotScene, chi_u: np.ndarray) -> np.ndarray:
 def _guess_c(head_height: float):
     def guess(scene: RobotScene, chi_u: np.ndarray) -> np.ndarray:
         u = dict(zip(UNCERTAINTY, chi_u, strict=True))
-        head = _trans(u["x_p"], u["y_p"], head_height) @ _rot("x", math.pi)
+        head = _trans(u["x_p"], u["y_p"], head_height) @ _rot("y", math.pi)
         rel = ch.invert(scene.pose("camera1_optical_frame")) @ head
         psi, theta, phi = Rotation.from_matrix(rel[:3, :3]).as_euler("ZYX")
         return np.array([*rel[:3, 3], phi, theta, psi])
@@ -267,7 +271,7 @@ def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | No
         path=[*plane_uncertainty(), *ch.inverse(plane_uncertainty()), Fixed(wp_cam),
               ch.T("x", "x_c"), ch.T("y", "y_c"), ch.T("z", "z_c"),
               *ch.euler("ZYX", ("psi_c", "theta_c", "phi_c")),
-              Fixed(ch.invert(_trans(z=head) @ _rot("x", math.pi)))],
+              Fixed(ch.invert(_trans(z=head) @ _rot("y", math.pi)))],
         o2_path=[ch.T("x", "x_p"), ch.T("y", "y_p")],
         initial_guess=_guess_c(head),
         description="camera 1 pointing: camera 1 -> head of the closest person")
@@ -289,8 +293,9 @@ def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | No
     desired = {"y1": float(cfg["depth"]), "y2": float(cfg["speed"]), "y3": float(cfg["force"]) / K,
                "y7": float(cfg["min_distance"])}
     kinds = {"y2": "vel", "y7": "ge"}
+    clip = cfg.get("max_feedback", {})
     constraints = [Constraint(n, n, kinds.get(n, "eq"), desired.get(n, 0.0), float(g.get(n, 0.0)),
-                              float(w[n]), 0) for n in PRIMARY]
+                              float(w[n]), 0, clip.get(n)) for n in PRIMARY]
     nominal = cell.nominal_posture(cell_cfg)
     for i, jn in enumerate(scene.joint_names):
         outputs.append(Output(f"ys{i + 1}", None, jn, unit="rad"))
@@ -350,3 +355,75 @@ def camera_theta(image_angle: float, R_o2a_camera: np.ndarray) -> float:
     d = R_o2a_camera @ d_cam
     th = -math.atan2(d[1], d[0])
     return (th + math.pi / 2) % math.pi - math.pi / 2
+
+
+APPROACH, CONTOUR = "approach", "contour"
+
+
+class ContourPhases:
+    """Guarded approach, then contour following (the controller's :class:`PhaseLogic` for this task).
+
+    ``approach``: no motion along the contour (``y2`` velocity 0) and the
+    penetration ``y3`` driven at ``approach.speed`` without feedback, since
+    before contact the model contour is only a guess; the force and vision
+    readings are not used. When the contact force exceeds
+    ``approach.contact_force`` the contour model is re-initialised at the
+    probe (``y = R + F/K``, ``theta`` from the force direction) and the phase
+    becomes ``contour``: ``y2 = speed``, ``y3 = force / K``.
+    """
+
+    def __init__(self, task: ContourFollowingTask):
+        self.task = task
+        p = task.params
+        self.speed = float(p["speed"])
+        self.penetration = float(p["force"]) / float(p["stiffness"])
+        self.approach_speed = float(p["approach"]["speed"])
+        self.contact_force = float(p["approach"]["contact_force"])
+        self.K = float(p["stiffness"])
+        self.contact_time: float | None = None
+
+    def configure(self, phase: str) -> None:
+        t = self.task
+        if phase == APPROACH:
+            t.constraint("y2").desired = 0.0
+            t.constraint("y3").kind = "vel"
+            t.constraint("y3").desired = self.approach_speed
+        elif phase == CONTOUR:
+            t.constraint("y2").desired = self.speed
+            t.constraint("y3").kind = "eq"
+            t.constraint("y3").desired = self.penetration
+        t.refresh()
+
+    def step(self, controller, t: float, readings):
+        if controller.phase != APPROACH:
+            return readings
+        forces = [r for r in readings if r.name == "z1" and math.isfinite(r.value)]
+        if forces and forces[-1].value > self.contact_force:
+            f = forces[-1].value
+            thetas = [r.value for r in readings if r.name == "z2" and math.isfinite(r.value)]
+            task = self.task
+            chi_f = task.contour.initialise(task.scene, task.chi_u, y=task.params["radius"] + f / self.K,
+                                            theta=thetas[-1] if thetas else 0.0)
+            task.reclose("a", chi_f)
+            controller.set_phase(CONTOUR)
+            self.configure(CONTOUR)
+            self.contact_time = t
+            # this step's contact readings built the new model: they are not evidence against it
+        return [r for r in readings if r.name not in ("z1", "z2", "z3")]
+
+
+def make_controller(task: ContourFollowingTask, solver=None, phase: str = APPROACH):
+    """The controller of the paper's task: estimator from the config, gates, holds and phases."""
+    from itasc_core.controller import Controller, Gate, Hold, make_ekf
+
+    p = task.params
+    e = p["ekf"]
+    ekf = make_ekf(task, e["accel_noise"], np.diag(e["P0_pos"]), np.diag(e["P0_vel"]))
+    phases = ContourPhases(task)
+    ctl = Controller(
+        task, ekf, solver,
+        gates=[Gate("z4", PERSON_CONSTRAINTS, float(p["person_timeout"]))],
+        holds=[Hold("z6", PLANE, float(p["laser_timeout"]))],
+        gate_probability=float(e["gate"]), angular=("z2", "z3"), phases=phases, phase=phase)
+    phases.configure(phase)
+    return ctl

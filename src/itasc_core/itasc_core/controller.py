@@ -1,0 +1,246 @@
+"""One full iTASC control step: estimation, model update, derivation of ``A`` and ``B``, prioritised solve.
+
+shared/TASK.md section 1 and the paper's Fig. 1 (controller ``C`` + model
+update and estimation ``M+E``). Per step (:meth:`Controller.step`):
+
+1. predict the uncertainty estimate to the step's time (constant velocity);
+2. external estimators' estimates replace their coordinates
+   (:meth:`UncertaintyEKF.set_external`, not filtered twice); coordinates
+   whose sensor has gone quiet are held (loop d at 0 without the laser);
+3. the task model at ``(q, chi_u_hat)``: loops closed (one Newton step after
+   a first-order prediction), ``J``'s, ``A``, ``B``, ``y_hat``;
+4. each measurement that arrived corrects the estimate
+   (``z = h(q, chi_f, chi_u)``, ``H_u`` through the loop closure), and the
+   model follows the corrected ``chi_u`` to first order;
+5. the task's model updates (loop a folds the travelled arc and the contour
+   error into its contour);
+6. levels ``ydot_d + K_p (y_d - y_hat) - B chidot_u_hat`` (eqs. (20)-(22)),
+   constraints whose inputs are stale switched off, solve.
+
+A *phase* (``"approach"``, ``"contour"``, ``"stop"``, or any name a task's
+:class:`PhaseLogic` uses) lets the solver node run a guarded approach before
+the task proper and stop cleanly; ``"stop"`` commands zero velocities.
+The controller imports no ROS: the solver node converts messages into
+:class:`Reading` and :class:`ExternalEstimate` and calls :meth:`Controller.step`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from itasc_core.control.solver import PrioritySolver, SolveResult
+from itasc_core.estimation.ekf import UncertaintyEKF
+from itasc_core.estimation.measurements import MeasurementModel
+from itasc_core.model.task import Task
+
+STOP = "stop"
+
+
+@dataclass
+class Reading:
+    """One scalar measurement that arrived (``name`` = a task measurement, e.g. ``"z1"``)."""
+
+    name: str
+    value: float
+    variance: float | None = None  # None: the measurement's default
+    stamp: float | None = None
+
+
+@dataclass
+class ExternalEstimate:
+    """An external estimator's estimate of some uncertainty coordinates (e.g. the tracker's person)."""
+
+    coordinates: Sequence[str]
+    value: np.ndarray
+    velocity: np.ndarray | None = None
+    cov_pos: np.ndarray | None = None
+    cov_vel: np.ndarray | None = None
+    stamp: float | None = None
+
+
+@dataclass
+class StepResult:
+    """What one control step computed; the solver node publishes these."""
+
+    qdot: np.ndarray
+    outputs: np.ndarray
+    desired: np.ndarray
+    chi_u: np.ndarray
+    chidot_u: np.ndarray
+    phase: str
+    active: list[np.ndarray] = field(default_factory=list)
+    accepted: dict[str, bool] = field(default_factory=dict)
+    switched_off: list[str] = field(default_factory=list)
+    solve: SolveResult | None = None
+    fault: str = ""
+
+
+class PhaseLogic(Protocol):
+    """A task's phases: reads the step's readings, may switch phase and reconfigure constraints."""
+
+    def step(self, controller: Controller, t: float, readings: Sequence[Reading]) -> list[Reading]:
+        """Return the readings the estimator should use in this phase."""
+        ...
+
+
+@dataclass
+class Gate:
+    """Constraints that need a recent measurement: off while ``measurement`` is older than ``timeout``."""
+
+    measurement: str
+    constraints: Sequence[str]
+    timeout: float
+
+
+@dataclass
+class Hold:
+    """Uncertainty coordinates held at ``value`` while ``measurement`` is older than ``timeout``."""
+
+    measurement: str
+    coordinates: Sequence[str]
+    timeout: float
+    value: float = 0.0
+
+
+class Controller:
+    """The control and estimation loop of one task (see the module docstring)."""
+
+    def __init__(self, task: Task, ekf: UncertaintyEKF, solver: PrioritySolver | None = None, *,
+                 gates: Iterable[Gate] = (), holds: Iterable[Hold] = (), gate_probability: float = 0.999,
+                 angular: Iterable[str] = (), phases: PhaseLogic | None = None, phase: str = "run"):
+        self.task = task
+        self.ekf = ekf
+        if list(ekf.names) != list(task.uncertainty):
+            raise ValueError(f"the estimator's coordinates {ekf.names} differ from the task's {task.uncertainty}")
+        self.solver = solver or PrioritySolver(task.scene.n, qdot_max=task.scene.velocity_limit)
+        self.measurements = MeasurementModel(task)
+        self.gates = list(gates)
+        self.holds = list(holds)
+        self.gate_probability = gate_probability
+        self.angular = set(angular)
+        self.phases = phases
+        self.phase = phase
+        self.t: float | None = None
+        self.last_seen: dict[str, float] = {}
+        self._rows = {m.name: self.measurements.rows([m.name]) for m in self.measurements.measurements}
+        self._external = {m.name for m in self.measurements.measurements if m.external}
+        self._held_now: set[str] = set()
+
+    # ------------------------------------------------------------------ phases
+    def set_phase(self, phase: str) -> None:
+        self.phase = phase
+        self.solver.reset()
+
+    def stopped_result(self, q: np.ndarray, fault: str = "") -> StepResult:
+        t = self.task
+        return StepResult(np.zeros(t.scene.n), t.y.copy(), t.desired(self.t or 0.0), self.ekf.chi_u,
+                          self.ekf.chidot_u, self.phase, fault=fault)
+
+    def shift_uncertainty(self, indices: np.ndarray, delta: np.ndarray) -> None:
+        """Move the estimate (not its covariance) by ``delta``: a model update absorbed that much of it."""
+        self.ekf.x[np.asarray(indices, dtype=int)] += delta
+
+    # ------------------------------------------------------------------ the step
+    def step(self, t: float, q: np.ndarray, readings: Sequence[Reading] = (),
+             externals: Sequence[ExternalEstimate] = ()) -> StepResult:
+        """One control step at time ``t`` [s] with joint positions ``q`` (scene order).
+
+        Never raises for bad input: a wrong-length or non-finite ``q`` returns
+        zero velocities with :attr:`StepResult.fault` saying why; a non-finite
+        reading is skipped and reported as not accepted.
+        """
+        task = self.task
+        q = np.asarray(q, dtype=float).reshape(-1)
+        if q.shape != (task.scene.n,) or not np.isfinite(q).all():
+            return self.stopped_result(q, f"joint positions must be {task.scene.n} finite values, got {q.tolist()}")
+        if not math.isfinite(t):
+            return self.stopped_result(q, "non-finite time")
+        dt = 0.0 if self.t is None else max(0.0, t - self.t)
+        self.t = t
+        ekf = self.ekf
+        ekf.predict(dt)
+        for ext in externals:
+            try:
+                ekf.set_external(list(ext.coordinates), ext.value, ext.velocity, ext.cov_pos, ext.cov_vel)
+            except (ValueError, KeyError, IndexError):
+                continue
+            for m in self.measurements.measurements:
+                if m.external and m.coordinate in ext.coordinates:
+                    self.last_seen[m.name] = t
+        for r in readings:
+            if math.isfinite(r.value):
+                self.last_seen[r.name] = t
+        for hd in self.holds:
+            stale = t - self.last_seen.get(hd.measurement, -math.inf) > hd.timeout
+            if stale and hd.measurement not in self._held_now:
+                ekf.hold(list(hd.coordinates), hd.value)
+                self._held_now.add(hd.measurement)
+            elif not stale and hd.measurement in self._held_now:
+                ekf.release(list(hd.coordinates))
+                self._held_now.discard(hd.measurement)
+            elif stale:
+                ekf.hold(list(hd.coordinates), hd.value)
+        task.update(q, ekf.chi_u)
+        if self.phases is not None:
+            readings = self.phases.step(self, t, readings)
+        accepted: dict[str, bool] = {}
+        for r in readings:
+            rows = self._rows.get(r.name)
+            if rows is None or r.name in self._external or not math.isfinite(r.value):
+                accepted[r.name] = False
+                continue
+            meas = self.measurements.measurements[int(rows[0])]
+            var = meas.variance if r.variance is None else r.variance
+            ok = ekf.update(np.array([r.value]), self.measurements.h(rows), self.measurements.H_u(rows),
+                            np.array([var]), gate=self.gate_probability,
+                            angular=np.array([r.name in self.angular]))
+            accepted[r.name] = ok
+            if ok:
+                task.shift_uncertainty(ekf.chi_u)
+        for update in task.model_updates:
+            update(task, self.shift_uncertainty)
+        if self.phase == STOP:
+            res = self.stopped_result(q)
+            res.accepted = accepted
+            return res
+        levels = task.levels(t, ekf.chidot_u)
+        off = []
+        for g in self.gates:
+            if t - self.last_seen.get(g.measurement, -math.inf) > g.timeout:
+                off.extend(g.constraints)
+        if off:
+            self._switch_off(levels, set(off))
+        sol = self.solver.solve(levels)
+        qdot = sol.qdot
+        fault = ""
+        if not np.isfinite(qdot).all():
+            qdot = np.zeros_like(qdot)
+            fault = "solver returned non-finite velocities"
+        return StepResult(qdot, task.y.copy(), task.desired(t), ekf.chi_u, ekf.chidot_u, self.phase,
+                          active=sol.active, accepted=accepted, switched_off=sorted(set(off)), solve=sol,
+                          fault=fault)
+
+    def _switch_off(self, levels, names: set[str]) -> None:
+        for lv, members in zip(levels, self.task._members, strict=True):
+            for i, c in enumerate(members):
+                if c.name in names:
+                    # a copy: the task's own weights stay as configured
+                    lv.weights = lv.weights.copy()
+                    lv.weights[i] = 0.0
+
+
+def make_ekf(task: Task, accel_noise: Sequence[float] | float, P0_pos, P0_vel,
+             chi_u0: Mapping[str, float] | None = None) -> UncertaintyEKF:
+    """The estimator for a task's uncertainty coordinates."""
+    ekf = UncertaintyEKF(task.uncertainty, np.asarray(accel_noise, dtype=float), P0_pos, P0_vel)
+    if chi_u0:
+        x0 = np.zeros(task.nu)
+        for k, v in chi_u0.items():
+            x0[task.uncertainty.index(k)] = v
+        ekf.reset(x0)
+    return ekf

@@ -1,0 +1,207 @@
+"""Closed-loop kinematic simulation of the paper's task in pure Python (issue 3 item 9).
+
+The "true" cell is the cell URDF with calibration errors (robot 2's base,
+the workpiece plane: the latter is loop d's uncertainty). The true contour is
+a circle in the true workpiece plane, unknown to the controller apart from
+its curvature estimate. Synthetic sensors read the true geometry: contact
+force (stiffness K, with friction), the tangent angle as camera 2 would give
+it, the laser distance to the true front plane, and a person's position as
+the tracker would give it. The controller's joint velocities are integrated.
+Everything is judged on the TRUE geometry, not on the controller's estimates.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from itasc_core.controller import ExternalEstimate, Reading
+from itasc_core.description import cell
+from itasc_core.model.chains import invert
+from itasc_core.model.robots import RobotScene
+from itasc_core.tasks import contour_following as cf
+
+K = 5000.0
+MU = 0.05  # friction coefficient: biases the force-based tangent angle
+CIRCLE_R = 0.15
+
+
+class TrueCell:
+    """The real cell: kinematics with calibration errors, a circular contour, a walking person."""
+
+    def __init__(self, plane_error, robot2_error, gap: float = 0.003, person=None):
+        cfg = cell.load_cell_config()
+        errors = cell.CellErrors(robot2_base=tuple(robot2_error), workpiece=tuple(plane_error))
+        self.scene = RobotScene(cell.build_cell_urdf(cfg, errors), cell.joint_names(cfg))
+        self.R = float(cfg["probe"]["radius"])
+        self.rng = np.random.default_rng(5)
+        q0 = cell.nominal_posture(cfg)
+        self.scene.update(q0)
+        tip = self._in_workpiece(self.scene.pose("probe"))[:3, 3]
+        # circle tangent to the probe's -x side of the workpiece... its rightmost point gap away from the probe
+        self.centre = np.array([tip[0] - self.R - gap - CIRCLE_R, tip[1]])
+        self.person = person or (lambda t: (np.array([0.9, -2.5]), np.zeros(2)))
+
+    def _in_workpiece(self, T):
+        return invert(self.scene.pose("workpiece")) @ T
+
+    def geometry(self, q):
+        """True quantities: penetration, contact angle on the circle, theta, depth, tilts."""
+        self.scene.update(q)
+        P = self._in_workpiece(self.scene.pose("probe"))
+        axis_pt = P[:3, 3]
+        v = axis_pt[:2] - self.centre
+        rho = float(np.hypot(*v))
+        n = v / rho  # outward normal at the closest contour point
+        tangent = np.array([-n[1], n[0], 0.0])  # counter-clockwise
+        o2a = P[:3, :3] @ np.diag([-1.0, 1.0, -1.0])  # probe rotated pi about y
+        t_o2a = o2a.T @ tangent
+        theta = -math.atan2(t_o2a[1], t_o2a[0])
+        z_axis = o2a[:, 2]  # should be the plane normal (0, 0, 1)
+        return {"penetration": self.R - (rho - CIRCLE_R), "angle": math.atan2(n[1], n[0]), "theta": theta,
+                "depth": -axis_pt[2], "tilt": math.hypot(z_axis[0], z_axis[1]), "normal": n, "tangent": tangent,
+                "P": P}
+
+    def sensors(self, q, t, sdot_sign=1.0):
+        g = self.geometry(q)
+        readings = []
+        pen = g["penetration"]
+        if pen > 0.0:
+            f_wp = K * pen * np.array([*g["normal"], 0.0]) - MU * K * pen * g["tangent"] * sdot_sign
+            f_probe = g["P"][:3, :3].T @ f_wp
+            f_probe[:2] += self.rng.normal(0.0, 0.5, 2)
+        else:
+            f_probe = self.rng.normal(0.0, 0.5, 3)
+        z1, z2 = cf.force_measurements(f_probe)
+        readings += [Reading("z1", z1, stamp=t), Reading("z2", z2, stamp=t)]
+        if pen > 0.0:
+            readings.append(Reading("z3", g["theta"] + self.rng.normal(0.0, 0.01), stamp=t))
+        L = self._in_workpiece(self.scene.pose("laser_distance"))
+        o, b = L[:3, 3], L[:3, 2]
+        readings.append(Reading("z6", float(-o[2] / b[2]) + self.rng.normal(0.0, 2e-4), stamp=t))
+        pos, vel = self.person(t)
+        person = ExternalEstimate(["x_p", "y_p"], pos + self.rng.normal(0.0, 0.01, 2), vel,
+                                  np.eye(2) * 1e-4, np.eye(2) * 1e-2, stamp=t)
+        return g, readings, person
+
+    def person_distance(self, q, t):
+        self.scene.update(q)
+        p = self.scene.pose("workpiece")[:3, 3]
+        pos, _ = self.person(t)
+        return float(np.hypot(*(pos - p[:2])))
+
+    def head_in_camera(self, q, t, head=1.7):
+        self.scene.update(q)
+        pos, _ = self.person(t)
+        C = self.scene.pose("camera1_optical_frame")
+        return invert(C) @ np.array([pos[0], pos[1], head, 1.0])
+
+
+def _run(true: TrueCell, duration: float, dt: float = 0.01, weights=None):
+    task = cf.build()
+    if weights:
+        for k, v in weights.items():
+            task.set_weight(k, v)
+    ctl = cf.make_controller(task)
+    ctl.task.contour.set_curvature(1.0 / CIRCLE_R)
+    q = cell.nominal_posture()
+    log = []
+    t = 0.0
+    while t < duration:
+        g, readings, person = true.sensors(q, t)
+        res = ctl.step(t, q, readings, [person])
+        assert not res.fault, res.fault
+        assert np.isfinite(res.qdot).all()
+        log.append({"t": t, "phase": res.phase, "g": g, "y": res.outputs.copy(), "chi_u": res.chi_u.copy(),
+                    "dist": true.person_distance(q, t), "head": true.head_in_camera(q, t)[:3],
+                    "qdot": res.qdot.copy(), "q": q.copy()})
+        q = q + dt * res.qdot
+        t += dt
+    return ctl, log
+
+
+def _walk_in(t: float):
+    start, stop = np.array([2.2, -2.5]), np.array([1.1, -0.45])
+    T = 8.0
+    return start + min(t / T, 1.0) * (stop - start), ((stop - start) / T if t < T else np.zeros(2))
+
+
+@pytest.fixture(scope="module")
+def experiment1():
+    """Front-plane errors (loop d's uncertainty), a person walking towards robot 1 and stopping inside 0.7 m."""
+
+    person = _walk_in
+    true = TrueCell(plane_error=(0.0, 0.0, 0.002, 0.01, -0.008, 0.0), robot2_error=(0.0,) * 6, person=person)
+    return true, *_run(true, duration=20.0)
+
+
+
+def test_approach_makes_contact_then_follows_the_unknown_contour(experiment1):
+    true, ctl, log = experiment1
+    phases = [e["phase"] for e in log]
+    assert phases[0] == cf.APPROACH and phases[-1] == cf.CONTOUR
+    late = [e for e in log if e["t"] > 14.0]
+    pen = np.array([e["g"]["penetration"] for e in late])
+    # force 30 N = 0.006 m penetration at K = 5000 N/m, judged on the true contour
+    assert abs(pen.mean() - 0.006) < 5e-4 and pen.std() < 5e-4
+    theta = np.array([e["g"]["theta"] for e in late])
+    assert np.abs(theta).max() < 0.03
+    depth = np.array([e["g"]["depth"] for e in late])
+    assert np.abs(depth - 0.01).max() < 1e-3   # the laser estimated the plane's height error
+    tilt = np.array([e["g"]["tilt"] for e in late])
+    assert tilt.max() < 0.01                   # probe axis perpendicular to the true front plane
+    # speed along the true contour (angle on the circle; counter-clockwise)
+    ang = np.unwrap([e["g"]["angle"] for e in late])
+    speed = (ang[-1] - ang[0]) * CIRCLE_R / (late[-1]["t"] - late[0]["t"])
+    assert speed == pytest.approx(0.01, rel=0.1)
+
+
+def test_minimum_distance_never_violated_and_camera_keeps_the_person_centred(experiment1):
+    true, ctl, log = experiment1
+    dist = np.array([e["dist"] for e in log])
+    assert dist.min() >= 0.7 - 0.01
+    assert dist[-1] < 0.75  # the person came inside the limit: the inequality had to act
+    late = [e for e in log if e["t"] > 12.0]
+    head = np.array([e["head"] for e in late])
+    # the head on the optical axis: image offset x/z, y/z small
+    assert np.abs(head[:, 0] / head[:, 2]).max() < 0.02
+    assert np.abs(head[:, 1] / head[:, 2]).max() < 0.02
+
+
+def test_estimator_finds_the_plane_errors(experiment1):
+    true, ctl, log = experiment1
+    chi_u = log[-1]["chi_u"]
+    i = {n: k for k, n in enumerate(cf.UNCERTAINTY)}
+    # true workpiece = nominal * error: dz along its normal is h_u
+    assert chi_u[i["h_u"]] == pytest.approx(0.002, abs=5e-4)
+    # the tilts are seen only through the spot's motion along the contour: a looser bound
+    assert chi_u[i["alpha_u"]] == pytest.approx(0.01, abs=3e-3)
+    assert chi_u[i["beta_u"]] == pytest.approx(-0.008, abs=3e-3)
+    assert np.hypot(*(chi_u[[i["x_p"], i["y_p"]]] - true.person(log[-1]["t"])[0])) < 0.05
+
+
+def test_experiment2_weights_zero_switch_off_loops_b_and_c():
+    true = TrueCell(plane_error=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0), robot2_error=(0.0,) * 6,
+                    person=lambda t: (np.array([1.1, -0.45]), np.zeros(2)))
+    ctl, log = _run(true, duration=6.0, weights={"y7": 0.0, "y8": 0.0, "y9": 0.0, "y10": 0.0})
+    dist = np.array([e["dist"] for e in log])
+    # the person stands 0.5 m away: with loop b off, nothing pushes robot 1 away
+    assert dist.min() < 0.6
+    assert abs(dist[-1] - dist[0]) < 0.05
+
+
+@pytest.mark.slow
+def test_poorly_calibrated_robot2_base_is_compensated_by_the_sensors():
+    """The relative pose of the robots is off by millimetres and 4 mrad (not modelled, as in the paper)."""
+    true = TrueCell(plane_error=(0.0, 0.0, 0.002, 0.01, -0.008, 0.0),
+                    robot2_error=(0.002, -0.002, 0.001, 0.0, 0.0, 0.004), person=_walk_in)
+    ctl, log = _run(true, duration=16.0)
+    late = [e for e in log if e["t"] > 10.0]
+    pen = np.array([e["g"]["penetration"] for e in late])
+    assert abs(pen.mean() - 0.006) < 5e-4
+    assert np.abs([e["g"]["theta"] for e in late]).max() < 0.03
+    assert np.abs(np.array([e["g"]["depth"] for e in late]) - 0.01).max() < 2e-3
+    assert max(e["g"]["tilt"] for e in late) < 0.05
+    assert min(e["dist"] for e in log) >= 0.7 - 0.01
