@@ -29,7 +29,7 @@ done
 
 # A fresh build tree every time: CMake caches CMAKE_INSTALL_PREFIX and the
 # Python it found, and this only runs when an input changed (setup_env.sh's stamp).
-rm -rf "$work/build"
+rm -rf "$work/build" "$work/stage"
 mkdir -p "$work"
 
 # The venv is both the place the generators and dependencies come from and the
@@ -43,11 +43,13 @@ export PYTHONWARNINGS="ignore"
 
 log="$work/build.log"
 echo "[interfaces] generating $(ls "$root/interfaces" | tr '\n' ' ')into $venv (log: $log)"
-if ! "$venv/bin/colcon" --log-base "$work/log" build \
+# CMake installs into DESTDIR (a staging copy of the venv prefix) and the files
+# are then moved into the venv with new inodes: CMake's install rewrites a file
+# in place, which would crash a running node that has the old library mapped.
+if ! DESTDIR="$work/stage" "$venv/bin/colcon" --log-base "$work/log" build \
       --base-paths "$root/interfaces" \
       --build-base "$work/build" \
       --install-base "$venv" --merge-install \
-      --event-handlers console_direct- \
       --cmake-args \
         -DPython3_EXECUTABLE="$venv/bin/python" \
         -DBUILD_TESTING=OFF \
@@ -56,6 +58,10 @@ if ! "$venv/bin/colcon" --log-base "$work/log" build \
   tail -n 40 "$log" >&2
   die "colcon build of interfaces/ failed (full log: $log)"
 fi
+[ -f "$work/stage$venv/lib/libtf2_msgs__rosidl_typesupport_c.so" ] \
+  || die "the build installed nothing under $work/stage$venv (full log: $log)"
+cp -a --remove-destination "$work/stage$venv/." "$venv/"
+rm -rf "$work/stage"
 
 # Check the result the way a node uses it: import, serialise, and find the
 # C type support (it is dlopen'ed by name from LD_LIBRARY_PATH).
