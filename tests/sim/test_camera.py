@@ -146,3 +146,29 @@ def test_camera1_on_the_nominal_cell_sees_a_persons_head(client: int) -> None:
     img = cam.render(T)
     assert (cam.last_segmentation[r, c] & BODY_MASK) != people.body_ids(2)["head"]
     assert abs(hue_deg(img[r, c]) - skin_hue) > 6.0 or img[r, c].std() < 5.0
+
+
+def test_room_faces_render_from_inside_with_their_colours(client: int) -> None:
+    cfg = load_environment_config()
+    ids = build_environment(client, cfg)
+    cam = Camera(client, noise_std=0.0)
+    names = ["floor"] + [w["name"] for w in cfg["walls"]]
+    centre = np.array([1.0, -1.25, 1.2])
+    # look from the room's middle at each wall and down at the floor
+    views = {
+        "floor": (pose([np.pi, 0.0, 0.0], centre), "floor"),
+        "wall_back": (pose([-np.pi / 2, 0.0, 0.0], centre), "wall_back"),
+        "wall_front": (pose([-np.pi / 2, 0.0, np.pi], centre), "wall_front"),
+        "wall_left": (pose([-np.pi / 2, 0.0, np.pi / 2], centre), "wall_left"),
+        "wall_right": (pose([-np.pi / 2, 0.0, -np.pi / 2], centre), "wall_right"),
+    }
+    specs = {"floor": cfg["floor"], **{w["name"]: w for w in cfg["walls"]}}
+    for name, (T, expected) in views.items():
+        img = cam.render(T)
+        seg = cam.last_segmentation[120, 160] & BODY_MASK
+        assert seg == ids[names.index(expected)], name
+        # lit from the front, the face shows its own colour (shading only scales it)
+        rgb = img[120, 160].astype(float)
+        albedo = 255.0 * np.asarray(specs[name]["rgba"][:3])
+        ratio = rgb / albedo
+        assert ratio.max() - ratio.min() < 0.1 and ratio.min() > 0.3, (name, rgb, albedo)

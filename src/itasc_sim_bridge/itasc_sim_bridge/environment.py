@@ -54,12 +54,62 @@ def _rgba(spec: Mapping[str, Any], default: Sequence[float]) -> list[float]:
     return [float(c) for c in rgba]
 
 
-def _static_box(
-    client: int, centre: Sequence[float], size: Sequence[float], rgba: Sequence[float], yaw: float = 0.0
+def _face_visual(
+    client: int, size: Sequence[float], normal: Sequence[float], rgba: Sequence[float], tile: float = 1.0
 ) -> int:
+    """The one face of a box of ``size`` whose outward normal is ``normal``, as a double-sided mesh.
+
+    The tiny renderer's cost grows with the screen-space bounding box of every
+    triangle, and a triangle that crosses the near plane (the floor under the
+    camera) spans the whole image: measured, the floor seen from 1 m above it
+    costs 17 ms per 320x240 frame as a box and 6 ms as one face in 1 m tiles.
+    """
+    half = 0.5 * np.asarray(size, dtype=float)
+    n = np.asarray(normal, dtype=float)
+    axis = int(np.argmax(np.abs(n)))
+    a, b = [k for k in range(3) if k != axis]
+    edges_a = np.linspace(-half[a], half[a], max(1, int(np.ceil(2 * half[a] / tile))) + 1)
+    edges_b = np.linspace(-half[b], half[b], max(1, int(np.ceil(2 * half[b] / tile))) + 1)
+    vertices: list[list[float]] = []
+    normals: list[list[float]] = []
+    indices: list[int] = []
+    # front (+n) then back (-n) side, each with its own vertices so that its shading faces the viewer
+    for side in (1.0, -1.0):
+        for a0, a1 in zip(edges_a[:-1], edges_a[1:], strict=True):
+            for b0, b1 in zip(edges_b[:-1], edges_b[1:], strict=True):
+                k = len(vertices)
+                for va, vb in ((a0, b0), (a1, b0), (a1, b1), (a0, b1)):
+                    v = np.zeros(3)
+                    v[axis] = np.sign(n[axis]) * half[axis]
+                    v[a], v[b] = va, vb
+                    vertices.append(v.tolist())
+                    normals.append((side * n).tolist())
+                # counter-clockwise seen from the side the normal points to; (a, b, axis) is right-handed
+                # when axis follows b cyclically, and a negative normal flips it as well
+                ccw = (side * np.sign(n[axis]) > 0) == ((b - a) % 3 == 1)
+                quad = [k, k + 1, k + 2, k, k + 2, k + 3] if ccw else [k, k + 2, k + 1, k, k + 3, k + 2]
+                indices.extend(quad)
+    return p.createVisualShape(
+        p.GEOM_MESH, vertices=vertices, indices=indices, normals=normals, rgbaColor=list(rgba),
+        physicsClientId=client,
+    )
+
+
+def _static_box(
+    client: int,
+    centre: Sequence[float],
+    size: Sequence[float],
+    rgba: Sequence[float],
+    yaw: float = 0.0,
+    visible_face: Sequence[float] | None = None,
+) -> int:
+    """A static box; with ``visible_face`` (an outward normal in the box frame) only that face is drawn."""
     half = [0.5 * float(s) for s in size]
     col = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=client)
-    vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=list(rgba), physicsClientId=client)
+    if visible_face is None:
+        vis = p.createVisualShape(p.GEOM_BOX, halfExtents=half, rgbaColor=list(rgba), physicsClientId=client)
+    else:
+        vis = _face_visual(client, size, visible_face, rgba)
     return p.createMultiBody(
         baseMass=0.0,
         baseCollisionShapeIndex=col,
@@ -119,30 +169,37 @@ def build_environment(client: int, cfg: Mapping[str, Any]) -> list[int]:
     """
     ids: list[int] = []
     floor = cfg.get("floor")
+    room_centre = np.zeros(2)
     if floor:
+        centre = _vec(floor, "centre", 3, "floor")
+        room_centre = centre[:2]
         ids.append(
             _static_box(
                 client,
-                _vec(floor, "centre", 3, "floor"),
+                centre,
                 _vec(floor, "size", 3, "floor"),
                 _rgba(floor, [0.55, 0.55, 0.52, 1.0]),
+                visible_face=[0.0, 0.0, 1.0],
             )
         )
     for kind in ("walls", "cabinets"):
         for i, spec in enumerate(cfg.get(kind) or []):
             where = f"{kind}[{i}] ({spec.get('name', '?')})"
+            centre = _vec(spec, "centre", 3, where)
             size = _vec(spec, "size", 3, where)
             if np.any(size <= 0.0):
                 raise ValueError(f"{where}: sizes must be positive")
-            ids.append(
-                _static_box(
-                    client,
-                    _vec(spec, "centre", 3, where),
-                    size,
-                    _rgba(spec, [0.8, 0.8, 0.8, 1.0]),
-                    float(spec.get("yaw", 0.0)),
-                )
-            )
+            yaw = float(spec.get("yaw", 0.0))
+            face = None
+            if kind == "walls":
+                # seen only from inside the room: draw the face across the wall's thin axis towards the room
+                thin = int(np.argmin(size[:2]))
+                to_room = room_centre - centre[:2]
+                local = np.array([np.cos(yaw) * to_room[0] + np.sin(yaw) * to_room[1],
+                                  -np.sin(yaw) * to_room[0] + np.cos(yaw) * to_room[1]])
+                face = [0.0, 0.0, 0.0]
+                face[thin] = 1.0 if local[thin] >= 0.0 else -1.0
+            ids.append(_static_box(client, centre, size, _rgba(spec, [0.8, 0.8, 0.8, 1.0]), yaw, face))
     for i, spec in enumerate(cfg.get("tables") or []):
         ids.extend(_table(client, spec, f"tables[{i}] ({spec.get('name', '?')})"))
     for i, spec in enumerate(cfg.get("posts") or []):

@@ -176,7 +176,8 @@ class Camera:
         self.last_depth = f * n / (f - (f - n) * zbuf)
         self.last_segmentation = np.asarray(seg).reshape(self.height, self.width)
         if self.noise_std > 0.0:
-            noisy = rgb + self._rng.normal(0.0, self.noise_std, rgb.shape)
+            # float32 draws: a 320x240 frame's noise costs ~1 ms instead of ~4
+            noisy = rgb + np.float32(self.noise_std) * self._rng.standard_normal(rgb.shape, dtype=np.float32)
             rgb = np.clip(np.rint(noisy), 0, 255).astype(np.uint8)
         else:
             rgb = np.ascontiguousarray(rgb)
