@@ -59,6 +59,7 @@ feasible, and the factor is reported as :attr:`SolveResult.scale`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -162,7 +163,8 @@ class SolveResult:
 class _Prepared:
     """A level in the scaled variable ``u = W_q^1/2 qdot`` with rows scaled by ``sqrt(w)``."""
 
-    __slots__ = ("m", "eq", "ineq", "Meq", "beq", "Min", "lo", "hi", "sw_in", "norm_in", "dropped")
+    __slots__ = ("m", "eq", "ineq", "Meq", "beq", "Min", "lo", "hi", "sw_in", "norm_in", "dropped", "lo_tol",
+                 "hi_tol")
 
     def __init__(self, level: Level, n: int, wq_isqrt: np.ndarray) -> None:
         A = level.A if isinstance(level.A, np.ndarray) else np.asarray(level.A, dtype=float)
@@ -176,31 +178,46 @@ class _Prepared:
             raise ValueError(f"level {level.name!r}: lower/upper/weights need {m} entries, got "
                              f"{lower.shape[0]}/{upper.shape[0]}/{weights.shape[0]}")
         self.m = m
-        # NaN compares False, so `lower <= upper` also rejects NaN bounds
-        good = np.isfinite(A).all(axis=1) & (lower <= upper) & np.isfinite(weights)
-        use = good & (weights > 0.0)
-        eq = use & (lower == upper) & (np.abs(lower) < np.inf)
-        self.dropped = ~good
-        sw = np.sqrt(np.where(use, weights, 0.0))
-        M = (A * wq_isqrt) * sw[:, None]
-        if eq.all():  # the common case of a pure equality level: no fancy indexing
-            self.eq = np.arange(m)
-            self.Meq = M
-            self.beq = lower * sw
-            self.ineq = _EMPTY_INT
-            self.Min = _EMPTY_ROWS[n]
-            self.sw_in = self.lo = self.hi = self.norm_in = _EMPTY
-            return
+        if (math.isfinite(A.sum()) and math.isfinite(weights.sum()) and m and weights.min() > 0.0
+                and (lower <= upper).all()):
+            # every row usable: the common case, checked with a few reductions instead of per row
+            self.dropped = np.zeros(m, dtype=bool)
+            sw = np.sqrt(weights)
+            M = A * (sw[:, None] * wq_isqrt)
+            eq = lower == upper
+            if eq.all() and math.isfinite(lower.sum()):  # a pure equality level: no fancy indexing
+                self.eq = np.arange(m)
+                self.Meq = M
+                self.beq = lower * sw
+                self.ineq = _EMPTY_INT
+                self.Min = _EMPTY_ROWS[n]
+                self.sw_in = self.lo = self.hi = self.norm_in = self.lo_tol = self.hi_tol = _EMPTY
+                return
+            use = np.ones(m, dtype=bool)
+            eq &= np.abs(lower) < np.inf
+        else:
+            # NaN compares False, so `lower <= upper` also rejects NaN bounds
+            good = np.isfinite(A).all(axis=1) & (lower <= upper) & np.isfinite(weights)
+            use = good & (weights > 0.0)
+            eq = use & (lower == upper) & (np.abs(lower) < np.inf)
+            self.dropped = ~good
+            sw = np.sqrt(np.where(use, weights, 0.0))
+            M = (A * wq_isqrt) * sw[:, None]
         ineq = use & ~eq & ((lower > -np.inf) | (upper < np.inf))
-        self.eq = np.flatnonzero(eq)
-        self.ineq = np.flatnonzero(ineq)
+        self.eq = eq.nonzero()[0]
+        self.ineq = ineq.nonzero()[0]
         self.Meq = M[self.eq]
         self.beq = lower[self.eq] * sw[self.eq]
         self.Min = M[self.ineq]
         self.sw_in = sw[self.ineq]
         self.lo = lower[self.ineq] * self.sw_in
         self.hi = upper[self.ineq] * self.sw_in
-        self.norm_in = np.maximum(np.sqrt(np.einsum("ij,ij->i", self.Min, self.Min)), 1e-12)
+        # row norms make violations of differently scaled rows comparable; one row needs none
+        self.norm_in = (np.maximum(np.sqrt(np.einsum("ij,ij->i", self.Min, self.Min)), 1e-12)
+                        if self.ineq.shape[0] > 1 else _ONE)
+        # violation thresholds, relative to the bound; an infinite bound stays infinite
+        self.lo_tol = self.lo - 1e-9 * (1.0 + np.abs(self.lo))
+        self.hi_tol = self.hi + 1e-9 * (1.0 + np.abs(self.hi))
 
 
 class _EmptyRows(dict):
@@ -212,6 +229,7 @@ class _EmptyRows(dict):
 
 
 _EMPTY = np.zeros(0)
+_ONE = np.ones(1)
 _EMPTY_INT = np.zeros(0, dtype=np.intp)
 _EMPTY_ROWS = _EmptyRows()
 _EMPTY_STATE = np.zeros(0, dtype=np.int8)
@@ -381,12 +399,24 @@ class PrioritySolver:
         for k, p in enumerate(prep):
             st = states[k]
             free_dims = n if Z is None else Z.shape[1]
+            beq = p.beq if (scale_top is None or k != 0) else p.beq * scale_top
             if free_dims and st.shape[0] and st.any():
                 act = st != 0
                 g = np.where(st[act] > 0, p.hi[act], p.lo[act])
+                if p.Meq.shape[0]:
+                    # active rows and equalities together when they do not conflict (the same
+                    # solution and null space as the two sub-levels, one factorisation less)
+                    u2, Z2, smin, lmax = self._stage(np.vstack((p.Min[act], p.Meq)), np.concatenate((g, beq)),
+                                                     u, Z)
+                    if smin >= self.eps:
+                        u, Z = u2, Z2
+                        sig.append(smin)
+                        lam.append(0.0)
+                        e = p.Meq @ u - beq
+                        res.append(float(np.sqrt(e @ e)))
+                        continue
                 u, Z, _, _ = self._stage(p.Min[act], g, u, Z)
                 free_dims = Z.shape[1]
-            beq = p.beq if (scale_top is None or k != 0) else p.beq * scale_top
             if p.Meq.shape[0] and free_dims:
                 u, Z, smin, lmax = self._stage(p.Meq, beq, u, Z)
             else:
@@ -405,17 +435,14 @@ class PrioritySolver:
         for k, p in enumerate(prep):
             if not p.ineq.shape[0]:
                 continue
-            st = states[k]
             val = p.Min @ u
-            inactive = st == 0
-            below = np.where(inactive & (p.lo > -np.inf), p.lo - val, -np.inf)
-            above = np.where(inactive & (p.hi < np.inf), val - p.hi, -np.inf)
-            tol_lo = 1e-9 * (1.0 + np.abs(np.where(p.lo > -np.inf, p.lo, 0.0)))
-            tol_hi = 1e-9 * (1.0 + np.abs(np.where(p.hi < np.inf, p.hi, 0.0)))
-            worst = np.maximum(below - tol_lo, above - tol_hi) / p.norm_in
-            i = int(np.argmax(worst))
+            below = p.lo_tol - val
+            above = val - p.hi_tol
+            worst = np.maximum(below, above)
+            worst[states[k] != 0] = -np.inf
+            i = int(np.argmax(worst / p.norm_in))
             if worst[i] > 0.0:
-                return k, i, -1 if below[i] - tol_lo[i] >= above[i] - tol_hi[i] else 1
+                return k, i, -1 if below[i] >= above[i] else 1
         return None
 
     def _releasable(self, prep, states, box, box_lo, box_hi, scale_top):
@@ -445,9 +472,13 @@ class PrioritySolver:
             st[i] = side
         return None
 
-    def _active_set(self, prep, states, box, box_lo, box_hi, scale_top):
+    def _active_set(self, prep, states, box, box_lo, box_hi, scale_top, release: bool = True):
         """Inequality active set for fixed joint saturation: add the worst violated row and
-        re-solve; when nothing is violated, try releases (hysteresis)."""
+        re-solve; when nothing is violated, try releases (hysteresis).
+
+        The saturation passes on partial hierarchies run it with ``release=False``: rows can
+        only be added there; the pass on the whole hierarchy tests releases.
+        """
         n_rows = sum(p.ineq.shape[0] for p in prep)
         cap = self.max_iterations or (4 * n_rows + 4)
         start = self._solves
@@ -459,7 +490,7 @@ class PrioritySolver:
                 states[k][i] = side
                 u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
                 continue
-            released = self._releasable(prep, states, box, box_lo, box_hi, scale_top)
+            released = self._releasable(prep, states, box, box_lo, box_hi, scale_top) if release else None
             if released is None:
                 break
             u, diag = released
@@ -490,10 +521,10 @@ class PrioritySolver:
 
     def _saturate(self, prep, states, box, box_lo, box_hi, scale_top):
         """Levels ``prep`` with joints saturated one at a time until the box holds (SNS)."""
-        u, diag = self._active_set(prep, states, box, box_lo, box_hi, scale_top)
+        u, diag = self._active_set(prep, states, box, box_lo, box_hi, scale_top, release=False)
         while (worst := self._box_violation(u, box, box_lo, box_hi)) is not None:
             box[worst[0]] = worst[1]
-            u, diag = self._active_set(prep, states, box, box_lo, box_hi, scale_top)
+            u, diag = self._active_set(prep, states, box, box_lo, box_hi, scale_top, release=False)
         return u, diag
 
     def _free_residual(self, top: _Prepared, st: np.ndarray, scale: float) -> float:
@@ -550,10 +581,13 @@ class PrioritySolver:
         diag: tuple[list, list, list] = ([], [], [])
         for k in range(K):
             sub, sst = prep[: k + 1], states[: k + 1]
-            u_k, diag_k = self._active_set(sub, sst, box, box_lo, box_hi, scale_top)
+            # rows a partial hierarchy activates may be unnecessary with the levels below it:
+            # releases are tested with the whole hierarchy only
+            last = k == K - 1
+            u_k, diag_k = self._active_set(sub, sst, box, box_lo, box_hi, scale_top, release=last)
             while (worst := self._box_violation(u_k, box, box_lo, box_hi)) is not None:
                 box[worst[0]] = worst[1]
-                u2, diag2 = self._active_set(sub, sst, box, box_lo, box_hi, scale_top)
+                u2, diag2 = self._active_set(sub, sst, box, box_lo, box_hi, scale_top, release=last)
                 if k > 0 and any(r2 > r + 1e-9 * (1.0 + r) for r2, r in zip(diag2[2][:k], diag_k[2][:k],
                                                                             strict=True)):
                     box[worst[0]] = 0
