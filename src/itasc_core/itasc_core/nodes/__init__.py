@@ -1,0 +1,1 @@
+"""Executables of itasc_core (console scripts; see setup.py)."""
