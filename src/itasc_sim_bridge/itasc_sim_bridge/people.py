@@ -101,6 +101,21 @@ class PersonPath:
         """When the path ends (``inf`` for a loop)."""
         return math.inf if self.loop else float(self.times[-1])
 
+    def gait(self, t: float, window: float = 0.5) -> tuple[float, float]:
+        """Heading [rad] and speed [m/s] averaged over ``[t - window/2, t + window/2]``.
+
+        People do not turn or stop instantly: the body turns and the stride
+        shrinks over about half a second around a waypoint, while the torso
+        centre still follows the scripted path exactly (it is the ground truth).
+        """
+        a, _, _ = self.state(t - 0.5 * window)
+        b, heading, _ = self.state(t + 0.5 * window)
+        d = b - a
+        dist = float(np.hypot(d[0], d[1]))
+        if dist > 1e-6:
+            heading = math.atan2(d[1], d[0])
+        return heading, dist / window
+
     def state(self, t: float) -> tuple[np.ndarray, float, float]:
         """Torso ``(x, y)`` [m], heading [rad] and speed [m/s] at time ``t`` [s]."""
         times, xy = self.times, self.xy
@@ -290,7 +305,8 @@ def body_poses(
     hinged at the hip, swinging in anti-phase), ``torso`` (box) and ``head``
     (sphere). The pose is that of each part's centre.
     """
-    xy, heading, speed = spec.path.state(t)
+    xy, _, _ = spec.path.state(t)
+    heading, speed = spec.path.gait(t)
     c, s = math.cos(heading), math.sin(heading)
     forward = np.array([c, s])
     left = np.array([-s, c])
