@@ -11,6 +11,7 @@ latched for /tf_static).
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 import sysconfig
@@ -77,6 +78,22 @@ def _bare_env(ros_env: dict[str, str]) -> dict[str, str]:
     ):
         env.pop(var, None)
     return env
+
+
+def test_setup_is_up_to_date_and_second_run_does_nothing() -> None:
+    """`make test` ran the set-up just before: every step's stamp must now match its inputs."""
+    env = dict(os.environ, ITASC_VENV=sys.prefix)
+    out = subprocess.run(
+        ["bash", str(ROOT / "scripts" / "setup_env.sh"), "--check"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 0, out.stderr
+    assert (Path(sysconfig.get_paths()["purelib"]) / "itasc_venv.pth").read_text() == (
+        ROOT / "scripts" / "itasc_venv.pth"
+    ).read_text()
 
 
 def test_tf2_msgs_installed_into_the_venv_prefix() -> None:
