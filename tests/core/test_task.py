@@ -1,0 +1,200 @@
+"""Task level: counts, A/B and measurement Jacobians, priorities, weights, inequalities, the second task."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from itasc_core.control.solver import Level, PrioritySolver
+from itasc_core.controller import Controller, Reading, make_ekf
+from itasc_core.description import cell
+from itasc_core.estimation.measurements import MeasurementModel
+from itasc_core.tasks import camera_pointing as cp
+from itasc_core.tasks import contour_following as cf
+
+H = 1e-6
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return cf.build()
+
+
+def _person_at(task, xy, q=None):
+    chi_u = np.zeros(task.nu)
+    chi_u[2:4] = xy
+    task.initialise(cell.nominal_posture() if q is None else q, chi_u)
+    return chi_u
+
+
+def test_paper_task_totals(paper):
+    c = paper.counts()
+    assert (c.loops, c.joints, c.primary_constraints, c.inequality_constraints, c.secondary_constraints,
+            c.uncertainty_coordinates, c.measurements) == (4, 12, 10, 1, 12, 7, 6)
+    assert paper.constraint("y2").kind == "vel" and paper.constraint("y7").kind == "ge"
+
+
+def test_measurement_jacobians_match_finite_differences_through_the_closure(paper):
+    chi_u = _person_at(paper, [1.5, -2.0])
+    chi_u[[0, 1, 4, 5, 6]] = [0.001, 0.02, 0.001, 0.01, -0.01]
+    paper.initialise(cell.nominal_posture(), chi_u)
+    mm = MeasurementModel(paper)
+    H_u = mm.H_u()
+    start = [lm.chi_f.copy() for lm in paper.models]
+
+    def h_at(u):
+        for i, (lm, c0) in enumerate(zip(paper.models, start, strict=True)):
+            paper.chi_f[6 * i:6 * i + 6] = lm.close(u, chi_f0=c0, tol=1e-14)
+        paper.chi_u = u
+        return mm.h()
+
+    fd = np.array([(h_at(chi_u + H * e) - h_at(chi_u - H * e)) / (2 * H) for e in np.eye(paper.nu)]).T
+    assert np.linalg.norm(H_u - fd) <= 1e-6 * np.linalg.norm(H_u)
+    # z1 = K (y - R): a contour offset y_u towards the material takes the probe away from it
+    assert H_u[0, 0] == pytest.approx(-5000.0 / np.cos(0.02), rel=1e-6)  # theta_u = 0.02 tilts the offset
+
+
+def test_secondary_constraints_leave_primary_velocities_unchanged(paper):
+    _person_at(paper, [1.2, -1.0], q=cell.nominal_posture() + 0.05)
+    solver = PrioritySolver(paper.scene.n)
+    levels = paper.levels(0.0, np.zeros(paper.nu))
+    with_secondary = solver.solve(levels).qdot
+    solver.reset()
+    primary_only = solver.solve(levels[:1]).qdot
+    A_p, lo, hi = levels[0].A, levels[0].lower, levels[0].upper
+    eq = lo == hi
+    np.testing.assert_allclose((A_p @ with_secondary)[eq], (A_p @ primary_only)[eq], atol=1e-9)
+    # the inactive inequality (y7) takes no freedom: the secondary level may use it within its bound
+    assert np.all(A_p[~eq] @ with_secondary >= lo[~eq] - 1e-9)
+    assert np.linalg.norm(with_secondary - primary_only) > 1e-3  # the secondary level did act
+
+
+def test_weight_zero_removes_a_constraint_exactly(paper):
+    _person_at(paper, [1.2, -1.0], q=cell.nominal_posture() + 0.03)
+    solver = PrioritySolver(paper.scene.n)
+    for n in ("y7", "y8", "y9", "y10"):
+        paper.set_weight(n, 0.0)
+    try:
+        levels = paper.levels(0.0)
+        off = solver.solve(levels).qdot
+        keep = [i for i, c in enumerate(paper._members[0]) if c.name not in ("y7", "y8", "y9", "y10")]
+        lv = levels[0]
+        removed = [Level(lv.A[keep], lv.lower[keep], lv.upper[keep], lv.weights[keep]), levels[1]]
+        solver.reset()
+        np.testing.assert_allclose(off, solver.solve(removed).qdot, atol=1e-10)
+    finally:
+        for n in ("y7", "y8", "y9", "y10"):
+            paper.set_weight(n, 1.0)
+    solver.reset()
+    assert np.linalg.norm(solver.solve(paper.levels(0.0)).qdot - off) > 1e-3
+
+
+def test_inequality_takes_no_freedom_while_inactive_and_holds_when_active(paper):
+    solver = PrioritySolver(paper.scene.n)
+    _person_at(paper, [0.9, -2.5])  # 2.5 m away: y7 = x_b far above 0.7
+    levels = paper.levels(0.0)
+    free = solver.solve(levels)
+    row = [c.name for c in paper._members[0]].index("y7")
+    assert not free.active[0][row]
+    keep = [i for i in range(levels[0].A.shape[0]) if i != row]
+    lv = levels[0]
+    solver.reset()
+    without = solver.solve([Level(lv.A[keep], lv.lower[keep], lv.upper[keep], lv.weights[keep]), levels[1]])
+    np.testing.assert_allclose(free.qdot, without.qdot, atol=1e-10)
+    # a person at 0.5 m: the bound K_p (0.7 - y7) must be met by A_7 qdot
+    _person_at(paper, [1.2, -0.45])
+    assert paper.output("y7") < 0.7
+    levels = paper.levels(0.0)
+    solver.reset()
+    res = solver.solve(levels)
+    assert res.active[0][row]
+    assert levels[0].A[row] @ res.qdot >= levels[0].lower[row] - 1e-9
+
+
+def test_constraints_change_between_steps(paper):
+    _person_at(paper, [1.5, -2.0])
+    paper.set_desired("y1", lambda t: (0.01 + 0.001 * t, 0.001))
+    try:
+        lv = paper.levels(2.0)[0]
+        i = [c.name for c in paper._members[0]].index("y1")
+        assert lv.lower[i] == pytest.approx(0.001 + 2.0 * (0.012 - paper.output("y1")))
+        paper.set_level("y10", 1)
+        assert len(paper.levels(0.0)[0].lower) == 9 and paper.counts().primary_constraints == 9
+    finally:
+        paper.set_desired("y1", 0.01)
+        paper.set_level("y10", 0)
+
+
+def _simulate_camera_task(task, q, target, duration=6.0, dt=0.01, solver=None):
+    ekf = make_ekf(task, 0.5, np.eye(3) * 1.0, np.eye(3) * 0.1)
+    ekf.reset(np.array(target(0.0)[0]) + 0.1)
+    ctl = Controller(task, ekf, solver)
+    rng = np.random.default_rng(0)
+    log = []
+    t = 0.0
+    while t < duration:
+        pos, _ = target(t)
+        task.scene.update(q)
+        C = task.scene.pose("camera")
+        p_cam = np.linalg.inv(C) @ np.array([*pos, 1.0])
+        readings = [Reading(f"target_{n}", float(p_cam[i]) + rng.normal(0, 0.002)) for i, n in enumerate("xyz")]
+        res = ctl.step(t, q, readings)
+        assert not res.fault
+        log.append((t, p_cam[:3].copy(), q.copy(), res))
+        q = q + dt * res.qdot
+        t += dt
+    return log
+
+
+def test_second_task_keeps_the_target_centred_at_a_minimum_distance():
+    task = cp.build(min_distance=0.8)
+
+    def target(t):  # walks towards the arm, closer than the minimum distance, and sideways
+        return np.array([1.6 - 0.12 * min(t, 7.0), 0.3 * np.sin(0.5 * t), 0.6]), None
+
+    log = _simulate_camera_task(task, cp.NOMINAL.copy(), target, duration=9.0)
+    late = [p for t, p, _, _ in log if t > 3.0]
+    late = np.array(late)
+    assert np.abs(late[:, 0]).max() < 0.02 and np.abs(late[:, 1]).max() < 0.02
+    assert min(p[2] for _, p, _, _ in log) >= 0.8 - 0.01
+    # without the limit the target (at 0.76 m from the base at the end) would come much closer
+    assert log[-1][1][2] < 0.85
+
+
+def test_second_task_loop_and_A_B_against_finite_differences():
+    task = cp.build()
+    u = np.array([1.5, 0.2, 0.5])
+    task.initialise(cp.NOMINAL + 0.1, u)
+    A, B = task.A.copy(), task.B.copy()
+    c0 = task.models[0].chi_f.copy()
+
+    def y(q, uu):
+        task.scene.update(q)
+        task.chi_f[:] = task.models[0].close(uu, chi_f0=c0, tol=1e-14)
+        return task.C_q @ q + task.C_f @ task.chi_f + task.c
+
+    q = cp.NOMINAL + 0.1
+    fdA = np.array([(y(q + H * e, u) - y(q - H * e, u)) / (2 * H) for e in np.eye(7)]).T
+    fdB = np.array([(y(q, u + H * e) - y(q, u - H * e)) / (2 * H) for e in np.eye(3)]).T
+    assert np.linalg.norm(A - fdA) <= 1e-6 * np.linalg.norm(A)
+    assert np.linalg.norm(B - fdB) <= 1e-6 * np.linalg.norm(B)
+
+
+def test_secondary_constraints_drive_the_free_joints_to_the_nominal_posture():
+    task = cp.build()
+    q0 = cp.NOMINAL + np.array([0.3, -0.1, 0.4, 0.1, -0.3, 0.1, 0.5])
+    log = _simulate_camera_task(task, q0, lambda t: (np.array([1.6, 0.0, 0.6]), None), duration=10.0)
+    q_end = log[-1][2]
+    # the primaries are met; the posture error left is only what they need
+    assert np.abs(log[-1][1][:2]).max() < 0.01
+    assert np.linalg.norm(q_end - cp.NOMINAL) < 0.5 * np.linalg.norm(q0 - cp.NOMINAL)
+
+
+def test_joint_speeds_stay_bounded_near_a_singular_configuration():
+    task = cp.build()
+    q = np.zeros(7)  # arm straight up: shoulder, elbow and wrist aligned
+    q[3] = 1e-3
+    task.initialise(q, np.array([1.2, 0.0, 2.0]))
+    solver = PrioritySolver(7)  # no joint limits: the damping alone must bound the speeds
+    qdot = solver.solve(task.levels(0.0)).qdot
+    assert np.isfinite(qdot).all() and np.abs(qdot).max() < 50.0
