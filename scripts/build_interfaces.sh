@@ -26,6 +26,10 @@ done
 [ -x "$venv/bin/colcon" ] || die "$venv/bin/colcon missing: run scripts/setup_env.sh first"
 "$venv/bin/python" -c "import numpy, rosidl_generator_py" 2>/dev/null \
   || die "the rosidl generators are not in $venv: run scripts/setup_env.sh first"
+# The Python bindings are a C extension: they need this interpreter's headers.
+py_include="$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["include"])')"
+[ -f "$py_include/Python.h" ] \
+  || die "$py_include/Python.h not found: install the Python headers (e.g. apt-get install python3-dev)"
 
 # A fresh build tree every time: CMake caches CMAKE_INSTALL_PREFIX and the
 # Python it found, and this only runs when an input changed (setup_env.sh's stamp).
