@@ -124,8 +124,9 @@ def solve_frame_ik(
     """Joint values (in ``joint_names`` order) that put ``frame`` at ``T_world_target``.
 
     Damped least-squares on the frame's local 6D error (Pinocchio), moving
-    only the joints in ``moving``; starts from ``q0``. Raises if it does not
-    converge (the target is out of reach).
+    only the joints in ``moving`` and staying inside the URDF's joint limits;
+    starts from ``q0``. Raises if it does not converge (the target is out of
+    reach).
     """
     import pinocchio as pin
 
@@ -152,7 +153,8 @@ def solve_frame_ik(
         J = -Jlog @ J
         dv = np.zeros(model.nv)
         dv[idx_v] = -J.T @ np.linalg.solve(J @ J.T + 1e-10 * np.eye(6), e)
-        q = pin.integrate(model, q, dv)
+        # projected onto the joint limits: the arm's controller would clip an outside solution
+        q = np.clip(pin.integrate(model, q, dv), model.lowerPositionLimit, model.upperPositionLimit)
     if err > 1e-6:
         raise ValueError(f"IK for {frame!r} did not converge (residual {err:.2e}): target out of reach?")
     return np.asarray(q[idx_q], dtype=float)

@@ -313,20 +313,32 @@ class Scene:
         return self.people.head_positions() if self.people is not None else np.zeros((0, 3))
 
     # --- test hooks -------------------------------------------------------------------------
-    def set_joint_positions(self, q: np.ndarray) -> None:
-        """Put the arms at ``q`` (contract order) at rest."""
+    def set_joint_positions(self, q: np.ndarray, slide: bool = False) -> None:
+        """Put the arms at ``q`` (contract order) at rest.
+
+        ``slide``: the F/T sensor takes the jump as motion since its last
+        reading (for friction tests); otherwise it is no motion at all.
+        """
         q = np.asarray(q, dtype=float)
         if q.shape != (len(self.joint_names),):
             raise ValueError(f"need {len(self.joint_names)} joint values")
         self.joints.reset(q)
+        if not slide:
+            self.ft.forget_motion()
         self._dirty = True
 
-    def pose_frame(self, frame: str, T_world_target: np.ndarray, robot: str) -> np.ndarray:
+    def pose_frame(self, frame: str, T_world_target: np.ndarray, robot: str, slide: bool = False) -> np.ndarray:
         """Move ``robot``'s joints (IK on the true URDF) so that ``frame`` is at ``T_world_target``."""
         prefix = self.cell_cfg["robots"][robot]["prefix"]
         moving = [n for n in self.joint_names if n.startswith(prefix)]
-        q = solve_frame_ik(self.true_urdf, frame, T_world_target, self.joint_names, self.joints.q, moving)
-        self.set_joint_positions(q)
+        # from the nominal posture: the solution nearest the working pose, not a wound-up one
+        q0 = self.joints.q.copy()
+        sel = [self.joint_names.index(n) for n in moving]
+        q0[sel] = nominal_posture(self.cell_cfg)[sel]
+        q = solve_frame_ik(self.true_urdf, frame, T_world_target, self.joint_names, q0, moving)
+        self.set_joint_positions(q, slide)
+        if np.abs(self.frame_pose(frame) - T_world_target).max() > 1e-5:
+            raise ValueError(f"cannot pose {frame!r} there within the joint limits")
         return q
 
     def close(self) -> None:

@@ -120,6 +120,10 @@ class FTSensor:
         self._last: tuple[float, np.ndarray] | None = None
         self.contact: Contact | None = None
 
+    def forget_motion(self) -> None:
+        """Drop the previous tip position (after a jump of the pose, which is no sliding)."""
+        self._last = None
+
     def measure(self, t: float, T_world_ft: np.ndarray, T_world_probe: np.ndarray,
                 T_world_wp: np.ndarray) -> np.ndarray:
         """The wrench ``[fx, fy, fz, tx, ty, tz]`` [N, N m] in ``ft_sensor`` at sim time ``t``.
