@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from itasc_sim_bridge.scene import Scene
 from itasc_sim_bridge.sensors.ft_sensor import GRAVITY
 from itasc_sim_bridge.sensors.laser_distance import range_to_front_plane
