@@ -355,20 +355,21 @@ class PrioritySolver:
                 s[p.ineq] = st
             active.append(s != 0)
         return SolveResult(qdot=u * self._wq_isqrt, active=active, saturated=box != 0, scale=scale,
-                           feasible=scale >= 1.0, sigma_min=diag[0], damping=diag[1], residual=diag[2],
+                           feasible=scale >= 1.0, sigma_min=diag[0], damping=diag[1],
+                           residual=self._residuals(prep, u, scale if scale < 1.0 else None),
                            level_scale=level_scale, iterations=iters, dropped=[p.dropped for p in prep],
                            backend="nullspace")
 
     # ------------------------------------------------------------------ the hierarchy
-    def _stage(self, M: np.ndarray, b: np.ndarray, u: np.ndarray, Z: np.ndarray | None
+    def _stage(self, M: np.ndarray, b: np.ndarray, u: np.ndarray | None, Z: np.ndarray | None
                ) -> tuple[np.ndarray, np.ndarray, float, float]:
-        """One strict level solved in the null space ``Z`` of the levels above it."""
+        """One strict level solved in the null space ``Z`` of the levels above it (``u`` None: 0)."""
         MZ = M if Z is None else M @ Z
-        r = b - M @ u
+        r = b if u is None else b - M @ u
         U, s, Vt = _svd(MZ)
         k = s.shape[0]
         if k == 0:
-            return u, Z if Z is not None else self._eye, np.inf, 0.0
+            return (np.zeros(self.n) if u is None else u), (Z if Z is not None else self._eye), np.inf, 0.0
         s_min = float(s[-1])
         eps = self.eps
         if s_min >= eps:  # away from singularities: the exact pseudo-inverse
@@ -381,21 +382,21 @@ class PrioritySolver:
             lam = float(np.sqrt(lam2[-1]))
         z = Vt[:k].T @ (inv * (U[:, :k].T @ r))
         rank = k if s_min > self.rank_tol else int(np.count_nonzero(s > self.rank_tol))
-        if Z is None:
-            return u + z, Vt[rank:].T, s_min, lam
-        return u + Z @ z, Z @ Vt[rank:].T, s_min, lam
+        step = z if Z is None else Z @ z
+        return (step if u is None else u + step), (Vt[rank:].T if Z is None else Z @ Vt[rank:].T), s_min, lam
 
     def _hierarchy(self, prep: list[_Prepared], states: list[np.ndarray], box: np.ndarray,
-                   box_lo, box_hi, scale_top: float | None) -> tuple[np.ndarray, tuple[list, list, list]]:
+                   box_lo, box_hi, scale_top: float | None) -> tuple[np.ndarray, tuple[list, list]]:
         self._solves += 1
         n = self.n
-        u = np.zeros(n)
+        u: np.ndarray | None = None
         Z: np.ndarray | None = None
         fixed = box != 0
         if fixed.any():
+            u = np.zeros(n)
             u[fixed] = np.where(box[fixed] > 0, box_hi[fixed], box_lo[fixed])
             Z = self._eye[:, ~fixed]
-        sig, lam, res = [], [], []
+        sig, lam = [], []
         for k, p in enumerate(prep):
             st = states[k]
             free_dims = n if Z is None else Z.shape[1]
@@ -412,8 +413,6 @@ class PrioritySolver:
                         u, Z = u2, Z2
                         sig.append(smin)
                         lam.append(0.0)
-                        e = p.Meq @ u - beq
-                        res.append(float(np.sqrt(e @ e)))
                         continue
                 u, Z, _, _ = self._stage(p.Min[act], g, u, Z)
                 free_dims = Z.shape[1]
@@ -423,12 +422,19 @@ class PrioritySolver:
                 smin, lmax = np.inf, 0.0
             sig.append(smin)
             lam.append(lmax)
+        return (np.zeros(n) if u is None else u), (sig, lam)
+
+    @staticmethod
+    def _residuals(prep: list[_Prepared], u: np.ndarray, scale_top: float | None) -> list[float]:
+        """Weighted norm of each level's equality error (computed only where it is needed)."""
+        out = []
+        for k, p in enumerate(prep):
             if p.Meq.shape[0]:
-                e = p.Meq @ u - beq
-                res.append(float(np.sqrt(e @ e)))
+                e = p.Meq @ u - (p.beq if (scale_top is None or k != 0) else p.beq * scale_top)
+                out.append(float(np.sqrt(e @ e)))
             else:
-                res.append(0.0)
-        return u, (sig, lam, res)
+                out.append(0.0)
+        return out
 
     def _most_violated(self, prep, states, u):
         """(level, row, side) of the worst violated inactive inequality row, or None."""
@@ -553,7 +559,7 @@ class PrioritySolver:
             mid = 0.5 * (lo + hi)
             box[:] = 0
             u, diag = self._saturate(prep, states, box, box_lo, box_hi, mid)
-            if self._top_feasible(prep[0], states[0], diag[2][0], mid):
+            if self._top_feasible(prep[0], states[0], self._residuals(prep[:1], u, mid)[0], mid):
                 lo, best = mid, (u, diag, box.copy())
             else:
                 hi = mid
@@ -578,7 +584,7 @@ class PrioritySolver:
         scale_top: float | None = None
         top_scale = 1.0
         u = np.zeros(self.n)
-        diag: tuple[list, list, list] = ([], [], [])
+        diag: tuple[list, list] = ([], [])
         for k in range(K):
             sub, sst = prep[: k + 1], states[: k + 1]
             # rows a partial hierarchy activates may be unnecessary with the levels below it:
@@ -588,32 +594,27 @@ class PrioritySolver:
             while (worst := self._box_violation(u_k, box, box_lo, box_hi)) is not None:
                 box[worst[0]] = worst[1]
                 u2, diag2 = self._active_set(sub, sst, box, box_lo, box_hi, scale_top, release=last)
-                if k > 0 and any(r2 > r + 1e-9 * (1.0 + r) for r2, r in zip(diag2[2][:k], diag_k[2][:k],
-                                                                            strict=True)):
+                if k > 0 and any(r2 > r + 1e-9 * (1.0 + r) for r2, r in zip(
+                        self._residuals(sub[:k], u2, scale_top), self._residuals(sub[:k], u_k, scale_top),
+                        strict=True)):
                     box[worst[0]] = 0
                     alpha = self._box_step(u, u_k, box_lo, box_hi)
                     level_scale[k] = alpha
                     for i in range(k + 1, K):
                         level_scale[i] = 0.0
                     u = u + alpha * (u_k - u)
-                    return u, self._pad(diag_k, prep, u, scale_top), top_scale, level_scale
+                    return u, self._pad(diag_k, prep), top_scale, level_scale
                 u_k, diag_k = u2, diag2
             if k == 0 and prep[0].Meq.shape[0] and box.any() and not self._top_feasible(
-                    prep[0], states[0], diag_k[2][0], 1.0):
+                    prep[0], states[0], self._residuals(prep[:1], u_k, None)[0], 1.0):
                 top_scale, u_k, diag_k = self._scale_top(sub, sst, box, box_lo, box_hi)
                 scale_top = top_scale
                 level_scale[0] = top_scale
             u, diag = u_k, diag_k
         return u, diag, top_scale, level_scale
 
-    def _pad(self, diag, prep, u, scale_top):
+    @staticmethod
+    def _pad(diag, prep):
         """Diagnostics for all levels when the lower ones were cut off."""
-        sig, lam, res = list(diag[0]), list(diag[1]), list(diag[2])
-        for k in range(len(sig), len(prep)):
-            p = prep[k]
-            sig.append(np.inf)
-            lam.append(0.0)
-            beq = p.beq if (scale_top is None or k != 0) else p.beq * scale_top
-            e = p.Meq @ u - beq
-            res.append(float(np.sqrt(e @ e)) if p.Meq.shape[0] else 0.0)
-        return sig, lam, res
+        missing = len(prep) - len(diag[0])
+        return list(diag[0]) + [np.inf] * missing, list(diag[1]) + [0.0] * missing
