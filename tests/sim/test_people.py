@@ -18,6 +18,7 @@ from itasc_sim_bridge.environment import load_environment_config
 from itasc_sim_bridge.people import (
     People,
     PeopleScenario,
+    body_poses,
     leg_angle_amplitude,
     simulate_scans,
 )
@@ -269,3 +270,38 @@ def test_simulate_scans_rejects_bad_arguments(tmp_path: Path) -> None:
     bad.write_text("persons: 3\n")
     with pytest.raises(ValueError, match="persons"):
         simulate_scans(bad, 1.0)
+
+
+def test_legs_move_continuously_through_stops_and_turns() -> None:
+    sc = PeopleScenario.from_dict(
+        {
+            "persons": [
+                {
+                    "id": 1,
+                    "path": [
+                        {"xy": [0.0, 0.0]},
+                        {"xy": [3.0, 0.0], "speed": 1.2, "pause": 2.0},
+                        {"xy": [3.0, 2.0], "speed": 1.2},
+                        {"xy": [0.0, 2.0], "speed": 1.0, "pause": 1.0},
+                        {"xy": [3.0, 2.0], "speed": 1.0},
+                    ],
+                }
+            ]
+        }
+    )
+    spec = sc.persons[0]
+    dt = 0.01
+    prev = None
+    worst = 0.0
+    # a right-angle turn after a pause, one without a pause, and turning round after a pause
+    for t in np.arange(0.0, 16.0, dt):
+        poses = body_poses(spec, float(t), phase0=0.3)
+        legs = np.array([poses["leg_left"][0], poses["leg_right"][0]])
+        if prev is not None:
+            worst = max(worst, float(np.max(np.linalg.norm(legs - prev, axis=1))))
+        prev = legs
+    # a leg's centre moves at most a few times the walking speed; a jump at a stop or a turn would be 0.1 m+
+    assert worst < 3.0 * 1.2 * dt
+    # standing at the pause: both legs straight under the hips
+    poses = body_poses(spec, 3.5, phase0=0.3)
+    assert poses["leg_left"][0][2] == pytest.approx(0.5 * spec.hip_height)

@@ -101,20 +101,32 @@ class PersonPath:
         """When the path ends (``inf`` for a loop)."""
         return math.inf if self.loop else float(self.times[-1])
 
-    def gait(self, t: float, window: float = 0.5) -> tuple[float, float]:
-        """Heading [rad] and speed [m/s] averaged over ``[t - window/2, t + window/2]``.
+    def headings(self, t: np.ndarray) -> np.ndarray:
+        """Scripted heading [rad] at each time of ``t``: that of the walk in progress, or of the last one."""
+        t = np.asarray(t, dtype=float)
+        if len(self.times) == 1:
+            return np.full(t.shape, self.heading0)
+        if self.loop:
+            t = self.times[0] + (t - self.times[0]) % (self.times[-1] - self.times[0])
+        k = np.clip(np.searchsorted(self.times, t, side="right") - 1, 0, len(self.times) - 2)
+        return self._seg_heading[k]
 
-        People do not turn or stop instantly: the body turns and the stride
-        shrinks over about half a second around a waypoint, while the torso
-        centre still follows the scripted path exactly (it is the ground truth).
+    def gait(
+        self, t: float, window: float = 0.5, turn_window: float = 1.0, samples: int = 41
+    ) -> tuple[float, float]:
+        """Body heading [rad] averaged over ``t +- turn_window/2``, walking speed [m/s] over ``t +- window/2``.
+
+        People do not turn or stop instantly: the stride shrinks over about half
+        a second and the body turns over about a second around a waypoint (the
+        unwrapped heading is averaged, so turning round on the spot after a
+        pause is gradual too), while the torso centre follows the scripted path
+        exactly (it is the ground truth).
         """
         a, _, _ = self.state(t - 0.5 * window)
-        b, heading, _ = self.state(t + 0.5 * window)
-        d = b - a
-        dist = float(np.hypot(d[0], d[1]))
-        if dist > 1e-6:
-            heading = math.atan2(d[1], d[0])
-        return heading, dist / window
+        b, _, _ = self.state(t + 0.5 * window)
+        speed = float(np.hypot(*(b - a))) / window
+        h = np.unwrap(self.headings(t + np.linspace(-0.5 * turn_window, 0.5 * turn_window, samples)))
+        return float(np.mean(h)), speed
 
     def state(self, t: float) -> tuple[np.ndarray, float, float]:
         """Torso ``(x, y)`` [m], heading [rad] and speed [m/s] at time ``t`` [s]."""
