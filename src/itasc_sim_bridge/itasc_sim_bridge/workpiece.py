@@ -285,17 +285,46 @@ class Workpiece:
         )
 
 
-def plate_mesh(workpiece: Workpiece) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _face_triangulation(ring: np.ndarray, centre: np.ndarray, coarse: int = 8) -> tuple[np.ndarray, np.ndarray]:
+    """2D vertices and counter-clockwise triangles covering the outline ``ring``.
+
+    Thin rings near the edge (full resolution), then a ring with every
+    ``coarse``-th direction, then a fan about the centre. A plain fan from the
+    centre would give long slivers whose screen bounding boxes cover the whole
+    close-up image of camera 2, and the tiny renderer's cost grows with them.
+    The outline is star-shaped about ``centre``, so the scaled rings nest.
+    """
+    n = len(ring)
+    m = n // coarse
+    d = ring - centre
+    rings = [centre + lam * d for lam in (1.0, 0.97, 0.9)]
+    inner = centre + 0.75 * d[::coarse]
+    verts = np.vstack([*rings, inner, centre[None, :]])
+    i = np.arange(n)
+    j = (i + 1) % n
+    tris = []
+    for r in range(len(rings) - 1):
+        a, b = r * n, (r + 1) * n
+        tris += [np.column_stack([a + i, a + j, b + j]), np.column_stack([a + i, b + j, b + i])]
+    f, cbase = (len(rings) - 1) * n, len(rings) * n
+    k = np.arange(m)
+    k1 = (k + 1) % m
+    tris.append(np.column_stack([f + i, f + j, cbase + i // coarse]))
+    tris.append(np.column_stack([cbase + k, f + ((k + 1) * coarse) % n, cbase + k1]))
+    tris.append(np.column_stack([np.full(m, cbase + m), cbase + k, cbase + k1]))
+    return verts, np.vstack(tris)
+
+
+def plate_mesh(workpiece: Workpiece, coarse: int = 8) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Triangle mesh of the plate in the workpiece frame: ``(vertices, normals, indices)``.
 
-    Front face (z = 0, normal +z) and back face as fans about the polar
-    centre (the outline is star-shaped about it), and the side wall as quads.
-    Each face has its own vertices so the renderer shades it flat; triangles
-    wind counter-clockwise seen from outside.
+    Front face (z = 0, normal +z) and back face from :func:`_face_triangulation`,
+    and the side wall as quads. Each face has its own vertices so the renderer
+    shades it flat; triangles wind counter-clockwise seen from outside.
     """
     c = workpiece.contour
-    ring = c.polyline(workpiece.mesh_spacing)
-    n = len(ring)
+    n = coarse * int(np.ceil(c.length / workpiece.mesh_spacing / coarse))
+    ring = c.point(np.arange(n) * (c.length / n))
     z0, z1 = 0.0, -workpiece.thickness
     verts: list[np.ndarray] = []
     norms: list[np.ndarray] = []
@@ -309,12 +338,10 @@ def plate_mesh(workpiece: Workpiece) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
     i = np.arange(n)
     j = (i + 1) % n
+    v2, t2 = _face_triangulation(ring, c.centre, coarse)
     for z, sign in ((z0, 1.0), (z1, -1.0)):
-        v = np.vstack([[*c.centre, z], np.column_stack([ring, np.full(n, z)])])
-        tri = np.column_stack([np.zeros(n, int), i + 1, j + 1]) if sign > 0 else np.column_stack(
-            [np.zeros(n, int), j + 1, i + 1]
-        )
-        face(v, np.tile([0.0, 0.0, sign], (n + 1, 1)), tri)
+        v = np.column_stack([v2, np.full(len(v2), z)])
+        face(v, np.tile([0.0, 0.0, sign], (len(v2), 1)), t2 if sign > 0 else t2[:, ::-1])
     # side wall: 4 vertices per segment, outward normal of the segment
     a, b = ring, ring[j]
     seg = b - a
