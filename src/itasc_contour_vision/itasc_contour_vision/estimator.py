@@ -198,25 +198,28 @@ class ContourEstimator:
             self.spline = None
             return False
         self.model = model
-        # material side: sample the mask a few px along the normal at the middle of the curve
-        tm = 0.5 * (spline.t[0] + spline.t[-1])
-        pm = spline(tm)
-        nm = spline.normal(tm)[0]
-        inside_plus = self._mask_at(mask, pm + 4.0 * nm)
-        inside_minus = self._mask_at(mask, pm - 4.0 * nm)
-        self.material_side = 1 if inside_plus >= inside_minus else -1
+        self.material_side = self._material_side(spline, mask)
         fg = self._consistency(cues)
-        res = self.tracker.step(spline, fg, self.material_side, self.occluded)
+        res = self.tracker.step(spline, fg, self.material_side, self.occluded,
+                                search_half_width=2.5 * self.tracker.params.search_half_width, iterations=3)
         self.spline = res.spline if res.spline is not None else spline
         self.last_track = res
         self._bad_frames = 0
         return True
 
     @staticmethod
-    def _mask_at(mask: np.ndarray, p: np.ndarray) -> bool:
-        u, v = int(round(p[0])), int(round(p[1]))
+    def _material_side(spline: NaturalSpline, mask: np.ndarray) -> int:
+        """+1 if the mask (the workpiece) lies on the spline's normal side: a vote over points and offsets."""
+        ts, pts = spline.sample(max(2.0, spline.length / 40.0))
+        nrm = spline.normal(ts)
         h, w = mask.shape
-        return bool(0 <= u < w and 0 <= v < h and mask[v, u])
+        votes = 0
+        for d in (3.0, 6.0, 10.0):
+            for sign in (1.0, -1.0):
+                q = np.round(pts + sign * d * nrm).astype(int)
+                ok = (q[:, 0] >= 0) & (q[:, 0] < w) & (q[:, 1] >= 0) & (q[:, 1] < h)
+                votes += int(sign * np.count_nonzero(mask[q[ok, 1], q[ok, 0]]))
+        return 1 if votes >= 0 else -1
 
     def _spline_from_mask(self, mask: np.ndarray) -> NaturalSpline | None:
         """The edge of the mask (minus the image border and the probe) as a natural spline.

@@ -1,14 +1,14 @@
 """Evaluation harness: camera-2 images rendered by PyBullet along the sim's workpiece contour.
 
 Used by tests/vision and benchmarks/vision.py, never by the node. The scene is
-a PyBullet DIRECT world with the room (:mod:`itasc_sim_bridge.environment`),
-robot 1 at its nominal posture holding the sim's plate
-(:func:`itasc_sim_bridge.workpiece.plate_mesh`, placed at the ``workpiece``
-frame of the cell URDF) and the probe, a cylinder of radius ``R``. Camera 2 is
-posed as on robot 2's tool (config/cell.yaml): for a contour point the probe
-axis stands ``R - penetration`` outside the contour, the tool's +y points into
-the material, the tool z into the plate, with an optional rotation ``yaw`` about
-the probe axis (the angle error the vision measures).
+the sim's own cell (:class:`itasc_sim_bridge.scene.Scene`: both robots, the
+plate, the room, camera 2 with its noise, the calibration errors), without
+people. For a contour point robot 2 is posed by the sim's IK so that the probe
+axis stands ``R - penetration`` outside the contour (the contact spring's 6 mm
+at 30 N show as the probe biting into the plate in the image), the probe's +y
+points into the material and its z into the plate, 10 mm below the front
+plane, with an optional rotation ``yaw`` about the probe axis (the angle error
+the vision measures).
 
 Ground truth at ``contact_pixel``: its ray meets the front plane at a point
 whose closest contour point gives the tangent (projected into the image with
@@ -18,9 +18,7 @@ convex, the contour's own convention).
 
 from __future__ import annotations
 
-import tempfile
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -50,95 +48,29 @@ def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 class CameraTwoScene:
-    """PyBullet DIRECT scene of the cell's camera-2 view (see the module docstring)."""
+    """The sim's cell (:class:`itasc_sim_bridge.scene.Scene`, no people) with robot 2 posed along the contour.
 
-    def __init__(self, width: int = 320, height: int = 240, fov_y_deg: float = 60.0, workpiece=None):
-        import pybullet as pb
+    ``params``: sim parameters (``config/sim.yaml`` names, e.g. ``camera.width``);
+    the camera, its noise, the room and the calibration errors are the sim's own.
+    """
 
-        from itasc_core.description.cell import build_cell_urdf, load_cell_config, nominal_posture, pose_matrix
-        from itasc_sim_bridge.environment import build_environment, load_environment_config
-        from itasc_sim_bridge.workpiece import Workpiece, plate_mesh
+    def __init__(self, params: dict | None = None):
+        from itasc_sim_bridge.scene import Scene
 
-        self.pb = pb
-        self.client = pb.connect(pb.DIRECT)
-        cfg = load_cell_config()
-        self.probe_radius = float(cfg["probe"]["radius"])
-        tools = cfg["tools"]
-        # tool frame -> camera and tool -> probe tip (probe is a child of ft_sensor)
-        cam = tools["camera2_optical_frame"]
-        self.T_tool_optical = pose_matrix(cam["xyz"], cam["rpy"])
-        T_tool_ft = pose_matrix(tools["ft_sensor"]["xyz"], tools["ft_sensor"]["rpy"])
-        T_ft_probe = pose_matrix(tools["probe"]["xyz"], tools["probe"]["rpy"])
-        self.T_tool_probe = T_tool_ft @ T_ft_probe
-        self.probe_length = float(tools["probe"]["geometry"]["cylinder"]["length"])
+        self.scene = Scene(params, people=False)
+        sc = self.scene
+        cam = sc.cameras["camera2"]
+        K = np.asarray(cam.intrinsics()["K"], dtype=np.float64)
+        self.camera = CameraModel(int(cam.width), int(cam.height), K[0, 0], K[1, 1], K[0, 2], K[1, 2])
+        self.contour = sc.workpiece.contour
+        self.probe_radius = float(sc.probe_radius)
         self.tip_depth = 0.01  # the probe's tip below the front plane (TASK.md section 3)
-        # robot 1 only (robot 2's pose is what we set by hand); its tools ride along
-        cell1 = dict(cfg)
-        cell1["robots"] = {k: v for k, v in cfg["robots"].items() if k == "robot1"}
-        cell1["tools"] = {k: v for k, v in tools.items() if self._on_robot1(tools, k)}
-        cell1["fixed_frames"] = {}
-        urdf = build_cell_urdf(cell1)
-        with tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False) as f:
-            f.write(urdf)
-            path = f.name
-        self.robot = pb.loadURDF(path, useFixedBase=True, physicsClientId=self.client)
-        Path(path).unlink(missing_ok=True)
-        names = {pb.getJointInfo(self.robot, j, physicsClientId=self.client)[1].decode():
-                 j for j in range(pb.getNumJoints(self.robot, physicsClientId=self.client))}
-        links = {pb.getJointInfo(self.robot, j, physicsClientId=self.client)[12].decode():
-                 j for j in range(pb.getNumJoints(self.robot, physicsClientId=self.client))}
-        q = nominal_posture(cfg)
-        for i in range(6):
-            pb.resetJointState(self.robot, names[f"robot1_joint_{i + 1}"], float(q[i]), physicsClientId=self.client)
-        st = pb.getLinkState(self.robot, links["workpiece"], computeForwardKinematics=True,
-                             physicsClientId=self.client)
-        self.T_world_wp = _pose(np.array(pb.getMatrixFromQuaternion(st[5])).reshape(3, 3), np.array(st[4]))
-        build_environment(self.client, load_environment_config())
-        if workpiece is None:
-            wp_yaml = Path(__file__).resolve().parents[3] / "config" / "workpiece.yaml"
-            workpiece = Workpiece.from_yaml(wp_yaml) if wp_yaml.exists() else Workpiece(
-                __import__("itasc_sim_bridge.workpiece", fromlist=["Contour"]).Contour.random(seed=0))
-        self.workpiece = workpiece
-        self.contour = workpiece.contour
-        verts, normals, idx = plate_mesh(workpiece)
-        vis = pb.createVisualShape(pb.GEOM_MESH, vertices=verts.tolist(), indices=idx.tolist(),
-                                   normals=normals.tolist(), rgbaColor=list(workpiece.rgba),
-                                   physicsClientId=self.client)
-        quat = self._quat(self.T_world_wp[:3, :3])
-        self.plate = pb.createMultiBody(baseMass=0, baseVisualShapeIndex=vis,
-                                        basePosition=self.T_world_wp[:3, 3].tolist(),
-                                        baseOrientation=quat, physicsClientId=self.client)
-        pvis = pb.createVisualShape(pb.GEOM_CYLINDER, radius=self.probe_radius, length=self.probe_length,
-                                    rgbaColor=[0.85, 0.85, 0.85, 1.0], physicsClientId=self.client)
-        self.probe = pb.createMultiBody(baseMass=0, baseVisualShapeIndex=pvis, physicsClientId=self.client)
-        self.width, self.height, self.fov_y = width, height, fov_y_deg
-        self.camera = CameraModel.from_fov(width, height, fov_y_deg)
-        self._sim_camera = None
-        try:
-            from itasc_sim_bridge.sensors.camera import Camera  # the sim's own renderer, once it exists
-
-            self._sim_camera = Camera(self.client, width, height, fov_y_deg)
-            k = self._sim_camera.intrinsics()
-            self.camera = _camera_from_intrinsics(k, width, height, self.camera)
-        except Exception:  # noqa: BLE001 - any failure: fall back to the direct PyBullet render below
-            self._sim_camera = None
-
-    @staticmethod
-    def _on_robot1(tools: dict, name: str) -> bool:
-        parent = tools[name]["parent"]
-        while parent in tools:
-            parent = tools[parent]["parent"]
-        return parent.startswith("robot1_")
-
-    def _quat(self, R: np.ndarray) -> list[float]:
-        from scipy.spatial.transform import Rotation
-
-        return Rotation.from_matrix(R).as_quat().tolist()
+        self.T_world_wp = sc.frame_pose("workpiece")
+        # camera 2 in the probe frame (fixed on robot 2's tool)
+        self.T_probe_optical = np.linalg.inv(sc.frame_pose("probe")) @ sc.frame_pose("camera2_optical_frame")
 
     def close(self) -> None:
-        if self.client is not None:
-            self.pb.disconnect(self.client)
-            self.client = None
+        self.scene.close()
 
     def __enter__(self) -> CameraTwoScene:
         return self
@@ -146,20 +78,21 @@ class CameraTwoScene:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    # -- poses -------------------------------------------------------------------
+    def _contact_in_optical(self) -> np.ndarray:
+        # the undeformed probe side at the front plane, on the probe's +y (material) side
+        p = np.array([0.0, self.probe_radius, -self.tip_depth, 1.0])
+        return (np.linalg.inv(self.T_probe_optical) @ p)[:3]
+
     @property
     def working_distance(self) -> float:
-        # camera at tool z 0.06, front plane at tip - tip_depth
-        return float(self.T_tool_probe[2, 3] - self.tip_depth - self.T_tool_optical[2, 3])
+        return float(self._contact_in_optical()[2])
 
     def contact_pixel(self) -> np.ndarray:
-        """Where the undeformed probe side at the front plane appears: the node's default contact_pixel."""
-        p_tool = np.array([0.0, self.probe_radius, self.T_tool_probe[2, 3] - self.tip_depth, 1.0])
-        p_opt = np.linalg.inv(self.T_tool_optical) @ p_tool
-        return self.camera.project(p_opt[:3])
+        """Where the undeformed probe side at the front plane appears: config/vision.yaml's contact_pixel."""
+        return self.camera.project(self._contact_in_optical())
 
-    def tool_pose(self, s: float, penetration: float = 0.0, yaw: float = 0.0) -> np.ndarray:
-        """T_world_tool with the probe touching the contour at arc length ``s``."""
+    def probe_pose(self, s: float, penetration: float = 0.0, yaw: float = 0.0) -> np.ndarray:
+        """T_world_probe with the probe touching the contour at arc length ``s``, rotated by ``yaw`` about its axis."""
         c = self.contour.point(s)
         n = self.contour.normal(s)  # out of the material
         axis_xy = c + n * (self.probe_radius - penetration)
@@ -167,9 +100,7 @@ class CameraTwoScene:
         y = np.array([-n[0], -n[1], 0.0])
         x = np.cross(y, z)
         R = np.column_stack([x, y, z]) @ _rot_z(yaw)
-        front_to_tool = self.T_tool_probe[2, 3] - self.tip_depth
-        T_wp_tool = _pose(R, np.array([axis_xy[0], axis_xy[1], front_to_tool]))
-        return self.T_world_wp @ T_wp_tool
+        return self.T_world_wp @ _pose(R, np.array([axis_xy[0], axis_xy[1], -self.tip_depth]))
 
     def ground_truth(self, T_world_optical: np.ndarray, contact_pixel: np.ndarray) -> tuple[float, float, float]:
         """(s, angle, curvature) of the contour at ``contact_pixel``'s ray (contract conventions)."""
@@ -184,31 +115,22 @@ class CameraTwoScene:
         angle = float(wrap_line_angle(np.arctan2(t_opt[1], t_opt[0])))
         return float(s), angle, float(self.contour.curvature(s))
 
-    def render(self, T_world_optical: np.ndarray) -> np.ndarray:
-        if self._sim_camera is not None:
-            return np.ascontiguousarray(self._sim_camera.render(T_world_optical)[..., :3])
-        pb = self.pb
-        eye = T_world_optical[:3, 3]
-        fwd = T_world_optical[:3, 2]
-        up = -T_world_optical[:3, 1]
-        view = pb.computeViewMatrix(eye.tolist(), (eye + fwd).tolist(), up.tolist())
-        proj = pb.computeProjectionMatrixFOV(self.fov_y, self.width / self.height, 0.01, 20.0)
-        _, _, rgba, _, _ = pb.getCameraImage(self.width, self.height, view, proj, renderer=pb.ER_TINY_RENDERER,
-                                             physicsClientId=self.client)
-        return np.ascontiguousarray(np.reshape(rgba, (self.height, self.width, 4))[..., :3]).astype(np.uint8)
-
     def frame(self, s: float, penetration: float = 0.0, yaw: float = 0.0,
               contact_pixel: np.ndarray | None = None) -> Frame:
-        T_tool = self.tool_pose(s, penetration, yaw)
-        T_probe = T_tool @ self.T_tool_probe
-        centre = T_probe @ np.array([0.0, 0.0, -0.5 * self.probe_length, 1.0])
-        self.pb.resetBasePositionAndOrientation(self.probe, centre[:3].tolist(), self._quat(T_probe[:3, :3]),
-                                                physicsClientId=self.client)
-        T_opt = T_tool @ self.T_tool_optical
-        img = self.render(T_opt)
+        """Pose robot 2 (IK on the sim's true URDF) and render camera 2."""
+        self.scene.pose_frame("probe", self.probe_pose(s, penetration, yaw), "robot2")
+        T_opt = self.scene.frame_pose("camera2_optical_frame")
+        img = self.scene.render("camera2")
         cp = self.contact_pixel() if contact_pixel is None else contact_pixel
         s_gt, angle, kappa = self.ground_truth(T_opt, cp)
-        return Frame(img, s_gt, angle, kappa, T_opt)
+        return Frame(np.ascontiguousarray(img[..., :3]), s_gt, angle, kappa, T_opt)
+
+
+def render_sequence(scene: CameraTwoScene, s0: float, n: int, ds: float, penetration: float = 0.006,
+                    yaw_amplitude_deg: float = 6.0) -> list[Frame]:
+    """``n`` frames from arc length ``s0`` every ``ds`` m, the probe's yaw swinging (a theta error to measure)."""
+    return [scene.frame(s0 + ds * i, penetration, np.radians(yaw_amplitude_deg * np.sin(i / 5.0)))
+            for i in range(n)]
 
 
 def _camera_from_intrinsics(k, width: int, height: int, fallback: CameraModel) -> CameraModel:

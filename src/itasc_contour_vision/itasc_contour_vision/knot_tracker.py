@@ -98,33 +98,39 @@ class KnotTracker:
         self.params = params or TrackerParams()
 
     def step(self, spline: NaturalSpline, fg: np.ndarray, material_side: int,
-             occluded: np.ndarray | None = None, extend: bool = True) -> TrackResult:
+             occluded: np.ndarray | None = None, extend: bool = True,
+             search_half_width: float | None = None, iterations: int | None = None) -> TrackResult:
         """Correct ``spline`` on the foreground-consistency map ``fg`` (float32 HxW in [0, 1]).
 
         ``material_side`` = +1 if the workpiece lies on the spline's
         :meth:`~.spline.NaturalSpline.normal` side; ``occluded``: pixels hidden
-        by the probe (no votes there, the spline bridges them).
+        by the probe (no votes there, the spline bridges them);
+        ``search_half_width``/``iterations`` override the parameters for this
+        call (wider right after a segmentation, whose edge is a few px off).
         """
         p = self.params
         smoothed, bll = band_limited_laplacian(fg, p.isef_b)
         result = None
         current = spline
-        for it in range(max(1, p.iterations)):
+        n_it = max(1, iterations if iterations is not None else p.iterations)
+        for it in range(n_it):
             if extend and it == 0:
                 current = extend_ends(current, p.extend, fg.shape, p.border_margin)
-            result = self._correct(current, fg, smoothed, bll, material_side, occluded)
+            # a wide first pass, then the normal width to settle on the edge
+            w = search_half_width if (search_half_width is not None and it == 0) else p.search_half_width
+            result = self._correct(current, fg, smoothed, bll, material_side, occluded, w)
             if result.spline is None:
                 return result
             current = result.spline
         return result
 
     def _correct(self, spline: NaturalSpline, fg: np.ndarray, smoothed: np.ndarray, bll: np.ndarray,
-                 material_side: int, occluded: np.ndarray | None) -> TrackResult:
+                 material_side: int, occluded: np.ndarray | None, half_width: float) -> TrackResult:
         p = self.params
         h, w = fg.shape
         ts, pts = spline.sample(p.sample_spacing)
         normals = spline.normal(ts) * float(material_side)  # towards the material
-        reach = p.search_half_width + p.side_depth
+        reach = half_width + p.side_depth
         offsets = np.arange(-reach, reach + 0.5 * p.step, p.step)
         grid = pts[:, None, :] + offsets[None, :, None] * normals[:, None, :]  # N x M x 2
         mapx = grid[..., 0].astype(np.float32)
@@ -160,10 +166,10 @@ class KnotTracker:
         s_in = s[:, np.clip(j + 1 + ke, 0, m - 1)]
         s_out = s[:, np.clip(j - ke, 0, m - 1)]
         edge = np.clip(s_in - s_out, 0.0, 1.0)
-        within = np.abs(pos) <= p.search_half_width
+        within = np.abs(pos) <= half_width
         valid = zc & within & (contrast >= p.min_contrast) & (mean_in >= p.min_inside)
         vote = (p.weight_inside * mean_in + p.weight_contrast * contrast + p.weight_edge * edge
-                + p.weight_distance * (1.0 - np.abs(pos) / p.search_half_width))
+                + p.weight_distance * (1.0 - np.abs(pos) / half_width))
         vote = np.where(valid, vote, -np.inf)
         best = np.argmax(vote, axis=1)
         rows = np.arange(n)
