@@ -20,6 +20,7 @@ from itasc_sim_bridge.people import (
     PeopleScenario,
     body_poses,
     leg_angle_amplitude,
+    simulate_scan_run,
     simulate_scans,
 )
 from itasc_sim_bridge.sensors.laser_scanner import LaserScanner
@@ -261,6 +262,18 @@ def test_simulate_scans_gives_real_scans_with_ground_truth() -> None:
     again = simulate_scans(PEOPLE_DIR / "experiment1.yaml", 2.0, rate=25.0, seed=2)[1]
     np.testing.assert_array_equal(ranges, again)
     assert not np.array_equal(ranges, simulate_scans(PEOPLE_DIR / "experiment1.yaml", 2.0, seed=3)[1])
+
+
+def test_scan_run_counts_the_beams_on_each_persons_legs() -> None:
+    run = simulate_scan_run(PEOPLE_DIR / "experiment1.yaml", 6.0, rate=25.0, seed=0)
+    assert [set(lb) for lb in run.leg_beams] == [set(gt) for gt in run.ground_truth]
+    assert all(n > 3 for n in run.leg_beams[0].values())
+    for lb, r in zip(run.leg_beams, run.ranges, strict=True):
+        assert sum(lb.values()) <= np.isfinite(r).sum()
+    # at t = 4.5 s person 2 passes in front of person 3 on the scanner's ray x = 1 (experiment1.yaml)
+    t = run.times
+    hidden = np.array([lb[3] for lb in run.leg_beams])
+    assert hidden[(t > 4.3) & (t < 4.7)].min() <= 1 < 5 < np.median(hidden[(t > 3.0) & (t < 6.0)])
 
 
 def test_simulate_scans_rejects_bad_arguments(tmp_path: Path) -> None:

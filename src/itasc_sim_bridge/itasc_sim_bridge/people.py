@@ -506,7 +506,24 @@ def _scanner_pose_from_cell() -> np.ndarray:
     return pose_matrix(spec["xyz"], spec["rpy"])
 
 
-def simulate_scans(
+@dataclass
+class ScanRun:
+    """Everything :func:`simulate_scan_run` recorded; ``simulate_scans`` returns its first four fields.
+
+    ``leg_beams[k]`` maps each person present at scan ``k`` to the number of
+    beams that hit one of its legs: 0 means the scanner could not see the person
+    at all (hidden behind someone or something), which evaluation may want to
+    treat differently from a miss in plain view.
+    """
+
+    times: np.ndarray
+    ranges: np.ndarray
+    scanner_params: dict
+    ground_truth: list[dict[int, tuple[float, float]]]
+    leg_beams: list[dict[int, int]]
+
+
+def simulate_scan_run(
     scenario_path: str | Path,
     duration: float,
     rate: float = 25.0,
@@ -514,18 +531,14 @@ def simulate_scans(
     env_cfg: Mapping[str, Any] | None = None,
     with_robots: bool = True,
     scanner_kwargs: Mapping[str, Any] | None = None,
-) -> tuple[np.ndarray, np.ndarray, dict, list[dict[int, tuple[float, float]]]]:
+) -> ScanRun:
     """Laser scans of a people scenario without ROS: ray-cast in a headless PyBullet world.
 
     The world holds the room of ``env_cfg`` (default ``config/environment.yaml``),
     the scenario's people and, with ``with_robots``, the cell's two arms at the
     nominal posture; the scanner sits where ``cell.yaml`` puts ``laser_scanner``
     (``scanner_kwargs`` override :class:`LaserScanner`'s defaults, e.g. ``noise_std``).
-
-    Returns ``times`` (T,) [s] (``k / rate`` for ``k`` in 0..T-1),
-    ``ranges`` (T, n_beams) [m] (``+inf`` = no return), the scanner's
-    parameters (:meth:`LaserScanner.params`) and the ground truth: per scan a
-    dict person id -> torso centre ``(x, y)`` [m] in world of the persons present.
+    Scan ``k`` is taken at ``k / rate`` [s], one ``rayTestBatch`` each.
     """
     from itasc_sim_bridge.environment import build_environment, load_environment_config
     from itasc_sim_bridge.sensors.laser_scanner import LaserScanner
@@ -540,15 +553,50 @@ def simulate_scans(
         if with_robots:
             load_nominal_cell(client)
         people = People(client, scenario, seed=seed)
+        leg_owner = {
+            body: pid
+            for pid in people.ids
+            for part, body in people.body_ids(pid).items()
+            if part.startswith("leg")
+        }
         scanner = LaserScanner(client, _scanner_pose_from_cell(), seed=seed, **dict(scanner_kwargs or {}))
         n = int(math.floor(duration * rate + 1e-9))
         times = np.arange(n) / rate
         ranges = np.empty((n, scanner.n_beams))
-        truth = []
+        truth: list[dict[int, tuple[float, float]]] = []
+        leg_beams: list[dict[int, int]] = []
         for k, t in enumerate(times):
             people.update(float(t))
             ranges[k] = scanner.scan()
             truth.append(people.torso_positions())
-        return times, ranges, scanner.params(), truth
+            counts = dict.fromkeys(truth[-1], 0)
+            for body in scanner.last_hit_bodies:
+                pid = leg_owner.get(int(body))
+                if pid is not None:
+                    counts[pid] += 1
+            leg_beams.append(counts)
+        return ScanRun(times, ranges, scanner.params(), truth, leg_beams)
     finally:
         p.disconnect(client)
+
+
+def simulate_scans(
+    scenario_path: str | Path,
+    duration: float,
+    rate: float = 25.0,
+    seed: int = 0,
+    env_cfg: Mapping[str, Any] | None = None,
+    with_robots: bool = True,
+    scanner_kwargs: Mapping[str, Any] | None = None,
+) -> tuple[np.ndarray, np.ndarray, dict, list[dict[int, tuple[float, float]]]]:
+    """Laser scans of a people scenario with ground truth, for the tracker's offline tests.
+
+    See :func:`simulate_scan_run` for the world. Returns ``times`` (T,) [s]
+    (``k / rate``), ``ranges`` (T, n_beams) [m] (``+inf`` = no return), the
+    scanner's parameters (:meth:`LaserScanner.params`: the ``LaserScan`` fields,
+    ``T_world_scanner``, ``scanner_pose`` = [x, y, z, yaw]) and the ground truth:
+    per scan a dict person id -> torso centre ``(x, y)`` [m] in world of the
+    persons present.
+    """
+    run = simulate_scan_run(scenario_path, duration, rate, seed, env_cfg, with_robots, scanner_kwargs)
+    return run.times, run.ranges, run.scanner_params, run.ground_truth

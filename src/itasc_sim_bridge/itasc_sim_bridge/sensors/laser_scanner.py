@@ -64,6 +64,7 @@ class LaserScanner:
         self.noise_std = float(noise_std)
         self._rng = np.random.default_rng(seed)
         self.angles = self.angle_min + self.angle_increment * np.arange(self.n_beams)
+        self.last_hit_bodies = np.full(self.n_beams, -1, dtype=int)
         self.set_pose(T_world_scanner)
 
     def set_pose(self, T_world_scanner: np.ndarray) -> None:
@@ -82,6 +83,8 @@ class LaserScanner:
     def scan(self) -> np.ndarray:
         """One scan: ``(n_beams,)`` ranges [m], ``+inf`` where nothing is hit within ``range_max``."""
         hits = p.rayTestBatch(self._ray_from, self._ray_to, physicsClientId=self.client)
+        # which body each beam hit (-1: none), for ground truth such as "was this person visible"
+        self.last_hit_bodies = np.array([h[0] for h in hits], dtype=int)
         fraction = np.array([h[2] if h[0] >= 0 else np.inf for h in hits])
         ranges = self.range_min + fraction * (self.range_max - self.range_min)
         if self.noise_std > 0.0:
