@@ -560,7 +560,11 @@ class BagReader:
                     break
                 except (McapError, struct.error, EOFError, ValueError, UnicodeDecodeError, MemoryError) as e:
                     pos = f.tell()
-                    offset_msg = f"{path} is truncated or corrupt near byte {pos} of {out.size} ({type(e).__name__})"
+                    if pos <= 8 and out.chunk_count == 0 and not channels:
+                        offset_msg = f"{path} is not an MCAP file ({e})"
+                    else:
+                        offset_msg = (f"{path} is truncated or corrupt near byte {pos} of {out.size} "
+                                      f"({type(e).__name__})")
                     break
                 if isinstance(rec, Chunk):
                     out.chunk_count += 1
@@ -594,7 +598,7 @@ class BagReader:
                 else:
                     self._note_record(rec, schemas, channels, out)
             if not out.complete:
-                self._problem(offset_msg + "; the data before it was read")
+                self._problem(offset_msg + ("; the data before it was read" if out.chunk_count or channels else ""))
 
     @staticmethod
     def _note_record(rec, schemas, channels, out: FileSummary) -> None:
