@@ -69,6 +69,8 @@ def main() -> None:
         "limits loose, inequality active": dict(bound=active_bound, qdot_max=10.0, gain=1.0),
         "limits biting (secondary saturates), inequality active": dict(bound=active_bound, qdot_max=0.35,
                                                                         gain=3.0),
+        "limits infeasible (primary scaled), inequality active": dict(bound=active_bound, qdot_max=0.12,
+                                                                       gain=3.0),
     }
     results: dict[str, dict[str, float]] = {}
     print(f"{'case':58s} {'backend':10s} {'median us':>10s} {'p99 us':>10s}  notes")

@@ -551,24 +551,50 @@ class PrioritySolver:
         return residual <= self._free_residual(top, st, scale) + tol
 
     def _scale_top(self, prep, states, box, box_lo, box_hi):
-        """Largest factor on the top level's equality targets that the joint box allows (bisection:
-        the feasible factors form an interval [0, s*] because the box is convex and holds 0)."""
-        lo, hi = 0.0, 1.0
-        best = None
-        for _ in range(14):
-            mid = 0.5 * (lo + hi)
-            box[:] = 0
-            u, diag = self._saturate(prep, states, box, box_lo, box_hi, mid)
-            if self._top_feasible(prep[0], states[0], self._residuals(prep[:1], u, mid)[0], mid):
-                lo, best = mid, (u, diag, box.copy())
+        """Largest factor on the top level's equality targets that the joint box allows.
+
+        The task scaling of SNS (Flacco, De Luca & Khatib 2012): for a saturation set the
+        solution is affine in the factor, ``u(s) = u(0) + s (u(1) - u(0))``, so the largest
+        factor that keeps the free joints in the box is a ratio test; the joint that limits
+        it is saturated next, until the level loses rank. The best factor seen wins.
+        """
+        top, st = prep[:1], states[:1]
+        box[:] = 0
+        best_s, best_box = -1.0, None
+        for _ in range(self.n + 1):
+            u0, _ = self._hierarchy(top, st, box, box_lo, box_hi, 0.0)
+            u1, _ = self._hierarchy(top, st, box, box_lo, box_hi, 1.0)
+            if not self._top_feasible(prep[0], states[0], self._residuals(top, u1, 1.0)[0], 1.0):
+                break  # this saturation set leaves the level too few joints at any factor > 0
+            d = u1 - u0
+            free = box == 0
+            with np.errstate(divide="ignore", invalid="ignore"):
+                to_hi = np.where(free & (d > 1e-15), (box_hi - u0) / d, np.inf)
+                to_lo = np.where(free & (d < -1e-15), (box_lo - u0) / d, np.inf)
+                # joints moving away from a bound they already exceed at s = 0 bound s from below
+                from_hi = np.where(free & (d < -1e-15), (box_hi - u0) / d, -np.inf)
+                from_lo = np.where(free & (d > 1e-15), (box_lo - u0) / d, -np.inf)
+            stuck = free & (np.abs(d) <= 1e-15) & ((u0 > box_hi) | (u0 < box_lo))
+            s_low = max(float(from_hi.max()), float(from_lo.max()), 0.0)
+            j_hi, j_lo = int(np.argmin(to_hi)), int(np.argmin(to_lo))
+            s_high = min(float(to_hi[j_hi]), float(to_lo[j_lo]), 1.0)
+            if stuck.any() or s_low > s_high:
+                break
+            if s_high > best_s:
+                best_s, best_box = s_high, box.copy()
+            if s_high >= 1.0:
+                break
+            if to_hi[j_hi] <= to_lo[j_lo]:
+                box[j_hi] = 1
             else:
-                hi = mid
-        if best is None:
+                box[j_lo] = -1
+        if best_box is None:
             box[:] = 0
-            u, diag = self._saturate(prep, states, box, box_lo, box_hi, 0.0)
+            u, diag = self._saturate(top, st, box, box_lo, box_hi, 0.0)
             return 0.0, u, diag
-        box[:] = best[2]
-        return lo, best[0], best[1]
+        box[:] = best_box
+        u, diag = self._saturate(top, st, box, box_lo, box_hi, best_s)
+        return best_s, u, diag
 
     def _sns(self, prep, states, box, box_lo, box_hi):
         """Saturation in the null space, level by level (after Flacco et al. 2012).
