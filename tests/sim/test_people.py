@@ -197,7 +197,7 @@ def test_same_seed_same_world_other_seed_other_gait(client: int) -> None:
 @pytest.mark.parametrize("path", SCENARIOS, ids=[s.stem for s in SCENARIOS])
 def test_scenario_files_are_plausible(path: Path) -> None:
     sc = PeopleScenario.from_yaml(path)
-    assert sc.persons
+    assert sc.persons or path.stem == "empty"
     env = load_environment_config()
     posts = [np.asarray(q["xy"], dtype=float) for q in env["posts"]]
     times = np.arange(0.0, sc.duration, 0.1)
@@ -274,6 +274,17 @@ def test_scan_run_counts_the_beams_on_each_persons_legs() -> None:
     t = run.times
     hidden = np.array([lb[3] for lb in run.leg_beams])
     assert hidden[(t > 4.3) & (t < 4.7)].min() <= 1 < 5 < np.median(hidden[(t > 3.0) & (t < 6.0)])
+
+
+def test_empty_scene_scans_are_the_static_background() -> None:
+    times, ranges, _, truth = simulate_scans(PEOPLE_DIR / "empty.yaml", 1.0, seed=0)
+    assert all(gt == {} for gt in truth)
+    # only noise changes between scans of a static world
+    spread = np.nanmax(np.where(np.isfinite(ranges), ranges, np.nan), axis=0) - np.nanmin(
+        np.where(np.isfinite(ranges), ranges, np.nan), axis=0
+    )
+    assert np.all(np.isfinite(ranges) == np.isfinite(ranges[0]))
+    assert np.nanmax(spread) < 0.1
 
 
 def test_simulate_scans_rejects_bad_arguments(tmp_path: Path) -> None:
