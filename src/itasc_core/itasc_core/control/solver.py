@@ -49,12 +49,22 @@ without it satisfies its bound by ``hysteresis``; the active set is kept from
 one call to the next (warm start), so a sequence of steps along a boundary does
 not chatter.
 
-Joint velocity limits are a box above all levels handled by the same active
-set: a joint that would exceed its limit is fixed at the limit and the levels
-are solved with the remaining joints (saturation in the null space, after
-Flacco, De Luca & Khatib 2012). When the highest level is infeasible with the
-box, its equality targets are scaled down by the largest factor that is
-feasible, and the factor is reported as :attr:`SolveResult.scale`.
+Joint velocity limits (saturation in the null space, SNS: Flacco, De Luca &
+Khatib 2012): when the solution leaves the box, the levels are re-solved one
+by one; a joint that would exceed its limit is fixed there and the level is
+solved with the remaining joints, but only if that costs the levels above
+nothing; otherwise that level's contribution is scaled down to fit (and the
+levels below it get no motion; ``level_scale``). When the highest level itself
+cannot be met within the box, its equality targets are scaled by the largest
+factor found (``scale``, ``feasible = False``): the direction of the primary
+motion is kept, never clipped joint by joint. SNS is greedy: the primary
+levels are exact whenever it finds them feasible (always, in the tests), but
+with many saturated joints a lower level can end up somewhat worse than the
+optimum that the DAQP backend finds.
+
+Cost: one hierarchy solve is one SVD per level (two when an active inequality
+conflicts with its level's equalities); an active inequality costs one more
+solve per call for its release test; saturation costs a few more.
 """
 
 from __future__ import annotations
