@@ -11,7 +11,7 @@ nodes:
   sim_bridge:
     executable: itasc-sim-bridge
     params_files: [sim.yaml]
-    parameters: {people_scenario: people/experiment1.yaml}
+    parameters: {people_scenario: experiment1}
   people_tracker:
     executable: itasc-people-tracker
     params_files: [tracker.yaml]

@@ -1,0 +1,30 @@
+# Parameters of the solver node (itasc_core `solver`), loaded with
+#   --ros-args --params-file config/solver.yaml
+# Task values (desired values, gains, weights, noise) come from
+# config/task_contour_following.yaml and may be overridden here or at run time
+# as weights.<y>, gains.<y>, desired.<y>; weights.loop_b / weights.loop_c scale
+# whole loops (0 turns experiment 1 into experiment 2).
+solver:
+  ros__parameters:
+    # Model: the cell URDF (robot_description string or urdf_path; empty = the
+    # project's config/cell.yaml). joint_names: the 12 joints in command order.
+    robot_description: ""
+    urdf_path: ""
+    joint_names: [robot1_joint_1, robot1_joint_2, robot1_joint_3, robot1_joint_4, robot1_joint_5, robot1_joint_6,
+                  robot2_joint_1, robot2_joint_2, robot2_joint_3, robot2_joint_4, robot2_joint_5, robot2_joint_6]
+    # [""] = one 12-joint JointGroupVelocityController on /joint_velocity_controller/commands;
+    # or one topic per robot, e.g. [/robot1_controller/commands, /robot2_controller/commands]
+    command_topics: [""]
+    rate: 250.0                  # Hz, on the latest inputs
+    step_on_joint_states: false  # true: one step per /joint_states message (lockstep, deterministic replay)
+    enabled: true
+    start_phase: approach        # approach -> contour (at contact) -> stop (end of contour)
+    stop_arc_length: 1.5         # m of contour, then a clean stop
+    # Safety (issue 7 item 3)
+    joint_state_timeout_periods: 3.0
+    ft_timeout: 0.1              # s
+    force_limit: 120.0           # N
+    person_predict: 1.0          # s
+    person_speed: 1.5            # m/s
+    joint_limit_margin: 0.02     # rad
+    joint_limit_horizon: 0.2     # s

@@ -1,0 +1,539 @@
+"""``solver``: the iTASC controller and estimator of the paper's task as a ROS 2 node.
+
+A thin shell (shared/DESIGN.md section 2): messages become
+:class:`~itasc_core.controller.Reading` / :class:`~itasc_core.controller.ExternalEstimate`,
+:class:`~itasc_core.controller.Controller` does the step (EKF, derivation of
+``A`` and ``B``, prioritised solve), :class:`~itasc_core.supervision.Supervisor`
+decides the fallbacks, and the results are published. Contract: DESIGN.md
+section 4 (topics, QoS, parameters ``robot_description`` / ``urdf_path``,
+``joint_names``, ``command_topics``, ``weights.*``, ``gains.*``, ``desired.*``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from collections import deque
+
+import numpy as np
+from rclpy.node import Node
+
+USAGE = """solver [--help] [--ros-args ...]
+
+The iTASC solver node: contour following among people (shared/TASK.md).
+Subscribes /joint_states, /ft_sensor/wrench, /laser_distance/range,
+/people/closest, /contour/tangent; publishes /joint_velocity_controller/commands
+(or one topic per robot: parameter command_topics), /people/reference_point,
+/itasc/contact, /itasc/outputs, /itasc/desired, /itasc/uncertainty,
+/itasc/contour_estimate, /diagnostics. Services /itasc/enable (SetBool),
+/itasc/tare_ft (Trigger). Parameters: see config/solver.yaml.
+"""
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
+    parser = argparse.ArgumentParser(prog="solver", usage=USAGE, add_help=True)
+    parser.parse_args(own)
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=argv)
+    node = None
+    try:
+        node = SolverNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.shutdown()
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+class SolverNode(Node):
+    def __init__(self) -> None:
+        super().__init__("solver")
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
+        from nav_msgs.msg import Odometry, Path
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from sensor_msgs.msg import JointState, Range
+        from std_msgs.msg import Bool, Float64MultiArray
+        from std_srvs.srv import SetBool, Trigger
+
+        from itasc_core.description import cell
+        from itasc_core.model.robots import RobotScene
+        from itasc_core.supervision import Supervisor, SupervisorConfig
+        from itasc_core.tasks import contour_following as cf
+
+        self._cf = cf
+        sensor = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        p = self.declare_parameter
+        cell_cfg = cell.load_cell_config()
+        p("robot_description", "")
+        p("urdf_path", "")
+        p("joint_names", cell.joint_names(cell_cfg))
+        p("command_topics", [""])
+        p("rate", 250.0)
+        p("step_on_joint_states", False)
+        p("enabled", True)
+        p("start_phase", "approach")
+        p("stop_arc_length", 1.5)
+        p("joint_limit_margin", 0.02)
+        p("joint_limit_horizon", 0.2)
+        p("joint_state_timeout_periods", 3.0)
+        p("ft_timeout", 0.1)
+        p("force_limit", 120.0)
+        p("person_predict", 1.0)
+        p("person_speed", 1.5)
+        p("probe_mass", float(cell_cfg["probe"]["mass"]))
+        p("task_config", "")
+        p("tare_on_start", True)  # zero the F/T bias from the first readings, before any contact
+        g = self.get_parameter
+
+        urdf = g("robot_description").value or ""
+        if not urdf and g("urdf_path").value:
+            with open(g("urdf_path").value, encoding="utf-8") as f:
+                urdf = f.read()
+        if not urdf:
+            urdf = cell.build_cell_urdf(cell_cfg)
+        self.joint_names = list(g("joint_names").value)
+        scene = _scene(RobotScene, urdf, self.joint_names, cell.joint_names(cell_cfg))
+        task_cfg = cf.load_config(g("task_config").value or None)
+        self.task = cf.build(task_cfg, cell_cfg, scene)
+        self.ctl = cf.make_controller(self.task, phase=g("start_phase").value)
+        # the node supervises the person itself (predict, then fall back): no gate on z4
+        self.ctl.gates = [gt for gt in self.ctl.gates if gt.measurement != "z4"]
+        self.params = self.task.params
+        self.n = scene.n
+        self.period = 1.0 / float(g("rate").value)
+        self.sup = Supervisor(SupervisorConfig(
+            control_period=self.period, joint_state_periods=float(g("joint_state_timeout_periods").value),
+            ft_timeout=float(g("ft_timeout").value), force_limit=float(g("force_limit").value),
+            person_predict=float(g("person_predict").value), person_speed=float(g("person_speed").value)),
+            float(self.params["min_distance"]))
+
+        # configured weights/gains/desired, changeable while running; effective = configured x supervision
+        self.weights = {c.name: c.weight for c in self.task.constraints}
+        for c in self.task.constraints:
+            p(f"weights.{c.name}", float(c.weight))
+            p(f"gains.{c.name}", float(c.gain))
+            if not callable(c.desired):
+                p(f"desired.{c.name}", float(c.desired))
+        p("weights.loop_b", 1.0)
+        p("weights.loop_c", 1.0)
+        self.loop_scale = {"b": 1.0, "c": 1.0}
+        for name in ("weights.loop_b", "weights.loop_c"):
+            self.loop_scale[name[-1]] = float(g(name).value)
+        for c in self.task.constraints:
+            self.weights[c.name] = float(g(f"weights.{c.name}").value)
+            self.task.set_gain(c.name, float(g(f"gains.{c.name}").value))
+        self.add_on_set_parameters_callback(self._on_parameters)
+
+        self.enabled = bool(g("enabled").value)
+        self.q: np.ndarray | None = None
+        self.q_stamp: float | None = None
+        self._js_index: np.ndarray | None = None
+        self._js_names: tuple[str, ...] = ()
+        self.readings: list = []
+        self.externals: list = []
+        self.ft_bias = np.zeros(3)
+        self._tare_pending = bool(g("tare_on_start").value) and self.ctl.phase == cf.APPROACH
+        self._last_force_ft: np.ndarray | None = None
+        self.contact = False
+        self.t_contact: float | None = None
+        self.person_lost = False
+        self.contour_hold = False
+        self.faults: list[str] = []
+        self.step_times: deque[float] = deque(maxlen=2000)
+        self.step_stamps: deque[float] = deque(maxlen=2000)
+        self.last_result = None
+        self._warn_last: dict[str, float] = {}
+
+        topics = [t for t in g("command_topics").value if t]
+        self._cmd_pubs = []
+        if topics:
+            if self.n % len(topics):
+                raise SystemExit(f"solver: {len(topics)} command_topics do not split {self.n} joints evenly")
+            k = self.n // len(topics)
+            self._cmd_pubs = [(self.create_publisher(Float64MultiArray, t, 10), slice(i * k, (i + 1) * k))
+                              for i, t in enumerate(topics)]
+        else:
+            self._cmd_pubs = [(self.create_publisher(Float64MultiArray, "/joint_velocity_controller/commands", 10),
+                               slice(0, self.n))]
+        self._Float64MultiArray = Float64MultiArray
+        self._pub_outputs = self.create_publisher(Float64MultiArray, "/itasc/outputs", 10)
+        self._pub_desired = self.create_publisher(Float64MultiArray, "/itasc/desired", 10)
+        self._pub_uncertainty = self.create_publisher(Float64MultiArray, "/itasc/uncertainty", 10)
+        self._pub_contact = self.create_publisher(Bool, "/itasc/contact", latched)
+        self._pub_ref = self.create_publisher(PointStamped, "/people/reference_point", 10)
+        self._pub_contour = self.create_publisher(Path, "/itasc/contour_estimate", 10)
+        self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self._msgs = {"Bool": Bool, "PointStamped": PointStamped, "Path": Path, "DiagnosticArray": DiagnosticArray}
+        self._pub_contact.publish(Bool(data=False))
+
+        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 10)
+        self.create_subscription(WrenchStamped, "/ft_sensor/wrench", self._on_wrench, sensor)
+        self.create_subscription(Range, "/laser_distance/range", self._on_range, sensor)
+        self.create_subscription(Odometry, "/people/closest", self._on_person, 10)
+        self.create_subscription(Vector3Stamped, "/contour/tangent", self._on_tangent, 10)
+        self.create_service(SetBool, "/itasc/enable", self._on_enable)
+        self.create_service(Trigger, "/itasc/tare_ft", self._on_tare)
+        self.step_on_js = bool(g("step_on_joint_states").value)
+        if not self.step_on_js:
+            self.create_timer(self.period, self._on_timer)
+        self.create_timer(1.0, self._publish_slow)
+        mode = "one step per /joint_states" if self.step_on_js else f"{1 / self.period:.0f} Hz"
+        self.get_logger().info(
+            f"solver ready: {self.n} joints, {mode}, phase {self.ctl.phase}, "
+            f"commands on {[pub.topic_name for pub, _ in self._cmd_pubs]}")
+
+    # ------------------------------------------------------------------ helpers
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _warn(self, key: str, text: str, period: float = 2.0) -> None:
+        """Throttled warning (wall clock, so a paused sim clock does not silence it)."""
+        now = time.monotonic()
+        if now - self._warn_last.get(key, -math.inf) >= period:
+            self._warn_last[key] = now
+            self.get_logger().warning(text)
+
+    @staticmethod
+    def _stamp(header) -> float:
+        return header.stamp.sec + 1e-9 * header.stamp.nanosec
+
+    # ------------------------------------------------------------------ inputs
+    def _on_joint_states(self, msg) -> None:
+        names = tuple(msg.name)
+        if names != self._js_names:
+            try:
+                self._js_index = np.array([names.index(n) for n in self.joint_names])
+            except ValueError:
+                missing = [n for n in self.joint_names if n not in names]
+                self._js_index = None
+                self._warn("js_names", f"/joint_states lacks joints {missing}: check joint_names")
+            self._js_names = names
+        if self._js_index is None:
+            return
+        pos = np.asarray(msg.position, dtype=float)
+        if len(pos) != len(names) or not np.isfinite(pos[self._js_index]).all():
+            self._warn("js_bad", f"/joint_states with {len(pos)} positions for {len(names)} names or non-finite "
+                       "values: ignored")
+            return
+        self.q = pos[self._js_index]
+        self.q_stamp = self._stamp(msg.header)
+        self.sup.joint_state(self.q_stamp)
+        if self.step_on_js:
+            self._step(self.q_stamp)
+
+    def _on_wrench(self, msg) -> None:
+        f = np.array([msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z])
+        if not np.isfinite(f).all():
+            self._warn("ft_bad", "non-finite F/T reading: ignored")
+            return
+        self._last_force_ft = f
+        if self.q is None:
+            return
+        if self._tare_pending:
+            self._tare_pending = False
+            self._tare()
+        R = self.task.scene.pose("ft_sensor")[:3, :3]
+        contact = self._cf.contact_force(f, R, float(self.get_parameter("probe_mass").value), self.ft_bias)
+        z1, z2 = self._cf.force_measurements(contact)
+        stamp = self._stamp(msg.header)
+        self.sup.ft(stamp, float(np.linalg.norm(contact)))
+        from itasc_core.controller import Reading
+
+        self.readings.append(Reading("z1", z1, stamp=stamp))
+        if z1 > float(self.params["approach"]["contact_force"]):
+            self.readings.append(Reading("z2", z2, stamp=stamp))  # the direction means nothing without contact
+
+    def _on_range(self, msg) -> None:
+        r = float(msg.range)
+        if not math.isfinite(r) or r < msg.min_range or r > msg.max_range:
+            return  # no reading: loop d's coordinates are held at 0 by the controller after its timeout
+        from itasc_core.controller import Reading
+
+        self.readings.append(Reading("z6", r, stamp=self._stamp(msg.header)))
+
+    def _on_person(self, msg) -> None:
+        pos = np.array([msg.pose.pose.position.x, msg.pose.pose.position.y])
+        vel = np.array([msg.twist.twist.linear.x, msg.twist.twist.linear.y])
+        if not (np.isfinite(pos).all() and np.isfinite(vel).all()):
+            self._warn("person_bad", "non-finite /people/closest: ignored")
+            return
+        if msg.header.frame_id not in ("world", ""):
+            self._warn("person_frame", f"/people/closest in frame {msg.header.frame_id!r}, expected 'world': ignored")
+            return
+        cp = np.asarray(msg.pose.covariance).reshape(6, 6)[:2, :2]
+        cv = np.asarray(msg.twist.covariance).reshape(6, 6)[:2, :2]
+        from itasc_core.controller import ExternalEstimate
+
+        stamp = self._stamp(msg.header)
+        self.externals.append(ExternalEstimate(["x_p", "y_p"], pos, vel, cp, cv, stamp))
+        self.sup.person(stamp, pos)
+
+    def _on_tangent(self, msg) -> None:
+        angle, kappa, conf = msg.vector.x, msg.vector.y, msg.vector.z
+        if not (math.isfinite(angle) and math.isfinite(conf)) or conf <= 0.05 or self.q is None:
+            return
+        if self.ctl.phase != self._cf.CONTOUR:
+            return
+        scene = self.task.scene
+        R_o2a = scene.pose("probe")[:3, :3] @ self._cf._rot("y", math.pi)[:3, :3]
+        R_o2a_cam = R_o2a.T @ scene.pose("camera2_optical_frame")[:3, :3]
+        from itasc_core.controller import Reading
+
+        sigma = float(self.params["noise"]["theta_camera"]) / max(conf, 0.1)
+        self.readings.append(Reading("z3", self._cf.camera_theta(angle, R_o2a_cam), sigma**2,
+                                     self._stamp(msg.header)))
+        if math.isfinite(kappa):
+            self.task.contour.set_curvature(kappa)
+
+    # ------------------------------------------------------------------ services and parameters
+    def _on_enable(self, req, resp):
+        self.enabled = bool(req.data)
+        if not self.enabled:
+            self._publish_commands(np.zeros(self.n))
+        resp.success = True
+        resp.message = "task enabled" if self.enabled else "task stopped: zero velocities"
+        return resp
+
+    def _on_tare(self, req, resp):
+        if self._last_force_ft is None or self.q is None:
+            resp.success = False
+            resp.message = "no F/T reading or joint state yet"
+            return resp
+        self._tare()
+        resp.success = True
+        resp.message = f"F/T bias {np.round(self.ft_bias, 3).tolist()} N"
+        return resp
+
+    def _tare(self) -> None:
+        """The bias is what remains of the reading after the probe's weight, with no contact."""
+        self.task.scene.update(self.q)
+        R = self.task.scene.pose("ft_sensor")[:3, :3]
+        self.ft_bias = self._cf.contact_force(self._last_force_ft, R, float(self.get_parameter("probe_mass").value))
+        self.get_logger().info(f"F/T tared: bias {np.round(self.ft_bias, 3).tolist()} N")
+
+    def _on_parameters(self, params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        for prm in params:
+            name, value = prm.name, prm.value
+            kind, _, key = name.partition(".")
+            if kind not in ("weights", "gains", "desired") or not key:
+                continue
+            try:
+                v = float(value)
+            except (TypeError, ValueError):
+                return SetParametersResult(successful=False, reason=f"{name} must be a number")
+            if not math.isfinite(v) or (kind != "desired" and v < 0.0):
+                return SetParametersResult(successful=False, reason=f"{name} must be finite and >= 0")
+            if kind == "weights" and key in ("loop_b", "loop_c"):
+                self.loop_scale[key[-1]] = v
+            elif key not in self.weights:
+                return SetParametersResult(successful=False, reason=f"{name}: no constraint {key!r}")
+            elif kind == "weights":
+                self.weights[key] = v
+            elif kind == "gains":
+                self.task.set_gain(key, v)
+            else:
+                self.task.set_desired(key, v)
+        self._apply_weights()
+        return SetParametersResult(successful=True)
+
+    def _apply_weights(self) -> None:
+        """Effective weights: configured x loop scale x supervision (person lost: loop c off)."""
+        loop_of = {"y7": "b", "y8": "c", "y9": "c", "y10": "c"}
+        for name, w in self.weights.items():
+            loop = loop_of.get(name)
+            scale = self.loop_scale.get(loop, 1.0) if loop else 1.0
+            if self.person_lost and loop == "c":
+                scale = 0.0
+            self.task.set_weight(name, w * scale)
+
+    # ------------------------------------------------------------------ the control step
+    def _on_timer(self) -> None:
+        self._step(self._now())
+
+    def _step(self, now: float) -> None:
+        t0 = time.perf_counter()
+        decision = self.sup.decide(now)
+        self.faults = decision.faults
+        for f in decision.faults:
+            self._warn(f.split(":")[0], f)
+        if self.q is None or decision.zero_commands or not self.enabled:
+            self._publish_commands(np.zeros(self.n))
+            return
+        self._supervise(decision)
+        scene = self.task.scene
+        lo, hi = _limits(self.q, scene, float(self.get_parameter("joint_limit_margin").value),
+                         float(self.get_parameter("joint_limit_horizon").value))
+        self.ctl.solver.qdot_min, self.ctl.solver.qdot_max = lo, hi
+        readings, self.readings = self.readings, []
+        externals, self.externals = self.externals, []
+        if self.person_lost and self.sup.last_person_position is not None:
+            from itasc_core.controller import ExternalEstimate
+
+            # loop b holds its distance from where the person was last seen (not a predicted drift)
+            externals = [ExternalEstimate(["x_p", "y_p"], self.sup.last_person_position, np.zeros(2))]
+        t = self.q_stamp if self.step_on_js else now
+        res = self.ctl.step(t, self.q, readings, externals)
+        if res.fault:
+            self._warn("step_fault", f"control step: {res.fault}")
+        if not self.contact and res.phase == self._cf.CONTOUR:
+            self.contact = True
+            self.t_contact = t
+            self._pub_contact.publish(self._msgs["Bool"](data=True))
+            self.get_logger().info("contact established: contour following")
+        stop_at = float(self.get_parameter("stop_arc_length").value)
+        if res.phase == self._cf.CONTOUR and self.task.contour.s_total >= stop_at:
+            self.ctl.set_phase("stop")
+            self.get_logger().info(f"end of the contour ({self.task.contour.s_total:.3f} m): stopping")
+        qdot = np.clip(res.qdot, lo, hi)  # the solver respects the box; this only removes float excess
+        self._publish_commands(qdot)
+        self._publish_step(res, t)
+        self.last_result = res
+        self.step_times.append(time.perf_counter() - t0)
+        self.step_stamps.append(time.monotonic())
+
+    def _supervise(self, decision) -> None:
+        cf = self._cf
+        if decision.contour_hold != self.contour_hold:
+            self.contour_hold = decision.contour_hold
+            if self.contour_hold:
+                self.task.constraint("y2").desired = 0.0
+                self.task.constraint("y3").kind = "vel"
+                self.task.constraint("y3").desired = 0.0
+                self.task.refresh()
+            else:
+                self.ctl.phases.configure(self.ctl.phase if self.ctl.phase in (cf.APPROACH, cf.CONTOUR)
+                                          else cf.CONTOUR)
+        if decision.person_lost != self.person_lost:
+            self.person_lost = decision.person_lost
+            self._apply_weights()
+            if not self.person_lost:
+                self.task.constraint("y7").desired = float(self.params["min_distance"])
+                self.get_logger().info("people tracker back: loops b and c as configured")
+        if self.person_lost and decision.min_distance is not None:
+            self.task.constraint("y7").desired = decision.min_distance
+
+    # ------------------------------------------------------------------ outputs
+    def _publish_commands(self, qdot: np.ndarray) -> None:
+        for pub, sl in self._cmd_pubs:
+            pub.publish(self._Float64MultiArray(data=[float(v) for v in qdot[sl]]))
+
+    def _array(self, labels, values):
+        from std_msgs.msg import MultiArrayDimension
+
+        msg = self._Float64MultiArray()
+        msg.layout.dim = [MultiArrayDimension(label=",".join(labels), size=len(values), stride=len(values))]
+        msg.data = [float(v) for v in values]
+        return msg
+
+    def _publish_step(self, res, t: float) -> None:
+        names = [o.name for o in self.task.outputs]
+        y = np.array(res.outputs, dtype=float)
+        yd = np.array(res.desired, dtype=float)
+        # y2 = s lives at velocity level: publish the arc length done and the desired one (Fig. 8)
+        i2 = names.index("y2")
+        y[i2] = self.task.contour.s_total
+        yd[i2] = 0.0 if self.t_contact is None else float(self.params["speed"]) * (t - self.t_contact)
+        self._pub_outputs.publish(self._array(names, y))
+        self._pub_desired.publish(self._array(names, yd))
+        self._pub_uncertainty.publish(self._array(self.task.uncertainty, res.chi_u))
+        if len(self.step_stamps) % 25 == 0:
+            ref = self._msgs["PointStamped"]()
+            ref.header.stamp = _to_stamp(t)
+            ref.header.frame_id = "world"
+            p = self.task.scene.pose("workpiece")[:3, 3]
+            ref.point.x, ref.point.y, ref.point.z = (float(v) for v in p)
+            self._pub_ref.publish(ref)
+
+    def _publish_slow(self) -> None:
+        from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+        from geometry_msgs.msg import PoseStamped
+
+        now = self._now()
+        path = self._msgs["Path"]()
+        path.header.stamp = _to_stamp(now)
+        path.header.frame_id = "workpiece"
+        for _, x, y in self.task.contour.path:
+            ps = PoseStamped()
+            ps.header = path.header
+            ps.pose.position.x, ps.pose.position.y = x, y
+            ps.pose.orientation.w = 1.0
+            path.poses.append(ps)
+        self._pub_contour.publish(path)
+        st = DiagnosticStatus(name="itasc/solver", hardware_id="itasc")
+        times = np.array(self.step_times) * 1e6 if self.step_times else np.array([np.nan])
+        recent = [s for s in self.step_stamps if time.monotonic() - s < 1.0]
+        res = self.last_result
+        active_ineq = []
+        if res is not None and res.active:
+            members = self.task._members
+            for lv_active, lv_members in zip(res.active, members, strict=False):
+                active_ineq += [c.name for a, c in zip(lv_active, lv_members, strict=False) if a]
+        st.level = DiagnosticStatus.WARN if self.faults else DiagnosticStatus.OK
+        st.message = "; ".join(self.faults) if self.faults else f"phase {self.ctl.phase}"
+        vals = {
+            "phase": self.ctl.phase, "enabled": self.enabled, "step_time_median_us": float(np.median(times)),
+            "step_time_max_us": float(np.max(times)), "rate_hz": len(recent),
+            "active_constraints": ",".join(c.name for c in self.task.constraints if c.weight > 0),
+            "active_inequalities": ",".join(active_ineq), "switched_off": ",".join(res.switched_off) if res else "",
+            "arc_length_m": self.task.contour.s_total, "faults": "; ".join(self.faults),
+        }
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in vals.items()]
+        arr = self._msgs["DiagnosticArray"]()
+        arr.header.stamp = _to_stamp(now)
+        arr.status = [st]
+        self._pub_diag.publish(arr)
+
+    def shutdown(self) -> None:
+        """Leave the robot at rest."""
+        try:
+            self._publish_commands(np.zeros(self.n))
+        except Exception:  # noqa: BLE001 - the context may already be gone at Ctrl-C
+            pass
+
+
+def _to_stamp(t: float):
+    from builtin_interfaces.msg import Time
+
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def _limits(q: np.ndarray, scene, margin: float, horizon: float) -> tuple[np.ndarray, np.ndarray]:
+    from itasc_core.supervision import joint_velocity_bounds
+
+    return joint_velocity_bounds(q, scene.lower, scene.upper, scene.velocity_limit, horizon, margin)
+
+
+def _scene(RobotScene, urdf: str, joint_names: list[str], contract: list[str]):
+    """The model with joints in command order.
+
+    A URDF whose joints carry the cell's own names (``joint_a1``..) is used as
+    it is; the project's URDF (contract names) with other ``joint_names`` maps
+    them by position, so a cell that renames joints needs only the parameter.
+    """
+    try:
+        return RobotScene(urdf, joint_names)
+    except ValueError:
+        if len(joint_names) != len(contract):
+            raise
+        return RobotScene(urdf, contract)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,113 @@
+"""Safety supervision around the control step (issue 7 item 3), without ROS.
+
+The solver node feeds the arrival times of its inputs; :class:`Supervisor`
+decides, per control step, what the task may do:
+
+* joint states older than ``joint_state_periods`` control periods: zero
+  velocity commands (the robot must not move on a stale picture of itself);
+* F/T sensor silent or reading above ``force_limit``: the contour task holds
+  (no motion along the contour, no pushing: ``y2`` and the penetration
+  ``y3`` commanded at zero velocity) instead of pushing blind;
+* people tracker silent: its last estimate is predicted by the estimator for
+  at most ``person_predict`` seconds; after that loop c is off and loop b
+  keeps robot 1's flange at the minimum distance from the last known
+  position, inflated by how far a person can have walked since
+  (``person_speed`` x time), until the tracker is back;
+* (no laser distance: loop d's coordinates held at 0, done by the
+  controller's :class:`~itasc_core.controller.Hold`).
+
+:func:`joint_velocity_bounds` turns the URDF's position limits into
+per-step velocity bounds so that position and velocity limits both hold.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class SupervisorConfig:
+    control_period: float = 0.004  # s
+    joint_state_periods: float = 3.0  # stale after this many control periods
+    ft_timeout: float = 0.1  # s
+    force_limit: float = 120.0  # N: contact force magnitude above which the contour task holds
+    person_predict: float = 1.0  # s of prediction after the tracker's last estimate
+    person_speed: float = 1.5  # m/s: how fast a person can walk (inflates the minimum distance)
+    max_inflation: float = 2.0  # m: the inflated minimum distance grows no further
+
+
+@dataclass
+class Decision:
+    """What the task may do in this step, and why not."""
+
+    zero_commands: bool = False
+    contour_hold: bool = False
+    person_lost: bool = False
+    min_distance: float | None = None  # inflated minimum distance while the person is lost
+    faults: list[str] = field(default_factory=list)
+
+
+class Supervisor:
+    """Input watchdogs and fallbacks; times are stamps in seconds (sim or wall, the node's clock)."""
+
+    def __init__(self, config: SupervisorConfig, min_distance: float):
+        self.config = config
+        self.min_distance = min_distance
+        self.last_joint_state: float | None = None
+        self.last_ft: float | None = None
+        self.last_person: float | None = None
+        self.last_person_position: np.ndarray | None = None
+        self.force = 0.0
+
+    def joint_state(self, stamp: float) -> None:
+        self.last_joint_state = stamp
+
+    def ft(self, stamp: float, force_magnitude: float) -> None:
+        self.last_ft = stamp
+        self.force = force_magnitude
+
+    def person(self, stamp: float, position: np.ndarray) -> None:
+        self.last_person = stamp
+        self.last_person_position = np.asarray(position, dtype=float).copy()
+
+    def decide(self, now: float) -> Decision:
+        c = self.config
+        d = Decision()
+        js_age = math.inf if self.last_joint_state is None else now - self.last_joint_state
+        if js_age > c.joint_state_periods * c.control_period:
+            d.zero_commands = True
+            d.faults.append("joint states stale" if self.last_joint_state is not None else "no joint states yet")
+        ft_age = math.inf if self.last_ft is None else now - self.last_ft
+        if ft_age > c.ft_timeout:
+            d.contour_hold = True
+            d.faults.append("F/T sensor silent: contour task holds")
+        elif self.force > c.force_limit:
+            d.contour_hold = True
+            d.faults.append(f"contact force {self.force:.0f} N above the {c.force_limit:.0f} N limit: "
+                            "contour task holds")
+        if self.last_person is not None:
+            silent = now - self.last_person
+            if silent > c.person_predict:
+                d.person_lost = True
+                d.min_distance = min(self.min_distance + c.person_speed * silent, self.min_distance + c.max_inflation)
+                d.faults.append(f"people tracker silent for {silent:.1f} s: camera pointing off, "
+                                f"keeping {d.min_distance:.2f} m from the last known position")
+        return d
+
+
+def joint_velocity_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, velocity_limit: np.ndarray,
+                          horizon: float, margin: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity bounds that keep ``q`` inside ``[lower + margin, upper - margin]``.
+
+    A joint may move towards its limit only as fast as it can still stop
+    there within ``horizon`` seconds (the command is applied for about one
+    control period); never faster than its URDF velocity limit.
+    """
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(velocity_limit, dtype=float)
+    lo = np.clip((lower + margin - q) / horizon, -v, 0.0)  # 0 once at (or past) the lower margin
+    hi = np.clip((upper - margin - q) / horizon, 0.0, v)
+    return lo, hi
