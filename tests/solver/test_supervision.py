@@ -1,0 +1,58 @@
+"""Safety decisions of the solver (issue 7 item 3), without ROS."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from itasc_core.supervision import Supervisor, SupervisorConfig, joint_velocity_bounds
+
+
+def _sup() -> Supervisor:
+    return Supervisor(SupervisorConfig(control_period=0.004, ft_timeout=0.1, force_limit=100.0,
+                                       person_predict=1.0, person_speed=1.5, max_inflation=2.0), 0.7)
+
+
+def test_stale_joint_states_zero_the_commands() -> None:
+    s = _sup()
+    assert s.decide(0.0).zero_commands  # none yet
+    s.joint_state(1.000)
+    s.ft(1.000, 0.0)
+    assert not s.decide(1.0119).zero_commands  # within 3 periods
+    assert s.decide(1.0121).zero_commands
+
+
+def test_contour_holds_without_ft_or_above_the_force_limit() -> None:
+    s = _sup()
+    s.joint_state(5.0)
+    s.ft(5.0, 30.0)
+    assert not s.decide(5.0).contour_hold
+    assert s.decide(5.11).contour_hold  # silent F/T
+    s.ft(5.2, 150.0)
+    d = s.decide(5.2)
+    assert d.contour_hold and any("limit" in f for f in d.faults)
+
+
+def test_lost_person_inflates_the_minimum_distance_then_recovers() -> None:
+    s = _sup()
+    s.joint_state(10.0)
+    s.ft(10.0, 30.0)
+    s.person(10.0, np.array([1.0, -1.0]))
+    assert not s.decide(10.9).person_lost  # within the prediction window
+    d = s.decide(11.2)
+    assert d.person_lost and d.min_distance == pytest.approx(0.7 + 1.5 * 1.2)
+    assert s.decide(100.0).min_distance == pytest.approx(2.7)  # capped
+    s.person(100.1, np.array([1.0, -1.2]))
+    assert not s.decide(100.2).person_lost
+
+
+def test_joint_bounds_respect_position_and_velocity_limits() -> None:
+    lower, upper, v = np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, 1.0]), np.array([2.0, 2.0, 2.0])
+    q = np.array([0.0, 0.975, -1.01])
+    lo, hi = joint_velocity_bounds(q, lower, upper, v, horizon=0.1, margin=0.02)
+    np.testing.assert_allclose(lo, [-2.0, -2.0, 0.0])
+    np.testing.assert_allclose(hi, [2.0, 0.05, 2.0])  # (1 - 0.02 - 0.975) / 0.1; past the lower margin: back in only
+    # integrating the bound never crosses the margin
+    for _ in range(100):
+        q = q + 0.004 * joint_velocity_bounds(q, lower, upper, v, 0.1, 0.02)[1]
+    assert np.all(q <= upper - 0.02 + 1e-12)
