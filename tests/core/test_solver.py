@@ -269,7 +269,7 @@ def test_joint_limits_respected_with_primaries_preserved_when_feasible() -> None
     rng = np.random.default_rng(10)
     lim = 1.0
     solver = PrioritySolver(N, qdot_max=lim)
-    checked = 0
+    checked = cut = 0
     for _ in range(40):
         A1 = rng.standard_normal((6, N))
         b1 = A1 @ rng.uniform(-0.9 * lim, 0.9 * lim, N)  # a solution inside the box exists
@@ -278,13 +278,14 @@ def test_joint_limits_respected_with_primaries_preserved_when_feasible() -> None
         assert np.all(np.abs(res.qdot) <= lim + 1e-9)
         np.testing.assert_allclose(A1 @ res.qdot, b1, atol=1e-8)
         assert res.feasible and res.scale == 1.0
+        cut += res.level_scale[1] < 1.0  # the posture had to give way to keep the primaries exact
         unlimited = PrioritySolver(N).solve([Level.equality(A1, b1), secondary]).qdot
         if np.abs(unlimited).max() > lim:
             checked += 1
             assert res.saturated.any()
             clipped = np.clip(unlimited, -lim, lim)  # what a plain clip would have done
             assert np.abs(A1 @ clipped - b1).max() > 1e-3
-    assert checked > 20
+    assert checked > 20 and cut > 0
 
 
 def test_infeasible_primary_is_scaled_and_reported() -> None:
