@@ -141,8 +141,10 @@ def test_walking_legs_swing_and_the_scanner_sees_two_legs(client: int) -> None:
 def test_standing_legs_do_not_swing_and_slow_walkers_swing_less(client: int) -> None:
     assert leg_angle_amplitude(0.0, 0.9, 0.9) == 0.0
     assert 0 < leg_angle_amplitude(0.5, 0.9, 0.9) < leg_angle_amplitude(1.2, 0.9, 0.9) < math.radians(25)
-    standing = PeopleScenario.from_dict({"persons": [{"id": 2, "heading": 1.0, "path": [{"xy": [1.0, 2.0]}]}]})
-    people = People(client, standing, seed=0)
+    still = PeopleScenario.from_dict(
+        {"persons": [{"id": 2, "heading": 1.0, "sway": 0.0, "path": [{"xy": [1.0, 2.0]}]}]}
+    )
+    people = People(client, still, seed=0)
     poses = []
     for t in (0.0, 0.37, 5.2):
         people.update(t)
@@ -152,11 +154,30 @@ def test_standing_legs_do_not_swing_and_slow_walkers_swing_less(client: int) -> 
     np.testing.assert_allclose(poses[0], poses[2], atol=1e-12)
 
 
+def test_standing_people_sway_a_little_and_the_ground_truth_follows(client: int) -> None:
+    sc = PeopleScenario.from_dict({"persons": [{"id": 3, "path": [{"xy": [1.0, 2.0]}]}]})
+    assert sc.persons[0].sway == 0.015
+    people = People(client, sc, seed=4)
+    torso = []
+    for t in np.arange(0.0, 30.0, 0.1):
+        people.update(float(t))
+        bodies = people.body_ids(3)
+        pos, _ = p.getBasePositionAndOrientation(bodies["torso"], physicsClientId=client)
+        torso.append(pos[:2])
+        assert people.torso_positions()[3] == pytest.approx(pos[:2])
+        # the legs stay vertical under the hips: no gait while standing
+        leg_z = p.getBasePositionAndOrientation(bodies["leg_left"], physicsClientId=client)[0][2]
+        assert leg_z == pytest.approx(0.5 * sc.persons[0].hip_height)
+    offset = np.array(torso) - [1.0, 2.0]
+    assert np.all(np.abs(offset) <= 0.015 + 1e-12)
+    assert np.all(offset.std(axis=0) > 0.005)
+
+
 def test_appear_and_leave(client: int) -> None:
     sc = PeopleScenario.from_dict(
         {
             "persons": [
-                {"id": 1, "path": [{"xy": [2.0, 0.0]}]},
+                {"id": 1, "sway": 0.0, "path": [{"xy": [2.0, 0.0]}]},
                 {"id": 2, "appear": 3.0, "leave": "end", "path": [{"xy": [2.0, 1.0]}, {"xy": [2.0, 2.0], "t": 6.0}]},
             ]
         }

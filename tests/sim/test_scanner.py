@@ -93,7 +93,8 @@ def test_walls_and_posts_at_their_known_distances(client: int, env_cfg: dict) ->
 
 def test_a_standing_leg_at_its_known_position(client: int) -> None:
     scenario = PeopleScenario.from_dict(
-        {"persons": [{"id": 7, "heading": 0.0, "leg_radius": 0.06, "leg_spacing": 0.3, "path": [{"xy": [2.0, 0.0]}]}]}
+        {"persons": [{"id": 7, "heading": 0.0, "leg_radius": 0.06, "leg_spacing": 0.3, "sway": 0.0,
+                      "path": [{"xy": [2.0, 0.0]}]}]}
     )
     people = People(client, scenario, seed=0)
     people.update(1.0)

@@ -21,6 +21,7 @@ A scenario (``config/people/*.yaml``) lists the persons::
         hip_height: 0.90        # [m]
         torso: [0.40, 0.24, 0.55]   # width, depth, height [m]
         head_radius: 0.11       # [m]
+        sway: 0.015             # [m] slow drift of the whole body about the path
         shirt_rgba: [0.2, 0.3, 0.8, 1.0]
         path:                   # waypoints: the first at `appear`; then `t` (arrival time) or `speed`
           - {xy: [-1.5, -2.0]}
@@ -151,7 +152,12 @@ class PersonPath:
 
 @dataclass
 class PersonSpec:
-    """One scripted person: its path, when it is present and its body dimensions [m]."""
+    """One scripted person: its path, when it is present and its body dimensions [m].
+
+    ``sway`` [m] is the amplitude of a slow drift of the whole body about the
+    scripted path (periods 4.3 s and 6.1 s): nobody stands perfectly still, and a
+    person who did would look like part of the background to a per-beam model.
+    """
 
     id: int
     path: PersonPath
@@ -163,6 +169,7 @@ class PersonSpec:
     hip_height: float = 0.90
     torso: tuple[float, float, float] = (0.40, 0.24, 0.55)
     head_radius: float = 0.11
+    sway: float = 0.015
     shirt_rgba: tuple[float, float, float, float] = (0.2, 0.3, 0.8, 1.0)
     trousers_rgba: tuple[float, float, float, float] = (0.15, 0.15, 0.2, 1.0)
     skin_rgba: tuple[float, float, float, float] = SKIN_RGBA
@@ -279,6 +286,7 @@ class PeopleScenario:
                     hip_height=_number(ps, "hip_height", 0.90, where),
                     torso=tuple(float(v) for v in torso),
                     head_radius=_number(ps, "head_radius", 0.11, where),
+                    sway=_number(ps, "sway", 0.015, where, positive=False),
                     shirt_rgba=_rgba(ps, "shirt_rgba", (0.2, 0.3, 0.8, 1.0), where),
                     trousers_rgba=_rgba(ps, "trousers_rgba", (0.15, 0.15, 0.2, 1.0), where),
                     skin_rgba=_rgba(ps, "skin_rgba", SKIN_RGBA, where),
@@ -309,15 +317,20 @@ def leg_angle_amplitude(speed: float, gait_frequency: float, hip_height: float) 
 
 
 def body_poses(
-    spec: PersonSpec, t: float, phase0: float
+    spec: PersonSpec, t: float, phase0: float, sway_phase: tuple[float, float] = (0.0, 0.0)
 ) -> dict[str, tuple[np.ndarray, tuple[float, float, float, float]]]:
     """World poses ``(position, quaternion xyzw)`` of the person's parts at time ``t``.
 
     Parts: ``leg_left``, ``leg_right`` (cylinders of length ``hip_height``
     hinged at the hip, swinging in anti-phase), ``torso`` (box) and ``head``
-    (sphere). The pose is that of each part's centre.
+    (sphere). The pose is that of each part's centre. ``phase0`` [rad] is the
+    gait's phase at t = 0, ``sway_phase`` [rad] the phases of the body's sway.
     """
     xy, _, _ = spec.path.state(t)
+    if spec.sway > 0.0:
+        xy = xy + spec.sway * np.array(
+            [math.sin(2.0 * math.pi * t / 4.3 + sway_phase[0]), math.sin(2.0 * math.pi * t / 6.1 + sway_phase[1])]
+        )
     heading, speed = spec.path.gait(t)
     c, s = math.cos(heading), math.sin(heading)
     forward = np.array([c, s])
@@ -352,6 +365,10 @@ class People:
         self.scenario = scenario
         rng = np.random.default_rng(seed)
         self._phase0 = {ps.id: float(rng.uniform(0.0, 2.0 * math.pi)) for ps in scenario.persons}
+        self._sway_phase = {
+            ps.id: (float(rng.uniform(0.0, 2.0 * math.pi)), float(rng.uniform(0.0, 2.0 * math.pi)))
+            for ps in scenario.persons
+        }
         self._bodies: dict[int, dict[str, int]] = {}
         for ps in scenario.persons:
             self._bodies[ps.id] = self._create(ps)
@@ -426,7 +443,7 @@ class People:
         for ps in self.scenario.persons:
             bodies = self._bodies[ps.id]
             if ps.present(t):
-                poses = body_poses(ps, t, self._phase0[ps.id])
+                poses = body_poses(ps, t, self._phase0[ps.id], self._sway_phase[ps.id])
                 for part, (pos, quat) in poses.items():
                     p.resetBasePositionAndOrientation(bodies[part], pos.tolist(), quat, physicsClientId=self.client)
                 self._present.append(ps.id)
