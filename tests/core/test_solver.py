@@ -259,6 +259,18 @@ def test_singular_robot_jacobian_from_the_cell_model() -> None:
 
 
 # ---------------------------------------------------------------- joint velocity limits
+def test_joints_without_limits_next_to_limited_ones() -> None:
+    rng = np.random.default_rng(14)
+    limits = np.full(N, np.inf)
+    limits[:6] = 0.2  # only robot 1 is limited
+    A1 = rng.standard_normal((6, N))
+    b1 = A1 @ np.concatenate([rng.uniform(-0.15, 0.15, 6), rng.uniform(-2.0, 2.0, 6)])
+    res = PrioritySolver(N, qdot_max=limits).solve([Level.equality(A1, b1),
+                                                   Level.equality(np.eye(N), 3.0 * np.ones(N))])
+    assert np.all(np.abs(res.qdot[:6]) <= 0.2 + 1e-12) and res.saturated[:6].any()
+    np.testing.assert_allclose(A1 @ res.qdot, b1, atol=1e-9)
+
+
 def _feasible_scaled(A: np.ndarray, b: np.ndarray, s: float, lim: float) -> bool:
     lp = linprog(np.zeros(A.shape[1]), A_eq=A, b_eq=s * b, bounds=[(-lim, lim)] * A.shape[1],
                  method="highs")

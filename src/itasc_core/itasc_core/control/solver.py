@@ -302,7 +302,6 @@ class PrioritySolver:
         self._signature: tuple[int, ...] | None = None
         self._states: list[np.ndarray] = []
         self._box_state = np.zeros(n, dtype=np.int8)
-        self._daqp = None
         self._solves = 0
 
     # ------------------------------------------------------------------ set-up helpers
@@ -518,6 +517,7 @@ class PrioritySolver:
         """(joint, side) of the free joint furthest beyond its limit, relative to the limit."""
         free = box == 0
         scale = 1.0 + np.minimum(np.abs(box_lo), np.abs(box_hi))
+        scale[~np.isfinite(scale)] = 1.0  # a joint without limits: its violation is -inf, not NaN
         over = np.where(free, (u - box_hi) / scale, -np.inf)
         under = np.where(free, (box_lo - u) / scale, -np.inf)
         worst = np.maximum(over, under)
