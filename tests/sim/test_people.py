@@ -20,6 +20,7 @@ from itasc_sim_bridge.people import (
     PeopleScenario,
     body_poses,
     leg_angle_amplitude,
+    load_nominal_cell,
     simulate_scan_run,
     simulate_scans,
 )
@@ -239,7 +240,7 @@ def test_scenario_files_are_plausible(path: Path) -> None:
                 assert gap > 0.45, (a.id, b.id, t)
 
 
-def test_experiment1_scenario_matches_the_paper_setup() -> None:
+def test_experiment1_scenario_matches_the_paper_setup(client: int) -> None:
     sc = PeopleScenario.from_yaml(PEOPLE_DIR / "experiment1.yaml")
     assert sc.duration >= 200.0 and len(sc.persons) == 3
     times = np.arange(0.0, sc.duration, 0.05)
@@ -252,8 +253,12 @@ def test_experiment1_scenario_matches_the_paper_setup() -> None:
     for i in walkers:
         assert np.mean(speeds[i][-1000:] > 0.0) > 0.5
         assert np.any(speeds[i] == 0.0)
-    # one of them comes to about 0.45 m of robot 1's flange (about (0.87, 0)): y7 >= 0.7 m must act
-    flange = np.array([0.87, 0.0])
+    # one of them comes to about 0.45 m of robot 1's flange (at the nominal posture): y7 >= 0.7 m must act
+    cell = load_nominal_cell(client)
+    link = {p.getJointInfo(cell, j, physicsClientId=client)[12].decode(): j for j in range(p.getNumJoints(cell))}
+    flange = np.array(
+        p.getLinkState(cell, link["robot1_tool0"], computeForwardKinematics=True, physicsClientId=client)[4][:2]
+    )
     closest = {i: np.min(np.linalg.norm(states[i] - flange, axis=1)) for i in walkers}
     assert 0.4 < min(closest.values()) < 0.5
     # their paths cross: they change sides of each other
