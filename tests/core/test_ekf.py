@@ -222,3 +222,22 @@ def test_wrong_shapes_raise_with_a_clear_message() -> None:
         ekf.predict(-1.0)
     with pytest.raises(ValueError, match="duplicate"):
         UncertaintyEKF(["a", "a"], 0.1, 1.0, 1.0)
+
+
+def test_scalar_update_equals_the_joseph_form() -> None:
+    rng = np.random.default_rng(5)
+    ekf = UncertaintyEKF(list("abcd"), accel_noise=0.2, P0_pos=0.5, P0_vel=0.1)
+    L = rng.standard_normal((8, 8))
+    ekf.P[:] = L @ L.T + 0.1 * np.eye(8)
+    ekf.x[:] = rng.standard_normal(8)
+    P, x = ekf.P.copy(), ekf.x.copy()
+    H_u = rng.standard_normal((1, 4))
+    H = np.hstack([H_u, np.zeros((1, 4))])
+    R = np.array([[0.3]])
+    z = np.array([0.7])
+    assert ekf.update(z, H_u @ x[:4], H_u, R, gate=1.0)
+    S = H @ P @ H.T + R
+    K = P @ H.T @ np.linalg.inv(S)
+    IKH = np.eye(8) - K @ H
+    np.testing.assert_allclose(ekf.x, x + K @ (z - H @ x), atol=1e-12)
+    np.testing.assert_allclose(ekf.P, IKH @ P @ IKH.T + K @ R @ K.T, atol=1e-12)

@@ -36,6 +36,7 @@ Attributes are named as in filterpy and the textbook: ``x``, ``P``, ``F``,
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from functools import lru_cache
 
@@ -244,8 +245,8 @@ class UncertaintyEKF:
         Rm = np.diag(np.broadcast_to(Rm, (m,))) if Rm.ndim <= 1 else Rm
         if Rm.shape != (m, m):
             raise ValueError(f"update: R must be scalar, ({m},) or ({m}, {m}), got {Rm.shape}")
-        if m == 0 or not (np.isfinite(z).all() and np.isfinite(h).all() and np.isfinite(H_u).all()
-                          and np.isfinite(Rm).all()):
+        # one sum per array: NaN and inf propagate into it
+        if m == 0 or not math.isfinite(z.sum() + h.sum() + H_u.sum() + Rm.sum()):
             self.rejected += 1
             return False
         nu = self.nu
@@ -267,6 +268,8 @@ class UncertaintyEKF:
             ang = np.asarray(angular, dtype=bool)
             y[ang] = (y[ang] + np.pi) % (2.0 * np.pi) - np.pi
         P = self.P
+        if m == 1:
+            return self._update_scalar(float(y[0]), H_u[0], float(Rm[0, 0]), gate)
         PHt = P[:, :nu] @ H_u.T  # H = [H_u, 0]: only the position columns of P enter
         S = H_u @ PHt[:nu] + Rm
         try:
@@ -287,6 +290,31 @@ class UncertaintyEKF:
         P_new = IKH @ P @ IKH.T + K @ Rm @ K.T
         self.P[:] = 0.5 * (P_new + P_new.T)
         self.y, self.S, self.K = y, S, K
+        self.accepted += 1
+        return True
+
+    def _update_scalar(self, y: float, H_row: np.ndarray, R: float, gate: float) -> bool:
+        """One scalar measurement (most sensors here): no matrix inverse, a rank-one covariance update.
+
+        With the optimal gain ``K = P H^T / S`` the Joseph form equals
+        ``P - (P H^T)(P H^T)^T / S`` exactly; the outer product of one vector with itself
+        keeps ``P`` symmetric without a symmetrisation step.
+        """
+        nu = self.nu
+        PHt = self.P[:, :nu] @ H_row
+        S = float(H_row @ PHt[:nu]) + R
+        if not S > 0.0:
+            self.rejected += 1
+            return False
+        d2 = y * y / S
+        self.mahalanobis2 = d2
+        if d2 > _gate_threshold(float(gate), 1):
+            self.rejected += 1
+            return False
+        K = PHt / S
+        self.x += K * y
+        self.P -= np.outer(PHt, K)
+        self.y, self.S, self.K = np.array([y]), np.array([[S]]), K[:, None]
         self.accepted += 1
         return True
 
