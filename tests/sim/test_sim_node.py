@@ -1,0 +1,435 @@
+"""The sim bridge node over real DDS: contract topics, rates in sim time, QoS,
+joint velocity commands (limits, watchdog, bad commands, foreign joint names
+and per-robot topics), lockstep, /tf against Pinocchio, and a clean exit."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import wait_for
+
+from itasc_core.description.cell import build_cell_urdf, error_matrix, joint_names, load_cell_config
+
+ROOT = Path(__file__).resolve().parents[2]
+SIM = [str(Path(sys.executable).parent / "itasc-sim-bridge")]
+PARAMS = ["--ros-args", "--params-file", str(ROOT / "config" / "sim.yaml")]
+LIGHT = ["-p", "rates.camera1:=0.0", "-p", "rates.camera2:=0.0", "-p", "rates.scan:=0.0",
+         "-p", "people_scenario:=none"]
+CONTRACT_JOINTS = joint_names(load_cell_config())
+
+pytestmark = pytest.mark.ros
+
+
+def _t(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+class Graph:
+    """An in-process rclpy node that records what it hears; spun in its own thread."""
+
+    def __init__(self):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx)
+        self.node = Node("sim_test_listener", context=self.ctx)
+        self.msgs: dict[str, list] = defaultdict(list)
+        self.lock = threading.Lock()
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self._stop = False
+        self.thread = threading.Thread(target=self._spin, daemon=True)
+        self.thread.start()
+
+    def _spin(self):
+        while not self._stop:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def listen(self, topic: str, msg_type, qos: str = "reliable", callback=None):
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+        profile = {
+            "sensor": QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT),
+            "reliable": QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE),
+            "latched": QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                                  durability=DurabilityPolicy.TRANSIENT_LOCAL),
+        }[qos]
+
+        def cb(msg):
+            with self.lock:
+                self.msgs[topic].append(msg)
+            if callback is not None:
+                callback(msg)
+
+        self.node.create_subscription(msg_type, topic, cb, profile)
+
+    def publisher(self, topic: str, msg_type):
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        return self.node.create_publisher(msg_type, topic, QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+
+    def get(self, topic: str) -> list:
+        with self.lock:
+            return list(self.msgs[topic])
+
+    def close(self):
+        self._stop = True
+        self.thread.join(timeout=2.0)
+        self.node.destroy_node()
+        self.ctx.try_shutdown()
+
+
+@pytest.fixture
+def graph():
+    g = Graph()
+    yield g
+    g.close()
+
+
+def _joint_states(graph) -> list:
+    from sensor_msgs.msg import JointState
+
+    graph.listen("/joint_states", JointState)
+    return []
+
+
+def _latest_time(graph) -> float:
+    js = graph.get("/joint_states")
+    return _t(js[-1].header.stamp) if js else -1.0
+
+
+def _command(values) -> object:
+    from std_msgs.msg import Float64MultiArray
+
+    return Float64MultiArray(data=[float(v) for v in values])
+
+
+# --- rates, QoS, latched topics ------------------------------------------------------------
+def test_every_contract_topic_at_its_rate_in_sim_time(launch, graph):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseArray, WrenchStamped
+    from nav_msgs.msg import Path as PathMsg
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import CameraInfo, Image, JointState, LaserScan, Range
+    from std_msgs.msg import String
+
+    sensor = {"/clock": (Clock, 250), "/ft_sensor/wrench": (WrenchStamped, 250),
+              "/laser_distance/range": (Range, 50), "/scan": (LaserScan, 25),
+              "/camera1/image_raw": (Image, 10), "/camera1/camera_info": (CameraInfo, 10),
+              "/camera2/image_raw": (Image, 10), "/camera2/camera_info": (CameraInfo, 10)}
+    reliable = {"/joint_states": (JointState, 250), "/sim/ground_truth/people": (PoseArray, 25),
+                "/diagnostics": (DiagnosticArray, 1)}
+    for topic, (typ, _) in sensor.items():
+        graph.listen(topic, typ, "sensor")
+    for topic, (typ, _) in reliable.items():
+        graph.listen(topic, typ, "reliable")
+    graph.listen("/robot_description", String, "latched")
+    graph.listen("/sim/ground_truth/contour", PathMsg, "latched")
+    sim = launch(SIM + PARAMS, name="sim_rates")
+    t_end = 4.6
+    wait_for(lambda: _latest_time(graph) >= t_end or not sim.alive(), 120.0, what="4.6 s of sim time")
+    assert sim.alive(), sim.log()
+
+    for topic, (_, rate) in {**sensor, **reliable}.items():
+        msgs = graph.get(topic)
+        if topic == "/clock":
+            stamps = sorted({_t(m.clock) for m in msgs})
+        else:
+            stamps = sorted({_t(m.header.stamp) for m in msgs})
+        # best effort has no history: a topic counts from its first message here (discovery takes a moment)
+        assert stamps, f"{topic}: nothing received"
+        window = (max(0.5, stamps[0]), 4.5)
+        assert window[1] - window[0] >= 2.0, f"{topic}: first message only at {stamps[0]:.3f} s"
+        inside = [s for s in stamps if window[0] <= s <= window[1]]
+        measured = (len(inside) - 1) / (inside[-1] - inside[0])
+        assert measured == pytest.approx(rate, rel=0.1), topic
+        assert len(inside) >= 0.9 * (window[1] - window[0]) * rate, topic
+
+    # contents that the contract fixes
+    js = graph.get("/joint_states")[-1]
+    assert list(js.name) == CONTRACT_JOINTS and len(js.position) == 12 and len(js.velocity) == 12
+    img = graph.get("/camera2/image_raw")[-1]
+    assert (img.encoding, img.width, img.height, img.header.frame_id) == ("rgb8", 320, 240, "camera2_optical_frame")
+    assert len(img.data) == 320 * 240 * 3
+    info = graph.get("/camera2/camera_info")[-1]
+    assert info.header.stamp == img.header.stamp and info.k[0] > 0
+    scan = graph.get("/scan")[-1]
+    assert scan.header.frame_id == "laser_scanner" and len(scan.ranges) == 361
+    assert scan.angle_max - scan.angle_min == pytest.approx(np.pi, rel=1e-6)
+    assert any(np.isfinite(scan.ranges))
+    rng = graph.get("/laser_distance/range")[-1]
+    assert rng.header.frame_id == "laser_distance" and rng.radiation_type == Range.INFRARED
+    assert graph.get("/ft_sensor/wrench")[-1].header.frame_id == "ft_sensor"
+    assert len(graph.get("/sim/ground_truth/people")[-1].poses) >= 1
+
+    # latched topics reach a late subscriber; the description is the NOMINAL cell
+    wait_for(lambda: graph.get("/robot_description") and graph.get("/sim/ground_truth/contour"), 10.0,
+             what="latched topics")
+    assert graph.get("/robot_description")[0].data == build_cell_urdf(load_cell_config())
+    path = graph.get("/sim/ground_truth/contour")[0]
+    assert path.header.frame_id == "workpiece"
+    xy = np.array([[p.pose.position.x, p.pose.position.y] for p in path.poses])
+    perimeter = np.sum(np.linalg.norm(np.diff(np.vstack([xy, xy[:1]]), axis=0), axis=1))
+    assert perimeter == pytest.approx(1.6, rel=0.01)
+    assert xy[0] == pytest.approx([0.25, 0.0], abs=1e-9)
+
+    # QoS as in the contract table
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    def qos(topic):
+        infos = graph.node.get_publishers_info_by_topic(topic)
+        assert infos, topic
+        return infos[0].qos_profile
+
+    for topic in sensor:
+        assert qos(topic).reliability == ReliabilityPolicy.BEST_EFFORT, topic
+    for topic in reliable:
+        assert qos(topic).reliability == ReliabilityPolicy.RELIABLE, topic
+    for topic in ("/robot_description", "/sim/ground_truth/contour"):
+        assert qos(topic).durability == DurabilityPolicy.TRANSIENT_LOCAL, topic
+
+
+# --- commands ---------------------------------------------------------------------------------
+def _send_for(pub, values, graph, sim_seconds: float, period: float = 0.01) -> float:
+    """Publish ``values`` every ``period`` wall seconds until ``sim_seconds`` of sim time passed."""
+    t0 = _latest_time(graph)
+    while _latest_time(graph) < t0 + sim_seconds:
+        pub.publish(_command(values))
+        time.sleep(period)
+    return _latest_time(graph)
+
+
+def _series(graph, names, joint):
+    js = graph.get("/joint_states")
+    i = list(js[0].name).index(joint) if isinstance(joint, str) else joint
+    t = np.array([_t(m.header.stamp) for m in js])
+    q = np.array([m.position for m in js])
+    v = np.array([m.velocity for m in js])
+    return t, q, v, i
+
+
+def test_velocity_commands_limits_watchdog_and_bad_commands(launch, graph):
+    from std_msgs.msg import Float64MultiArray
+
+    _joint_states(graph)
+    pub = graph.publisher("/joint_velocity_controller/commands", Float64MultiArray)
+    sim = launch(SIM + PARAMS + LIGHT, name="sim_cmd")
+    wait_for(lambda: _latest_time(graph) > 0.2, 60.0, what="joint states")
+    wait_for(lambda: graph.node.count_subscribers("/joint_velocity_controller/commands") > 0, 10.0,
+             what="the command subscription")
+    q0 = np.array(graph.get("/joint_states")[-1].position)
+
+    # bad commands: wrong length, NaN, inf -- nothing moves
+    for bad in ([0.1] * 5, [0.1] * 11 + [float("nan")], [float("inf")] + [0.0] * 11):
+        _send_for(pub, bad, graph, 0.15)
+    for m in graph.get("/joint_states"):
+        assert np.array(m.position) == pytest.approx(q0, abs=0.0) and not np.any(m.velocity)
+    wait_for(lambda: "rejected command" in sim.log(), 5.0, what="a log line about the rejected commands")
+
+    # one joint at 0.2 rad/s for 1 s of sim time, then silence: the watchdog brakes it
+    n0 = len(graph.get("/joint_states"))
+    cmd = np.zeros(12)
+    cmd[0] = 0.2
+    t_last = _send_for(pub, cmd, graph, 1.0)
+    wait_for(lambda: _latest_time(graph) > t_last + 0.5, 30.0, what="0.5 s after the last command")
+    t, q, v, _ = _series(graph, CONTRACT_JOINTS, 0)
+    t, q, v = t[n0 - 1:], q[n0 - 1:], v[n0 - 1:]
+    assert np.all(q[:, 1:] == q0[1:]), "only the commanded joint may move"
+    a = 4.0  # acceleration_limits[0] of config/sim.yaml
+    assert v[:, 0].max() == pytest.approx(0.2, abs=1e-12)
+    assert np.all(np.abs(np.diff(v[:, 0])) <= a * 0.004 + 1e-9), "acceleration limit"
+    # the position is the integral of the velocity profile (trapezoid of the 250 Hz samples)
+    integral = np.sum(0.5 * (v[1:, 0] + v[:-1, 0]) * np.diff(t))
+    assert q[-1, 0] - q0[0] == pytest.approx(integral, abs=a * 0.004**2)
+    # and what the acceleration limit explains: at least the cruise part, at most all of it
+    moving = t[v[:, 0] > 0]
+    assert q[-1, 0] - q0[0] <= 0.2 * (moving[-1] - moving[0]) + 1e-9
+    assert q[-1, 0] - q0[0] >= 0.2 * (moving[-1] - moving[0]) - 0.2**2 / a - 1e-9
+    assert v[-1, 0] == 0.0
+    # watchdog: at rest at most 100 ms + braking (0.05 s) + one delivery period after the last command
+    stopped = t[(t > t_last) & (v[:, 0] == 0.0)]
+    assert stopped.size and stopped[0] <= t_last + 0.1 + 0.2 / a + 0.05
+
+    # velocity limit: robot2_joint_4 commanded at 10 rad/s runs at its URDF limit 3.142 rad/s
+    n1 = len(graph.get("/joint_states"))
+    j4 = CONTRACT_JOINTS.index("robot2_joint_4")
+    cmd = np.zeros(12)
+    cmd[j4] = 10.0
+    t_last = _send_for(pub, cmd, graph, 0.8)
+    wait_for(lambda: _latest_time(graph) > t_last + 1.0, 30.0, what="the joint to brake")
+    _, _, v, _ = _series(graph, CONTRACT_JOINTS, j4)
+    assert v[n1:, j4].max() == pytest.approx(3.142, abs=1e-9)
+    assert v[-1, j4] == 0.0
+    assert sim.alive(), sim.log()
+
+
+def test_foreign_joint_names_and_per_robot_command_topics(launch, graph):
+    from std_msgs.msg import Float64MultiArray
+
+    _joint_states(graph)
+    foreign = [f"joint_a{i}" for i in range(1, 7)] + [f"joint_b{i}" for i in range(1, 7)]
+    pub2 = graph.publisher("/robot2/commands", Float64MultiArray)
+    pub1 = graph.publisher("/robot1/commands", Float64MultiArray)
+    sim = launch(SIM + PARAMS + LIGHT + [
+        "-p", f"joint_names:=[{','.join(foreign)}]",
+        "-p", "command_topics:=[/robot1/commands,/robot2/commands]"], name="sim_foreign")
+    wait_for(lambda: _latest_time(graph) > 0.2, 60.0, what="joint states")
+    wait_for(lambda: graph.node.count_subscribers("/robot2/commands") > 0, 10.0, what="the subscriptions")
+    assert list(graph.get("/joint_states")[-1].name) == foreign
+    q0 = np.array(graph.get("/joint_states")[-1].position)
+    _send_for(pub1, [0.3] * 12, graph, 0.2)  # 12 values on a 6-joint topic: rejected
+    assert np.array(graph.get("/joint_states")[-1].position) == pytest.approx(q0, abs=0.0)
+    _send_for(pub2, [0.3, 0, 0, 0, 0, 0], graph, 0.5)
+    q = np.array(graph.get("/joint_states")[-1].position)
+    moved = np.flatnonzero(q != q0)
+    assert moved.tolist() == [foreign.index("joint_b1")]
+    assert q[6] > q0[6] + 0.05
+    assert sim.alive(), sim.log()
+
+
+def test_lockstep_waits_for_each_command_and_is_exact(launch, graph):
+    from std_msgs.msg import Float64MultiArray
+
+    pub = graph.publisher("/joint_velocity_controller/commands", Float64MultiArray)
+    cmd = np.zeros(12)
+    j = CONTRACT_JOINTS.index("robot2_joint_2")
+    cmd[j] = 0.1
+    from sensor_msgs.msg import JointState
+
+    # a solver in lockstep: one command for every joint state
+    graph.listen("/joint_states", JointState, callback=lambda _m: pub.publish(_command(cmd)) if armed.is_set()
+                 else None)
+    armed = threading.Event()
+    sim = launch(SIM + PARAMS + LIGHT + ["-p", "lockstep:=true", "-p", "lockstep_timeout:=60.0",
+                                          "-p", "real_time_factor:=0.0"], name="sim_lockstep")
+    wait_for(lambda: graph.get("/joint_states"), 60.0, what="the first joint state")
+    wait_for(lambda: graph.node.count_subscribers("/joint_velocity_controller/commands") > 0, 10.0,
+             what="the command subscription")
+    time.sleep(1.0)
+    assert len(graph.get("/joint_states")) == 1, "without commands the lockstep cell must not advance"
+    armed.set()
+    pub.publish(_command(cmd))
+    wait_for(lambda: _latest_time(graph) >= 0.2 - 1e-9, 60.0, what="50 lockstep periods")
+    armed.clear()
+    js = graph.get("/joint_states")
+    t = np.array([_t(m.header.stamp) for m in js])
+    assert np.diff(t) == pytest.approx(np.full(len(t) - 1, 0.004), abs=1e-9), "one period per command"
+    # deterministic: the ramp at 3 rad/s^2 (robot2_joint_2) from the first period on, then cruise
+    k = np.flatnonzero(t >= 0.2 - 1e-9)[0]
+    a, v = 3.0, 0.1
+    travel = v * t[k] - v * v / (2 * a)
+    assert js[k].position[j] - js[0].position[j] == pytest.approx(travel, abs=a * 0.001**2)
+    assert sim.alive(), sim.log()
+
+
+# --- /tf ------------------------------------------------------------------------------------------
+def _tf_matrix(tr) -> np.ndarray:
+    from scipy.spatial.transform import Rotation
+
+    T = np.eye(4)
+    r = tr.transform.rotation
+    T[:3, :3] = Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix()
+    p = tr.transform.translation
+    T[:3, 3] = [p.x, p.y, p.z]
+    return T
+
+
+def _world_poses(static: list, dynamic: list) -> dict[str, np.ndarray]:
+    edges = {tr.child_frame_id: (tr.header.frame_id, _tf_matrix(tr)) for tr in static + dynamic}
+    out = {"world": np.eye(4)}
+
+    def pose(f):
+        if f not in out:
+            parent, T = edges[f]
+            out[f] = pose(parent) @ T
+        return out[f]
+
+    for f in edges:
+        pose(f)
+    return out
+
+
+def _collect_tf(launch, graph, extra: list[str], name: str):
+    tf2 = pytest.importorskip("tf2_msgs.msg", reason="tf2_msgs not generated yet (make setup)")
+    _joint_states(graph)
+    graph.listen("/tf_static", tf2.TFMessage, "latched")
+    graph.listen("/tf", tf2.TFMessage, "reliable")
+    sim = launch(SIM + PARAMS + LIGHT + extra, name=name)
+    wait_for(lambda: len(graph.get("/tf")) >= 3 and graph.get("/tf_static"), 60.0, what="/tf and /tf_static")
+    assert sim.alive(), sim.log()
+    tf = graph.get("/tf")[-2]
+    stamp = tf.transforms[0].header.stamp
+    js = [m for m in graph.get("/joint_states") if m.header.stamp == stamp]
+    assert js, "a joint state with the stamp of the /tf message"
+    static = [tr for m in graph.get("/tf_static") for tr in m.transforms]
+    return _world_poses(static, list(tf.transforms)), np.array(js[0].position)
+
+
+FRAMES = ["robot1_base_link", "robot1_tool0", "workpiece", "camera1_optical_frame", "robot2_base_link",
+          "robot2_tool0", "ft_sensor", "probe", "camera2_optical_frame", "laser_distance", "laser_scanner"]
+
+
+def _pinocchio(urdf: str, q: np.ndarray) -> dict[str, np.ndarray]:
+    import pinocchio as pin
+
+    model = pin.buildModelFromXML(urdf)
+    data = model.createData()
+    qq = pin.neutral(model)
+    for n, v in zip(CONTRACT_JOINTS, q, strict=True):
+        qq[model.idx_qs[model.getJointId(n)]] = v
+    pin.framesForwardKinematics(model, data, qq)
+    return {f: data.oMf[model.getFrameId(f)].homogeneous for f in FRAMES}
+
+
+def test_tf_equals_pinocchio_fk_without_calibration_errors(launch, graph):
+    zero = "[0.0,0.0,0.0,0.0,0.0,0.0]"
+    poses, q = _collect_tf(launch, graph, ["-p", f"calibration.robot2_base:={zero}",
+                                           "-p", f"calibration.workpiece:={zero}"], "sim_tf0")
+    fk = _pinocchio(build_cell_urdf(load_cell_config()), q)
+    for f in FRAMES:
+        # PyBullet's single-precision link frames: 1e-6
+        assert poses[f] == pytest.approx(fk[f], abs=1e-6), f
+
+
+def test_tf_differs_from_the_nominal_model_by_exactly_the_errors(launch, graph):
+    e_base = [0.02, -0.01, 0.003, 0.004, -0.006, 0.015]
+    e_wp = [0.001, -0.002, 0.004, 0.01, -0.008, 0.003]
+    poses, q = _collect_tf(launch, graph, [
+        "-p", f"calibration.robot2_base:=[{','.join(map(str, e_base))}]",
+        "-p", f"calibration.workpiece:=[{','.join(map(str, e_wp))}]"], "sim_tf1")
+    fk = _pinocchio(build_cell_urdf(load_cell_config()), q)
+    assert poses["robot2_base_link"] == pytest.approx(fk["robot2_base_link"] @ error_matrix(e_base), abs=1e-6)
+    T_nominal = np.linalg.inv(fk["robot1_tool0"]) @ fk["workpiece"]
+    T_true = np.linalg.inv(poses["robot1_tool0"]) @ poses["workpiece"]
+    assert T_true == pytest.approx(T_nominal @ error_matrix(e_wp), abs=1e-6)
+    # robot 1's chain is untouched by robot 2's base error, and robot 2's flange moves with its base
+    assert poses["robot1_tool0"] == pytest.approx(fk["robot1_tool0"], abs=1e-6)
+    T_b = np.linalg.inv(poses["robot2_base_link"]) @ poses["robot2_tool0"]
+    assert T_b == pytest.approx(np.linalg.inv(fk["robot2_base_link"]) @ fk["robot2_tool0"], abs=1e-6)
+
+
+# --- CLI ------------------------------------------------------------------------------------------
+def test_help_exits_zero_without_ros():
+    r = subprocess.run(SIM + ["--help"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0 and "--duration" in r.stdout
+
+
+def test_bad_option_exits_non_zero_with_a_message():
+    r = subprocess.run(SIM + ["--duration", "soon"], capture_output=True, text=True, timeout=30)
+    assert r.returncode != 0 and "--duration" in r.stderr
+
+
+def test_duration_stops_cleanly(launch):
+    sim = launch(SIM + ["--duration", "0.5"] + PARAMS + LIGHT + ["-p", "real_time_factor:=0.0"], name="sim_dur")
+    wait_for(lambda: not sim.alive(), 60.0, what="the sim to stop after 0.5 s of sim time")
+    assert sim.proc.returncode == 0, sim.log()
+    assert "stopped at sim time 0.500" in sim.log()
