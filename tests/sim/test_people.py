@@ -316,6 +316,9 @@ def test_empty_scene_scans_are_the_static_background() -> None:
 def test_simulate_scans_rejects_bad_arguments(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="duration"):
         simulate_scans(PEOPLE_DIR / "crossing.yaml", -1.0)
+    with pytest.raises(FileNotFoundError, match="crossing"):
+        simulate_scans("no_such_scene", 1.0)
+    assert simulate_scans("crossing", 0.2)[1].shape == (5, 361)
     bad = tmp_path / "bad.yaml"
     bad.write_text("persons: 3\n")
     with pytest.raises(ValueError, match="persons"):

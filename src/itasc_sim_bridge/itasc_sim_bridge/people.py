@@ -306,6 +306,21 @@ class PeopleScenario:
         return cls.from_dict(cfg, name=str(path))
 
 
+def resolve_scenario(path: str | Path) -> Path:
+    """A scenario file: ``path`` itself if it exists, else that name in ``config/people/`` (``.yaml`` optional)."""
+    path = Path(path)
+    if path.is_file():
+        return path
+    from itasc_core.description.cell import find_config_dir
+
+    folder = find_config_dir() / "people"
+    for candidate in (folder / path.name, folder / f"{path.name}.yaml"):
+        if candidate.is_file():
+            return candidate
+    known = ", ".join(sorted(q.stem for q in folder.glob("*.yaml")))
+    raise FileNotFoundError(f"no people scenario {str(path)!r}; give a file or one of: {known}")
+
+
 def leg_angle_amplitude(speed: float, gait_frequency: float, hip_height: float) -> float:
     """Swing amplitude [rad] of a leg about the hip.
 
@@ -562,7 +577,7 @@ def simulate_scan_run(
 
     if not (duration > 0.0 and rate > 0.0) or not (math.isfinite(duration) and math.isfinite(rate)):
         raise ValueError(f"duration and rate must be positive and finite, got {duration}, {rate}")
-    scenario = PeopleScenario.from_yaml(scenario_path)
+    scenario = PeopleScenario.from_yaml(resolve_scenario(scenario_path))
     env_cfg = load_environment_config() if env_cfg is None else env_cfg
     client = p.connect(p.DIRECT)
     try:
@@ -608,7 +623,8 @@ def simulate_scans(
 ) -> tuple[np.ndarray, np.ndarray, dict, list[dict[int, tuple[float, float]]]]:
     """Laser scans of a people scenario with ground truth, for the tracker's offline tests.
 
-    See :func:`simulate_scan_run` for the world. Returns ``times`` (T,) [s]
+    ``scenario_path`` is a file or a scenario name of ``config/people/``
+    (``"crossing"``). See :func:`simulate_scan_run` for the world. Returns ``times`` (T,) [s]
     (``k / rate``), ``ranges`` (T, n_beams) [m] (``+inf`` = no return), the
     scanner's parameters (:meth:`LaserScanner.params`: the ``LaserScan`` fields,
     ``T_world_scanner``, ``scanner_pose`` = [x, y, z, yaw]) and the ground truth:
