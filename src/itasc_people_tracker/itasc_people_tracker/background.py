@@ -33,8 +33,8 @@ Static leg-like clutter (table legs, posts) is present in the start-up phase and
 keeps returning at the same range, so it is background. A person who already
 stands in the scene during the start-up phase looks static too; what tells them
 apart is the width: a post or a table leg is one narrow object (< ``max_clutter_width``),
-a standing person is two legs side by side, 0.18-0.55 m wide in all. At the end
-of the start-up phase such person-shaped objects are released from the model
+a standing person is two legs side by side, 0.18-0.55 m wide in all. Such person-shaped
+objects, seen in enough start-up scans, are released from the model at its end
 (:func:`person_shaped_objects`); their beams relearn quickly what lies behind
 once the person has walked away. To tolerate the edge
 beams of thin objects, a beam also accepts the environment densities of its
@@ -68,6 +68,7 @@ class BackgroundConfig:
     max_clutter_width, max_person_width: objects narrower than the first are clutter, those
         up to the second may be a standing person [m].
     relearn_time: learning time constant of released beams (little mass left) [s].
+    release_fraction: a person-shaped object must be seen in this fraction of the start-up scans.
     """
 
     threshold: float = 0.5
@@ -83,6 +84,7 @@ class BackgroundConfig:
     max_clutter_width: float = 0.18
     max_person_width: float = 0.55
     relearn_time: float = 1.0
+    release_fraction: float = 0.2
 
 
 class BackgroundModel:
@@ -100,6 +102,9 @@ class BackgroundModel:
         self.scans_seen = 0
         self._density: np.ndarray | None = None
         self.angles: np.ndarray | None = None  # set by the owner to enable releasing persons
+        # farthest released person per beam: returns beyond it are the scene behind them
+        self.released_range = np.full(self.n_beams, np.inf)
+        self._cand = np.zeros((self.n_beams, self.n_bins))  # start-up detections of standing persons
         self.released: list[tuple[int, int, float]] = []
 
     @property
@@ -142,6 +147,8 @@ class BackgroundModel:
         pe = self.config.prior_environment * dens[b, idx[b]]
         pf = (1.0 - self.config.prior_environment) * self.config.foreground_density
         p_env[b] = pe / (pe + pf)
+        behind = valid & (ranges > self.released_range + 0.3)
+        p_env[behind] = 1.0
         return p_env
 
     def foreground(self, ranges: np.ndarray) -> np.ndarray:
@@ -173,6 +180,8 @@ class BackgroundModel:
             # released beams (little mass left) learn the scene behind quickly
             fresh = self.hist.sum(axis=1) < 0.5
             w[fresh] = min(1.0, max(dt, 0.0) / cfg.relearn_time)
+            # once relearned, a beam's returns are judged by its histogram again
+            self.released_range[~fresh] = np.inf
         w = np.where(learn, w, 0.0)
         if np.any(w > 0.0):
             self.hist *= (1.0 - w)[:, None]
@@ -187,8 +196,19 @@ class BackgroundModel:
             self.hist[clear] *= 1.0 - decay
         self.scans_seen += 1
         self._density = None
+        if self.learning and cfg.release_persons and self.angles is not None:
+            # a standing person may be hidden by a walker in some scans: look in every start-up scan
+            for a, b, rng in person_shaped_objects(np.where(np.isnan(ranges), np.inf, ranges), self.angles, cfg):
+                k = min(int(rng / cfg.bin_size), self.n_bins - 1)
+                self._cand[a : b + 1, max(0, k - 1) : k + 2] += 1.0
         if self.scans_seen == cfg.startup_scans and cfg.release_persons and self.angles is not None:
-            self.release(person_shaped_objects(self.mode_ranges(), self.angles, cfg))
+            self.release(self._persistent_candidates())
+
+    def _persistent_candidates(self) -> list[tuple[int, int, float]]:
+        """(beam, beam, range) of person-shaped objects seen in ``release_fraction`` of the start-up scans."""
+        thr = max(1.0, self.config.release_fraction * self.config.startup_scans)
+        beams, bins = np.nonzero(self._cand >= thr)
+        return [(int(b), int(b), (k + 0.5) * self.config.bin_size) for b, k in zip(beams, bins, strict=True)]
 
     def mode_ranges(self) -> np.ndarray:
         """The most probable background range per beam (inf where "no return" dominates)."""
@@ -204,6 +224,8 @@ class BackgroundModel:
             k0 = max(0, int((rng - 0.4) / cfg.bin_size))
             k1 = min(self.n_bins, int((rng + 0.4) / cfg.bin_size) + 1)
             self.hist[max(0, a - nb) : min(self.n_beams, b + nb + 1), k0:k1] = 0.0
+            cur = self.released_range[a : b + 1]
+            self.released_range[a : b + 1] = np.where(np.isfinite(cur), np.maximum(cur, rng), rng)
         self.released = objects
         self._density = None
 
@@ -243,8 +265,9 @@ def person_shaped_objects(
     than 0.08 m. A person is two leg-sized runs (each narrower than
     ``max_clutter_width``) with a gap below 0.3 m between them, everything
     between them at least 0.3 m farther (the wall seen between the legs) or
-    nothing between them (one leg partly behind the other), the beams just
-    outside the pair also 0.3 m farther, and the pair's total width between
+    nothing between them (one leg partly behind the other), a depth
+    discontinuity of 0.3 m just outside the pair on both sides (the scene behind,
+    or an occluder in front), and the pair's total width between
     ``max_clutter_width`` and ``max_person_width`` (:func:`looks_like_leg_pair`).
     """
     fin = np.isfinite(ranges)
@@ -262,9 +285,10 @@ def person_shaped_objects(
     width = [float(np.linalg.norm(pts[b] - pts[a])) + near[k] * step for k, (a, b) in enumerate(runs)]
 
     def farther(beam: int, than: float) -> bool:
+        # a depth discontinuity: the scene behind, or an occluder in front hiding part of a leg
         if beam < 0 or beam >= len(ranges):
             return True
-        return bool(not np.isfinite(ranges[beam]) or ranges[beam] > than + 0.3)
+        return bool(not np.isfinite(ranges[beam]) or abs(ranges[beam] - than) > 0.3)
 
     out = []
     for i, (a, b) in enumerate(runs):
