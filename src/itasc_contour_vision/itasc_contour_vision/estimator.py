@@ -292,7 +292,7 @@ class ContourEstimator:
                 reinit = self._reinitialise(image)
                 if not reinit:
                     return None
-        return self._estimate(reinit)
+        return self.current_estimate(reinit)
 
     def _covers_contact(self, spline: NaturalSpline) -> bool:
         tc = spline.closest_parameter(self.contact_pixel)
@@ -314,7 +314,8 @@ class ContourEstimator:
             ok = self.initialise(image, None)
         return ok
 
-    def _estimate(self, reinit: bool) -> ContourEstimate:
+    def current_estimate(self, reinitialised: bool = False) -> ContourEstimate:
+        """The estimate of the current spline at the contact pixel (after :meth:`initialise` or :meth:`update`)."""
         s = self.spline
         c = self.contact_pixel
         tc = s.closest_parameter(c)
@@ -331,7 +332,7 @@ class ContourEstimator:
         path_t, path = s.sample(max(2.0, self.tracker.params.knot_spacing / 8.0))
         return ContourEstimate(angle=angle, curvature=float(kappa), confidence=float(np.clip(conf, 0, 1)),
                                contact_point=s(tc), path=path, knots=s.knots.copy(), quality=quality,
-                               reinitialised=reinit)
+                               reinitialised=reinitialised)
 
     def _curvature_px(self, s: NaturalSpline, tc: float) -> float:
         """Signed curvature (1/px) at the contact from a natural spline with sparser knots.

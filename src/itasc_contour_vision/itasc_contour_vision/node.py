@@ -1,0 +1,325 @@
+"""ROS 2 node of the vision contour estimator (shared/DESIGN.md section 4).
+
+In: ``/camera2/image_raw`` (rgb8, bgr8; mono8 degraded), ``/camera2/camera_info``,
+``/itasc/contact`` (latched Bool: initialise on its rising edge, stop on its
+falling edge), ``/contour/seed`` (PointStamped, x = u, y = v: initialise there).
+Out: ``/contour/tangent`` (Vector3Stamped: x angle, y curvature 1/m, z
+confidence; the image's stamp), ``/contour/path`` (the spline in pixels),
+``/contour/debug_image``, ``/diagnostics``.
+
+Only the newest image is kept (depth-1 subscription, processed from a timer):
+when processing is slower than the camera the node drops stale frames rather
+than queueing them. All the vision is in :mod:`.estimator`; this file converts
+messages and parameters.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from .estimator import CameraModel, ContourEstimate, ContourEstimator, EstimatorParams, ProbeOcclusion
+
+ENCODINGS = {"rgb8": 3, "bgr8": 3, "mono8": 1}
+
+
+class ImageError(ValueError):
+    """An image message that cannot be used (the text says what to fix)."""
+
+
+def image_to_array(encoding: str, height: int, width: int, step: int, data: bytes) -> np.ndarray:
+    """A sensor_msgs/Image's fields -> RGB (HxWx3) or intensity (HxW) uint8 array."""
+    if encoding not in ENCODINGS:
+        raise ImageError(f"unsupported encoding {encoding!r}: publish rgb8, bgr8 or mono8")
+    ch = ENCODINGS[encoding]
+    if height <= 0 or width <= 0:
+        raise ImageError(f"empty image {width}x{height}")
+    if step < width * ch:
+        raise ImageError(f"step {step} < width {width} x {ch} bytes per pixel")
+    if len(data) != height * step:
+        raise ImageError(f"data length {len(data)} != height {height} x step {step}")
+    buf = np.frombuffer(data, dtype=np.uint8).reshape(height, step)[:, : width * ch]
+    if ch == 1:
+        return np.ascontiguousarray(buf)
+    img = buf.reshape(height, width, 3)
+    return np.ascontiguousarray(img[..., ::-1] if encoding == "bgr8" else img)
+
+
+def camera_from_info(k: list[float] | np.ndarray, width: int, height: int) -> CameraModel:
+    k = np.asarray(k, dtype=np.float64).reshape(-1)
+    if k.size != 9 or not np.all(np.isfinite(k)) or k[0] <= 0 or k[4] <= 0 or width <= 0 or height <= 0:
+        raise ValueError("camera_info has no valid K (fx, fy > 0) or image size")
+    return CameraModel(int(width), int(height), float(k[0]), float(k[4]), float(k[2]), float(k[5]))
+
+
+def _parse_args(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="contour_estimator",
+        allow_abbrev=False,
+        description="iTASC vision contour estimator (camera 2): tangent and curvature of the workpiece "
+        "contour at the contact pixel, from cue integration, flood fill, a natural cubic spline and "
+        "knot tracking with an ISEF edge detector.",
+        epilog="ROS parameters (--ros-args -p NAME:=VALUE or --params-file config/vision.yaml): "
+        "contact_pixel [u, v] (default: image centre), seed_pixel [u, v] (default: below the contact "
+        "pixel), working_distance (m, camera to front plane), probe_axis [x, y] (m, optical frame), "
+        "probe_radius (m), probe_depth_range [near, far] (m; probe_radius 0 disables the probe mask), "
+        "knot_spacing_fraction, curvature_knot_fraction, min_quality, publish_debug_image, "
+        "process_period (s), image_timeout (s).",
+    )
+    args, _ = parser.parse_known_args(argv)
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    # everything after --ros-args belongs to ROS; --help must work without starting ROS
+    _parse_args(argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv)
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=["contour_estimator", *argv])
+    node = None
+    try:
+        node = _make_node()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+def _make_node():
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
+    from nav_msgs.msg import Path
+    from rclpy.node import Node
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import CameraInfo, Image
+    from std_msgs.msg import Bool
+
+    sensor_in = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
+    sensor_out = QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
+    reliable = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+    latched = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+    class ContourEstimatorNode(Node):
+        def __init__(self) -> None:
+            super().__init__("contour_estimator")
+            d = self.declare_parameter
+            # [-1, -1] = the defaults (image centre; below the contact pixel)
+            self.p_contact = d("contact_pixel", [-1.0, -1.0]).value
+            self.p_seed = d("seed_pixel", [-1.0, -1.0]).value
+            self.p_wd = float(d("working_distance", 0.175).value)
+            self.p_axis = d("probe_axis", [0.0, -0.055]).value
+            self.p_radius = float(d("probe_radius", 0.01).value)
+            self.p_depths = d("probe_depth_range", [0.02, 0.175]).value
+            self.p_knots = float(d("knot_spacing_fraction", 0.1).value)
+            self.p_curv = float(d("curvature_knot_fraction", 0.2).value)
+            self.p_minq = float(d("min_quality", 0.35).value)
+            self.p_debug = bool(d("publish_debug_image", True).value)
+            period = float(d("process_period", 0.005).value)
+            self.p_timeout = float(d("image_timeout", 1.0).value)
+            self.pub_tangent = self.create_publisher(Vector3Stamped, "/contour/tangent", reliable)
+            self.pub_path = self.create_publisher(Path, "/contour/path", reliable)
+            self.pub_debug = self.create_publisher(Image, "/contour/debug_image", sensor_out)
+            self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", reliable)
+            self.create_subscription(Image, "/camera2/image_raw", self._on_image, sensor_in)
+            self.create_subscription(CameraInfo, "/camera2/camera_info", self._on_info, sensor_in)
+            self.create_subscription(Bool, "/itasc/contact", self._on_contact, latched)
+            self.create_subscription(PointStamped, "/contour/seed", self._on_seed, reliable)
+            self.create_timer(max(period, 1e-3), self._process)
+            self.create_timer(1.0, self._publish_diagnostics)
+            self._latest: Image | None = None
+            self._info: CameraInfo | None = None
+            self._camera: CameraModel | None = None
+            self.estimator: ContourEstimator | None = None
+            self._contact = False
+            self._pending_init: tuple[float, float] | None | bool = False
+            self.stats = dict(received=0, processed=0, dropped=0, published=0, bad_images=0, reinit=0)
+            self._step_times: list[float] = []
+            self._last_error = ""
+            self._last_quality = 0.0
+            self._last_image_wall = None
+            self.get_logger().info("contour estimator ready: waiting for /itasc/contact or /contour/seed")
+
+        # -- inputs --------------------------------------------------------------------
+        def _on_image(self, msg: Image) -> None:
+            self.stats["received"] += 1
+            if self._latest is not None:
+                self.stats["dropped"] += 1  # never processed: a newer frame replaced it
+            self._latest = msg
+            self._last_image_wall = time.monotonic()
+
+        def _on_info(self, msg: CameraInfo) -> None:
+            self._info = msg
+
+        def _on_contact(self, msg: Bool) -> None:
+            value = bool(msg.data)
+            if value and not self._contact:
+                self.get_logger().info("contact established: initialising the contour on the next image")
+                self._pending_init = None  # initialise from the configured seed
+            elif not value and self._contact:
+                self.get_logger().info("contact lost: contour estimate stopped")
+                self._pending_init = False
+                if self.estimator is not None:
+                    self.estimator.reset()
+            self._contact = value
+
+        def _on_seed(self, msg: PointStamped) -> None:
+            u, v = float(msg.point.x), float(msg.point.y)
+            if not (np.isfinite(u) and np.isfinite(v)):
+                self._error("seed pixel is not finite; send x = u, y = v in pixels")
+                return
+            self.get_logger().info(f"seed ({u:.1f}, {v:.1f}): initialising on the next image")
+            self._pending_init = (u, v)
+
+        def _error(self, text: str) -> None:
+            self._last_error = text
+            self.get_logger().error(text, throttle_duration_sec=2.0)
+
+        # -- processing --------------------------------------------------------------
+        def _params_for(self, cam: CameraModel) -> EstimatorParams:
+            def pixel(p):
+                p = [float(x) for x in p]
+                return (p[0], p[1]) if len(p) == 2 and p[0] >= 0 and p[1] >= 0 else None
+
+            occ = None
+            if self.p_radius > 0 and len(self.p_axis) == 2 and len(self.p_depths) == 2:
+                occ = ProbeOcclusion(axis_xy=(float(self.p_axis[0]), float(self.p_axis[1])),
+                                     radius=self.p_radius,
+                                     depth_range=(float(self.p_depths[0]), float(self.p_depths[1])))
+            return EstimatorParams(working_distance=self.p_wd, contact_pixel=pixel(self.p_contact),
+                                   seed_pixel=pixel(self.p_seed), occlusion=occ,
+                                   knot_spacing_fraction=self.p_knots, curvature_knot_fraction=self.p_curv,
+                                   min_quality=self.p_minq)
+
+        def _ensure_estimator(self, msg: Image) -> bool:
+            if self._info is None:
+                self._error("no /camera2/camera_info received yet: the curvature needs the intrinsics")
+                return False
+            try:
+                cam = camera_from_info(self._info.k, self._info.width or msg.width,
+                                       self._info.height or msg.height)
+            except ValueError as exc:
+                self._error(str(exc))
+                return False
+            if (cam.width, cam.height) != (msg.width, msg.height):
+                self._error(f"camera_info is {cam.width}x{cam.height} but the image is {msg.width}x{msg.height}")
+                return False
+            if self._camera != cam or self.estimator is None:
+                keep = self.estimator is not None and self.estimator.initialised
+                self._camera = cam
+                self.estimator = ContourEstimator(cam, self._params_for(cam))
+                if keep:
+                    self._pending_init = None  # new intrinsics: segment again
+            return True
+
+        def _process(self) -> None:
+            msg = self._latest
+            if msg is None:
+                return
+            self._latest = None
+            try:
+                image = image_to_array(msg.encoding, msg.height, msg.width, msg.step, bytes(msg.data))
+            except ImageError as exc:
+                self.stats["bad_images"] += 1
+                self._error(f"/camera2/image_raw: {exc}")
+                return
+            if not self._ensure_estimator(msg):
+                return
+            est = self.estimator
+            t0 = time.perf_counter()
+            estimate: ContourEstimate | None = None
+            try:
+                if self._pending_init is not False:
+                    seed = self._pending_init
+                    self._pending_init = False
+                    if est.initialise(image, seed if isinstance(seed, tuple) else None):
+                        self.get_logger().info(
+                            f"contour initialised (threshold {est.segmentation.threshold:.2f}, "
+                            f"{len(est.spline.knots)} knots)")
+                        estimate = est.current_estimate(reinitialised=True)
+                    else:
+                        self._error("initialisation failed (no segment from the seed pixel); "
+                                    "send a seed on the workpiece to /contour/seed")
+                elif est.initialised:
+                    before = est.reinit_count
+                    estimate = est.update(image)
+                    self.stats["reinit"] += est.reinit_count - before
+            except ValueError as exc:
+                self._error(f"contour estimator: {exc}")
+                return
+            self._step_times.append(time.perf_counter() - t0)
+            self.stats["processed"] += 1
+            if estimate is None:
+                return
+            self._last_quality = estimate.quality
+            self._publish(msg, image, estimate)
+
+        def _publish(self, msg: Image, image: np.ndarray, e: ContourEstimate) -> None:
+            frame = msg.header.frame_id or "camera2_optical_frame"
+            out = Vector3Stamped()
+            out.header.stamp = msg.header.stamp
+            out.header.frame_id = frame
+            out.vector.x, out.vector.y, out.vector.z = float(e.angle), float(e.curvature), float(e.confidence)
+            self.pub_tangent.publish(out)
+            self.stats["published"] += 1
+            path = Path()
+            path.header = out.header
+            for u, v in e.path:
+                ps = PoseStamped()
+                ps.header = out.header
+                ps.pose.position.x, ps.pose.position.y = float(u), float(v)
+                ps.pose.orientation.w = 1.0
+                path.poses.append(ps)
+            self.pub_path.publish(path)
+            if self.p_debug and self.pub_debug.get_subscription_count() > 0:
+                dbg = self.estimator.debug_image(image, e)
+                im = Image()
+                im.header = out.header
+                im.height, im.width = dbg.shape[:2]
+                im.encoding = "rgb8"
+                im.step = im.width * 3
+                im.data = dbg.tobytes()
+                self.pub_debug.publish(im)
+
+        def _publish_diagnostics(self) -> None:
+            arr = DiagnosticArray()
+            arr.header.stamp = self.get_clock().now().to_msg()
+            st = DiagnosticStatus()
+            st.name = "contour_estimator"
+            st.hardware_id = "camera2"
+            est = self.estimator
+            tracking = est is not None and est.initialised
+            stale = self._last_image_wall is None or time.monotonic() - self._last_image_wall > self.p_timeout
+            if self._last_error and not tracking:
+                st.level, st.message = DiagnosticStatus.ERROR, self._last_error
+            elif stale:
+                st.level, st.message = DiagnosticStatus.WARN, "no recent image on /camera2/image_raw"
+            elif not tracking:
+                st.level, st.message = DiagnosticStatus.WARN, "waiting for contact or a seed"
+            else:
+                st.level, st.message = DiagnosticStatus.OK, "tracking"
+            times = np.array(self._step_times[-100:]) * 1e3 if self._step_times else np.zeros(1)
+            values = dict(self.stats)
+            values.update(state="tracking" if tracking else "idle", quality=f"{self._last_quality:.3f}",
+                          step_ms_mean=f"{times.mean():.1f}", step_ms_max=f"{times.max():.1f}",
+                          last_error=self._last_error)
+            st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+            arr.status = [st]
+            self.pub_diag.publish(arr)
+            self._step_times = self._step_times[-100:]
+
+    return ContourEstimatorNode()
+
+
+if __name__ == "__main__":
+    sys.exit(main())
