@@ -108,6 +108,14 @@ class UncertaintyEKF:
         self.Q = np.zeros((n, n))
         self._I = np.eye(n)
         self._diag = np.arange(nu)
+        # Q(dt) = dt^4/4 Q_pp + dt^3/2 Q_pv + dt^2 Q_vv: the patterns are fixed, only the powers change
+        d = self._diag
+        self._Q_pp = np.zeros((n, n))
+        self._Q_pp[d, d] = self._var_a
+        self._Q_pv = np.zeros((n, n))
+        self._Q_pv[d, nu + d] = self._Q_pv[nu + d, d] = self._var_a
+        self._Q_vv = np.zeros((n, n))
+        self._Q_vv[nu + d, nu + d] = self._var_a
         self.held = np.zeros(nu, dtype=bool)
         self._held_value = np.zeros(nu)
         self.y = np.zeros(0)
@@ -179,12 +187,8 @@ class UncertaintyEKF:
         A += B_dt + B_dt.T + (dt * dt) * C
         B += dt * C
         P[nu:, :nu] = B.T
-        d = self._diag
-        q = self._var_a
-        A[d, d] += 0.25 * dt ** 4 * q
-        B[d, d] += 0.5 * dt ** 3 * q
-        P[nu + d, d] += 0.5 * dt ** 3 * q
-        C[d, d] += dt * dt * q
+        dt2 = dt * dt
+        P += (0.25 * dt2 * dt2) * self._Q_pp + (0.5 * dt2 * dt) * self._Q_pv + dt2 * self._Q_vv
         if self.held.any():
             self._apply_hold()
         if self.t is not None:
@@ -204,14 +208,7 @@ class UncertaintyEKF:
 
     def process_noise(self, dt: float) -> np.ndarray:
         """``Q`` over ``dt`` (for inspection; :meth:`predict` adds it without forming it)."""
-        nu = self.nu
-        Q = np.zeros((2 * nu, 2 * nu))
-        d = self._diag
-        q = self._var_a
-        Q[d, d] = 0.25 * dt ** 4 * q
-        Q[d, nu + d] = Q[nu + d, d] = 0.5 * dt ** 3 * q
-        Q[nu + d, nu + d] = dt * dt * q
-        return Q
+        return 0.25 * dt ** 4 * self._Q_pp + 0.5 * dt ** 3 * self._Q_pv + dt * dt * self._Q_vv
 
     # ------------------------------------------------------------------ correction
     def update(self, z: np.ndarray, h: np.ndarray, H_u: np.ndarray, R: np.ndarray, gate: float = 0.999,
