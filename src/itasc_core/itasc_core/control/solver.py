@@ -556,9 +556,10 @@ class PrioritySolver:
         e = top.Meq @ u - top.beq * scale
         return float(np.sqrt(e @ e))
 
-    def _top_feasible(self, top: _Prepared, st: np.ndarray, residual: float, scale: float) -> bool:
+    def _top_feasible(self, top: _Prepared, st: np.ndarray, residual: float, scale: float,
+                      free: float | None = None) -> bool:
         tol = 1e-7 * (1.0 + scale * float(np.sqrt(top.beq @ top.beq)))
-        return residual <= self._free_residual(top, st, scale) + tol
+        return residual <= (self._free_residual(top, st, scale) if free is None else free) + tol
 
     def _scale_top(self, prep, states, box, box_lo, box_hi):
         """Largest factor on the top level's equality targets that the joint box allows.
@@ -571,10 +572,11 @@ class PrioritySolver:
         top, st = prep[:1], states[:1]
         box[:] = 0
         best_s, best_box = -1.0, None
+        free_res = self._free_residual(prep[0], states[0], 1.0)
         for _ in range(self.n + 1):
             u0, _ = self._hierarchy(top, st, box, box_lo, box_hi, 0.0)
             u1, _ = self._hierarchy(top, st, box, box_lo, box_hi, 1.0)
-            if not self._top_feasible(prep[0], states[0], self._residuals(top, u1, 1.0)[0], 1.0):
+            if not self._top_feasible(prep[0], states[0], self._residuals(top, u1, 1.0)[0], 1.0, free_res):
                 break  # this saturation set leaves the level too few joints at any factor > 0
             d = u1 - u0
             free = box == 0
