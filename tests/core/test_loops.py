@@ -65,13 +65,13 @@ def test_loop_jacobians_match_finite_differences(task, loop):
         lm.evaluate(chi_u)
         J_q, J_f, J_u = lm.J_q.copy(), lm.J_f.copy(), lm.J_u.copy()
 
-        def at_q(qq):
+        def at_q(qq, chi_u=chi_u):
             task.scene.update(qq)
             return _closure(lm, chi_u)
 
         fd_q = _twist_fd(at_q, q)
         task.scene.update(q)
-        fd_f = _twist_fd(lambda x: _closure_f(lm, x, chi_u), chi_f)
+        fd_f = _twist_fd(lambda x, chi_u=chi_u: _closure_f(lm, x, chi_u), chi_f)
         lm.chi_f[:] = chi_f
         fd_u = _twist_fd(lambda u: _closure(lm, u), chi_u)
         assert _rel(J_q, fd_q) <= TOL, f"J_q of loop {loop}"
@@ -104,7 +104,7 @@ def test_A_and_B_match_finite_differences_of_the_closed_loops(task):
         A, B = task.A.copy(), task.B.copy()
         start = [lm.chi_f.copy() for lm in task.models]
 
-        def y_of(qq, uu):
+        def y_of(qq, uu, start=start):
             for lm, c0 in zip(task.models, start, strict=True):
                 lm.chi_f[:] = c0
             return _outputs_closed(task, qq, uu)

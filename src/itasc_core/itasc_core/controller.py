@@ -9,9 +9,10 @@ update and estimation ``M+E``). Per step (:meth:`Controller.step`):
    whose sensor has gone quiet are held (loop d at 0 without the laser);
 3. the task model at ``(q, chi_u_hat)``: loops closed (one Newton step after
    a first-order prediction), ``J``'s, ``A``, ``B``, ``y_hat``;
-4. each measurement that arrived corrects the estimate
-   (``z = h(q, chi_f, chi_u)``, ``H_u`` through the loop closure), and the
-   model follows the corrected ``chi_u`` to first order;
+4. the measurements that arrived correct the estimate
+   (``z = h(q, chi_f, chi_u)``, ``H_u`` through the loop closure; one stacked
+   update, each alone if the gate rejects the stack), and the model follows
+   the corrected ``chi_u`` to first order;
 5. the task's model updates (loop a folds the travelled arc and the contour
    error into its contour);
 6. levels ``ydot_d + K_p (y_d - y_hat) - B chidot_u_hat`` (eqs. (20)-(22)),
@@ -188,20 +189,7 @@ class Controller:
         task.update(q, ekf.chi_u)
         if self.phases is not None:
             readings = self.phases.step(self, t, readings)
-        accepted: dict[str, bool] = {}
-        for r in readings:
-            rows = self._rows.get(r.name)
-            if rows is None or r.name in self._external or not math.isfinite(r.value):
-                accepted[r.name] = False
-                continue
-            meas = self.measurements.measurements[int(rows[0])]
-            var = meas.variance if r.variance is None else r.variance
-            ok = ekf.update(np.array([r.value]), self.measurements.h(rows), self.measurements.H_u(rows),
-                            np.array([var]), gate=self.gate_probability,
-                            angular=np.array([r.name in self.angular]))
-            accepted[r.name] = ok
-            if ok:
-                task.shift_uncertainty(ekf.chi_u)
+        accepted = self._correct(readings)
         for update in task.model_updates:
             update(task, self.shift_uncertainty)
         if self.phase == STOP:
@@ -224,6 +212,40 @@ class Controller:
         return StepResult(qdot, task.y.copy(), task.desired(t), ekf.chi_u, ekf.chidot_u, self.phase,
                           active=sol.active, accepted=accepted, switched_off=sorted(set(off)), solve=sol,
                           fault=fault)
+
+    def _correct(self, readings: Sequence[Reading]) -> dict[str, bool]:
+        """Measurement updates. The readings that arrived since the last step were taken at
+        (nearly) the same time and have independent noise, so they are applied as one stacked
+        update, which is the same correction as one update per sensor for a linearised model,
+        at the cost of one; if the gate rejects the stack, each reading is tried alone so that one
+        outlier does not discard the others."""
+        accepted: dict[str, bool] = {}
+        use: list[Reading] = []
+        for r in readings:
+            if r.name not in self._rows or r.name in self._external or not math.isfinite(r.value):
+                accepted[r.name] = False
+            else:
+                use.append(r)
+        if not use:
+            return accepted
+        mm, ekf, task = self.measurements, self.ekf, self.task
+        rows = np.array([int(self._rows[r.name][0]) for r in use])
+        z = np.array([r.value for r in use])
+        R = np.array([mm.measurements[i].variance if r.variance is None else r.variance
+                      for i, r in zip(rows, use, strict=True)])
+        ang = np.array([r.name in self.angular for r in use])
+        if ekf.update(z, mm.h(rows), mm.H_u(rows), R, gate=self.gate_probability, angular=ang):
+            task.shift_uncertainty(ekf.chi_u)
+            accepted.update((r.name, True) for r in use)
+            return accepted
+        for k, r in enumerate(use):
+            rk = rows[k:k + 1]
+            ok = ekf.update(z[k:k + 1], mm.h(rk), mm.H_u(rk), R[k:k + 1], gate=self.gate_probability,
+                            angular=ang[k:k + 1])
+            accepted[r.name] = ok
+            if ok:
+                task.shift_uncertainty(ekf.chi_u)
+        return accepted
 
     def _switch_off(self, levels, names: set[str]) -> None:
         for lv, members in zip(levels, self.task._members, strict=True):

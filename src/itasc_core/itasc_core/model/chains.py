@@ -156,30 +156,52 @@ def chain_pose(items: Sequence[Item], values: dict[str, float], T0: np.ndarray |
     return out
 
 
+def _cancel_inverse_pairs(items: Sequence[Item]) -> list[Item]:
+    """Drop a motion immediately followed by its own inverse (e.g. o1c = o1a's plane uncertainty
+    entering and leaving loop c): exact, since the pose is unchanged and the two Jacobian columns,
+    taken about the same axis of the same frame with opposite signs, cancel."""
+    out: list[Item] = []
+    for it in items:
+        if (out and isinstance(it, Motion) and isinstance(out[-1], Motion) and out[-1].kind == it.kind
+                and out[-1].axis == it.axis and out[-1].coordinate == it.coordinate
+                and out[-1].sign == -it.sign):
+            out.pop()
+        else:
+            out.append(it)
+    return out
+
+
 class CompiledChain:
     """A chain prepared for fast repeated evaluation with its spatial Jacobian columns.
 
-    ``index`` maps each coordinate name to a column of the output Jacobian
-    (several motions may share a coordinate: their columns add). Coordinates
-    not in ``index`` must not occur.
+    ``index`` maps each coordinate name to ``(block, column)`` of the output
+    Jacobians (block 0 = feature, 1 = uncertainty; several motions may share a
+    coordinate: their columns add). Coordinates not in ``index`` must not
+    occur. The evaluation runs on Python floats: for 3-vectors that is several
+    times faster than numpy's per-call overhead.
     """
 
     def __init__(self, items: Sequence[Item], index: dict[str, tuple[int, int]]):
-        # index[name] = (which output block, column): block 0 = feature, 1 = uncertainty
         self.items = list(items)
         self._ops: list[tuple] = []
-        for it in self.items:
+        for it in _cancel_inverse_pairs(self.items):
             if isinstance(it, Fixed):
                 self._ops.append(("F", it))
+                continue
+            if it.coordinate not in index:
+                raise KeyError(f"coordinate {it.coordinate!r} of the chain is neither a feature nor an "
+                               f"uncertainty coordinate of its loop")
+            blk, col = index[it.coordinate]
+            if isinstance(it, Arc):
+                self._ops.append(("A", it, blk, col))
             else:
-                if it.coordinate not in index:
-                    raise KeyError(f"coordinate {it.coordinate!r} of the chain is neither a feature nor an "
-                                   f"uncertainty coordinate of its loop")
-                blk, col = index[it.coordinate]
-                if isinstance(it, Arc):
-                    self._ops.append(("A", it, blk, col))
-                else:
-                    self._ops.append((it.kind, it.axis, it.sign, blk, col))
+                self._ops.append((it.kind, it.axis, it.sign, blk, col))
+        self._cols = sorted({(op[-2], op[-1]) for op in self._ops if op[0] != "F"})
+
+        self._fn = _generate(self._ops)
+        self._fixed = [op[1] for op in self._ops if op[0] == "F"]
+        self._arcs = [op[1] for op in self._ops if op[0] == "A"]
+        self._idx = [np.array([k[1] for k in self._cols if k[0] == blk], dtype=int) for blk in (0, 1)]
 
     def evaluate(
         self,
@@ -190,55 +212,91 @@ class CompiledChain:
     ) -> np.ndarray:
         """Pose at the end of the chain from world pose ``T0``; ``sign *`` columns added into ``jacobians``.
 
-        ``values[blk][col]`` is each motion's coordinate, ``jacobians[blk]``
+        ``values[blk][col]`` is each motion's coordinate; ``jacobians[blk]``
         (6 x ncols) receives the columns (added, so shared coordinates sum).
         """
-        Rm = T0[:3, :3].copy()
-        p = T0[:3, 3].copy()
-        for op in self._ops:
-            code = op[0]
-            if code == "F":
-                Tf = op[1].T
-                p = p + Rm @ Tf[:3, 3]
-                Rm = Rm @ Tf[:3, :3]
-                continue
-            if code == "A":
-                it, blk, col = op[1], op[2], op[3]
-                s = it.sign * sign
-                a = Rm[:, 0]
-                w = it.kappa * Rm[:, 2]
-                Jc = jacobians[blk]
-                # column of twist (e_x, kappa e_z): v = R e_x + p x (kappa R e_z)
-                Jc[0, col] += s * (a[0] + p[1] * w[2] - p[2] * w[1])
-                Jc[1, col] += s * (a[1] + p[2] * w[0] - p[0] * w[2])
-                Jc[2, col] += s * (a[2] + p[0] * w[1] - p[1] * w[0])
-                Jc[3:, col] += s * w
-                Ta = arc_pose(it.sign * values[blk][col], it.kappa)
-                p = p + Rm @ Ta[:3, 3]
-                Rm = Rm @ Ta[:3, :3]
-                continue
-            axis, msign, blk, col = op[1], op[2], op[3], op[4]
-            a = Rm[:, axis]
-            Jc = jacobians[blk]
-            s = msign * sign
-            v = msign * values[blk][col]
-            if code == "T":
-                Jc[:3, col] += s * a
-                p = p + v * a
-            else:
-                Jc[0, col] += s * (p[1] * a[2] - p[2] * a[1])
-                Jc[1, col] += s * (p[2] * a[0] - p[0] * a[2])
-                Jc[2, col] += s * (p[0] * a[1] - p[1] * a[0])
-                Jc[3:, col] += s * a
-                i, j = (axis + 1) % 3, (axis + 2) % 3
-                c, sn = math.cos(v), math.sin(v)
-                ci, cj = Rm[:, i].copy(), Rm[:, j]
-                Rm[:, i] = c * ci + sn * cj
-                Rm[:, j] = c * cj - sn * ci
-        out = np.eye(4)
-        out[:3, :3] = Rm
-        out[:3, 3] = p
-        return out
+        vu = values[1].tolist() if len(values) > 1 else []
+        pose, cols0, cols1 = self._fn(T0.tolist(), values[0].tolist(), vu, self._fixed, self._arcs, sign)
+        if cols0:
+            jacobians[0][:, self._idx[0]] += np.array(cols0).T
+        if cols1:
+            jacobians[1][:, self._idx[1]] += np.array(cols1).T
+        return np.array(pose)
+
+
+def _generate(ops: list[tuple]):
+    """Straight-line Python for one chain (its frames' columns as locals): no per-motion dispatch.
+
+    Locals: ``a*``, ``b*``, ``d*`` the x, y, z columns of the rotation, ``p*`` the position;
+    ``j<blk>_<col>_<k>`` the Jacobian columns being accumulated.
+    """
+    L = ["def chain(T0, vf, vu, fixed, arcs, sg):",
+         "    (a0, b0, d0, px), (a1, b1, d1, py), (a2, b2, d2, pz), _ = T0"]
+    cols = {"x": ("a0", "a1", "a2"), "y": ("b0", "b1", "b2"), "z": ("d0", "d1", "d2")}
+    names = ["x", "y", "z"]
+    seen: set[tuple[int, int]] = set()
+    nf = na = 0
+
+    def acc(key, exprs):
+        blk, col = key
+        for k, e in enumerate(exprs):
+            var = f"j{blk}_{col}_{k}"
+            L.append(f"    {var} {'+=' if key in seen else '='} {e}")
+        seen.add(key)
+
+    for op in ops:
+        code = op[0]
+        if code == "F":
+            L.append(f"    (f00, f01, f02, tx), (f10, f11, f12, ty), (f20, f21, f22, tz), _ = fixed[{nf}].T.tolist()")
+            nf += 1
+            L += ["    px, py, pz = (px + a0 * tx + b0 * ty + d0 * tz, py + a1 * tx + b1 * ty + d1 * tz,",
+                  "                  pz + a2 * tx + b2 * ty + d2 * tz)",
+                  "    a0, a1, a2, b0, b1, b2, d0, d1, d2 = (",
+                  "        a0 * f00 + b0 * f10 + d0 * f20, a1 * f00 + b1 * f10 + d1 * f20,",
+                  "        a2 * f00 + b2 * f10 + d2 * f20, a0 * f01 + b0 * f11 + d0 * f21,",
+                  "        a1 * f01 + b1 * f11 + d1 * f21, a2 * f01 + b2 * f11 + d2 * f21,",
+                  "        a0 * f02 + b0 * f12 + d0 * f22, a1 * f02 + b1 * f12 + d1 * f22,",
+                  "        a2 * f02 + b2 * f12 + d2 * f22)"]
+            continue
+        if code == "A":
+            it, blk, col = op[1], op[2], op[3]
+            v = "vf" if blk == 0 else "vu"
+            L += [f"    kap = arcs[{na}].kappa", f"    s = {it.sign!r} * sg", f"    sl = {it.sign!r} * {v}[{col}]",
+                  "    wx, wy, wz = kap * d0, kap * d1, kap * d2"]
+            na += 1
+            acc((blk, col), ["s * (a0 + py * wz - pz * wy)", "s * (a1 + pz * wx - px * wz)",
+                             "s * (a2 + px * wy - py * wx)", "s * wx", "s * wy", "s * wz"])
+            L += ["    ang = kap * sl", "    ca, sa = cos(ang), sin(ang)",
+                  "    if abs(ang) > 1e-8:", "        dx, dy = sa / kap, (1.0 - ca) / kap", "    else:",
+                  "        dx, dy = sl * (1.0 - ang * ang / 6.0), sl * ang / 2.0",
+                  "    px, py, pz = px + a0 * dx + b0 * dy, py + a1 * dx + b1 * dy, pz + a2 * dx + b2 * dy",
+                  "    a0, a1, a2, b0, b1, b2 = (ca * a0 + sa * b0, ca * a1 + sa * b1, ca * a2 + sa * b2,",
+                  "                              ca * b0 - sa * a0, ca * b1 - sa * a1, ca * b2 - sa * a2)"]
+            continue
+        axis, msign, blk, col = op[1], op[2], op[3], op[4]
+        v = "vf" if blk == 0 else "vu"
+        ax, ay, az = cols[names[axis]]
+        L += [f"    s = {msign!r} * sg", f"    v = {msign!r} * {v}[{col}]"]
+        if code == "T":
+            acc((blk, col), [f"s * {ax}", f"s * {ay}", f"s * {az}", "0.0", "0.0", "0.0"])
+            L.append(f"    px, py, pz = px + v * {ax}, py + v * {ay}, pz + v * {az}")
+        else:
+            acc((blk, col), [f"s * (py * {az} - pz * {ay})", f"s * (pz * {ax} - px * {az})",
+                             f"s * (px * {ay} - py * {ax})", f"s * {ax}", f"s * {ay}", f"s * {az}"])
+            i0, i1, i2 = cols[names[(axis + 1) % 3]]
+            k0, k1, k2 = cols[names[(axis + 2) % 3]]
+            L += ["    cv, sv = cos(v), sin(v)",
+                  f"    {i0}, {i1}, {i2}, {k0}, {k1}, {k2} = (cv * {i0} + sv * {k0}, cv * {i1} + sv * {k1}, "
+                  f"cv * {i2} + sv * {k2}, cv * {k0} - sv * {i0}, cv * {k1} - sv * {i1}, cv * {k2} - sv * {i2})"]
+    out = []
+    for blk in (0, 1):
+        keys = sorted(k for k in seen if k[0] == blk)
+        out.append("[" + ", ".join("[" + ", ".join(f"j{b}_{c}_{k}" for k in range(6)) + "]" for b, c in keys) + "]")
+    L.append("    pose = [[a0, b0, d0, px], [a1, b1, d1, py], [a2, b2, d2, pz], [0.0, 0.0, 0.0, 1.0]]")
+    L.append(f"    return pose, {out[0]}, {out[1]}")
+    namespace = {"cos": math.cos, "sin": math.sin}
+    exec(compile("\n".join(L), "<itasc chain>", "exec"), namespace)  # noqa: S102 - code generated above
+    return namespace["chain"]
 
 
 def chain_jacobian(items: Sequence[Item], coordinates: Sequence[str], values: dict[str, float],

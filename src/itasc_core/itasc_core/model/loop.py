@@ -93,8 +93,9 @@ class LoopModel:
         if any(index[c][0] == 0 for it in loop.o2_path if isinstance(it, Motion | Arc) for c in [it.coordinate]
                if c in index):
             raise ValueError(f"loop {loop.name}: o2_path may only hold uncertainty coordinates")
-        self._path = CompiledChain(loop.path, index)
-        self._o2_path = CompiledChain(loop.o2_path, index)
+        # fixed offsets of o1, o2 go into the compiled chains (cheaper than a 4x4 product per step)
+        self._path = CompiledChain([Fixed(loop.o1.offset), *loop.path], index)
+        self._o2_path = CompiledChain([Fixed(loop.o2.offset), *loop.o2_path], index)
         self.uncertainty_indices = sorted({index[c][1] for c in loop.coordinates_used() if index[c][0] == 1})
         self.nu = len(uncertainty)
         self._fid1 = None if loop.o1.frame is None else scene.frame_id(loop.o1.frame)
@@ -111,10 +112,10 @@ class LoopModel:
         self.dchi_f_du = np.zeros((6, self.nu))
         self._zero_u = np.zeros((6, self.nu))
 
-    def _attach(self, fid: int | None, att: Attachment) -> tuple[np.ndarray, np.ndarray | None]:
+    def _attach(self, fid: int | None) -> tuple[np.ndarray, np.ndarray | None]:
         if fid is None:
-            return att.offset, None
-        return self.scene.pose(fid) @ att.offset, self.scene.jacobian(fid)
+            return _EYE4, None
+        return self.scene.pose(fid), self.scene.jacobian(fid)
 
     def evaluate(self, chi_u: np.ndarray, chi_f: np.ndarray | None = None) -> np.ndarray:
         """Poses, ``J_f``, ``J_u``, ``J_q`` and the closure error at the scene's current ``q``.
@@ -125,8 +126,8 @@ class LoopModel:
             self.chi_f[:] = chi_f
         self.J_f.fill(0.0)
         self.J_u.fill(0.0)
-        T1, J1 = self._attach(self._fid1, self.loop.o1)
-        T2, J2 = self._attach(self._fid2, self.loop.o2)
+        T1, J1 = self._attach(self._fid1)
+        T2, J2 = self._attach(self._fid2)
         self.T_path = self._path.evaluate(T1, (self.chi_f, chi_u), (self.J_f, self.J_u))
         self.T_o2 = self._o2_path.evaluate(T2, (self.chi_f, chi_u), (self.J_f, self.J_u), sign=-1.0)
         if J1 is None and J2 is None:
@@ -137,9 +138,17 @@ class LoopModel:
             np.negative(J2, out=self.J_q)
         else:
             np.subtract(J1, J2, out=self.J_q)
-        M = self.T_path @ _inv(self.T_o2)
-        self.closure_error = pin.log6(M).vector
+        self.closure_error[:] = pin.log6(pin.SE3(self.T_path) * pin.SE3(self.T_o2).inverse()).vector
         return self.closure_error
+
+    def bind(self, J_f: np.ndarray, J_q: np.ndarray, J_u: np.ndarray, closure_error: np.ndarray) -> None:
+        """Evaluate into the given arrays (views into a task's stacked buffers, so that all loops'
+        derivatives come from one batched solve)."""
+        J_f[:] = self.J_f
+        J_q[:] = self.J_q
+        J_u[:] = self.J_u
+        closure_error[:] = self.closure_error
+        self.J_f, self.J_q, self.J_u, self.closure_error = J_f, J_q, J_u, closure_error
 
     def derivatives(self) -> None:
         """``dchi_f/dq`` and ``dchi_f/dchi_u`` from the last evaluation (one 6x6 factorisation)."""
@@ -192,6 +201,9 @@ class LoopModel:
         # dchi_f = -J_f^-1 e, reusing the derivative solve's structure
         self.chi_f -= np.linalg.solve(self.J_f, e)
         return float(np.linalg.norm(e))
+
+
+_EYE4 = np.eye(4)
 
 
 def _inv(T: np.ndarray) -> np.ndarray:

@@ -110,6 +110,12 @@ class Task:
         self.y = np.zeros(m)
         self.q = np.zeros(n)
         self.chi_u = np.zeros(self.nu)
+        # stacked per-loop buffers: [J_q | J_u | closure error] for one batched solve with the J_f's
+        L = len(self.loops)
+        self._Jf = np.zeros((L, 6, 6))
+        self._rhs = np.zeros((L, 6, n + self.nu + 1))
+        for i, lm in enumerate(self.models):
+            lm.bind(self._Jf[i], self._rhs[i, :, :n], self._rhs[i, :, n:n + self.nu], self._rhs[i, :, -1])
         self._initialised = False
         self.refresh()
 
@@ -121,6 +127,15 @@ class Task:
         :class:`Constraint` directly.
         """
         cons = self.constraints
+        self._desired = np.full(len(self.outputs), np.nan)
+        self._desired_traj = []
+        for c in cons:
+            if c.kind != "vel":
+                i = self.output_index[c.output]
+                if callable(c.desired):
+                    self._desired_traj.append((i, c))
+                else:
+                    self._desired[i] = c.reference(0.0)[0]
         self._levels_of = sorted({c.level for c in cons})
         self._rows = [np.array([self.output_index[c.output] for c in cons if c.level == lv], dtype=int)
                       for lv in self._levels_of]
@@ -203,10 +218,22 @@ class Task:
         self.scene.update(q)
         for i, lm in enumerate(self.models):
             lm.chi_f[:] = self.chi_f[6 * i:6 * i + 6]
-            lm.correct(chi_u)
+            lm.evaluate(chi_u)
+        # one batched solve: J_f^-1 [J_q, J_u, e] for all loops
+        sol = np.linalg.solve(self._Jf, self._rhs)
+        n, nu = self.scene.n, self.nu
+        self.dchi_f_dq[:] = -sol[:, :, :n].reshape(self.nf, n)
+        self.dchi_f_du[:] = -sol[:, :, n:n + nu].reshape(self.nf, nu)
+        self.chi_f -= sol[:, :, -1].reshape(self.nf)  # Newton step on the closure (drift correction)
+        for i, lm in enumerate(self.models):
+            lm.chi_f[:] = self.chi_f[6 * i:6 * i + 6]
+            lm.dchi_f_dq[:] = self.dchi_f_dq[6 * i:6 * i + 6]
+            lm.dchi_f_du[:] = self.dchi_f_du[6 * i:6 * i + 6]
         self.q = q.copy()
         self.chi_u = chi_u.copy()
-        self._stack()
+        np.add(self.C_q, self.C_f @ self.dchi_f_dq, out=self.A)
+        np.matmul(self.C_f, self.dchi_f_du, out=self.B)
+        self.y = self.C_q @ self.q + self.C_f @ self.chi_f + self.c
 
     def shift_uncertainty(self, chi_u: np.ndarray) -> None:
         """The estimator changed ``chi_u``: move ``chi_f`` and ``y`` along to first order (loops stay closed)."""
@@ -252,10 +279,9 @@ class Task:
     # ------------------------------------------------------------------ control
     def desired(self, t: float) -> np.ndarray:
         """Desired value of every constrained output (NaN for outputs without a position reference)."""
-        out = np.full(len(self.outputs), np.nan)
-        for c in self.constraints:
-            if c.kind != "vel":
-                out[self.output_index[c.output]] = c.reference(t)[0]
+        out = self._desired.copy()
+        for i, c in self._desired_traj:
+            out[i] = c.reference(t)[0]
         return out
 
     def levels(self, t: float, chidot_u: np.ndarray | None = None) -> list[Level]:

@@ -186,10 +186,10 @@ class ContourModel:
         s = float(lm.chi_f[0])
         iu = [task.uncertainty.index("y_u"), task.uncertainty.index("theta_u")]
         yu, thu = float(task.chi_u[iu[0]]), float(task.chi_u[iu[1]])
-        T = self.base.T @ ch.arc_pose(s, self.arc.kappa)
         # Tz(-z) commutes with Ty and Rz, so the contour error folds in right after the arc
-        T = T @ _trans(y=yu) @ _rot("z", thu)
-        self.base.T = T
+        U = ch.motion_pose(_RZ_THETA_U, thu)
+        U[1, 3] = yu
+        self.base.T = self.base.T @ ch.arc_pose(s, self.arc.kappa) @ U
         self.s_total += s
         lm.chi_f[0] = 0.0
         task.chi_f[6 * task.loop_index["a"]] = 0.0
@@ -200,6 +200,9 @@ class ContourModel:
         # chi_f relative to the (unchanged) real f1 stays valid; record the new point
         task.chi_u = chi_u
         self._record()
+
+
+_RZ_THETA_U = ch.R("z", "theta_u")
 
 
 def _guess_b(scene: RobotScene, chi_u: np.ndarray) -> np.ndarray:

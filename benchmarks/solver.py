@@ -1,0 +1,127 @@
+"""Speed of one full iTASC control step of the paper's task, against Pink on a simpler problem.
+
+Not a test: prints figures. One iTASC step = :meth:`itasc_core.controller.Controller.step`
+at 250 Hz with the sensors at the interface contract's rates: EKF
+prediction, the tracker's person estimate (25 Hz), the force (250 Hz),
+laser (50 Hz) and camera (10 Hz) measurement updates (h and H_u through the loop closure), the four loops'
+closure (prediction + one Newton step), J_q (one Pinocchio
+computeJointJacobians + updateFramePlacements), J_f, J_u, A, B, the contour
+model update and the prioritised solve with the inequality and joint limits.
+Pink (pin-pink) solves differential IK on the same 12-DOF cell URDF with two
+frame tasks (probe, workpiece) and a posture task through its QP backend.
+
+Run: ``.venv/bin/python benchmarks/solver.py [--steps N]``. For figures on
+this machine, ``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE`` may be put in
+front (see /work/.library/env/README.md); tests never change them.
+The last line printed is JSON: ``{"itasc_step_us", "pink_step_us", "ratio", ...}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+
+def _stats(samples: list[float]) -> tuple[float, float]:
+    a = np.array(samples) * 1e6
+    return float(np.median(a)), float(np.percentile(a, 99))
+
+
+def bench_itasc(steps: int, dt: float = 0.004) -> dict:
+    from itasc_core.controller import ExternalEstimate, Reading
+    from itasc_core.description import cell
+    from itasc_core.tasks import contour_following as cf
+
+    task = cf.build()
+    ctl = cf.make_controller(task, phase=cf.CONTOUR)
+    task.contour.set_curvature(5.0)
+    q = cell.nominal_posture()
+    rng = np.random.default_rng(0)
+    person = ExternalEstimate(["x_p", "y_p"], np.array([1.2, -1.5]), np.array([0.1, 0.0]), np.eye(2) * 1e-3,
+                              np.eye(2) * 1e-2)
+    # warm-up: first step closes all loops from scratch
+    ctl.step(0.0, q, [], [person])
+    solve_times, step_times = [], []
+    t = 0.0
+    # sensors at the contract's rates for a 250 Hz solver (shared/DESIGN.md section 4): F/T 250 Hz,
+    # laser 50 Hz, tracker 25 Hz, camera 2 10 Hz
+    for k in range(steps):
+        t += dt
+        readings = [Reading("z1", 30.0 + rng.normal(0, 1.0)), Reading("z2", rng.normal(0, 0.02))]
+        if k % 5 == 0:
+            readings.append(Reading("z6", float(task.feature("d", "d")) + rng.normal(0, 5e-4)))
+        if k % 25 == 0:
+            readings.append(Reading("z3", rng.normal(0, 0.02)))
+        externals = [person] if k % 10 == 0 else []
+        t0 = time.perf_counter()
+        res = ctl.step(t, q, readings, externals)
+        t1 = time.perf_counter()
+        step_times.append(t1 - t0)
+        levels = task.levels(t, ctl.ekf.chidot_u)
+        t2 = time.perf_counter()
+        ctl.solver.solve(levels)
+        solve_times.append(time.perf_counter() - t2)
+        q = q + dt * res.qdot
+    med, p99 = _stats(step_times)
+    smed, sp99 = _stats(solve_times)
+    return {"median_us": med, "p99_us": p99, "solve_median_us": smed, "solve_p99_us": sp99}
+
+
+def bench_pink(steps: int, dt: float = 0.004) -> dict:
+    import pinocchio as pin
+    import qpsolvers
+    from pink import Configuration, solve_ik
+    from pink.tasks import FrameTask, PostureTask
+
+    from itasc_core.description import cell
+
+    model = pin.buildModelFromXML(cell.build_cell_urdf())
+    data = model.createData()
+    q = pin.neutral(model)
+    q[:] = cell.nominal_posture()  # both arms are 1-DOF revolute chains in contract order
+    config = Configuration(model, data, q)
+    probe = FrameTask("probe", position_cost=1.0, orientation_cost=0.5)
+    work = FrameTask("workpiece", position_cost=1.0, orientation_cost=0.5)
+    posture = PostureTask(cost=1e-3)
+    for task_ in (probe, work):
+        task_.set_target_from_configuration(config)
+    posture.set_target(q.copy())
+    probe.transform_target_to_world.translation[2] += 0.05
+    work.transform_target_to_world.translation[1] -= 0.05
+    solver = "daqp" if "daqp" in qpsolvers.available_solvers else qpsolvers.available_solvers[0]
+    tasks = [probe, work, posture]
+    solve_ik(config, tasks, dt, solver=solver)
+    times = []
+    for _ in range(steps):
+        t0 = time.perf_counter()
+        config.update(q)
+        v = solve_ik(config, tasks, dt, solver=solver)
+        times.append(time.perf_counter() - t0)
+        q = pin.integrate(model, q, v * dt)
+    med, p99 = _stats(times)
+    return {"median_us": med, "p99_us": p99, "qp_solver": solver}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--steps", type=int, default=3000)
+    args = parser.parse_args()
+    it = bench_itasc(args.steps)
+    pk = bench_pink(args.steps)
+    print(f"iTASC full step (paper's task, 4 loops, 22 constraints, EKF): median {it['median_us']:.0f} us, "
+          f"p99 {it['p99_us']:.0f} us")
+    print(f"  of which the prioritised solve: median {it['solve_median_us']:.0f} us, "
+          f"p99 {it['solve_p99_us']:.0f} us")
+    print(f"Pink (12 DOF, 2 frame tasks + posture, {pk['qp_solver']}): median {pk['median_us']:.0f} us, "
+          f"p99 {pk['p99_us']:.0f} us")
+    print(json.dumps({"itasc_step_us": round(it["median_us"], 1), "pink_step_us": round(pk["median_us"], 1),
+                      "ratio": round(it["median_us"] / pk["median_us"], 3),
+                      "itasc_p99_us": round(it["p99_us"], 1), "pink_p99_us": round(pk["p99_us"], 1),
+                      "solve_us": round(it["solve_median_us"], 1)}))
+
+
+if __name__ == "__main__":
+    main()
