@@ -233,21 +233,21 @@ class PeopleTracker:
     ) -> tuple[np.ndarray, ScanGeometry] | None:
         r = np.asarray(ranges, dtype=float).ravel()
         if r.size == 0:
-            warnings.append("empty scan ignored")
+            warnings.append("empty scan: ignored")
             return None
         if not (np.isfinite(angle_increment) and abs(angle_increment) > 1e-9 and np.isfinite(angle_min)):
-            warnings.append(f"scan ignored: angle_increment {angle_increment} / angle_min {angle_min} unusable")
+            warnings.append(f"unusable scan angles: angle_increment {angle_increment}, angle_min {angle_min}; scan ignored")
             return None
         if angle_max is not None and np.isfinite(angle_max):
             expected = int(round((angle_max - angle_min) / angle_increment)) + 1
             if abs(expected - r.size) > 1:
                 warnings.append(
-                    f"scan ignored: {r.size} ranges but the angles give {expected} beams "
-                    f"(angle_min {angle_min:.4f}, angle_max {angle_max:.4f}, increment {angle_increment:.6f})"
+                    f"ranges do not match the angles: {r.size} ranges but the angles give {expected} beams "
+                    f"(angle_min {angle_min:.4f}, angle_max {angle_max:.4f}, increment {angle_increment:.6f}); scan ignored"
                 )
                 return None
         if not (np.isfinite(range_max) and range_max > 0.0):
-            warnings.append(f"scan ignored: range_max {range_max} unusable")
+            warnings.append(f"unusable range_max: {range_max}; scan ignored")
             return None
         rmin = range_min if np.isfinite(range_min) and range_min >= 0.0 else 0.0
         bad = np.isnan(r) | (r < rmin) | (r == -np.inf)
@@ -255,7 +255,7 @@ class PeopleTracker:
         out = np.where(r > range_max, np.inf, r)
         out[bad] = np.nan
         if n_bad:
-            warnings.append(f"{n_bad} of {r.size} ranges unusable (NaN, negative or below range_min)")
+            warnings.append(f"unusable ranges: {n_bad} of {r.size} (NaN, negative or below range_min), treated as missing")
         return out, ScanGeometry(r.size, float(angle_min), float(angle_increment), float(range_max))
 
     # ------------------------------------------------------------------ the step
@@ -275,14 +275,14 @@ class PeopleTracker:
         warnings: list[str] = []
         removed: list[int] = []
         if not np.isfinite(stamp):
-            warnings.append(f"scan ignored: stamp {stamp} not finite")
+            warnings.append(f"unusable stamp: {stamp}; scan ignored")
             return self._output(float("nan"), removed, warnings, False)
         cleaned = self._clean(ranges, angle_min, angle_max, angle_increment, range_min, range_max, warnings)
         if cleaned is None:
             return self._output(stamp, removed, warnings, False)
         r, geom = cleaned
         if self.geometry is not None and geom != self.geometry:
-            warnings.append(f"scan geometry changed ({self.geometry} -> {geom}): background and tracks restarted")
+            warnings.append(f"scan geometry changed: {self.geometry} -> {geom}; background and tracks restarted")
             for tid in list(self.tracks):
                 self._drop(tid, removed)
             self._reset()
@@ -290,12 +290,12 @@ class PeopleTracker:
             dt = stamp - self.last_stamp
             if dt <= 0.0:
                 if dt < -1.0:
-                    warnings.append(f"time jumped back by {-dt:.2f} s: tracker restarted")
+                    warnings.append(f"time jumped back: by {-dt:.2f} s; tracker restarted")
                     for tid in list(self.tracks):
                         self._drop(tid, removed)
                     self._reset()
                 else:
-                    warnings.append(f"scan ignored: stamp {stamp:.3f} not after the previous {self.last_stamp:.3f}")
+                    warnings.append(f"stamp not increasing: {stamp:.3f} after {self.last_stamp:.3f}; scan ignored")
                     return self._output(stamp, removed, warnings, False)
         if self.geometry is None:
             self.geometry = geom
@@ -303,7 +303,7 @@ class PeopleTracker:
             self.background.angles = geom.angle_min + geom.angle_increment * np.arange(geom.n_beams)
         dt = 0.0 if self.last_stamp is None else stamp - self.last_stamp
         if dt > c.max_gap:
-            warnings.append(f"{dt:.2f} s since the previous scan")
+            warnings.append(f"gap in the scans: {dt:.2f} s since the previous one")
         self.last_stamp = stamp
         bg = self.background
         assert bg is not None

@@ -1,0 +1,29 @@
+# Parameters of the people tracker node (itasc_people_tracker, shared/TASK.md section 4).
+#   itasc-people-tracker --ros-args --params-file config/tracker.yaml
+#   ros2 run itasc_people_tracker people_tracker --ros-args --params-file config/tracker.yaml
+people_tracker:
+  ros__parameters:
+    # pose of the laser_scanner frame in world: [x, y, z, yaw] (config/cell.yaml fixed_frames)
+    scanner_pose: [1.0, -3.5, 0.30, 1.5707963267948966]
+    # the closest person is measured from here until /people/reference_point arrives (robot 1's base)
+    closest_to: [0.0, 0.0]
+    # seconds (of scan time) a /people/reference_point stays valid
+    reference_timeout: 2.0
+    # "jpdaf": one Kalman filter per person; "sjpdaf": one particle filter per person
+    method: jpdaf
+    n_particles: 200
+    # background: foreground when P(beam from environment) < threshold; start-up phase in scans;
+    # time constant [s] of the slow adaptation afterwards
+    background_threshold: 0.5
+    startup_scans: 25
+    adaptation_time: 120.0
+    # constant-velocity model: white-acceleration density [m^2/s^3]; cluster centre noise [m]
+    process_noise: 2.0
+    measurement_std: 0.08
+    # P_D of a visible person; clutter clusters per m^2 per scan
+    detection_probability: 0.9
+    clutter_density: 0.02
+    # a confirmed track coasts this long [s] without detection while occluded
+    max_coast: 3.0
+    # expected spread of one person's leg points [m] (VBC Wishart prior)
+    person_std: 0.12

@@ -1,0 +1,383 @@
+"""ROS 2 node ``people_tracker``: /scan in, /people/* out (shared/DESIGN.md section 4).
+
+A thin shell around :class:`~itasc_people_tracker.tracker.PeopleTracker`: it
+converts messages, declares parameters and publishes. Every output carries the
+header stamp of the scan it was computed from, and the tracker's time is the
+scan stamps' time (no wall clock), so replaying a bag gives the same tracks.
+
+Frames: positions are in ``world``. ``/people/closest`` is a nav_msgs/Odometry
+whose ``child_frame_id`` ``person_<id>`` is the person's frame, *oriented as
+world* (shared/TASK.md, loop b: ``o2b`` is oriented as the world frame), so
+its twist (which Odometry expresses in the child frame) is the person's
+velocity in world axes. Unknown pose/twist components (z, rotations) get a
+variance of 1e6.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+
+import numpy as np
+
+from .background import BackgroundConfig
+from .person_count import CountConfig
+from .tracker import PeopleTracker, TrackerConfig, TrackerOutput
+from .vbc import VBCConfig
+
+HELP = """\
+People tracker on a 2D laser scanner (shared/TASK.md section 4): per-beam
+probabilistic background subtraction, variational Bayesian clustering, JPDAF
+(Kalman) or sample-based JPDAF (particles), discrete person-count estimator.
+
+Subscribes: /scan (sensor_msgs/LaserScan), /people/reference_point (geometry_msgs/PointStamped, world)
+Publishes:  /people/poses (PoseArray), /people/closest (nav_msgs/Odometry), /people/markers
+            (MarkerArray, ns 'tracks'), /diagnostics (DiagnosticArray, once per second of scan time)
+
+Parameters (ROS, e.g. --ros-args --params-file config/tracker.yaml):
+  scanner_pose [x, y, z, yaw]  pose of the scanner in world (default: config/cell.yaml's laser_scanner)
+  closest_to [x, y]            point the closest person is measured from until /people/reference_point arrives
+  method                       'jpdaf' or 'sjpdaf'
+  background_threshold         a beam is foreground when P(environment) is below this
+  startup_scans, adaptation_time, n_particles, process_noise, measurement_std, detection_probability,
+  clutter_density, max_coast, reference_timeout (see config/tracker.yaml)
+"""
+
+_DEFAULT_SCANNER_POSE = [1.0, -3.5, 0.30, math.pi / 2.0]  # config/cell.yaml fixed_frames.laser_scanner
+_UNKNOWN_VARIANCE = 1e6
+
+
+def _parse_cli(argv: list[str]) -> None:
+    """Handle --help before anything starts ROS; ROS arguments pass through untouched."""
+    own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
+    parser = argparse.ArgumentParser(
+        prog="people_tracker", description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.parse_known_args(own)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    _parse_cli(argv)
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException
+
+    rclpy.init(args=["people_tracker", *argv])
+    node = None
+    try:
+        node = _make_node()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
+
+
+def _make_node():
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+    from geometry_msgs.msg import Point, PointStamped, Pose, PoseArray, Quaternion
+    from nav_msgs.msg import Odometry
+    from rcl_interfaces.msg import SetParametersResult
+    from rclpy.node import Node
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import LaserScan
+    from visualization_msgs.msg import Marker, MarkerArray
+
+    sensor_qos = QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
+    reliable_qos = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+
+    class PeopleTrackerNode(Node):
+        def __init__(self) -> None:
+            super().__init__("people_tracker")
+            p = self.declare_parameter
+            p("scanner_pose", _DEFAULT_SCANNER_POSE)
+            p("closest_to", [0.0, 0.0])
+            p("method", "jpdaf")
+            p("background_threshold", BackgroundConfig.threshold)
+            p("startup_scans", BackgroundConfig.startup_scans)
+            p("adaptation_time", BackgroundConfig.adaptation_time)
+            p("n_particles", TrackerConfig.n_particles)
+            p("process_noise", TrackerConfig.process_noise)
+            p("measurement_std", TrackerConfig.measurement_std)
+            p("detection_probability", TrackerConfig.detection_probability)
+            p("clutter_density", TrackerConfig.clutter_density)
+            p("max_coast", TrackerConfig.max_coast)
+            p("person_std", VBCConfig.person_std)
+            p("reference_timeout", 2.0)
+            g = lambda name: self.get_parameter(name).value  # noqa: E731
+            cfg = TrackerConfig(
+                method=str(g("method")),
+                scanner_pose=self._pose(g("scanner_pose")) or tuple(_DEFAULT_SCANNER_POSE),
+                process_noise=float(g("process_noise")),
+                measurement_std=float(g("measurement_std")),
+                detection_probability=float(g("detection_probability")),
+                clutter_density=float(g("clutter_density")),
+                max_coast=float(g("max_coast")),
+                n_particles=int(g("n_particles")),
+                background=BackgroundConfig(
+                    threshold=float(g("background_threshold")),
+                    startup_scans=int(g("startup_scans")),
+                    adaptation_time=float(g("adaptation_time")),
+                ),
+                clustering=VBCConfig(person_std=float(g("person_std"))),
+                count=CountConfig(detection_probability=float(g("detection_probability"))),
+            )
+            try:
+                self.tracker = PeopleTracker(cfg)
+            except ValueError as e:
+                self.get_logger().error(f"{e}; falling back to method 'jpdaf'")
+                cfg.method = "jpdaf"
+                self.tracker = PeopleTracker(cfg)
+            xy = self._xy(g("closest_to"))
+            self.closest_to = np.zeros(2) if xy is None else xy
+            self.reference: np.ndarray | None = None
+            self.reference_scan_stamp = -math.inf
+            self.reference_timeout = float(g("reference_timeout"))
+            self.add_on_set_parameters_callback(self._on_parameters)
+
+            self.pub_poses = self.create_publisher(PoseArray, "/people/poses", reliable_qos)
+            self.pub_closest = self.create_publisher(Odometry, "/people/closest", reliable_qos)
+            self.pub_markers = self.create_publisher(MarkerArray, "/people/markers", reliable_qos)
+            self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", reliable_qos)
+            self.create_subscription(LaserScan, "/scan", self._on_scan, sensor_qos)
+            self.create_subscription(PointStamped, "/people/reference_point", self._on_reference, reliable_qos)
+
+            self.last_scan_stamp = -math.inf
+            self.diag_stamp: float | None = None
+            self.diag_scans = 0
+            self.diag_times: list[float] = []
+            self.diag_warnings = 0
+            self.total_warnings = 0
+            self.total_scans = 0
+            self.warned: dict[str, float] = {}
+            self.get_logger().info(
+                f"people tracker ({cfg.method}) with the scanner at {list(cfg.scanner_pose)} in world"
+            )
+
+        # ---------------------------------------------------------------- parameters
+        def _pose(self, v) -> tuple[float, float, float, float] | None:
+            try:
+                a = [float(x) for x in v]
+            except (TypeError, ValueError):
+                a = []
+            if len(a) != 4 or not all(math.isfinite(x) for x in a):
+                self.get_logger().warn(f"scanner_pose must be 4 finite numbers [x, y, z, yaw], got {v!r}")
+                return None
+            return (a[0], a[1], a[2], a[3])
+
+        def _xy(self, v) -> np.ndarray | None:
+            try:
+                a = np.array([float(x) for x in v])
+            except (TypeError, ValueError):
+                a = np.zeros(0)
+            if a.shape != (2,) or not np.all(np.isfinite(a)):
+                self.get_logger().warn(f"closest_to must be 2 finite numbers [x, y], got {v!r}")
+                return None
+            return a
+
+        def _on_parameters(self, params) -> SetParametersResult:
+            for prm in params:
+                if prm.name == "scanner_pose":
+                    pose = self._pose(prm.value)
+                    if pose is None:
+                        return SetParametersResult(successful=False, reason="scanner_pose: 4 finite numbers")
+                    self.tracker.set_scanner_pose(pose)
+                elif prm.name == "closest_to":
+                    xy = self._xy(prm.value)
+                    if xy is None:
+                        return SetParametersResult(successful=False, reason="closest_to: 2 finite numbers")
+                    self.closest_to = xy
+                elif prm.name == "background_threshold":
+                    self.tracker.config.background.threshold = float(prm.value)
+                elif prm.name == "reference_timeout":
+                    self.reference_timeout = float(prm.value)
+            return SetParametersResult(successful=True)
+
+        def _warn(self, text: str) -> None:
+            """Throttle per kind of problem (the text before the first colon), so one flood does not hide another."""
+            key = text.split(":")[0]
+            now = time.monotonic()  # log pacing only; the tracker's time is the scans' stamps
+            if now - self.warned.get(key, -math.inf) >= 2.0:
+                self.warned[key] = now
+                self.get_logger().warn(text)
+
+        # ---------------------------------------------------------------- inputs
+        def _on_reference(self, msg: PointStamped) -> None:
+            if msg.header.frame_id not in ("", "world"):
+                self.get_logger().warn(
+                    f"/people/reference_point must be in 'world', got '{msg.header.frame_id}': ignored",
+                    throttle_duration_sec=5.0,
+                )
+                return
+            xy = np.array([msg.point.x, msg.point.y])
+            if not np.all(np.isfinite(xy)):
+                self.get_logger().warn("/people/reference_point is not finite: ignored", throttle_duration_sec=5.0)
+                return
+            self.reference = xy
+            self.reference_scan_stamp = self.last_scan_stamp
+
+        def _on_scan(self, msg: LaserScan) -> None:
+            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            ref_fresh = self.reference is not None and (
+                not math.isfinite(self.reference_scan_stamp)
+                or stamp - self.reference_scan_stamp <= self.reference_timeout
+            )
+            self.tracker.set_reference(self.reference if ref_fresh else self.closest_to)
+            try:
+                out = self.tracker.step(
+                    stamp,
+                    np.asarray(msg.ranges, dtype=float),
+                    msg.angle_min,
+                    msg.angle_increment,
+                    msg.range_min,
+                    msg.range_max,
+                    msg.angle_max,
+                )
+            except Exception as e:  # a bad scan must never take the node down
+                self.get_logger().error(f"scan dropped: {type(e).__name__}: {e}", throttle_duration_sec=2.0)
+                return
+            self.total_scans += 1
+            for w in out.warnings:
+                self._warn(w)
+            self.total_warnings += len(out.warnings)
+            self.diag_warnings += len(out.warnings)
+            if not out.processed:
+                self._publish_markers(msg.header.stamp, out)  # removals after a reset still go out
+                return
+            self.last_scan_stamp = stamp
+            self._publish(msg.header.stamp, out)
+            self._diagnostics(msg.header.stamp, stamp, out)
+
+        # ---------------------------------------------------------------- outputs
+        def _publish(self, stamp: Time, out: TrackerOutput) -> None:
+            pa = PoseArray()
+            pa.header.stamp = stamp
+            pa.header.frame_id = "world"
+            for t in out.tracks:
+                pose = Pose()
+                pose.position = Point(x=float(t.position[0]), y=float(t.position[1]), z=0.0)
+                pose.orientation = _heading(t.velocity)
+                pa.poses.append(pose)
+            self.pub_poses.publish(pa)
+            if out.closest is not None:
+                self.pub_closest.publish(_odometry(stamp, out.closest))
+            self._publish_markers(stamp, out)
+
+        def _publish_markers(self, stamp: Time, out: TrackerOutput) -> None:
+            ma = MarkerArray()
+            for tid in out.removed:
+                m = Marker()
+                m.header.stamp = stamp
+                m.header.frame_id = "world"
+                m.ns = "tracks"
+                m.id = int(tid)
+                m.action = Marker.DELETE
+                ma.markers.append(m)
+            for t in out.tracks:
+                m = Marker()
+                m.header.stamp = stamp
+                m.header.frame_id = "world"
+                m.ns = "tracks"
+                m.id = int(t.track_id)
+                m.type = Marker.CYLINDER
+                m.action = Marker.ADD
+                m.pose.position = Point(x=float(t.position[0]), y=float(t.position[1]), z=0.85)
+                m.pose.orientation.w = 1.0
+                m.scale.x = m.scale.y = 0.4
+                m.scale.z = 1.7
+                hue = (t.track_id * 0.618034) % 1.0
+                m.color.r, m.color.g, m.color.b = _hue_rgb(hue)
+                m.color.a = 0.7
+                m.text = f"person_{t.track_id}"
+                ma.markers.append(m)
+            if ma.markers:
+                self.pub_markers.publish(ma)
+
+        def _diagnostics(self, stamp_msg: Time, stamp: float, out: TrackerOutput) -> None:
+            self.diag_scans += 1
+            self.diag_times.append(out.step_time)
+            if self.diag_stamp is None:
+                self.diag_stamp = stamp
+            if stamp - self.diag_stamp < 1.0:
+                return
+            period = stamp - self.diag_stamp
+            st = DiagnosticStatus()
+            st.name = "people_tracker"
+            st.hardware_id = "laser_scanner"
+            if out.learning:
+                st.level, st.message = DiagnosticStatus.OK, "learning the background"
+            elif self.diag_warnings:
+                st.level, st.message = DiagnosticStatus.WARN, f"{self.diag_warnings} input warnings in the last period"
+            else:
+                st.level, st.message = DiagnosticStatus.OK, f"{len(out.tracks)} persons tracked"
+            times = np.array(self.diag_times) * 1e3
+            values = {
+                "method": self.tracker.config.method,
+                "scan_rate_hz": f"{(self.diag_scans - 1) / period:.2f}" if period > 0 else "0",
+                "step_time_median_ms": f"{np.median(times):.3f}",
+                "step_time_max_ms": f"{np.max(times):.3f}",
+                "confirmed_tracks": str(len(out.tracks)),
+                "person_count": str(out.person_count),
+                "foreground_beams": str(out.n_foreground),
+                "clusters": str(len(out.clusters)),
+                "learning_background": str(out.learning),
+                "warnings_total": str(self.total_warnings),
+                "scans_total": str(self.total_scans),
+            }
+            st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
+            da = DiagnosticArray()
+            da.header.stamp = stamp_msg
+            da.status = [st]
+            self.pub_diag.publish(da)
+            self.diag_stamp = stamp
+            self.diag_scans = 1
+            self.diag_times = []
+            self.diag_warnings = 0
+
+    def _heading(v: np.ndarray) -> Quaternion:
+        q = Quaternion()
+        speed = float(np.hypot(v[0], v[1]))
+        yaw = math.atan2(v[1], v[0]) if speed > 0.2 else 0.0
+        q.z, q.w = math.sin(yaw / 2.0), math.cos(yaw / 2.0)
+        return q
+
+    def _odometry(stamp: Time, t) -> Odometry:
+        od = Odometry()
+        od.header.stamp = stamp
+        od.header.frame_id = "world"
+        od.child_frame_id = f"person_{t.track_id}"
+        od.pose.pose.position = Point(x=float(t.position[0]), y=float(t.position[1]), z=0.0)
+        od.pose.pose.orientation.w = 1.0
+        od.twist.twist.linear.x = float(t.velocity[0])
+        od.twist.twist.linear.y = float(t.velocity[1])
+        od.pose.covariance = _cov6(t.position_covariance)
+        od.twist.covariance = _cov6(t.velocity_covariance)
+        return od
+
+    return PeopleTrackerNode()
+
+
+def _cov6(c2: np.ndarray) -> list[float]:
+    """6x6 row-major covariance with the 2x2 block for x, y and 'unknown' elsewhere on the diagonal."""
+    c = np.zeros((6, 6))
+    c[np.diag_indices(6)] = _UNKNOWN_VARIANCE
+    c[:2, :2] = c2
+    return [float(v) for v in c.ravel()]
+
+
+def _hue_rgb(h: float) -> tuple[float, float, float]:
+    k = lambda n: (n + h * 6.0) % 6.0  # noqa: E731
+    f = lambda n: 1.0 - max(0.0, min(k(n), 4.0 - k(n), 1.0))  # noqa: E731
+    return f(5.0), f(3.0), f(1.0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
