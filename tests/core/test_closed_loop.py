@@ -43,6 +43,8 @@ class TrueCell:
         # circle tangent to the probe's -x side of the workpiece... its rightmost point gap away from the probe
         self.centre = np.array([tip[0] - self.R - gap - CIRCLE_R, tip[1]])
         self.person = person or (lambda t: (np.array([0.9, -2.5]), np.zeros(2)))
+        self.mass = float(cfg["probe"]["mass"])
+        self.bias = np.array([0.8, -0.5, 1.2])
 
     def _in_workpiece(self, T):
         return invert(self.scene.pose("workpiece")) @ T
@@ -64,20 +66,27 @@ class TrueCell:
                 "depth": -axis_pt[2], "tilt": math.hypot(z_axis[0], z_axis[1]), "normal": n, "tangent": tangent,
                 "P": P}
 
-    def sensors(self, q, t, sdot_sign=1.0):
+    def sensors(self, q, t, model, sdot_sign=1.0):
         g = self.geometry(q)
         readings = []
         pen = g["penetration"]
+        f_probe = self.rng.normal(0.0, 0.5, 3)
         if pen > 0.0:
             f_wp = K * pen * np.array([*g["normal"], 0.0]) - MU * K * pen * g["tangent"] * sdot_sign
-            f_probe = g["P"][:3, :3].T @ f_wp
-            f_probe[:2] += self.rng.normal(0.0, 0.5, 2)
-        else:
-            f_probe = self.rng.normal(0.0, 0.5, 3)
-        z1, z2 = cf.force_measurements(f_probe)
+            f_probe += g["P"][:3, :3].T @ f_wp
+        # the sensor also carries the probe's weight and a bias; the controller's model removes them
+        R_ft = self.scene.pose("ft_sensor")[:3, :3]
+        reading = f_probe + self.mass * (R_ft.T @ np.array([0.0, 0.0, -9.81])) + self.bias
+        model.update(q)
+        contact = cf.contact_force(reading, model.pose("ft_sensor")[:3, :3], self.mass, self.bias)
+        z1, z2 = cf.force_measurements(contact)
         readings += [Reading("z1", z1, stamp=t), Reading("z2", z2, stamp=t)]
         if pen > 0.0:
-            readings.append(Reading("z3", g["theta"] + self.rng.normal(0.0, 0.01), stamp=t))
+            # camera 2: the true tangent line's angle in the image (from +u towards +v)
+            C = invert(self.scene.pose("camera2_optical_frame")) @ self.scene.pose("workpiece")
+            d = C[:3, :3] @ g["tangent"]
+            angle = (np.arctan2(d[1], d[0]) + np.pi / 2) % np.pi - np.pi / 2 + self.rng.normal(0.0, 0.01)
+            readings.append(Reading("z3", cf.camera_theta(angle, cf.camera2_rotation(model)), stamp=t))
         L = self._in_workpiece(self.scene.pose("laser_distance"))
         o, b = L[:3, 3], L[:3, 2]
         readings.append(Reading("z6", float(-o[2] / b[2]) + self.rng.normal(0.0, 2e-4), stamp=t))
@@ -106,11 +115,12 @@ def _run(true: TrueCell, duration: float, dt: float = 0.01, weights=None):
             task.set_weight(k, v)
     ctl = cf.make_controller(task)
     ctl.task.contour.set_curvature(1.0 / CIRCLE_R)
+    model = RobotScene.from_cell()  # the controller's nominal model, for the sensors' own conversions
     q = cell.nominal_posture()
     log = []
     t = 0.0
     while t < duration:
-        g, readings, person = true.sensors(q, t)
+        g, readings, person = true.sensors(q, t, model)
         res = ctl.step(t, q, readings, [person])
         assert not res.fault, res.fault
         assert np.isfinite(res.qdot).all()

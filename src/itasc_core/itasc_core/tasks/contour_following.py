@@ -327,10 +327,10 @@ def contact_force(force_ft: np.ndarray, R_world_ft: np.ndarray, mass: float, com
                   g: float = 9.81) -> np.ndarray:
     """The contact force on the probe in the ``ft_sensor`` frame: reading - bias - the probe's weight.
 
-    Convention: the sensor reads the force the probe exerts... on the
-    measuring flange is the negative of what the workpiece exerts on the probe
-    at rest, so with ``reading = F_contact + m g_ft + bias`` (``g_ft`` = gravity
-    in the sensor frame) the contact force is recovered by subtraction.
+    Convention (a wrist sensor measuring the load on the tool): ``reading =
+    F_contact + m g_ft + bias``, with ``F_contact`` the force the workpiece
+    exerts on the probe and ``g_ft = R_world_ft^T (0, 0, -g)`` gravity in the
+    sensor frame; the probe's mass ``m`` is in config/cell.yaml (``probe``).
     """
     f = np.asarray(force_ft, dtype=float) - (0.0 if com_force_bias is None else np.asarray(com_force_bias))
     return f - mass * (R_world_ft.T @ np.array([0.0, 0.0, -g]))
@@ -345,6 +345,12 @@ def force_measurements(contact_ft: np.ndarray) -> tuple[float, float]:
     """
     fx, fy = float(contact_ft[0]), float(contact_ft[1])
     return math.hypot(fx, fy), math.atan2(fx, -fy)
+
+
+def camera2_rotation(scene: RobotScene) -> np.ndarray:
+    """``R_o2a_camera2``: camera 2's optical frame in loop a's ``o2a`` (fixed on robot 2's flange)."""
+    T_o2a = scene.pose("probe") @ _rot("y", math.pi)
+    return (ch.invert(T_o2a) @ scene.pose("camera2_optical_frame"))[:3, :3]
 
 
 def camera_theta(image_angle: float, R_o2a_camera: np.ndarray) -> float:
