@@ -15,7 +15,13 @@ import numpy as np
 import pytest
 from conftest import wait_for
 
-from itasc_core.description.cell import build_cell_urdf, error_matrix, joint_names, load_cell_config
+from itasc_core.description.cell import (
+    build_cell_urdf,
+    error_matrix,
+    joint_names,
+    load_cell_config,
+    nominal_posture,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 SIM = [str(Path(sys.executable).parent / "itasc-sim-bridge")]
@@ -235,40 +241,70 @@ def test_velocity_commands_limits_watchdog_and_bad_commands(launch, graph):
         assert np.array(m.position) == pytest.approx(q0, abs=0.0) and not np.any(m.velocity)
     wait_for(lambda: "rejected command" in sim.log(), 5.0, what="a log line about the rejected commands")
 
-    # one joint at 0.2 rad/s for 1 s of sim time, then silence: the watchdog brakes it
+    # a short burst on one joint, then silence: the watchdog brakes it within 100 ms + braking
     n0 = len(graph.get("/joint_states"))
     cmd = np.zeros(12)
     cmd[0] = 0.2
-    t_last = _send_for(pub, cmd, graph, 1.0)
+    t_last = _send_for(pub, cmd, graph, 0.3)
     wait_for(lambda: _latest_time(graph) > t_last + 0.5, 30.0, what="0.5 s after the last command")
     t, q, v, _ = _series(graph, CONTRACT_JOINTS, 0)
-    t, q, v = t[n0 - 1:], q[n0 - 1:], v[n0 - 1:]
+    t, q, v = t[n0:], q[n0:], v[n0:]
     assert np.all(q[:, 1:] == q0[1:]), "only the commanded joint may move"
-    a = 4.0  # acceleration_limits[0] of config/sim.yaml
-    assert v[:, 0].max() == pytest.approx(0.2, abs=1e-12)
-    assert np.all(np.abs(np.diff(v[:, 0])) <= a * 0.004 + 1e-9), "acceleration limit"
-    # the position is the integral of the velocity profile (trapezoid of the 250 Hz samples)
-    integral = np.sum(0.5 * (v[1:, 0] + v[:-1, 0]) * np.diff(t))
-    assert q[-1, 0] - q0[0] == pytest.approx(integral, abs=a * 0.004**2)
-    # and what the acceleration limit explains: at least the cruise part, at most all of it
-    moving = t[v[:, 0] > 0]
-    assert q[-1, 0] - q0[0] <= 0.2 * (moving[-1] - moving[0]) + 1e-9
-    assert q[-1, 0] - q0[0] >= 0.2 * (moving[-1] - moving[0]) - 0.2**2 / a - 1e-9
-    assert v[-1, 0] == 0.0
-    # watchdog: at rest at most 100 ms + braking (0.05 s) + one delivery period after the last command
+    assert q[-1, 0] > q0[0] and v[-1, 0] == 0.0
+    # the last command left at t_last (sim) and arrives within a few ms at real-time factor 1
     stopped = t[(t > t_last) & (v[:, 0] == 0.0)]
-    assert stopped.size and stopped[0] <= t_last + 0.1 + 0.2 / a + 0.05
+    assert stopped.size and stopped[0] <= t_last + 0.1 + 0.2 / 4.0 + 0.05
+    assert sim.alive(), sim.log()
 
-    # velocity limit: robot2_joint_4 commanded at 10 rad/s runs at its URDF limit 3.142 rad/s
-    n1 = len(graph.get("/joint_states"))
-    j4 = CONTRACT_JOINTS.index("robot2_joint_4")
-    cmd = np.zeros(12)
-    cmd[j4] = 10.0
-    t_last = _send_for(pub, cmd, graph, 0.8)
-    wait_for(lambda: _latest_time(graph) > t_last + 1.0, 30.0, what="the joint to brake")
-    _, _, v, _ = _series(graph, CONTRACT_JOINTS, j4)
-    assert v[n1:, j4].max() == pytest.approx(3.142, abs=1e-9)
-    assert v[-1, j4] == 0.0
+
+def test_commanded_motion_is_the_integral_within_velocity_and_acceleration_limits(launch, graph):
+    """In lockstep (one command per joint state, like a solver) the motion is exact and repeatable."""
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    pub = graph.publisher("/joint_velocity_controller/commands", Float64MultiArray)
+    j0, j4 = 0, CONTRACT_JOINTS.index("robot2_joint_4")
+
+    def solver(msg):
+        cmd = np.zeros(12)
+        if _t(msg.header.stamp) < 1.0 - 1e-9:
+            cmd[j0] = 0.2     # robot1_joint_1, under its 1.92 rad/s limit
+            cmd[j4] = 10.0    # robot2_joint_4, above its 3.142 rad/s limit
+        pub.publish(_command(cmd))
+
+    graph.listen("/joint_states", JointState, callback=solver)
+    sim = launch(SIM + PARAMS + LIGHT + ["-p", "lockstep:=true", "-p", "lockstep_timeout:=60.0",
+                                          "-p", "real_time_factor:=0.0"], name="sim_exact")
+    wait_for(lambda: graph.node.count_subscribers("/joint_velocity_controller/commands") > 0, 60.0,
+             what="the command subscription")
+    # the first joint state may have gone out before our subscription matched: then answer it here
+    time.sleep(1.0)
+    if len(graph.get("/joint_states")) <= 1:
+        solver(JointState())  # stamp 0: the first period's command
+    wait_for(lambda: _latest_time(graph) >= 2.0 - 1e-9, 120.0, what="2 s of lockstep")
+    js = [m for m in graph.get("/joint_states") if _t(m.header.stamp) > 0.0]
+    # the t = 0 state is the nominal posture at rest (it may have gone out before we listened)
+    t = np.array([0.0] + [_t(m.header.stamp) for m in js])
+    q = np.array([nominal_posture(load_cell_config())] + [m.position for m in js])
+    v = np.array([np.zeros(12)] + [m.velocity for m in js])
+    assert np.diff(t) == pytest.approx(np.full(len(t) - 1, 0.004), abs=1e-9)
+    k = np.flatnonzero(t >= 2.0 - 1e-9)[0]
+    others = np.delete(np.arange(12), [j0, j4])
+    assert np.all(q[: k + 1, others] == q[0, others]), "only the commanded joints may move"
+    # robot1_joint_1: ramp at 4 rad/s^2 to 0.2, cruise until 1 s, ramp down: exactly 0.2 * 1 s
+    a0 = 4.0
+    assert v[:, j0].max() == pytest.approx(0.2, abs=1e-12)
+    assert np.all(np.abs(np.diff(v[: k + 1, j0])) <= a0 * 0.004 + 1e-12), "acceleration limit"
+    assert q[k, j0] - q[0, j0] == pytest.approx(0.2 * 1.0, abs=1e-9)
+    assert v[k, j0] == 0.0
+    # robot2_joint_4: clipped to the URDF's velocity limit; ramps at 6 rad/s^2 both ways
+    vmax, a4 = 3.142, 6.0
+    assert v[:, j4].max() == pytest.approx(vmax, abs=1e-9)
+    assert q[k, j4] - q[0, j4] == pytest.approx(vmax * 1.0, abs=1e-6)
+    assert v[k, j4] == 0.0
+    # the position is the integral of the reported velocities
+    integral = np.sum(0.5 * (v[1 : k + 1] + v[:k]) * np.diff(t[: k + 1])[:, None], axis=0)
+    assert q[k] - q[0] == pytest.approx(integral, abs=max(a0, a4) * 0.004**2)
     assert sim.alive(), sim.log()
 
 
@@ -311,11 +347,12 @@ def test_lockstep_waits_for_each_command_and_is_exact(launch, graph):
     armed = threading.Event()
     sim = launch(SIM + PARAMS + LIGHT + ["-p", "lockstep:=true", "-p", "lockstep_timeout:=60.0",
                                           "-p", "real_time_factor:=0.0"], name="sim_lockstep")
-    wait_for(lambda: graph.get("/joint_states"), 60.0, what="the first joint state")
-    wait_for(lambda: graph.node.count_subscribers("/joint_velocity_controller/commands") > 0, 10.0,
+    wait_for(lambda: graph.node.count_subscribers("/joint_velocity_controller/commands") > 0, 60.0,
              what="the command subscription")
     time.sleep(1.0)
-    assert len(graph.get("/joint_states")) == 1, "without commands the lockstep cell must not advance"
+    # only the t = 0 state (if it came after our subscription matched)
+    assert len(graph.get("/joint_states")) <= 1, "without commands the lockstep cell must not advance"
+    assert all(_t(m.header.stamp) == 0.0 for m in graph.get("/joint_states"))
     armed.set()
     pub.publish(_command(cmd))
     wait_for(lambda: _latest_time(graph) >= 0.2 - 1e-9, 60.0, what="50 lockstep periods")
@@ -327,7 +364,8 @@ def test_lockstep_waits_for_each_command_and_is_exact(launch, graph):
     k = np.flatnonzero(t >= 0.2 - 1e-9)[0]
     a, v = 3.0, 0.1
     travel = v * t[k] - v * v / (2 * a)
-    assert js[k].position[j] - js[0].position[j] == pytest.approx(travel, abs=a * 0.001**2)
+    q0 = nominal_posture(load_cell_config())[j]  # the cell starts at rest in the nominal posture
+    assert js[k].position[j] - q0 == pytest.approx(travel, abs=a * 0.001**2)
     assert sim.alive(), sim.log()
 
 
