@@ -15,7 +15,8 @@ width. The detector then uses:
 1. the band-limited Laplacian ``BLL = f * I - I`` (smoothed minus original),
 2. the binary Laplacian image ``BLL > 0`` and its zero crossings,
 3. false-zero-crossing suppression: at a real step the BLL is positive on the
-   dark side and negative on the bright side,
+   dark side and negative on the bright side (it falls where the smoothed
+   intensity rises),
 4. adaptive gradient thresholding: the gradient across a zero crossing is the
    difference of the mean intensity on the two sides of the zero crossing
    within a window, kept only above a threshold (with hysteresis).
@@ -33,12 +34,18 @@ import numpy as np
 from scipy.signal import lfilter
 
 
+def _recursive_pass(x: np.ndarray, b: float, axis: int) -> np.ndarray:
+    # r[n] = x[n] + b r[n-1], started in the steady state of the first sample
+    # (as if the signal extended constantly before it) rather than from zero
+    first = np.take(x, [0], axis=axis)
+    return lfilter([1.0], [1.0, -b], x, axis=axis, zi=first * (b / (1.0 - b)))[0]
+
+
 def _isef_axis(x: np.ndarray, b: float, axis: int) -> np.ndarray:
     # causal r[n] = x[n] + b r[n-1], anti-causal l[n] = x[n] + b l[n+1];
     # r + l - x = sum_k b^|n-k| x[k], normalised by the filter's DC gain.
-    r = lfilter([1.0], [1.0, -b], x, axis=axis)
-    flipped = np.flip(x, axis=axis)
-    ll = np.flip(lfilter([1.0], [1.0, -b], flipped, axis=axis), axis=axis)
+    r = _recursive_pass(x, b, axis)
+    ll = np.flip(_recursive_pass(np.flip(x, axis=axis), b, axis), axis=axis)
     return (r + ll - x) * ((1.0 - b) / (1.0 + b))
 
 
@@ -118,7 +125,14 @@ def isef_edges(
     n_neg = cv2.boxFilter(neg_f, -1, k, normalize=False, borderType=cv2.BORDER_REFLECT)
     with np.errstate(invalid="ignore", divide="ignore"):
         grad = np.where((n_pos > 0) & (n_neg > 0), sum_neg / np.maximum(n_neg, 1) - sum_pos / np.maximum(n_pos, 1), 0)
-    grad = np.where(zc, np.maximum(grad, 0.0), 0.0).astype(np.float32)
+    # false zero crossings: at a real step the BLL falls (from + to -) in the direction in which the
+    # smoothed intensity rises; noise crossings beside a strong edge have the opposite or no alignment
+    gx_s = cv2.Sobel(smoothed, cv2.CV_32F, 1, 0, ksize=3)
+    gy_s = cv2.Sobel(smoothed, cv2.CV_32F, 0, 1, ksize=3)
+    gx_b = cv2.Sobel(bll, cv2.CV_32F, 1, 0, ksize=3)
+    gy_b = cv2.Sobel(bll, cv2.CV_32F, 0, 1, ksize=3)
+    aligned = (gx_s * gx_b + gy_s * gy_b) < 0
+    grad = np.where(zc & aligned, np.maximum(grad, 0.0), 0.0).astype(np.float32)
     span = float(img.max() - img.min()) or 1.0
     strong = grad >= high_ratio * span
     weak = grad >= low_ratio * span
