@@ -54,6 +54,13 @@ fi
 
 deps_hash="$(hash_of requirements.lock)"
 if ! fresh deps "$deps_hash" && step "dependencies (requirements.lock)"; then
+  # pip first, at its pinned version: older pips (23.x comes with Python 3.11's
+  # venv) install setup.py-only projects with the legacy `setup.py develop`,
+  # which honours setup.cfg's [develop] script_dir and so puts the itasc-*
+  # console scripts in .venv/lib/PKG/ instead of .venv/bin/.
+  pip_pin="$(grep -E '^pip==' requirements.lock || true)"
+  [ -n "$pip_pin" ] || die "requirements.lock must pin pip (pip==X.Y)"
+  pip_install "$pip_pin" || die "pip could not install $pip_pin"
   echo "[setup] installing pinned dependencies into $venv (requirements.lock)"
   pip_install -r requirements.lock || die "pip could not install requirements.lock (network? see the messages above)"
   mark deps "$deps_hash"
