@@ -52,8 +52,13 @@ class CueImages:
         return self.intensity.shape
 
 
-def compute_cues(image: np.ndarray, previous_intensity: np.ndarray | None = None) -> CueImages:
-    """Cue images of an RGB (HxWx3) or intensity (HxW) uint8 image."""
+def compute_cues(image: np.ndarray, previous_intensity: np.ndarray | None = None,
+                 appearance_only: bool = False) -> CueImages:
+    """Cue images of an RGB (HxWx3) or intensity (HxW) uint8 image.
+
+    ``appearance_only``: skip defocus and motion (zeros), which the knot
+    tracker does not use, to save time on every tracked frame.
+    """
     img = np.asarray(image)
     if img.dtype != np.uint8 or img.ndim not in (2, 3) or (img.ndim == 3 and img.shape[2] != 3):
         raise ValueError(f"expected an HxW or HxWx3 uint8 image, got {img.dtype} {img.shape}")
@@ -65,6 +70,9 @@ def compute_cues(image: np.ndarray, previous_intensity: np.ndarray | None = None
     else:
         hue = sat = None
         inten = img.astype(np.float32) / 255.0
+    if appearance_only:
+        zeros = np.zeros_like(inten)
+        return CueImages(intensity=inten, hue=hue, saturation=sat, defocus=zeros, motion=zeros)
     lap = np.abs(cv2.Laplacian(inten, cv2.CV_32F, ksize=3))
     defocus = cv2.blur(lap, (7, 7))
     if previous_intensity is not None and previous_intensity.shape == inten.shape:

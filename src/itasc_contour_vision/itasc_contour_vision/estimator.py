@@ -274,7 +274,7 @@ class ContourEstimator:
         if self.spline is None:
             return None
         reinit = False
-        cues = compute_cues(image, self._previous_intensity)
+        cues = compute_cues(image, appearance_only=True)
         self._previous_intensity = cues.intensity
         fg = self._consistency(cues)
         res = self.tracker.step(self.spline, fg, self.material_side, self.occluded)

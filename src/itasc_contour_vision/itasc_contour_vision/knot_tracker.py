@@ -55,7 +55,7 @@ class TrackerParams:
     weight_edge: float = 1.0
     weight_distance: float = 0.7
     smoothing: float = 1e-3
-    iterations: int = 2
+    iterations: int = 1
 
 
 @dataclass
@@ -109,25 +109,37 @@ class KnotTracker:
         call (wider right after a segmentation, whose edge is a few px off).
         """
         p = self.params
-        smoothed, bll = band_limited_laplacian(fg, p.isef_b)
         result = None
-        current = spline
+        current = extend_ends(spline, p.extend, fg.shape, p.border_margin) if extend else spline
         n_it = max(1, iterations if iterations is not None else p.iterations)
+        widest = max(p.search_half_width, search_half_width or 0.0)
+        # the ISEF only where the searches look: the curve's bounding box grown by the search reach
+        # and the filter's support (the recursion needs ~ln(1e-3)/ln(b) px to settle)
+        margin = widest + p.side_depth + 2.0 + np.ceil(np.log(1e-3) / np.log(p.isef_b))
+        _, pts = current.sample(4.0)
+        h, w = fg.shape
+        x0 = int(max(0, np.floor(pts[:, 0].min() - margin)))
+        y0 = int(max(0, np.floor(pts[:, 1].min() - margin)))
+        x1 = int(min(w, np.ceil(pts[:, 0].max() + margin) + 1))
+        y1 = int(min(h, np.ceil(pts[:, 1].max() + margin) + 1))
+        crop = np.ascontiguousarray(fg[y0:y1, x0:x1])
+        smoothed, bll = band_limited_laplacian(crop, p.isef_b)
+        origin = np.array([x0, y0], dtype=np.float64)
         for it in range(n_it):
-            if extend and it == 0:
-                current = extend_ends(current, p.extend, fg.shape, p.border_margin)
             # a wide first pass, then the normal width to settle on the edge
-            w = search_half_width if (search_half_width is not None and it == 0) else p.search_half_width
-            result = self._correct(current, fg, smoothed, bll, material_side, occluded, w)
+            hw = search_half_width if (search_half_width is not None and it == 0) else p.search_half_width
+            result = self._correct(current, crop, smoothed, bll, origin, fg.shape, material_side, occluded, hw)
             if result.spline is None:
                 return result
             current = result.spline
         return result
 
     def _correct(self, spline: NaturalSpline, fg: np.ndarray, smoothed: np.ndarray, bll: np.ndarray,
-                 material_side: int, occluded: np.ndarray | None, half_width: float) -> TrackResult:
+                 origin: np.ndarray, shape: tuple[int, int], material_side: int, occluded: np.ndarray | None,
+                 half_width: float) -> TrackResult:
+        """One vote along the normals; ``fg``/``smoothed``/``bll`` are a crop of the image at ``origin``."""
         p = self.params
-        h, w = fg.shape
+        h, w = shape
         ts, pts = spline.sample(p.sample_spacing)
         normals = spline.normal(ts) * float(material_side)  # towards the material
         reach = half_width + p.side_depth
@@ -136,9 +148,11 @@ class KnotTracker:
         mapx = grid[..., 0].astype(np.float32)
         mapy = grid[..., 1].astype(np.float32)
         remap = dict(interpolation=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-        f = cv2.remap(fg, mapx, mapy, **remap).astype(np.float64)
-        s = cv2.remap(smoothed, mapx, mapy, **remap).astype(np.float64)
-        lap = cv2.remap(bll, mapx, mapy, **remap).astype(np.float64)
+        cx = mapx - np.float32(origin[0])
+        cy = mapy - np.float32(origin[1])
+        f = cv2.remap(fg, cx, cy, **remap).astype(np.float64)
+        s = cv2.remap(smoothed, cx, cy, **remap).astype(np.float64)
+        lap = cv2.remap(bll, cx, cy, **remap).astype(np.float64)
         n, m = f.shape
         # searchable: segment inside the image and not through the probe
         inside_img = (mapx >= p.border_margin) & (mapx <= w - 1 - p.border_margin) \
