@@ -21,6 +21,7 @@ PyBullet body, the F/T and laser sensors query :class:`Contour`.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -214,21 +215,37 @@ class Contour:
         p = np.asarray(p_xy, dtype=float).reshape(2)
         i = int(np.argmin(np.sum((self._dense_xy - p) ** 2, axis=1)))
         u = float(self._dense_u[i])
-        for _ in range(8):
-            c = self._position(u)
-            d1, d2 = self._derivatives(u)
-            e = c - p
-            g = float(e @ d1)
-            h = float(d1 @ d1 + e @ d2)
+        px, py = float(p[0]), float(p[1])
+        for _ in range(10):
+            x, y, dx, dy, ddx, ddy = self._scalar(u)
+            ex, ey = x - px, y - py
+            h = dx * dx + dy * dy + ex * ddx + ey * ddy
             if h <= 0.0:
                 break
-            du = g / h
+            du = (ex * dx + ey * dy) / h
             u -= du
-            if abs(du) < 1e-12:
+            if abs(du) < 1e-13:
                 break
-        s = float(self._s_of_u(u)) % self.length
-        c = self.point(s)
-        return s, float((p - c) @ self.normal(s))
+        x, y, dx, dy, _, _ = self._scalar(u)
+        norm = math.hypot(dx, dy)
+        # outward normal = tangent turned by -90 degrees
+        dist = ((px - x) * dy - (py - y) * dx) / norm
+        return float(self._s_of_u(u)) % self.length, dist
+
+    def _scalar(self, u: float) -> tuple[float, float, float, float, float, float]:
+        """Position, first and second derivative in u at one u (plain floats: the F/T hot path)."""
+        phi = self.phi0 + u
+        r, r1, r2 = 1.0, 0.0, 0.0
+        for k, (a, b) in enumerate(zip(self.outline.cos, self.outline.sin, strict=True), start=1):
+            c, s = math.cos(k * phi), math.sin(k * phi)
+            r += a * c + b * s
+            r1 += k * (b * c - a * s)
+            r2 -= k * k * (a * c + b * s)
+        r0 = self.outline.r0
+        r, r1, r2 = r0 * r, r0 * r1, r0 * r2
+        cu, su = math.cos(u), math.sin(u)
+        return (self.centre[0] + r * cu, self.centre[1] + r * su, r1 * cu - r * su, r1 * su + r * cu,
+                r2 * cu - 2 * r1 * su - r * cu, r2 * su + 2 * r1 * cu - r * su)
 
     def contains(self, p_xy: np.ndarray) -> bool:
         """Whether ``p_xy`` lies inside the outline (a star-shaped curve about :attr:`centre`)."""

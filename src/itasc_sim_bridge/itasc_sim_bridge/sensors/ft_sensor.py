@@ -37,6 +37,11 @@ from itasc_sim_bridge.workpiece import Contour
 GRAVITY = np.array([0.0, 0.0, -9.81])
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    # np.cross costs ~20 us of argument handling for two 3-vectors; this runs at 250 Hz
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 @dataclass(frozen=True)
 class Contact:
     """A probe/contour contact in the (true) workpiece frame."""
@@ -144,10 +149,10 @@ class FTSensor:
         R_ft_world = T_world_ft[:3, :3].T
         o_ft = T_world_ft[:3, 3]
         f_g = R_ft_world @ (self.probe_mass * GRAVITY)
-        wrench = np.concatenate([f_g, np.cross(self.probe_com, f_g)])
+        wrench = np.concatenate([f_g, _cross(self.probe_com, f_g)])
         if self.contact is not None:
             R_world_wp = T_world_wp[:3, :3]
             f = R_ft_world @ (R_world_wp @ self.contact.force)
             r = R_ft_world @ (T_world_wp[:3, :3] @ self.contact.point + T_world_wp[:3, 3] - o_ft)
-            wrench += np.concatenate([f, np.cross(r, f)])
+            wrench += np.concatenate([f, _cross(r, f)])
         return wrench + self.bias + self._rng.normal(0.0, 1.0, 6) * self.noise_std
