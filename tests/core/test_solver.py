@@ -204,6 +204,30 @@ def test_no_chattering_at_the_boundary() -> None:
     assert naive_switches > 10
 
 
+def test_release_shortcut_gives_the_same_answers_as_re_solving() -> None:
+    """Keeping an active row is decided from the stored factorisations (no re-solve); the
+    answers must be those of testing every release by solving without the row."""
+    rng = np.random.default_rng(15)
+    shortcut_used = 0
+    for _ in range(6):
+        A1 = rng.standard_normal((8, N))
+        G = rng.standard_normal((2, N))
+        posture_w = rng.uniform(0.5, 2.0, N)
+        fast = PrioritySolver(N)
+        slow = PrioritySolver(N)
+        slow._release_estimate = lambda *args: None  # always test by re-solving
+        for k in range(60):
+            b1 = np.sin(0.1 * k + np.arange(8))
+            lower = 0.8 * np.sin(0.07 * k + np.array([0.0, 2.0]))  # bounds that come and go
+            levels = [Level.stack([Level.equality(A1, b1), Level.inequality(G, lower=lower)]),
+                      Level(np.eye(N), -np.ones(N), -np.ones(N), posture_w)]
+            r_fast, r_slow = fast.solve(levels), slow.solve(levels)
+            np.testing.assert_allclose(r_fast.qdot, r_slow.qdot, atol=1e-10)
+            assert r_fast.active[0].tolist() == r_slow.active[0].tolist()
+            shortcut_used += r_fast.active[0].any() and r_fast.iterations < r_slow.iterations
+    assert shortcut_used > 20
+
+
 # ---------------------------------------------------------------- singularities
 def _planar_arm_jacobian(q1: float, q2: float, l1: float = 1.0, l2: float = 0.8) -> np.ndarray:
     s1, c1, s12, c12 = np.sin(q1), np.cos(q1), np.sin(q1 + q2), np.cos(q1 + q2)

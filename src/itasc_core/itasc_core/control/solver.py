@@ -303,6 +303,8 @@ class PrioritySolver:
         self._states: list[np.ndarray] = []
         self._box_state = np.zeros(n, dtype=np.int8)
         self._solves = 0
+        self._factors: tuple = ()
+        self._trace: list = []
 
     # ------------------------------------------------------------------ set-up helpers
     def _limits(self, qdot_min, qdot_max) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -391,6 +393,7 @@ class PrioritySolver:
             lam = float(np.sqrt(lam2[-1]))
         z = Vt[:k].T @ (inv * (U[:, :k].T @ r))
         rank = k if s_min > self.rank_tol else int(np.count_nonzero(s > self.rank_tol))
+        self._factors = (M, b, Z, U, inv, Vt, k, lam > 0.0)
         step = z if Z is None else Z @ z
         return (step if u is None else u + step), (Vt[rank:].T if Z is None else Z @ Vt[rank:].T), s_min, lam
 
@@ -406,11 +409,24 @@ class PrioritySolver:
             u[fixed] = np.where(box[fixed] > 0, box_hi[fixed], box_lo[fixed])
             Z = self._eye[:, ~fixed]
         sig, lam = [], []
+        trace = self._trace = []
         for k, p in enumerate(prep):
             st = states[k]
             free_dims = n if Z is None else Z.shape[1]
             beq = p.beq if (scale_top is None or k != 0) else p.beq * scale_top
-            if free_dims and st.shape[0] and st.any():
+            if not free_dims:
+                # no freedom left: nothing to solve, but its rows still rank the solutions
+                # (see _release_estimate)
+                if st.shape[0] and st.any():
+                    act = st != 0
+                    trace.append((k, act.nonzero()[0], (p.Min[act], np.where(st[act] > 0, p.hi[act], p.lo[act]),
+                                                        None, None, None, None, 0, False)))
+                if p.Meq.shape[0]:
+                    trace.append((k, None, (p.Meq, beq, None, None, None, None, 0, False)))
+                sig.append(np.inf)
+                lam.append(0.0)
+                continue
+            if st.shape[0] and st.any():
                 act = st != 0
                 g = np.where(st[act] > 0, p.hi[act], p.lo[act])
                 if p.Meq.shape[0]:
@@ -420,13 +436,19 @@ class PrioritySolver:
                                                      u, Z)
                     if smin >= self.eps:
                         u, Z = u2, Z2
+                        trace.append((k, act.nonzero()[0], self._factors))
                         sig.append(smin)
                         lam.append(0.0)
                         continue
                 u, Z, _, _ = self._stage(p.Min[act], g, u, Z)
+                trace.append((k, act.nonzero()[0], self._factors))
                 free_dims = Z.shape[1]
             if p.Meq.shape[0] and free_dims:
                 u, Z, smin, lmax = self._stage(p.Meq, beq, u, Z)
+                trace.append((k, None, self._factors))
+            elif p.Meq.shape[0]:
+                trace.append((k, None, (p.Meq, beq, None, None, None, None, 0, False)))
+                smin, lmax = np.inf, 0.0
             else:
                 smin, lmax = np.inf, 0.0
             sig.append(smin)
@@ -460,11 +482,13 @@ class PrioritySolver:
                 return k, i, -1 if below[i] >= above[i] else 1
         return None
 
-    def _releasable(self, prep, states, box, box_lo, box_hi, scale_top):
+    def _releasable(self, prep, states, box, box_lo, box_hi, scale_top, u):
         """First active inequality row that the solution without it satisfies by ``hysteresis``.
 
         Joints in the box are never released within a call: the box starts empty at
         every call and only grows (SNS), which bounds the work by ``n`` saturations.
+        A row that :meth:`_release_estimate` shows to be needed is kept without solving
+        the hierarchy again; the others are tested by solving without them.
         """
         candidates = []
         for k, st in enumerate(states):
@@ -473,19 +497,90 @@ class PrioritySolver:
         if not candidates:
             return None
         h = self.hysteresis
-        for k, i in candidates:
+        margins = [h * prep[k].sw_in[i] for k, i in candidates]
+        # estimates first: they read the factorisations of the current solution
+        estimates = [self._release_estimate(k, i, u) for k, i in candidates]
+        for (k, i), margin, est in zip(candidates, margins, estimates, strict=True):
             st = states[k]
             side = st[i]
+            if est is not None and (est < margin if side < 0 else est > -margin):
+                continue  # needed: without it the row would end up below its bound + margin
             st[i] = 0
-            u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
+            u2, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
             p = prep[k]
-            val = p.Min[i] @ u
-            margin = h * p.sw_in[i]
+            val = p.Min[i] @ u2
             ok = (val <= p.hi[i] - margin) if side > 0 else (val >= p.lo[i] + margin)
             if ok:
-                return u, diag
+                return u2, diag
             st[i] = side
         return None
+
+    def _release_estimate(self, k: int, i: int, u: np.ndarray) -> float | None:
+        """How far row ``i`` of level ``k`` would move off its bound if released, without a re-solve.
+
+        With the active set fixed, the hierarchy's solution is affine in the row's target
+        ``g``: ``u(g) = u + (g - g_0) d``, where ``d`` comes from the stored factorisations
+        (no new SVD). The solution without the row is the member of that family that the
+        levels below like best, so the released value ``g_f`` minimises the first lower
+        stage's residual that depends on ``g`` (or, if none does, the norm of ``u``, the
+        hierarchy's tie-break). Returns ``g_f - g_0`` in scaled row units, or None where
+        that reasoning does not hold exactly (a damped stage, a dependent row).
+        """
+        trace = self._trace
+        start = -1
+        pos = 0
+        for si, (lvl, act, factors) in enumerate(trace):
+            if factors[7]:
+                return None  # damped stages are not exact least squares
+            if start < 0 and act is not None and lvl == k:
+                hit = (act == i).nonzero()[0]
+                if hit.shape[0]:
+                    start, pos = si, int(hit[0])
+        if start < 0:
+            return None
+        d = None
+        d_before = []  # d as it enters each later stage: the direction the release frees there
+        for si in range(start, len(trace)):
+            M, _, Zin, U, inv, Vt, kk, _ = trace[si][2]
+            d_before.append(d)
+            if U is None:
+                d_before.extend([d] * (len(trace) - si - 1))
+                break  # no freedom left from here on: d is complete
+            if d is None:
+                r = np.zeros(M.shape[0])
+                r[pos] = 1.0
+            else:
+                r = -(M @ d)
+            z = Vt[:kk].T @ (inv * (U[:, :kk].T @ r))
+            step = z if Zin is None else Zin @ z
+            d = step if d is None else d + step
+        M0 = trace[start][2][0]
+        if abs(float(M0[pos] @ d) - 1.0) > 1e-6:
+            return None
+        for j, si in enumerate(range(start + 1, len(trace)), start=1):
+            M, b, Zin = trace[si][2][0], trace[si][2][1], trace[si][2][2]
+            Md = M @ d
+            nn = float(Md @ Md)
+            if nn > 1e-14:
+                if not self._undamped_when_freed(M, Zin, d_before[j]):
+                    return None
+                return -float(Md @ (M @ u - b)) / nn
+            free_cols = 0 if Zin is None or trace[si][2][3] is None else Zin.shape[1]
+            if M.shape[0] > free_cols:
+                return None  # a tall stage might lose rank with the extra freedom
+        dd = float(d @ d)
+        return -float(d @ u) / dd if dd > 0.0 else None
+
+    def _undamped_when_freed(self, M: np.ndarray, Z: np.ndarray | None, d_in: np.ndarray) -> bool:
+        """Would stage ``M`` stay undamped with the released row's direction added to its freedom?"""
+        w = d_in if Z is None else d_in - Z @ (Z.T @ d_in)
+        nw = float(np.sqrt(w @ w))
+        if nw < 1e-9:
+            return False
+        w = w / nw
+        B = (M @ w)[:, None] if Z is None or Z.shape[1] == 0 else np.hstack((M @ Z, (M @ w)[:, None]))
+        s = np.linalg.svd(B, compute_uv=False)
+        return bool(np.all((s >= self.eps) | (s <= self.rank_tol)))
 
     def _active_set(self, prep, states, box, box_lo, box_hi, scale_top, release: bool = True):
         """Inequality active set for fixed joint saturation: add the worst violated row and
@@ -505,7 +600,7 @@ class PrioritySolver:
                 states[k][i] = side
                 u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
                 continue
-            released = self._releasable(prep, states, box, box_lo, box_hi, scale_top) if release else None
+            released = self._releasable(prep, states, box, box_lo, box_hi, scale_top, u) if release else None
             if released is None:
                 break
             u, diag = released
