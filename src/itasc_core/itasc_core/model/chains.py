@@ -60,9 +60,15 @@ class Arc:
 
 @dataclass
 class Fixed:
-    """A constant offset (4x4). Mutable on purpose: loop a keeps its integrated contour frame here."""
+    """A constant offset (4x4).
+
+    ``mutable=True`` marks an offset whose value may change between steps
+    (loop a keeps its integrated contour frame in one): it is read at every
+    evaluation. Immutable ones are folded into the compiled chain.
+    """
 
     T: np.ndarray = field(default_factory=lambda: np.eye(4))
+    mutable: bool = False
 
 
 Item = Motion | Arc | Fixed
@@ -95,6 +101,8 @@ def inverse(items: Sequence[Item]) -> list[Item]:
     out: list[Item] = []
     for it in reversed(items):
         if isinstance(it, Fixed):
+            if it.mutable:
+                raise ValueError("a mutable offset cannot be inverted once for all: invert the chain around it")
             out.append(Fixed(invert(it.T)))
         elif isinstance(it, Motion):
             out.append(Motion(it.kind, it.axis, it.coordinate, -it.sign))
@@ -171,6 +179,20 @@ def _cancel_inverse_pairs(items: Sequence[Item]) -> list[Item]:
     return out
 
 
+def _merge_fixed(items: Sequence[Item]) -> list[Item]:
+    """Consecutive constant offsets as one product; identity offsets dropped (exact)."""
+    out: list[Item] = []
+    for it in items:
+        if isinstance(it, Fixed) and not it.mutable:
+            if np.allclose(it.T, np.eye(4), rtol=0.0, atol=1e-15):
+                continue
+            if out and isinstance(out[-1], Fixed) and not out[-1].mutable:
+                out[-1] = Fixed(out[-1].T @ it.T)
+                continue
+        out.append(it)
+    return out
+
+
 class CompiledChain:
     """A chain prepared for fast repeated evaluation with its spatial Jacobian columns.
 
@@ -184,7 +206,7 @@ class CompiledChain:
     def __init__(self, items: Sequence[Item], index: dict[str, tuple[int, int]]):
         self.items = list(items)
         self._ops: list[tuple] = []
-        for it in _cancel_inverse_pairs(self.items):
+        for it in _merge_fixed(_cancel_inverse_pairs(self.items)):
             if isinstance(it, Fixed):
                 self._ops.append(("F", it))
                 continue
@@ -199,7 +221,7 @@ class CompiledChain:
         self._cols = sorted({(op[-2], op[-1]) for op in self._ops if op[0] != "F"})
 
         self._fn = _generate(self._ops)
-        self._fixed = [op[1] for op in self._ops if op[0] == "F"]
+        self._fixed = [op[1] for op in self._ops if op[0] == "F" and op[1].mutable]
         self._arcs = [op[1] for op in self._ops if op[0] == "A"]
         self._idx = [np.array([k[1] for k in self._cols if k[0] == blk], dtype=int) for blk in (0, 1)]
 
@@ -247,8 +269,13 @@ def _generate(ops: list[tuple]):
     for op in ops:
         code = op[0]
         if code == "F":
-            L.append(f"    (f00, f01, f02, tx), (f10, f11, f12, ty), (f20, f21, f22, tz), _ = fixed[{nf}].T.tolist()")
-            nf += 1
+            if op[1].mutable:
+                L.append(f"    (f00, f01, f02, tx), (f10, f11, f12, ty), (f20, f21, f22, tz), _ = "
+                         f"fixed[{nf}].T.tolist()")
+                nf += 1
+            else:  # a constant: its numbers go into the code
+                L.append(f"    (f00, f01, f02, tx), (f10, f11, f12, ty), (f20, f21, f22, tz), _ = "
+                         f"{op[1].T.tolist()!r}")
             L += ["    px, py, pz = (px + a0 * tx + b0 * ty + d0 * tz, py + a1 * tx + b1 * ty + d1 * tz,",
                   "                  pz + a2 * tx + b2 * ty + d2 * tz)",
                   "    a0, a1, a2, b0, b1, b2, d0, d1, d2 = (",

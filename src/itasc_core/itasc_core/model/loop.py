@@ -96,6 +96,7 @@ class LoopModel:
         # fixed offsets of o1, o2 go into the compiled chains (cheaper than a 4x4 product per step)
         self._path = CompiledChain([Fixed(loop.o1.offset), *loop.path], index)
         self._o2_path = CompiledChain([Fixed(loop.o2.offset), *loop.o2_path], index)
+        self._f_direct = self._path._idx[0].tolist() == list(range(6))
         self.uncertainty_indices = sorted({index[c][1] for c in loop.coordinates_used() if index[c][0] == 1})
         self.nu = len(uncertainty)
         self._fid1 = None if loop.o1.frame is None else scene.frame_id(loop.o1.frame)
@@ -124,12 +125,25 @@ class LoopModel:
         """
         if chi_f is not None:
             self.chi_f[:] = chi_f
-        self.J_f.fill(0.0)
-        self.J_u.fill(0.0)
         T1, J1 = self._attach(self._fid1)
         T2, J2 = self._attach(self._fid2)
-        self.T_path = self._path.evaluate(T1, (self.chi_f, chi_u), (self.J_f, self.J_u))
-        self.T_o2 = self._o2_path.evaluate(T2, (self.chi_f, chi_u), (self.J_f, self.J_u), sign=-1.0)
+        vf, vu = self.chi_f.tolist(), chi_u.tolist()
+        pa, po = self._path, self._o2_path
+        p1, f1, u1 = pa._fn(T1.tolist(), vf, vu, pa._fixed, pa._arcs, 1.0)
+        p2, f2, u2 = po._fn(T2.tolist(), vf, vu, po._fixed, po._arcs, -1.0)
+        # the path holds all six feature motions (o2_path none, checked at construction)
+        if self._f_direct:
+            self.J_f[:] = np.array(f1).T
+        else:
+            self.J_f.fill(0.0)
+            self.J_f[:, pa._idx[0]] += np.array(f1).T
+        self.J_u.fill(0.0)
+        if u1:
+            self.J_u[:, pa._idx[1]] = np.array(u1).T
+        if u2:
+            self.J_u[:, po._idx[1]] += np.array(u2).T
+        self.T_path = np.array(p1)
+        self.T_o2 = np.array(p2)
         if J1 is None and J2 is None:
             self.J_q.fill(0.0)
         elif J2 is None:
@@ -141,14 +155,14 @@ class LoopModel:
         self.closure_error[:] = pin.log6(pin.SE3(self.T_path) * pin.SE3(self.T_o2).inverse()).vector
         return self.closure_error
 
-    def bind(self, J_f: np.ndarray, J_q: np.ndarray, J_u: np.ndarray, closure_error: np.ndarray) -> None:
-        """Evaluate into the given arrays (views into a task's stacked buffers, so that all loops'
-        derivatives come from one batched solve)."""
-        J_f[:] = self.J_f
-        J_q[:] = self.J_q
-        J_u[:] = self.J_u
-        closure_error[:] = self.closure_error
-        self.J_f, self.J_q, self.J_u, self.closure_error = J_f, J_q, J_u, closure_error
+    def bind(self, J_f: np.ndarray, J_q: np.ndarray, J_u: np.ndarray, closure_error: np.ndarray,
+             chi_f: np.ndarray, dchi_f_dq: np.ndarray, dchi_f_du: np.ndarray) -> None:
+        """Work in the given arrays (views into a task's stacked buffers: all loops' derivatives then
+        come from one batched solve, and nothing is copied between the loops and the task)."""
+        for name, arr in (("J_f", J_f), ("J_q", J_q), ("J_u", J_u), ("closure_error", closure_error),
+                          ("chi_f", chi_f), ("dchi_f_dq", dchi_f_dq), ("dchi_f_du", dchi_f_du)):
+            arr[...] = getattr(self, name)
+            setattr(self, name, arr)
 
     def derivatives(self) -> None:
         """``dchi_f/dq`` and ``dchi_f/dchi_u`` from the last evaluation (one 6x6 factorisation)."""

@@ -115,7 +115,9 @@ class Task:
         self._Jf = np.zeros((L, 6, 6))
         self._rhs = np.zeros((L, 6, n + self.nu + 1))
         for i, lm in enumerate(self.models):
-            lm.bind(self._Jf[i], self._rhs[i, :, :n], self._rhs[i, :, n:n + self.nu], self._rhs[i, :, -1])
+            s6 = slice(6 * i, 6 * i + 6)
+            lm.bind(self._Jf[i], self._rhs[i, :, :n], self._rhs[i, :, n:n + self.nu], self._rhs[i, :, -1],
+                    self.chi_f[s6], self.dchi_f_dq[s6], self.dchi_f_du[s6])
         self._initialised = False
         self.refresh()
 
@@ -216,19 +218,14 @@ class Task:
         chi_u = np.asarray(chi_u, dtype=float)
         self.chi_f += self.dchi_f_dq @ (q - self.q) + self.dchi_f_du @ (chi_u - self.chi_u)
         self.scene.update(q)
-        for i, lm in enumerate(self.models):
-            lm.chi_f[:] = self.chi_f[6 * i:6 * i + 6]
+        for lm in self.models:  # the loops work in views of chi_f and the stacked buffers
             lm.evaluate(chi_u)
         # one batched solve: J_f^-1 [J_q, J_u, e] for all loops
         sol = np.linalg.solve(self._Jf, self._rhs)
         n, nu = self.scene.n, self.nu
-        self.dchi_f_dq[:] = -sol[:, :, :n].reshape(self.nf, n)
-        self.dchi_f_du[:] = -sol[:, :, n:n + nu].reshape(self.nf, nu)
+        np.negative(sol[:, :, :n].reshape(self.nf, n), out=self.dchi_f_dq)
+        np.negative(sol[:, :, n:n + nu].reshape(self.nf, nu), out=self.dchi_f_du)
         self.chi_f -= sol[:, :, -1].reshape(self.nf)  # Newton step on the closure (drift correction)
-        for i, lm in enumerate(self.models):
-            lm.chi_f[:] = self.chi_f[6 * i:6 * i + 6]
-            lm.dchi_f_dq[:] = self.dchi_f_dq[6 * i:6 * i + 6]
-            lm.dchi_f_du[:] = self.dchi_f_du[6 * i:6 * i + 6]
         self.q = q.copy()
         self.chi_u = chi_u.copy()
         np.add(self.C_q, self.C_f @ self.dchi_f_dq, out=self.A)
@@ -241,8 +238,6 @@ class Task:
         d = chi_u - self.chi_u
         if np.any(d):
             self.chi_f += self.dchi_f_du @ d
-            for i, lm in enumerate(self.models):
-                lm.chi_f[:] = self.chi_f[6 * i:6 * i + 6]
             self.chi_u = chi_u.copy()
             self.y = self.C_q @ self.q + self.C_f @ self.chi_f + self.c
 
@@ -258,11 +253,7 @@ class Task:
         self._stack()
 
     def _stack(self) -> None:
-        for i, lm in enumerate(self.models):
-            s = slice(6 * i, 6 * i + 6)
-            self.chi_f[s] = lm.chi_f
-            self.dchi_f_dq[s] = lm.dchi_f_dq
-            self.dchi_f_du[s] = lm.dchi_f_du
+        # the loops' chi_f and derivatives are views of the stacked arrays: nothing to copy
         # A = C_q - C_f J_f^-1 J_q ; B = -C_f J_f^-1 J_u  (dchi_f/dq, dchi_f/du carry the minus signs)
         np.add(self.C_q, self.C_f @ self.dchi_f_dq, out=self.A)
         np.matmul(self.C_f, self.dchi_f_du, out=self.B)

@@ -122,7 +122,7 @@ class ContourModel:
     """
 
     radius: float
-    base: Fixed = field(default_factory=Fixed)
+    base: Fixed = field(default_factory=lambda: Fixed(mutable=True))
     arc: Arc = field(default_factory=lambda: Arc("s"))
     s_total: float = 0.0
     path: list[tuple[float, float, float]] = field(default_factory=list)  # (s, x, y)
