@@ -63,8 +63,11 @@ with many saturated joints a lower level can end up somewhat worse than the
 optimum that the DAQP backend finds.
 
 Cost: one hierarchy solve is one SVD per level (two when an active inequality
-conflicts with its level's equalities); an active inequality costs one more
-solve per call for its release test; saturation costs a few more.
+conflicts with its level's equalities). Whether an active inequality can be
+released is read from the stored factorisations (the solution is affine in the
+row's target), so keeping it costs no extra solve; releasing it, or a case
+where that shortcut is not exact (damped or tall lower stages), costs one.
+Saturation costs a few solves more.
 """
 
 from __future__ import annotations
