@@ -160,6 +160,12 @@ class SimBridge:
         self.done = threading.Event()
         self.failed: BaseException | None = None
         self._publish_latched()
+        people = self.scene.people.scenario.name if self.scene.people is not None else "none"
+        self.log.info(
+            f"cell ready: people '{people}', real_time_factor {prm['real_time_factor']}, "
+            f"lockstep {prm['lockstep']}, duration {prm['duration'] or 'unlimited'} s, "
+            f"commands on {', '.join(prm['command_topics'])}"
+        )
 
     # --- publishers -----------------------------------------------------------------------
     def _make_publishers(self) -> None:
