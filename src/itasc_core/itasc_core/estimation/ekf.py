@@ -310,7 +310,7 @@ class UncertaintyEKF:
             return False
         K = PHt / S
         self.x += K * y
-        self.P -= np.outer(PHt, K)
+        self.P -= np.outer(PHt, PHt) * (1.0 / S)  # a_i a_j == a_j a_i in floating point: stays symmetric
         self.y, self.S, self.K = np.array([y]), np.array([[S]]), K[:, None]
         self.accepted += 1
         return True
