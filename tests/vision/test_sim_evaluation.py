@@ -219,10 +219,16 @@ def test_node_publishes_tangent_with_image_stamp_and_survives_bad_images(launch,
             while time.monotonic() < t_next:
                 rclpy.spin_once(node, timeout_sec=0.02)
         spin_until(lambda: len(tangents) >= len(frames) // 2, 30.0, "tangents")
+        # a burst far faster than the node works: it keeps only the newest frame, so the last
+        # image of the burst is the one that gets answered (stale ones are dropped, not queued)
+        for k in range(20):
+            pub_img.publish(_image_msg(Image, frames[-1 - k % 3].image, 200 + k))
+        spin_until(lambda: any(t.header.stamp.sec == 219 for t in tangents), 30.0, "the burst's last image")
         spin_until(lambda: any(d.status and d.status[0].name == "contour_estimator" for d in diags), 10.0,
                    "diagnostics")
         assert proc.alive(), proc.log()
         got = [t for t in tangents if t.header.stamp.sec in stamps]
+        assert all(t.header.stamp.sec in stamps or 200 <= t.header.stamp.sec < 220 for t in tangents)
         assert got, f"no tangent carried an image stamp: {[t.header.stamp.sec for t in tangents]}"
         for t in got:
             f = stamps[t.header.stamp.sec]

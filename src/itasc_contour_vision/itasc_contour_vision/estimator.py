@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from .cues import CueModel, compute_cues, cue_similarity, integrate_cues, learn_cue_model
+from .cues import CueModel, compute_cues, integrate_cues, learn_cue_model
 from .floodfill import Segmentation, segment, smooth_mask
 from .knot_tracker import KnotTracker, TrackerParams, TrackResult
 from .spline import NaturalSpline, chord_parameters, fit_natural_spline
@@ -389,10 +389,3 @@ def _split_runs(flags: np.ndarray) -> list[tuple[int, int]]:
     f = np.concatenate([[False], flags, [False]]).astype(np.int8)
     d = np.diff(f)
     return list(zip(np.nonzero(d == 1)[0].tolist(), np.nonzero(d == -1)[0].tolist(), strict=True))
-
-
-def consistency_map(image: np.ndarray, model: CueModel) -> np.ndarray:
-    """Hue/saturation (or intensity) consistency of ``image`` with ``model`` (for tests and display)."""
-    cues = compute_cues(image)
-    names = ("hue", "saturation") if cues.has_colour else ("intensity",)
-    return np.mean([cue_similarity(cues, model, n) for n in names], axis=0)

@@ -254,12 +254,18 @@ def _make_node():
                     before = est.reinit_count
                     estimate = est.update(image)
                     self.stats["reinit"] += est.reinit_count - before
-            except ValueError as exc:
-                self._error(f"contour estimator: {exc}")
+            except Exception as exc:  # noqa: BLE001 - a bad frame must never take the node down
+                self._error(f"contour estimator failed on this frame ({type(exc).__name__}: {exc}); "
+                            "segmenting again on the next one")
+                self._pending_init = None if est.initialised else False
+                est.reset()
                 return
             self._step_times.append(time.perf_counter() - t0)
             self.stats["processed"] += 1
             if estimate is None:
+                return
+            if not np.all(np.isfinite([estimate.angle, estimate.curvature, estimate.confidence])):
+                self._error("non-finite contour estimate dropped")
                 return
             self._last_quality = estimate.quality
             self._publish(msg, image, estimate)
