@@ -1,0 +1,358 @@
+"""record and play as real processes over DDS (conftest: isolated domain, processes always killed).
+
+The test process holds its own raw subscriptions: what they receive is what
+was on the wire, and the bag must hold exactly those bytes.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import wait_for
+
+from itasc_core.bag.qos import QosProfile
+from itasc_core.bag.storage import BagReader, BagWriter
+
+sys.path.insert(0, str(Path(__file__).parent))
+from contract_messages import available_topics, cdr_bytes, message_class, qos_for  # noqa: E402
+
+pytestmark = pytest.mark.ros
+VENV_BIN = Path(sys.executable).parent
+HERE = Path(__file__).parent
+DEMO = Path("/work/shared/data/leg_tracker_demo/stationary_simple_environment.mcap")
+
+
+class Probe:
+    """An rclpy node in the test process, spun in a thread; collects raw messages with arrival times."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+
+        self.rclpy = rclpy
+        rclpy.init()
+        self.node = Node(f"bag_test_probe_{os.getpid()}")
+        self.received: dict[str, list[tuple[int, bytes]]] = {}
+        self.lock = threading.Lock()
+        self.subscribed: set[str] = set()
+        self.executor = SingleThreadedExecutor()
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self.thread.start()
+
+    def subscribe(self, topic: str, cls, qos) -> None:
+        if topic in self.subscribed:
+            return  # one subscription per topic across the module's tests
+        self.subscribed.add(topic)
+
+        def cb(data: bytes) -> None:
+            t = time.monotonic_ns()
+            with self.lock:
+                self.received.setdefault(topic, []).append((t, bytes(data)))
+
+        self.node.create_subscription(cls, topic, cb, qos, raw=True)
+
+    def get(self, topic: str) -> list[tuple[int, bytes]]:
+        with self.lock:
+            return list(self.received.get(topic, []))
+
+    def count(self, topic: str) -> int:
+        with self.lock:
+            return len(self.received.get(topic, []))
+
+    def clear(self) -> None:
+        with self.lock:
+            self.received.clear()
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.try_shutdown()
+
+
+@pytest.fixture(scope="module")
+def probe():
+    p = Probe()
+    yield p
+    p.close()
+
+
+def same_payloads(wire: list[bytes], stored: list[bytes]) -> bool:
+    """Replayed bytes equal the stored ones, up to the middleware's padding to 4-byte alignment.
+
+    The stored test input is rosbags' CDR (no trailing padding); Fast DDS pads
+    a published payload to a multiple of 4 bytes with zeros.
+    """
+    if len(wire) != len(stored):
+        return False
+    for w, s in zip(wire, stored, strict=True):
+        if len(w) < len(s):
+            w, s = s, w
+        if not (w.startswith(s) and len(w) - len(s) < 4 and not any(w[len(s):])):
+            return False
+    return True
+
+
+def _record_cmd(out: Path, *args: str) -> list[str]:
+    return [str(VENV_BIN / "itasc-record"), "-o", str(out), *args]
+
+
+def _timing_bag(path: Path, intervals_ms: list[float], topic: str = "/bag_test/timing") -> list[int]:
+    """A bag with one String per interval; returns the log times (ns)."""
+    w = BagWriter(path)
+    w.add_topic(topic, "std_msgs/msg/String", [QosProfile(depth=10)])
+    t = 1_700_000_000_000_000_000
+    times = []
+    for i, dt in enumerate([0.0, *intervals_ms]):
+        t += int(dt * 1e6)
+        w.write(topic, cdr_bytes("std_msgs/msg/String", i), t, t)
+        times.append(t)
+    w.close()
+    return times
+
+
+def test_round_trip_of_every_contract_type_is_byte_exact(probe, launch, tmp_path):
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rclpy.serialization import deserialize_message
+    from rosbags.rosbag2 import Reader as RosbagsReader
+    from rosbags.typesys import Stores, get_typestore
+
+    topics = available_topics()
+    if "/tf" not in {t for t, _, _ in topics}:
+        pytest.skip("tf2_msgs is not importable yet")  # reported, not hidden: see the issue note
+    for topic, type_name, kind in topics:
+        # deep queues in the probe, so it is not the one that drops messages
+        qos = qos_for(kind)
+        qos.depth = 1000
+        probe.subscribe(topic, message_class(type_name), qos)
+    bag = tmp_path / "contract"
+    rec = launch(_record_cmd(bag, *[t for t, _, _ in topics], "--max-chunk-age", "0.2"), name="record")
+    time.sleep(1.0)
+    pub = launch([sys.executable, str(HERE / "contract_messages.py"), "20", "4"], name="publisher")
+    wait_for(lambda: pub.proc.poll() is not None, timeout=30, what="publisher to finish")
+    time.sleep(0.5)
+    os.killpg(rec.proc.pid, signal.SIGTERM)  # SIGTERM must finish the bag as cleanly as SIGINT
+    assert rec.proc.wait(timeout=15) == 0, rec.log()
+    assert "recorded" in rec.log() and (bag / "metadata.yaml").exists()
+
+    reader = BagReader(bag)
+    assert not reader.problems
+    stored: dict[str, list[bytes]] = {}
+    for m in reader.messages():
+        stored.setdefault(m.topic, []).append(m.data)
+    for topic, type_name, kind in topics:
+        wire = [d for _, d in probe.get(topic)]
+        got = stored.get(topic, [])
+        assert len(got) >= 20, (topic, len(got))
+        # match each stored message to the wire message with the same content, then compare bytes
+        cls = message_class(type_name)
+        wire_by_content = {repr(deserialize_message(d, cls)): d for d in wire}
+        matched = 0
+        for d in got:
+            on_wire = wire_by_content.get(repr(deserialize_message(d, cls)))
+            if on_wire is not None:
+                assert d == on_wire, f"{topic}: stored bytes differ from the wire bytes"
+                matched += 1
+        assert matched >= 0.8 * len(got), (topic, matched, len(got))
+        if kind == "reliable":  # the recorder missed nothing after it subscribed
+            assert got == wire[len(wire) - len(got):], topic
+
+    infos = reader.topics()
+    for topic, type_name, kind in topics:
+        pubs = probe.node.get_publishers_info_by_topic(topic)
+        t = infos[topic]
+        assert t.type == type_name
+        assert t.offered_qos_profiles[0].reliability == ("best_effort" if kind == "sensor" else "reliable")
+        if pubs:
+            assert t.type_description_hash == str(pubs[0].topic_type_hash)
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    if "tf2_msgs/msg/TFMessage" not in store.types:
+        from rosbags.typesys import get_types_from_msg
+
+        store.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms", "tf2_msgs/msg/TFMessage"))
+    n = 0
+    with RosbagsReader(bag) as r:
+        for conn, _t, raw in r.messages():
+            store.deserialize_cdr(raw, conn.msgtype)
+            n += 1
+    assert n == sum(len(v) for v in stored.values())
+    with open(next(bag.glob("*.mcap")), "rb") as f:
+        decoded = sum(1 for _ in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages())
+    assert decoded == n
+
+
+def test_replay_timing_rate_and_start_offset(probe, launch, tmp_path):
+    from std_msgs.msg import String
+
+    rng = np.random.default_rng(3)
+    intervals = list(rng.uniform(20, 80, size=30))
+    times = _timing_bag(tmp_path / "timing", intervals)
+    topic = "/bag_test/timing"
+    probe.subscribe(topic, String, 100)
+    for rate, offset in [(1.0, 0.0), (2.0, 0.5)]:
+        probe.clear()
+        first = next(i for i, t in enumerate(times) if t >= times[0] + offset * 1e9)
+        expected = times[first:]
+        play = launch([str(VENV_BIN / "itasc-play"), str(tmp_path / "timing"), "--rate", str(rate),
+                       "--start-offset", str(offset), "--wait-for-subscribers", "10"], name="play")
+        assert play.proc.wait(timeout=60) == 0, play.log()
+        got = probe.get(topic)
+        sent = [cdr_bytes("std_msgs/msg/String", i) for i in range(first, len(times))]
+        assert same_payloads([d for _, d in got], sent)
+        wire_dt = np.diff([t for t, _ in got]) / 1e6
+        bag_dt = np.diff(expected) / 1e6 / rate
+        err = np.abs(wire_dt - bag_dt)
+        # correctness of the schedule, with a tolerance generous enough for a loaded 2-core host
+        assert np.median(err) < 10.0, (rate, err)
+        assert err.max() < 100.0, (rate, err)
+        # deadlines are absolute: the errors do not add up over the run (no drift)
+        span = (got[-1][0] - got[0][0]) / 1e6
+        assert abs(span - (expected[-1] - expected[0]) / 1e6 / rate) < 60.0, (rate, span)
+        print(f"rate {rate}: interval error median {np.median(err):.2f} ms, max {err.max():.2f} ms")
+
+
+def test_loop_clock_and_pause_service(probe, launch, tmp_path):
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+    from std_srvs.srv import SetBool
+
+    times = _timing_bag(tmp_path / "loop", [50.0] * 9, topic="/bag_test/loop")
+    probe.subscribe("/bag_test/loop", String, 100)
+    clock_ticks: list[int] = []
+    probe.node.create_subscription(
+        Clock, "/clock", lambda m: clock_ticks.append(m.clock.sec * 1_000_000_000 + m.clock.nanosec),
+        QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    client = probe.node.create_client(SetBool, "/itasc_play/pause")
+    play = launch([str(VENV_BIN / "itasc-play"), str(tmp_path / "loop"), "--loop", "--clock", "50",
+                   "--wait-for-subscribers", "10"], name="play")
+    wait_for(lambda: probe.count("/bag_test/loop") >= 15, timeout=30, what="a second loop")
+    assert client.wait_for_service(timeout_sec=10)
+
+    def call(flag: bool) -> str:
+        fut = client.call_async(SetBool.Request(data=flag))
+        wait_for(fut.done, timeout=10, what="pause service reply")
+        assert fut.result().success
+        return fut.result().message
+
+    assert "paused" in call(True)
+    time.sleep(0.3)  # in-flight messages land
+    n_paused, ticks_paused = probe.count("/bag_test/loop"), len(clock_ticks)
+    time.sleep(0.6)
+    assert probe.count("/bag_test/loop") == n_paused  # nothing is played while paused
+    assert len(clock_ticks) > ticks_paused and len(set(clock_ticks[ticks_paused:])) == 1  # /clock stands still
+    assert "playing" in call(False)
+    wait_for(lambda: probe.count("/bag_test/loop") >= n_paused + 5, timeout=10, what="playback to resume")
+    assert play.stop() == 0
+    got = [d for _, d in probe.get("/bag_test/loop")]
+    assert same_payloads(got[:20], [cdr_bytes("std_msgs/msg/String", i % 10) for i in range(20)])  # in order
+    assert times[0] <= min(clock_ticks) and max(clock_ticks) <= times[-1]  # /clock is bag time
+
+
+@pytest.mark.skipif(not DEMO.exists(), reason="shared leg_tracker_demo bag not present")
+def test_plays_the_shared_leg_tracker_demo_bag(probe, launch):
+    from sensor_msgs.msg import LaserScan
+
+    probe.subscribe("/scan", LaserScan, 100)
+    probe.clear()
+    play = launch([str(VENV_BIN / "itasc-play"), str(DEMO), "--topics", "/scan", "--playback-duration", "2.0",
+                   "--rate", "4", "--wait-for-subscribers", "10"], name="play")
+    assert play.proc.wait(timeout=60) == 0, play.log()
+    reader = BagReader(DEMO)
+    end = reader.time_range()[0] + 2_000_000_000
+    expected = [m.data for m in reader.messages() if m.log_time_ns <= end]
+    got = [d for _, d in probe.get("/scan")]
+    assert len(got) == len(expected) > 10, (len(got), len(expected), play.log())
+    assert same_payloads(got, expected)
+
+
+def test_sigkill_keeps_all_closed_chunks(probe, launch, tmp_path):
+    from std_msgs.msg import String
+
+    bag = tmp_path / "killed"
+    topic = "/bag_test/kill"
+    probe.subscribe(topic, String, 100)
+    rec = launch(_record_cmd(bag, topic, "--max-chunk-age", "0.5"), name="record")
+    time.sleep(1.0)
+    from rclpy.qos import QoSProfile
+
+    pub = probe.node.create_publisher(String, topic, QoSProfile(depth=100))
+    wait_for(lambda: pub.get_subscription_count() >= 2, timeout=10, what="recorder to subscribe")
+    time.sleep(0.3)
+    for i in range(150):
+        pub.publish(String(data=f"kill test {i}"))
+        time.sleep(0.02)
+    time.sleep(1.0)  # > max-chunk-age: the last chunk is closed
+    for i in range(150, 160):
+        pub.publish(String(data=f"kill test {i}"))
+    time.sleep(0.1)
+    os.killpg(rec.proc.pid, signal.SIGKILL)
+    rec.proc.wait(timeout=5)
+    reader = BagReader(bag)
+    assert any("metadata.yaml" in p for p in reader.problems)
+    stored = [m.data for m in reader.messages()]
+    wire = [d for _, d in probe.get(topic)]
+    print(f"after SIGKILL the bag holds {len(stored)} of {len(wire)} messages")
+    assert len(stored) >= 150  # everything older than max-chunk-age survived
+    # the probe shares the publisher's process (no padding on that path): compare up to padding
+    assert same_payloads(stored, wire[: len(stored)])
+    probe.node.destroy_publisher(pub)
+
+
+def test_disk_full_stops_recording_with_a_message_and_a_readable_bag(probe, launch, tmp_path):
+    from rclpy.qos import QoSProfile
+    from std_msgs.msg import String
+
+    bag = tmp_path / "full"
+    topic = "/bag_test/full"
+    limit = 64 * 1024
+    # RLIMIT_FSIZE stands in for a full disk (no root needed): writes past it fail with EFBIG
+    wrapper = (f"import os, resource, sys; resource.setrlimit(resource.RLIMIT_FSIZE, ({limit}, {limit})); "
+               "os.execv(sys.argv[1], sys.argv[1:])")
+    rec = launch([sys.executable, "-c", wrapper, *_record_cmd(bag, topic, "--compression-format", "none",
+                                                              "--chunk-size", "4096")], name="record")
+    pub = probe.node.create_publisher(String, topic, QoSProfile(depth=100))
+    wait_for(lambda: pub.get_subscription_count() >= 1, timeout=15, what="recorder to subscribe")
+    time.sleep(0.3)
+    i = 0
+    while rec.alive() and i < 5000:
+        pub.publish(String(data=f"{i:06d}" + "x" * 200))
+        i += 1
+        time.sleep(0.001)
+    wait_for(lambda: not rec.alive(), timeout=20, what="recorder to stop on the full disk")
+    assert rec.proc.returncode == 1, rec.log()
+    log = rec.log()
+    assert "recording stopped" in log and "free disk space" in log and "Traceback" not in log
+    reader = BagReader(bag)
+    stored = list(reader.messages())
+    assert len(stored) > 100
+    probe.node.destroy_publisher(pub)
+
+
+def test_unknown_types_are_reported_and_the_rest_played(probe, launch, tmp_path):
+    from std_msgs.msg import String
+
+    w = BagWriter(tmp_path / "mixed")
+    w.add_topic("/bag_test/known", "std_msgs/msg/String")
+    w.add_topic("/bag_test/weird", "no_such_msgs/msg/Thing")
+    for i in range(5):
+        w.write("/bag_test/known", cdr_bytes("std_msgs/msg/String", i), 10**9 + i * 10**7, 0)
+        w.write("/bag_test/weird", b"\x00\x01\x00\x00abcd", 10**9 + i * 10**7, 0)
+    w.close()
+    probe.subscribe("/bag_test/known", String, 100)
+    play = launch([str(VENV_BIN / "itasc-play"), str(tmp_path / "mixed"), "--wait-for-subscribers", "10"],
+                  name="play")
+    assert play.proc.wait(timeout=60) == 3
+    assert "no_such_msgs" in play.log() and "Traceback" not in play.log()
+    assert same_payloads([d for _, d in probe.get("/bag_test/known")],
+                         [cdr_bytes("std_msgs/msg/String", i) for i in range(5)])
