@@ -198,3 +198,32 @@ def test_joint_speeds_stay_bounded_near_a_singular_configuration():
     solver = PrioritySolver(7)  # no joint limits: the damping alone must bound the speeds
     qdot = solver.solve(task.levels(0.0)).qdot
     assert np.isfinite(qdot).all() and np.abs(qdot).max() < 50.0
+
+
+def test_controller_survives_bad_input_and_stops_on_request():
+    task = cf.build()
+    ctl = cf.make_controller(task)
+    q = cell.nominal_posture()
+    assert not ctl.step(0.0, q).fault
+    bad_q = ctl.step(0.01, np.full(12, np.nan))
+    assert bad_q.fault and np.all(bad_q.qdot == 0.0)
+    assert ctl.step(0.02, q[:5]).fault
+    res = ctl.step(0.03, q, [Reading("z1", float("nan")), Reading("no_such_sensor", 1.0), Reading("z6", 0.17)])
+    assert not res.fault and res.accepted == {"z1": False, "no_such_sensor": False, "z6": True}
+    from itasc_core.controller import ExternalEstimate
+    res = ctl.step(0.04, q, [], [ExternalEstimate(["x_p", "y_p"], np.array([np.nan, 0.0]))])
+    assert not res.fault and np.isfinite(res.qdot).all()
+    ctl.set_phase("stop")
+    assert np.all(ctl.step(0.05, q).qdot == 0.0)
+
+
+def test_plane_coordinates_held_at_zero_without_laser_even_when_force_sees_them():
+    task = cf.build()
+    ctl = cf.make_controller(task, phase=cf.CONTOUR)
+    q = cell.nominal_posture()
+    i = [task.uncertainty.index(n) for n in cf.PLANE]
+    for k in range(20):  # force readings that disagree with the model, no laser at all
+        res = ctl.step(0.004 * k, q, [Reading("z1", 45.0), Reading("z2", 0.01)])
+    assert np.all(res.chi_u[i] == 0.0)
+    assert res.chi_u[task.uncertainty.index("y_u")] == 0.0  # folded into the contour model...
+    assert task.contour.base.T[1, 3] != 0.0 or task.contour.base.T[0, 3] != 0.0

@@ -131,6 +131,7 @@ class Controller:
         self._rows = {m.name: self.measurements.rows([m.name]) for m in self.measurements.measurements}
         self._external = {m.name for m in self.measurements.measurements if m.external}
         self._held_now: set[str] = set()
+        self._held_cols = np.zeros(0, dtype=int)
 
     # ------------------------------------------------------------------ phases
     def set_phase(self, phase: str) -> None:
@@ -184,12 +185,16 @@ class Controller:
             elif not stale and hd.measurement in self._held_now:
                 ekf.release(list(hd.coordinates))
                 self._held_now.discard(hd.measurement)
-            elif stale:
-                ekf.hold(list(hd.coordinates), hd.value)
+        self._held_cols = np.array(sorted({task.uncertainty.index(c) for hd in self.holds
+                                           if hd.measurement in self._held_now for c in hd.coordinates}),
+                                   dtype=int)
         task.update(q, ekf.chi_u)
+        ignored: dict[str, bool] = {}
         if self.phases is not None:
-            readings = self.phases.step(self, t, readings)
-        accepted = self._correct(readings)
+            kept = self.phases.step(self, t, readings)
+            ignored = {r.name: False for r in readings if not any(r is k for k in kept)}
+            readings = kept
+        accepted = {**ignored, **self._correct(readings)}
         for update in task.model_updates:
             update(task, self.shift_uncertainty)
         if self.phase == STOP:
@@ -234,13 +239,17 @@ class Controller:
         R = np.array([mm.measurements[i].variance if r.variance is None else r.variance
                       for i, r in zip(rows, use, strict=True)])
         ang = np.array([r.name in self.angular for r in use])
-        if ekf.update(z, mm.h(rows), mm.H_u(rows), R, gate=self.gate_probability, angular=ang):
+        H = mm.H_u(rows)
+        if self._held_cols.size:
+            # held coordinates stay at their value (loop d without the laser): no other sensor moves them
+            H[:, self._held_cols] = 0.0
+        if ekf.update(z, mm.h(rows), H, R, gate=self.gate_probability, angular=ang):
             task.shift_uncertainty(ekf.chi_u)
             accepted.update((r.name, True) for r in use)
             return accepted
         for k, r in enumerate(use):
             rk = rows[k:k + 1]
-            ok = ekf.update(z[k:k + 1], mm.h(rk), mm.H_u(rk), R[k:k + 1], gate=self.gate_probability,
+            ok = ekf.update(z[k:k + 1], mm.h(rk), H[k:k + 1], R[k:k + 1], gate=self.gate_probability,
                             angular=ang[k:k + 1])
             accepted[r.name] = ok
             if ok:

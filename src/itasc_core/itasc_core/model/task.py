@@ -259,6 +259,11 @@ class Task:
         np.matmul(self.C_f, self.dchi_f_du, out=self.B)
         self.y = self.C_q @ self.q + self.C_f @ self.chi_f + self.c
 
+    @property
+    def output_names(self) -> list[str]:
+        """Names of the outputs in ``y`` order (``/itasc/outputs`` labels)."""
+        return [o.name for o in self.outputs]
+
     def feature(self, loop: str, coordinate: str) -> float:
         """Current value of one feature coordinate."""
         li = self.loop_index[loop]
