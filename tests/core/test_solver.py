@@ -282,6 +282,49 @@ def test_singular_robot_jacobian_from_the_cell_model() -> None:
     assert max(norms) < np.linalg.norm(twist) / 0.02 * 1.01
 
 
+def test_closed_loop_on_the_cell_keeps_the_inequality_and_the_limits() -> None:
+    """Robot 1's flange goes to a point below a minimum height: the equality rows of the
+    same level want it there, the inequality z >= z_min wins; the posture level uses the
+    rest (robot 2 settles at its nominal posture); joint speeds stay within the limits."""
+    pin = pytest.importorskip("pinocchio")
+    from itasc_core.description import cell
+
+    model = pin.buildModelFromXML(cell.build_cell_urdf(cell.load_cell_config()))
+    data = model.createData()
+    frame = model.getFrameId("robot1_tool0")
+    q_nom = np.array(cell.nominal_posture(), dtype=float)
+    q = q_nom + np.concatenate([np.zeros(6), 0.2 * np.ones(6)])  # robot 2 starts off its posture
+    pin.framesForwardKinematics(model, data, q)
+    p0 = data.oMf[frame].translation.copy()
+    z_min = p0[2] - 0.1
+    target = p0 + np.array([0.1, -0.05, -0.3])
+    qdot_max = 0.5
+    solver = PrioritySolver(model.nv, qdot_max=qdot_max)
+    dt, kp = 0.01, 3.0
+    z_low = np.inf
+    saturated = 0
+    for _ in range(500):
+        pin.framesForwardKinematics(model, data, q)
+        p = data.oMf[frame].translation
+        J = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL_WORLD_ALIGNED)[:3]
+        primary = Level.stack([Level.equality(J, kp * (target - p)),
+                               Level.inequality(J[2:3], lower=[kp * (z_min - p[2])])])
+        posture = Level.equality(np.eye(model.nv), 2.0 * (q_nom - q))
+        res = solver.solve([primary, posture])
+        assert np.all(np.abs(res.qdot) <= qdot_max + 1e-9)
+        saturated += res.saturated.any()
+        q = q + dt * res.qdot
+        z_low = min(z_low, p[2])
+    pin.framesForwardKinematics(model, data, q)
+    p = data.oMf[frame].translation
+    assert z_low > z_min - 1e-3  # first-order integration only: a millimetre at most
+    np.testing.assert_allclose(p[:2], target[:2], atol=1e-3)
+    assert p[2] == pytest.approx(z_min, abs=1e-3)
+    assert res.active[0][3]
+    assert saturated > 5  # the limits did bite on the way
+    np.testing.assert_allclose(q[6:], q_nom[6:], atol=1e-3)
+
+
 # ---------------------------------------------------------------- joint velocity limits
 def test_joints_without_limits_next_to_limited_ones() -> None:
     rng = np.random.default_rng(14)
