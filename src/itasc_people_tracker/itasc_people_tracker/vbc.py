@@ -51,7 +51,7 @@ class VBCConfig:
 
     alpha0: float = 1e-3
     beta0: float = 1e-3
-    nu0: float = 6.0
+    nu0: float = 20.0
     person_std: float = 0.12
     seed_spacing: float = 0.35
     min_weight: float = 1.5

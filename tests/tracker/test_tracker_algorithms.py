@@ -1,0 +1,274 @@
+"""Unit tests of the tracker's pure modules: VBC vs scikit-learn, joint association, background, count."""
+
+from __future__ import annotations
+
+import itertools
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+from tracker_synthetic import Walker, room, simulate  # noqa: E402
+
+from itasc_people_tracker.association import association_probabilities, gate_groups  # noqa: E402
+from itasc_people_tracker.background import (  # noqa: E402
+    BackgroundConfig,
+    BackgroundModel,
+    looks_like_leg_pair,
+    person_shaped_objects,
+)
+from itasc_people_tracker.evaluation import clear_mot, gospa  # noqa: E402
+from itasc_people_tracker.person_count import PersonCount  # noqa: E402
+from itasc_people_tracker.tracker import PeopleTracker, TrackerConfig  # noqa: E402
+from itasc_people_tracker.vbc import VariationalClustering, VBCConfig  # noqa: E402
+
+
+# --------------------------------------------------------------------------- VBC
+def _people_points(centres, rng, per_leg=6):
+    """Two legs (arcs of radius 0.06 facing a scanner at the origin) per person centre."""
+    pts = []
+    for c in centres:
+        c = np.asarray(c, dtype=float)
+        toward = -c / np.linalg.norm(c)
+        side = np.array([-toward[1], toward[0]])
+        for s in (-0.11, 0.11):
+            leg = c + s * side
+            a = np.arctan2(toward[1], toward[0]) + np.linspace(-1.0, 1.0, per_leg)
+            pts.append(leg + 0.06 * np.stack([np.cos(a), np.sin(a)], axis=1) + rng.normal(0, 0.005, (per_leg, 2)))
+    pts = np.vstack(pts)
+    order = np.argsort(np.arctan2(pts[:, 1], pts[:, 0]))  # beam order, as from a scan
+    return pts[order]
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_vbc_matches_sklearn_on_well_separated_people(seed):
+    from sklearn.mixture import BayesianGaussianMixture
+
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(1, 6))
+    centres = []
+    while len(centres) < n:
+        c = rng.uniform([1.0, -3.0], [6.0, 3.0])
+        if all(np.linalg.norm(c - d) > 1.2 for d in centres):
+            centres.append(c)
+    X = _people_points(centres, rng)
+    cfg = VBCConfig()
+    ours = VariationalClustering(cfg).fit(X)
+    vbc = VariationalClustering(cfg)
+    sk = BayesianGaussianMixture(
+        n_components=10,
+        weight_concentration_prior_type="dirichlet_distribution",
+        weight_concentration_prior=cfg.alpha0,
+        mean_precision_prior=cfg.beta0,
+        covariance_prior=vbc.W0_inv,
+        degrees_of_freedom_prior=cfg.nu0,
+        mean_prior=X.mean(axis=0),
+        max_iter=500,
+        n_init=3,
+        random_state=seed,
+    ).fit(X)
+    sk_means = sk.means_[sk.weights_ * len(X) >= cfg.min_weight]
+    assert ours.n == n, f"ours found {ours.n} clusters for {n} people"
+    assert len(sk_means) == n, f"sklearn found {len(sk_means)} clusters for {n} people"
+    for m in ours.means:
+        assert np.min(np.linalg.norm(sk_means - m, axis=1)) < 0.03
+    # each person (two legs) is one cluster near its centre (the legs' front surfaces: within 0.1 m)
+    for c in centres:
+        assert np.min(np.linalg.norm(ours.means - c, axis=1)) < 0.1
+
+
+def test_vbc_warm_start_converges_faster_and_prunes_stale_centres():
+    rng = np.random.default_rng(3)
+    X = _people_points([(2.0, -1.0), (3.0, 1.5), (4.5, 0.0)], rng)
+    vbc = VariationalClustering()
+    cold = vbc.fit(X)
+    warm = vbc.fit(X + 0.02, init_means=np.vstack([cold.means, [[7.0, 7.0]]]))
+    assert warm.n == 3 and warm.iterations <= cold.iterations
+    assert VariationalClustering().fit(np.zeros((0, 2))).n == 0
+
+
+# --------------------------------------------------------------------------- association
+def _brute_force(L):
+    T, M = L.shape
+    beta = np.zeros((T, M + 1))
+    total = 0.0
+    for assign in itertools.product(*[[-1, *range(M)] for _ in range(T)]):
+        used = [a for a in assign if a >= 0]
+        if len(used) != len(set(used)) or any(a >= 0 and L[t, a] == 0 for t, a in enumerate(assign)):
+            continue
+        w = np.prod([L[t, a] for t, a in enumerate(assign) if a >= 0])
+        total += w
+        for t, a in enumerate(assign):
+            beta[t, a + 1] += w
+    return beta / total
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_joint_association_exact_and_murty_agree_with_brute_force(seed):
+    rng = np.random.default_rng(seed)
+    T, M = 4, 5
+    g = rng.uniform(0.1, 5.0, (T, M)) * (rng.random((T, M)) < 0.7)
+    pd = np.full(T, 0.9)
+    exact, st = association_probabilities(g, pd, 0.99, 0.05)
+    assert st["murty_groups"] == 0
+    L = pd[:, None] * g / (0.05 * (1 - pd * 0.99))[:, None]
+    np.testing.assert_allclose(exact, _brute_force(L), atol=1e-12)
+    np.testing.assert_allclose(exact.sum(axis=1), 1.0)
+    # Murty's k best with k large enough to enumerate everything is exact too
+    murty, st = association_probabilities(g, pd, 0.99, 0.05, max_exact_events=1, k_best=100000)
+    assert st["murty_groups"] >= 1
+    np.testing.assert_allclose(murty, exact, atol=1e-9)
+    # and with few events it stays close (the neglected events are the improbable ones)
+    approx, _ = association_probabilities(g, pd, 0.99, 0.05, max_exact_events=1, k_best=60)
+    assert np.max(np.abs(approx - exact)) < 0.05
+
+
+def test_gate_groups_split_independent_tracks():
+    gated = np.array([[1, 0, 0], [1, 1, 0], [0, 0, 0], [0, 0, 1]], dtype=bool)
+    groups = sorted((tuple(t), tuple(j)) for t, j in gate_groups(gated))
+    assert groups == [((0, 1), (0, 1)), ((2,), ()), ((3,), (2,))]
+
+
+def test_many_people_close_together_use_murty_and_stay_normalised():
+    rng = np.random.default_rng(0)
+    T = M = 12
+    g = rng.uniform(0.5, 2.0, (T, M))
+    beta, st = association_probabilities(g, np.full(T, 0.9), 0.99, 0.05, max_exact_events=2000, k_best=64)
+    assert st["murty_groups"] == 1
+    np.testing.assert_allclose(beta.sum(axis=1), 1.0)
+    assert np.all(beta[:, 1:].sum(axis=0) <= 1.0 + 1e-9)  # a measurement is shared out at most once
+
+
+# --------------------------------------------------------------------------- background
+def _scan_points(r, angles):
+    fin = np.isfinite(r)
+    return np.stack([r[fin] * np.cos(angles[fin]), r[fin] * np.sin(angles[fin])], axis=1)
+
+
+def test_posts_and_table_legs_are_background_and_a_walker_is_foreground():
+    scene = room()
+    scene.walkers = [Walker([(2.0, -3.0), (2.0, 3.0)], speed=1.0, start=2.0)]
+    times, R, angles, truth = simulate(scene, duration=5.0)
+    bg = BackgroundModel(len(angles), 8.0)
+    bg.angles = angles
+    for k in range(len(times)):
+        fg = bg.foreground(R[k])
+        if times[k] > 2.5:
+            pts = _scan_points(np.where(fg, R[k], np.inf), angles)
+            assert len(pts) >= 3
+            # every foreground point is on the walker's legs, none on the post or the table legs
+            assert np.all(np.linalg.norm(pts - np.array(truth[k][0]), axis=1) < 0.4)
+        bg.update(R[k], 0.04)
+
+
+def test_standing_person_in_startup_is_released_but_a_post_is_not():
+    scene = room()
+    scene.walkers = [Walker([(3.0, -1.5), (3.0, -1.5001)], speed=1e-6)]
+    times, R, angles, _ = simulate(scene, duration=1.2)
+    cfg = BackgroundConfig()
+    objects = person_shaped_objects(R[0], angles, cfg)
+    assert len(objects) == 1
+    a, b, rng = objects[0]
+    assert abs(rng - np.hypot(3.0, -1.5)) < 0.2
+    legs = _scan_points(R[0][a : b + 1], angles[a : b + 1])
+    assert looks_like_leg_pair(legs[np.abs(np.hypot(*legs.T) - rng) < 0.3], cfg)
+    post = np.array([[5.0, -1.0 + y] for y in np.linspace(-0.07, 0.07, 5)])
+    assert not looks_like_leg_pair(post, cfg)
+
+
+def test_tracked_person_standing_still_is_not_absorbed():
+    scene = room()
+    # walks in after the start-up phase, then stands still for 40 s (adaptation_time is shortened to 20 s)
+    scene.walkers = [Walker([(2.0, -3.5), (2.0, 0.0)], speed=1.0, start=1.5)]
+    times, R, angles, truth = simulate(scene, duration=45.0, rate=10.0)
+    cfg = TrackerConfig()
+    cfg.background.adaptation_time = 20.0
+    trk = PeopleTracker(cfg)
+    for k, t in enumerate(times):
+        out = trk.step(t, R[k], angles[0], angles[1] - angles[0], 0.05, 8.0, angles[-1])
+    assert len(out.tracks) == 1
+    assert np.linalg.norm(out.tracks[0].position - np.array([2.0, 0.0])) < 0.15
+    # without a track the same standing object is learned: the model really adapts
+    bg = BackgroundModel(len(angles), 8.0, BackgroundConfig(adaptation_time=20.0))
+    for k, _ in enumerate(times):
+        bg.update(R[k], 0.1)
+    assert not bg.foreground(R[-1]).any()
+
+
+# --------------------------------------------------------------------------- count and bad input
+def test_person_count_follows_the_number_of_clusters_and_tolerates_occlusion():
+    pc = PersonCount()
+    for _ in range(50):
+        pc.predict(0.04)
+        pc.update(3, np.array([0.9, 0.9, 0.9]))
+    assert pc.estimate == 3
+    for _ in range(10):  # one of them occluded for 0.4 s: its P_D is small
+        pc.predict(0.04)
+        pc.update(2, np.array([0.9, 0.9, 0.05]))
+    assert pc.estimate == 3
+    for _ in range(50):  # gone for good, and visible: the count drops
+        pc.predict(0.04)
+        pc.update(2, np.array([0.9, 0.9, 0.9]))
+    assert pc.estimate == 2
+
+
+def _step(trk, t, r, angles, **kw):
+    args = dict(angle_min=angles[0], angle_increment=angles[1] - angles[0], range_min=0.05, range_max=8.0,
+                angle_max=angles[-1])
+    args.update(kw)
+    return trk.step(t, r, **args)
+
+
+@pytest.mark.parametrize("method", ["jpdaf", "sjpdaf"])
+def test_bad_scans_give_warnings_and_no_phantom_tracks(method):
+    scene = room()
+    times, R, angles, _ = simulate(scene, duration=4.0)  # nobody there
+    trk = PeopleTracker(TrackerConfig(method=method))
+    rng = np.random.default_rng(1)
+    seen = set()
+    for k, t in enumerate(times):
+        r = R[k].copy()
+        kind = k % 7 if k > 30 else -1
+        if kind == 0:
+            r[rng.random(len(r)) < 0.3] = np.nan
+            out = _step(trk, t, r, angles)
+        elif kind == 1:
+            r[rng.random(len(r)) < 0.3] = -1.0
+            out = _step(trk, t, r, angles)
+        elif kind == 2:
+            out = _step(trk, t, r[:200], angles)
+        elif kind == 3:
+            out = _step(trk, t, r, angles, angle_increment=0.0)
+        elif kind == 4:
+            out = _step(trk, t, np.zeros(0), angles)
+        elif kind == 5:
+            out = _step(trk, t, r, angles, range_max=float("nan"))
+        else:
+            out = _step(trk, t, r, angles)
+        seen.update(w.split(":")[0] for w in out.warnings)
+        assert not out.tracks, f"phantom track at scan {k} ({kind})"
+    assert {"unusable ranges", "ranges do not match the angles", "unusable scan angles", "empty scan",
+            "unusable range_max"} <= seen
+    # a geometry change restarts the background (with a warning), still no phantoms
+    a2 = np.linspace(-np.pi / 3, np.pi / 3, 241)
+    times2, R2, _, _ = simulate(scene, duration=2.0, n_beams=241, fov=2 * np.pi / 3)
+    outs = [_step(trk, 10.0 + t, R2[k], a2) for k, t in enumerate(times2)]
+    assert any("scan geometry changed" in w for w in outs[0].warnings)
+    assert all(not o.tracks for o in outs)
+    # time going backwards a little is ignored, a big jump back (a bag looping) restarts
+    last = 10.0 + times2[-1]
+    assert not _step(trk, last - 0.5, R2[0], a2).processed
+    assert any("time jumped back" in w for w in _step(trk, 1.0, R2[0], a2).warnings)
+
+
+def test_metrics():
+    truth = [{1: (0.0, 0.0), 2: (5.0, 0.0)}] * 3
+    hyp = [{7: (0.1, 0.0), 8: (5.0, 0.1)}, {7: (0.1, 0.0)}, {9: (0.0, 0.1), 8: (5.0, 0.1), 3: (9.0, 9.0)}]
+    m = clear_mot(truth, hyp)
+    assert (m.misses, m.false_positives, m.id_switches, m.ground_truth) == (1, 1, 1, 6)
+    assert m.mota == pytest.approx(1 - 3 / 6) and m.motp == pytest.approx(0.1)
+    assert gospa(np.array([[0.0, 0.0]]), np.array([[0.0, 0.5], [9.0, 9.0]]), c=1.0) == pytest.approx(
+        np.sqrt(0.25 + 0.5)
+    )
