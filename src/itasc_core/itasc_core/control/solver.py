@@ -176,7 +176,7 @@ class SolveResult:
 class _Prepared:
     """A level in the scaled variable ``u = W_q^1/2 qdot`` with rows scaled by ``sqrt(w)``."""
 
-    __slots__ = ("m", "eq", "ineq", "Meq", "beq", "Min", "lo", "hi", "sw_in", "norm_in", "dropped", "lo_tol",
+    __slots__ = ("m", "ineq", "Meq", "beq", "Min", "lo", "hi", "sw_in", "norm_in", "dropped", "lo_tol",
                  "hi_tol")
 
     def __init__(self, level: Level, n: int, wq_isqrt: np.ndarray) -> None:
@@ -191,15 +191,13 @@ class _Prepared:
             raise ValueError(f"level {level.name!r}: lower/upper/weights need {m} entries, got "
                              f"{lower.shape[0]}/{upper.shape[0]}/{weights.shape[0]}")
         self.m = m
-        if (math.isfinite(A.sum()) and math.isfinite(weights.sum()) and m and weights.min() > 0.0
-                and (lower <= upper).all()):
+        if m and math.isfinite(A.sum() + weights.sum()) and weights.min() > 0.0 and (lower <= upper).all():
             # every row usable: the common case, checked with a few reductions instead of per row
             self.dropped = np.zeros(m, dtype=bool)
             sw = np.sqrt(weights)
             M = A * (sw[:, None] * wq_isqrt)
             eq = lower == upper
             if eq.all() and math.isfinite(lower.sum()):  # a pure equality level: no fancy indexing
-                self.eq = np.arange(m)
                 self.Meq = M
                 self.beq = lower * sw
                 self.ineq = _EMPTY_INT
@@ -217,10 +215,10 @@ class _Prepared:
             sw = np.sqrt(np.where(use, weights, 0.0))
             M = (A * wq_isqrt) * sw[:, None]
         ineq = use & ~eq & ((lower > -np.inf) | (upper < np.inf))
-        self.eq = eq.nonzero()[0]
+        eq_rows = eq.nonzero()[0]
         self.ineq = ineq.nonzero()[0]
-        self.Meq = M[self.eq]
-        self.beq = lower[self.eq] * sw[self.eq]
+        self.Meq = M[eq_rows]
+        self.beq = lower[eq_rows] * sw[eq_rows]
         self.Min = M[self.ineq]
         self.sw_in = sw[self.ineq]
         self.lo = lower[self.ineq] * self.sw_in
