@@ -30,8 +30,13 @@ covariance and velocity, instead of being filtered a second time as if they
 were raw measurements. :meth:`UncertaintyEKF.hold` keeps coordinates at a value
 while nothing observes them (loop d without a laser reading, as in the paper).
 
-Attributes are named as in filterpy and the textbook: ``x``, ``P``, ``F``,
-``Q``, and after an update ``y`` (innovation), ``S``, ``K``.
+Attributes are named as in filterpy and the textbook: ``x``, ``P``, and after
+an update ``y`` (innovation), ``S``, ``K``. filterpy supplies the process noise
+model; the predict and update steps are written out here because filterpy's
+``ExtendedKalmanFilter`` has one fixed measurement size and copies its inputs
+at every call, while here each sensor brings its own size at its own rate and
+a step must cost microseconds: the prediction exploits the block structure of
+``F``, and a scalar measurement (most of them) needs no matrix inverse.
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ from collections.abc import Sequence
 from functools import lru_cache
 
 import numpy as np
+from filterpy.common import Q_discrete_white_noise
 from scipy.stats import chi2
 
 __all__ = ["UncertaintyEKF"]
@@ -104,18 +110,20 @@ class UncertaintyEKF:
         n = 2 * nu
         self.x = np.zeros(n)
         self.P = np.zeros((n, n))
-        self.F = np.eye(n)
-        self.Q = np.zeros((n, n))
         self._I = np.eye(n)
         self._diag = np.arange(nu)
-        # Q(dt) = dt^4/4 Q_pp + dt^3/2 Q_pv + dt^2 Q_vv: the patterns are fixed, only the powers change
-        d = self._diag
+        # Q(dt) = dt^4 Q_pp + dt^3 Q_pv + dt^2 Q_vv: filterpy's discrete white-noise model at dt = 1
+        # (state ordered by derivative) split by powers of dt, scaled per coordinate; only the
+        # powers change from one prediction to the next
+        sa_x = np.concatenate([sa, sa])
+        Q1 = Q_discrete_white_noise(2, dt=1.0, var=1.0, block_size=nu, order_by_dim=False) * np.outer(sa_x, sa_x)
         self._Q_pp = np.zeros((n, n))
-        self._Q_pp[d, d] = self._var_a
+        self._Q_pp[:nu, :nu] = Q1[:nu, :nu]
         self._Q_pv = np.zeros((n, n))
-        self._Q_pv[d, nu + d] = self._Q_pv[nu + d, d] = self._var_a
+        self._Q_pv[:nu, nu:] = Q1[:nu, nu:]
+        self._Q_pv[nu:, :nu] = Q1[nu:, :nu]
         self._Q_vv = np.zeros((n, n))
-        self._Q_vv[nu + d, nu + d] = self._var_a
+        self._Q_vv[nu:, nu:] = Q1[nu:, nu:]
         self.held = np.zeros(nu, dtype=bool)
         self._held_value = np.zeros(nu)
         self.y = np.zeros(0)
@@ -188,7 +196,7 @@ class UncertaintyEKF:
         B += dt * C
         P[nu:, :nu] = B.T
         dt2 = dt * dt
-        P += (0.25 * dt2 * dt2) * self._Q_pp + (0.5 * dt2 * dt) * self._Q_pv + dt2 * self._Q_vv
+        P += (dt2 * dt2) * self._Q_pp + (dt2 * dt) * self._Q_pv + dt2 * self._Q_vv
         if self.held.any():
             self._apply_hold()
         if self.t is not None:
@@ -208,7 +216,7 @@ class UncertaintyEKF:
 
     def process_noise(self, dt: float) -> np.ndarray:
         """``Q`` over ``dt`` (for inspection; :meth:`predict` adds it without forming it)."""
-        return 0.25 * dt ** 4 * self._Q_pp + 0.5 * dt ** 3 * self._Q_pv + dt * dt * self._Q_vv
+        return dt ** 4 * self._Q_pp + dt ** 3 * self._Q_pv + dt * dt * self._Q_vv
 
     # ------------------------------------------------------------------ correction
     def update(self, z: np.ndarray, h: np.ndarray, H_u: np.ndarray, R: np.ndarray, gate: float = 0.999,
