@@ -138,3 +138,27 @@ def test_laser_distance_off_the_plate_is_inf(scene):
     assert not scene.workpiece.contour.contains(T_wp_laser[:2, 3])
     assert scene.laser_range() == np.inf
     assert range_to_front_plane(T_wp_laser, scene.workpiece.contour, 0.03, 0.6) == np.inf
+
+
+def test_sensor_noise_is_seeded_and_as_configured():
+    noisy = {**PARAMS, "ft.noise_force_std": 0.2, "ft.noise_torque_std": 0.005, "laser_distance.noise_std": 0.001}
+
+    def readings(seed: int) -> tuple[np.ndarray, np.ndarray]:
+        with Scene({**noisy, "seed": seed}, cameras=False, people=False, environment=False) as s:
+            s.pose_frame("probe", probe_target(s, 0.2, 0.006), "robot2")
+            w, r = [], []
+            for _ in range(300):
+                s.step(4)
+                w.append(s.ft_wrench())
+                r.append(s.laser_range())
+            return np.array(w), np.array(r)
+
+    w1, r1 = readings(3)
+    w2, r2 = readings(3)
+    w3, _ = readings(4)
+    assert np.array_equal(w1, w2) and np.array_equal(r1, r2)
+    assert not np.array_equal(w1, w3)
+    assert np.std(w1[:, :3], axis=0) == pytest.approx([0.2] * 3, rel=0.2)
+    assert np.std(w1[:, 3:], axis=0) == pytest.approx([0.005] * 3, rel=0.2)
+    assert np.std(r1) == pytest.approx(0.001, rel=0.2)
+    assert np.mean(r1) == pytest.approx(0.175, abs=3e-4)

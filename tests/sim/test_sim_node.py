@@ -138,6 +138,14 @@ def test_every_contract_topic_at_its_rate_in_sim_time(launch, graph):
         graph.listen(topic, typ, "sensor")
     for topic, (typ, _) in reliable.items():
         graph.listen(topic, typ, "reliable")
+    try:
+        from tf2_msgs.msg import TFMessage
+    except ImportError:  # generated at set-up; its own test skips with the reason
+        TFMessage = None
+    if TFMessage is not None:
+        reliable["/tf"] = (TFMessage, 50)
+        graph.listen("/tf", TFMessage, "reliable")
+        graph.listen("/tf_static", TFMessage, "latched")
     graph.listen("/robot_description", String, "latched")
     graph.listen("/sim/ground_truth/contour", PathMsg, "latched")
     sim = launch(SIM + PARAMS, name="sim_rates")
@@ -147,8 +155,12 @@ def test_every_contract_topic_at_its_rate_in_sim_time(launch, graph):
 
     for topic, (_, rate) in {**sensor, **reliable}.items():
         msgs = graph.get(topic)
+        if topic == "/diagnostics":  # every node publishes there: keep the cell's own
+            msgs = [m for m in msgs if any(st.name.startswith("sim_bridge") for st in m.status)]
         if topic == "/clock":
             stamps = sorted({_t(m.clock) for m in msgs})
+        elif topic == "/tf":
+            stamps = sorted({_t(m.transforms[0].header.stamp) for m in msgs})
         else:
             stamps = sorted({_t(m.header.stamp) for m in msgs})
         # best effort has no history: a topic counts from its first message here (discovery takes a moment)
@@ -200,8 +212,15 @@ def test_every_contract_topic_at_its_rate_in_sim_time(launch, graph):
         assert qos(topic).reliability == ReliabilityPolicy.BEST_EFFORT, topic
     for topic in reliable:
         assert qos(topic).reliability == ReliabilityPolicy.RELIABLE, topic
-    for topic in ("/robot_description", "/sim/ground_truth/contour"):
+    latched = ["/robot_description", "/sim/ground_truth/contour"] + (["/tf_static"] if TFMessage else [])
+    for topic in latched:
         assert qos(topic).durability == DurabilityPolicy.TRANSIENT_LOCAL, topic
+    if TFMessage is not None:
+        assert qos("/tf").reliability == ReliabilityPolicy.RELIABLE  # (the graph does not report depth)
+        children = {tr.child_frame_id for m in graph.get("/tf_static") + graph.get("/tf") for tr in m.transforms}
+        contract = {"robot1_base_link", "robot1_tool0", "workpiece", "camera1_optical_frame", "robot2_base_link",
+                    "robot2_tool0", "ft_sensor", "probe", "camera2_optical_frame", "laser_distance", "laser_scanner"}
+        assert contract <= children
 
 
 # --- commands ---------------------------------------------------------------------------------
