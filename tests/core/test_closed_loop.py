@@ -215,3 +215,13 @@ def test_poorly_calibrated_robot2_base_is_compensated_by_the_sensors():
     assert np.abs(np.array([e["g"]["depth"] for e in late]) - 0.01).max() < 2e-3
     assert max(e["g"]["tilt"] for e in late) < 0.05
     assert min(e["dist"] for e in log) >= 0.7 - 0.01
+
+
+def test_estimated_contour_lies_on_the_true_contour(experiment1):
+    """Fig. 6a: the contact points accumulated by loop a's contour model, in the workpiece frame."""
+    true, ctl, log = experiment1
+    path = np.array(ctl.task.contour.path)
+    after_contact = path[path[:, 0] > 0.01]
+    assert after_contact[-1, 0] > 0.1  # more than 10 cm of contour travelled
+    r = np.hypot(after_contact[:, 1] - true.centre[0], after_contact[:, 2] - true.centre[1])
+    assert np.abs(r - CIRCLE_R).max() < 5e-4
