@@ -199,3 +199,28 @@ def test_scene_steps_integrate_commands_at_the_physics_rate():
         # the ramp ends inside a step, where the trapezoid is off by at most a dt^2
         assert moved[i] == pytest.approx(0.5 * 1.0 - 0.25 / (2 * a), abs=a * scene.dt**2)
         assert np.all(np.delete(moved, i) == 0.0)
+
+
+def test_camera2_sees_the_front_plane_the_edge_and_the_probe_in_contact():
+    from test_sensors_contact import probe_target  # pytest puts this folder on sys.path
+
+    with Scene({"people_scenario": "none", "camera.noise_std": 0.0}, environment=True) as scene:
+        scene.pose_frame("probe", probe_target(scene, 0.5, 0.006), "robot2")
+        img = scene.render("camera2")
+        seg = scene.cameras["camera2"].last_segmentation
+        body = seg & ((1 << 24) - 1)
+        link = (seg >> 24) - 1
+        plate = body == scene.workpiece_body
+        probe = (body == scene.body) & (link == scene.link_index["probe"])
+        # a good part of the image is plate, a good part is not: the edge runs through it
+        assert 0.2 < plate.mean() < 0.9
+        assert probe.sum() > 100
+        # the plate's colour stands out: saturated blue where the plate is
+        rgb = img[plate].astype(float)
+        assert np.mean(rgb[:, 2] - np.maximum(rgb[:, 0], rgb[:, 1])) > 80
+        # the contact point (probe side facing the contour, at the front plane) projects into the image
+        c = scene.workpiece.contour
+        p_wp = np.array([*(c.point(0.5) - 0.006 * c.normal(0.5)), 0.0])
+        p_world = scene.frame_pose("workpiece") @ np.append(p_wp, 1.0)
+        u, v = scene.cameras["camera2"].project(scene.frame_pose("camera2_optical_frame"), p_world[:3])
+        assert 0 <= u < img.shape[1] and 0 <= v < img.shape[0]
