@@ -177,18 +177,25 @@ class Controller:
         for r in readings:
             if math.isfinite(r.value):
                 self.last_seen[r.name] = t
+        changed = False
         for hd in self.holds:
             stale = t - self.last_seen.get(hd.measurement, -math.inf) > hd.timeout
             if stale and hd.measurement not in self._held_now:
                 ekf.hold(list(hd.coordinates), hd.value)
                 self._held_now.add(hd.measurement)
+                changed = True
             elif not stale and hd.measurement in self._held_now:
                 ekf.release(list(hd.coordinates))
                 self._held_now.discard(hd.measurement)
-        self._held_cols = np.array(sorted({task.uncertainty.index(c) for hd in self.holds
-                                           if hd.measurement in self._held_now for c in hd.coordinates}),
-                                   dtype=int)
-        task.update(q, ekf.chi_u)
+                changed = True
+        if changed:
+            self._held_cols = np.array(sorted({task.uncertainty.index(c) for hd in self.holds
+                                               if hd.measurement in self._held_now for c in hd.coordinates}),
+                                       dtype=int)
+        try:
+            task.update(q, ekf.chi_u)
+        except (np.linalg.LinAlgError, ValueError) as e:
+            return self.stopped_result(q, f"task model: {e}")
         ignored: dict[str, bool] = {}
         if self.phases is not None:
             kept = self.phases.step(self, t, readings)
@@ -208,7 +215,10 @@ class Controller:
                 off.extend(g.constraints)
         if off:
             self._switch_off(levels, set(off))
-        sol = self.solver.solve(levels)
+        try:
+            sol = self.solver.solve(levels)
+        except (np.linalg.LinAlgError, ValueError) as e:
+            return self.stopped_result(q, f"solver: {e}")
         qdot = sol.qdot
         fault = ""
         if not np.isfinite(qdot).all():

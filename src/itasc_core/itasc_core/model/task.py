@@ -221,7 +221,12 @@ class Task:
         for lm in self.models:  # the loops work in views of chi_f and the stacked buffers
             lm.evaluate(chi_u)
         # one batched solve: J_f^-1 [J_q, J_u, e] for all loops
-        sol = np.linalg.solve(self._Jf, self._rhs)
+        try:
+            sol = np.linalg.solve(self._Jf, self._rhs)
+        except np.linalg.LinAlgError:
+            # a loop at an exact chain singularity: least squares keeps A and B finite (the solver damps)
+            sol = np.stack([np.linalg.lstsq(Jf, rhs, rcond=1e-10)[0] for Jf, rhs in zip(self._Jf, self._rhs,
+                                                                                            strict=True)])
         n, nu = self.scene.n, self.nu
         np.negative(sol[:, :, :n].reshape(self.nf, n), out=self.dchi_f_dq)
         np.negative(sol[:, :, n:n + nu].reshape(self.nf, nu), out=self.dchi_f_du)
