@@ -516,6 +516,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if bridge.failed is not None and not interrupted:
             bridge.log.error(f"simulation failed: {bridge.failed!r}")
             code = 1
+        elif interrupted:
+            # the context is already shut down: /rosout is gone
+            print(f"[sim_bridge] stopped at sim time {bridge.scene.time:.3f} s (interrupted)", file=sys.stderr)
         else:
             bridge.log.info(f"stopped at sim time {bridge.scene.time:.3f} s")
         # let the last messages (and latched topics) drain before the node goes
