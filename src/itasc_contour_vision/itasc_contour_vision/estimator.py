@@ -22,7 +22,7 @@ lengths by ``f / Z`` px/m, so ``kappa [1/m] = kappa [1/px] * f / Z`` with
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -127,8 +127,8 @@ class ContourEstimator:
     def __init__(self, camera: CameraModel, params: EstimatorParams | None = None):
         self.params = params or EstimatorParams()
         self.camera = camera
-        tp = self.params.tracker
-        tp.knot_spacing = max(8.0, self.params.knot_spacing_fraction * camera.width)
+        # the caller's params stay untouched: the knot spacing depends on this camera's width
+        tp = replace(self.params.tracker, knot_spacing=max(8.0, self.params.knot_spacing_fraction * camera.width))
         self.tracker = KnotTracker(tp)
         self.occluded = self.params.occlusion.mask(camera) if self.params.occlusion else None
         self.spline: NaturalSpline | None = None
@@ -362,12 +362,19 @@ class ContourEstimator:
 
     # -- display --------------------------------------------------------------------
     def debug_image(self, image: np.ndarray, estimate: ContourEstimate | None) -> np.ndarray:
-        """RGB overlay: last mask (tinted), the spline, its knots and the tangent at the contact."""
+        """RGB overlay: the segmentation mask (tinted, on the frame it was made), the voted edge
+        points (green), the spline (red), its knots (yellow), the probe mask (blue outline), the
+        tangent at the contact (magenta) and the contact pixel (white cross)."""
         out = image.copy() if image.ndim == 3 else cv2.cvtColor(image, cv2.COLOR_GRAY2RGB)
-        if self.mask is not None and self.mask.shape == out.shape[:2]:
-            tint = out.copy()
-            tint[self.mask] = (0.5 * tint[self.mask] + np.array([0, 60, 0])).clip(0, 255)
-            out = tint.astype(np.uint8)
+        if estimate is not None and estimate.reinitialised and self.mask is not None \
+                and self.mask.shape == out.shape[:2]:
+            tint = out.astype(np.float32)
+            tint[self.mask] = 0.5 * tint[self.mask] + np.array([0.0, 60.0, 0.0])
+            out = tint.clip(0, 255).astype(np.uint8)
+        elif self.last_track is not None and len(self.last_track.points):
+            q = np.round(self.last_track.points).astype(int)
+            ok = (q[:, 0] >= 0) & (q[:, 0] < out.shape[1]) & (q[:, 1] >= 0) & (q[:, 1] < out.shape[0])
+            out[q[ok, 1], q[ok, 0]] = (0, 255, 0)
         if self.occluded is not None:
             cnts, _ = cv2.findContours(self.occluded.astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
             cv2.drawContours(out, cnts, -1, (120, 120, 255), 1)
