@@ -55,6 +55,7 @@ class TrackerParams:
     weight_edge: float = 1.0
     weight_distance: float = 0.7
     smoothing: float = 1e-3
+    outlier_px: float = 1.5  # residuals below this are never outliers
     iterations: int = 1
 
 
@@ -208,6 +209,13 @@ class KnotTracker:
         knot_t = np.linspace(t0, t1, nk)
         fitted = fit_natural_spline(acc_p, acc_t, knot_t, smoothing=p.smoothing)
         resid = np.linalg.norm(fitted(acc_t) - acc_p, axis=1)
+        # one robust pass: votes won by another edge (a shadow, the probe's rim) sit far off the fit
+        inlier = resid <= max(3.0 * float(np.median(resid)) * 1.4826, p.outlier_px)
+        if 4 <= inlier.sum() < len(resid):
+            acc_t, acc_p = acc_t[inlier], acc_p[inlier]
+            accepted[np.flatnonzero(accepted)[~inlier]] = False
+            fitted = fit_natural_spline(acc_p, acc_t, knot_t, smoothing=p.smoothing)
+            resid = np.linalg.norm(fitted(acc_t) - acc_p, axis=1)
         rms = float(np.sqrt(np.mean(resid ** 2)))
         try:
             new = fitted.resampled(p.knot_spacing)
