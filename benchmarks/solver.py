@@ -70,6 +70,44 @@ def bench_itasc(steps: int, dt: float = 0.004) -> dict:
     return {"median_us": med, "p99_us": p99, "solve_median_us": smed, "solve_p99_us": sp99}
 
 
+def breakdown(steps: int) -> dict[str, float]:
+    """Median time per step of the parts of the iTASC step (a second run, with timers around them)."""
+    from itasc_core.control.solver import PrioritySolver
+    from itasc_core.controller import Controller
+    from itasc_core.estimation.ekf import UncertaintyEKF
+    from itasc_core.model.task import Task
+
+    parts: dict[str, list[float]] = {}
+    patched = [(Task, "update", "model: closure + J + A, B"), (Task, "levels", "levels (rhs with B chidot_u)"),
+               (Controller, "_correct", "measurement updates (h, H_u + EKF)"),
+               (UncertaintyEKF, "update", "  of which the EKF update"), (UncertaintyEKF, "predict", "EKF predict"),
+               (PrioritySolver, "solve", "prioritised solve")]
+    originals = []
+    for cls, name, label in patched:
+        f = getattr(cls, name)
+        originals.append((cls, name, f))
+
+        def timed(*a, _f=f, _label=label, **k):
+            t0 = time.perf_counter()
+            r = _f(*a, **k)
+            parts.setdefault(_label, []).append(time.perf_counter() - t0)
+            return r
+        setattr(cls, name, timed)
+    try:
+        bench_itasc(steps)
+    finally:
+        for cls, name, f in originals:
+            setattr(cls, name, f)
+    # median per call times calls per step (bench_itasc solves and builds the levels once more outside
+    # the step: those count once); medians, so that other processes' interruptions do not dominate
+    out = {}
+    for _, _, label in patched:
+        v = parts.get(label, [])
+        calls = len(v) / (steps + 1) / (2 if label in ("prioritised solve", "levels (rhs with B chidot_u)") else 1)
+        out[label] = float(np.median(v) * 1e6 * calls) if v else 0.0
+    return out
+
+
 def bench_pink(steps: int, dt: float = 0.004) -> dict:
     import pinocchio as pin
     import qpsolvers
@@ -111,10 +149,14 @@ def main() -> None:
     args = parser.parse_args()
     it = bench_itasc(args.steps)
     pk = bench_pink(args.steps)
+    parts = breakdown(min(args.steps, 1000))
     print(f"iTASC full step (paper's task, 4 loops, 22 constraints, EKF): median {it['median_us']:.0f} us, "
           f"p99 {it['p99_us']:.0f} us")
     print(f"  of which the prioritised solve: median {it['solve_median_us']:.0f} us, "
           f"p99 {it['solve_p99_us']:.0f} us")
+    print("  its parts, median per call x calls per step (a separate run with timers):")
+    for label, us in parts.items():
+        print(f"    {label:38s} {us:7.1f} us")
     print(f"Pink (12 DOF, 2 frame tasks + posture, {pk['qp_solver']}): median {pk['median_us']:.0f} us, "
           f"p99 {pk['p99_us']:.0f} us")
     print(json.dumps({"itasc_step_us": round(it["median_us"], 1), "pink_step_us": round(pk["median_us"], 1),
