@@ -79,7 +79,7 @@ def bench_node(seconds: float) -> None:
     exe = str(Path(sys.executable).parent / "itasc-sim-bridge")
     proc = subprocess.Popen(
         [exe, "--duration", str(seconds + 2.0), "--ros-args", "--params-file", str(ROOT / "config" / "sim.yaml"),
-         "-p", "real_time_factor:=0.0"],
+         "-p", "real_time_factor:=0.0", "-p", "lazy_cameras:=false"],
         stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True,
     )
     try:

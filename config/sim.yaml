@@ -12,6 +12,8 @@ sim_bridge:
     lockstep_timeout: 1.0       # wall seconds to wait for it before stepping on
     duration: 0.0               # stop after this many sim seconds (0 = until Ctrl-C); CLI --duration
     seed: 0                     # one seed for every noise stream (F/T, laser, scanner, cameras, gait)
+    lazy_cameras: true          # render a camera only while its image or camera_info has a subscriber
+                                # (rendering is most of the cost, as with a lazy camera driver)
     command_timeout: 0.1        # watchdog: sim seconds without a command before the arms brake to rest
     # command order and JointState names; [""] = the contract names robot1_joint_1 .. robot2_joint_6.
     # Other names (e.g. joint_a1 ..) rename the joints in that order, as a foreign cell would.

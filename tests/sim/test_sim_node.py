@@ -149,11 +149,16 @@ def test_every_contract_topic_at_its_rate_in_sim_time(launch, graph):
     graph.listen("/robot_description", String, "latched")
     graph.listen("/sim/ground_truth/contour", PathMsg, "latched")
     sim = launch(SIM + PARAMS, name="sim_rates")
-    t_end = 4.6
-    wait_for(lambda: _latest_time(graph) >= t_end or not sim.alive(), 120.0, what="4.6 s of sim time")
+    # best effort and volatile topics have no history for a late subscriber, and discovery takes a
+    # moment: each topic counts from its first message here, over at least 3 s of sim time
+    everything = {**sensor, **reliable}
+    wait_for(lambda: all(graph.get(t) for t in everything) or not sim.alive(), 120.0, what="every topic")
+    assert sim.alive(), sim.log()
+    t_end = _latest_time(graph) + 3.1
+    wait_for(lambda: _latest_time(graph) >= t_end or not sim.alive(), 120.0, what="3 s more of sim time")
     assert sim.alive(), sim.log()
 
-    for topic, (_, rate) in {**sensor, **reliable}.items():
+    for topic, (_, rate) in everything.items():
         msgs = graph.get(topic)
         if topic == "/diagnostics":  # every node publishes there: keep the cell's own
             msgs = [m for m in msgs if any(st.name.startswith("sim_bridge") for st in m.status)]
@@ -163,10 +168,7 @@ def test_every_contract_topic_at_its_rate_in_sim_time(launch, graph):
             stamps = sorted({_t(m.transforms[0].header.stamp) for m in msgs})
         else:
             stamps = sorted({_t(m.header.stamp) for m in msgs})
-        # best effort has no history: a topic counts from its first message here (discovery takes a moment)
-        assert stamps, f"{topic}: nothing received"
-        window = (max(0.5, stamps[0]), 4.5)
-        assert window[1] - window[0] >= 2.0, f"{topic}: first message only at {stamps[0]:.3f} s"
+        window = (stamps[0], t_end - 0.1)
         inside = [s for s in stamps if window[0] <= s <= window[1]]
         measured = (len(inside) - 1) / (inside[-1] - inside[0])
         assert measured == pytest.approx(rate, rel=0.1), topic

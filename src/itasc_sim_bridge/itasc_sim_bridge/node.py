@@ -351,7 +351,10 @@ class SimBridge:
         if self._due("scan", k):
             self._publish_scan(stamp)
         for cam in self.scene.cameras:
-            if self._due(cam, k):
+            if self._due(cam, k) and not (
+                self.params["lazy_cameras"] and self.pub[f"{cam}/image"].get_subscription_count() == 0
+                and self.pub[f"{cam}/info"].get_subscription_count() == 0
+            ):
                 self._publish_camera(cam, stamp)
         if self._due("tf", k) and self.tf_type is not None:
             self.pub["tf"].publish(self.tf_type(transforms=[
