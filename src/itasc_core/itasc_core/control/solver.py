@@ -75,6 +75,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 from scipy.linalg import lapack
@@ -191,21 +192,28 @@ class _Prepared:
             raise ValueError(f"level {level.name!r}: lower/upper/weights need {m} entries, got "
                              f"{lower.shape[0]}/{upper.shape[0]}/{weights.shape[0]}")
         self.m = m
-        if m and math.isfinite(A.sum() + weights.sum()) and weights.min() > 0.0 and (lower <= upper).all():
-            # every row usable: the common case, checked with a few reductions instead of per row
+        # reductions cost ~1.5 us each in numpy; dot products ~0.5: NaN and inf propagate into
+        # them, and (upper - lower) . (upper - lower) is 0 exactly when every row is an equality
+        gap = upper - lower
+        if m and gap @ gap == 0.0 and math.isfinite(A.ravel() @ _ones(m * n) + weights @ lower) \
+                and weights.min() > 0.0:
+            # a pure equality level with every row usable: the common case, no fancy indexing
+            self.dropped = np.zeros(m, dtype=bool)
+            sw = np.sqrt(weights)
+            self.Meq = A * (sw[:, None] * wq_isqrt)
+            self.beq = lower * sw
+            self.ineq = _EMPTY_INT
+            self.Min = _EMPTY_ROWS[n]
+            self.sw_in = self.lo = self.hi = self.norm_in = self.lo_tol = self.hi_tol = _EMPTY
+            return
+        if m and math.isfinite(A.ravel() @ _ones(m * n) + weights @ _ones(m)) and weights.min() > 0.0 \
+                and (lower <= upper).all():
+            # every row usable, some are inequalities
             self.dropped = np.zeros(m, dtype=bool)
             sw = np.sqrt(weights)
             M = A * (sw[:, None] * wq_isqrt)
-            eq = lower == upper
-            if eq.all() and math.isfinite(lower.sum()):  # a pure equality level: no fancy indexing
-                self.Meq = M
-                self.beq = lower * sw
-                self.ineq = _EMPTY_INT
-                self.Min = _EMPTY_ROWS[n]
-                self.sw_in = self.lo = self.hi = self.norm_in = self.lo_tol = self.hi_tol = _EMPTY
-                return
-            use = np.ones(m, dtype=bool)
-            eq &= np.abs(lower) < np.inf
+            eq = (lower == upper) & (np.abs(lower) < np.inf)
+            ineq = ~eq & ((lower > -np.inf) | (upper < np.inf))
         else:
             # NaN compares False, so `lower <= upper` also rejects NaN bounds
             good = np.isfinite(A).all(axis=1) & (lower <= upper) & np.isfinite(weights)
@@ -214,15 +222,15 @@ class _Prepared:
             self.dropped = ~good
             sw = np.sqrt(np.where(use, weights, 0.0))
             M = (A * wq_isqrt) * sw[:, None]
-        ineq = use & ~eq & ((lower > -np.inf) | (upper < np.inf))
+            ineq = use & ~eq & ((lower > -np.inf) | (upper < np.inf))
         eq_rows = eq.nonzero()[0]
-        self.ineq = ineq.nonzero()[0]
+        rows = self.ineq = ineq.nonzero()[0]
         self.Meq = M[eq_rows]
+        self.Min = M[rows]
+        self.sw_in = sw_in = sw[rows]
         self.beq = lower[eq_rows] * sw[eq_rows]
-        self.Min = M[self.ineq]
-        self.sw_in = sw[self.ineq]
-        self.lo = lower[self.ineq] * self.sw_in
-        self.hi = upper[self.ineq] * self.sw_in
+        self.lo = lower[rows] * sw_in
+        self.hi = upper[rows] * sw_in
         # row norms make violations of differently scaled rows comparable; one row needs none
         self.norm_in = (np.maximum(np.sqrt(np.einsum("ij,ij->i", self.Min, self.Min)), 1e-12)
                         if self.ineq.shape[0] > 1 else _ONE)
@@ -244,6 +252,11 @@ _ONE = np.ones(1)
 _EMPTY_INT = np.zeros(0, dtype=np.intp)
 _EMPTY_ROWS = _EmptyRows()
 _EMPTY_STATE = np.zeros(0, dtype=np.int8)
+
+
+@lru_cache(maxsize=64)
+def _ones(size: int) -> np.ndarray:
+    return np.ones(size)
 
 
 def _svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
