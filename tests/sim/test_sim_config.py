@@ -1,0 +1,76 @@
+"""The sim bridge's parameter table, file resolution and command layout (no ROS)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from itasc_core.description.cell import joint_names, load_cell_config
+from itasc_sim_bridge.config import DEFAULTS, config_file, flatten, load_sim_config, merge
+from itasc_sim_bridge.node import command_layout, parse_own_args, period_steps, split_cli
+
+CONFIG = Path(__file__).resolve().parents[2] / "config"
+CONTRACT = joint_names(load_cell_config())
+
+
+def test_sim_yaml_sets_only_known_parameters_and_all_rates_divide_the_physics_rate():
+    cfg = load_sim_config(CONFIG / "sim.yaml")
+    assert set(cfg) == set(DEFAULTS)
+    for key in (k for k in cfg if k.startswith("rates.")):
+        period_steps(cfg[key], cfg["physics_rate"], key)
+    assert cfg["rates.joint_states"] == 250.0 and cfg["ft.stiffness"] == 5000.0
+
+
+def test_merge_rejects_unknown_names_and_wrong_types():
+    with pytest.raises(ValueError, match="unknown sim parameter"):
+        merge({"rates.cameras": 10.0})
+    with pytest.raises(ValueError, match="must be a number"):
+        merge({"ft.stiffness": "stiff"})
+    with pytest.raises(ValueError, match="true or false"):
+        merge({"lockstep": 1})
+    assert merge({"physics_rate": 500})["physics_rate"] == 500.0
+    assert flatten({"a": {"b": 1, "c": {"d": 2}}}) == {"a.b": 1, "a.c.d": 2}
+
+
+def test_config_files_resolve_by_name_default_or_none():
+    assert config_file("", "workpiece.yaml") == CONFIG / "workpiece.yaml"
+    assert config_file("experiment1", "", "people") == CONFIG / "people" / "experiment1.yaml"
+    assert config_file("none", "environment.yaml") is None
+    with pytest.raises(FileNotFoundError):
+        config_file("no_such_scenario", "", "people")
+
+
+def test_period_steps_must_divide():
+    assert period_steps(250.0, 1000.0, "r") == 4
+    assert period_steps(0.0, 1000.0, "r") == 0
+    with pytest.raises(ValueError, match="does not divide"):
+        period_steps(300.0, 1000.0, "rates.x")
+
+
+def test_command_layout_by_name_renamed_and_per_robot():
+    idx, topics = command_layout(CONTRACT, [""], ["/cmd"])
+    assert idx == list(range(12)) and topics == [list(range(12))]
+    # a permutation of the contract names is matched by name
+    perm = CONTRACT[6:] + CONTRACT[:6]
+    idx, topics = command_layout(CONTRACT, perm, ["/r2", "/r1"])
+    assert idx == list(range(6, 12)) + list(range(6)) and topics == [list(range(6, 12)), list(range(6))]
+    # foreign names rename the joints in order
+    foreign = [f"joint_a{i}" for i in range(12)]
+    assert command_layout(CONTRACT, foreign, ["/a", "/b"])[1] == [list(range(6)), list(range(6, 12))]
+    with pytest.raises(ValueError, match="12 names"):
+        command_layout(CONTRACT, ["a", "b"], ["/a"])
+    with pytest.raises(ValueError, match="split evenly"):
+        command_layout(CONTRACT, [""], ["/a", "/b", "/c", "/d", "/e"])
+    with pytest.raises(ValueError, match="duplicates"):
+        command_layout(CONTRACT, ["x"] * 12, ["/a"])
+
+
+def test_cli_splits_ros_arguments_and_parses_duration():
+    own, ros = split_cli(["--duration", "5", "--ros-args", "--params-file", "f.yaml", "-p", "a:=1", "--", "-h"])
+    assert own == ["--duration", "5", "-h"] and ros == ["--ros-args", "--params-file", "f.yaml", "-p", "a:=1"]
+    assert parse_own_args(["--duration=2.5"]) == {"help": False, "duration": 2.5}
+    assert parse_own_args(["-h"])["help"]
+    for bad in (["--duration", "x"], ["--duration", "-1"], ["--frobnicate"]):
+        with pytest.raises(SystemExit):
+            parse_own_args(bad)
