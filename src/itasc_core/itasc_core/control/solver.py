@@ -506,8 +506,8 @@ class PrioritySolver:
         """
         candidates = []
         for k, st in enumerate(states):
-            if st.shape[0]:
-                candidates.extend((k, int(i)) for i in np.flatnonzero(st))
+            if st.shape[0] and st.any():
+                candidates.extend((k, int(i)) for i in st.nonzero()[0])
         if not candidates:
             return None
         h = self.hysteresis
