@@ -128,6 +128,37 @@ def test_mono8_intensity_only_still_tracks(sim_scene, sim_sequences):
     assert sc.angle_rms_deg <= 3.0, sc
 
 
+@pytest.mark.slow
+def test_tracking_once_round_the_whole_contour(sim_scene):
+    """One initialisation, then tracking every 6 mm of arc round the contour (twice the paper's 10 Hz x
+    1 mm step would need); stretches robot 2 cannot reach (IK fails) are gaps after which the
+    estimator is initialised again, as the node would be on a new contact."""
+    from itasc_contour_vision.estimator import ContourEstimator, EstimatorParams
+    from itasc_contour_vision.evaluation import score
+
+    est = ContourEstimator(sim_scene.camera, EstimatorParams(contact_pixel=tuple(sim_scene.contact_pixel()),
+                                                             working_distance=sim_scene.working_distance))
+    ds = 0.006
+    estimates, frames, gap, inits = [], [], True, 0
+    for i in range(int(sim_scene.contour.length / ds)):
+        try:
+            f = sim_scene.frame(i * ds, 0.006, np.radians(5.0 * np.sin(i / 5.0)))
+        except ValueError:  # out of robot 2's reach with robot 1 in its nominal posture
+            gap = True
+            continue
+        if gap:
+            est.reset()
+            assert est.initialise(f.image)
+            gap, inits = False, inits + 1
+            continue
+        estimates.append(est.update(f.image))
+        frames.append(f)
+    assert len(frames) > 150 and inits <= 10
+    sc = score(estimates, frames)
+    _check(sc, angle_rms_deg=1.0)
+    assert est.reinit_count <= 2, "tracking should not need to segment again on clean images"
+
+
 def _image_msg(Image, img: np.ndarray, stamp_sec: int, encoding: str = "rgb8"):
     m = Image()
     m.header.stamp.sec = stamp_sec

@@ -272,10 +272,10 @@ class ContourEstimator:
         """Track on a new frame; re-initialise when quality stays low. ``None`` = no estimate."""
         self._check_image(image)
         if self.spline is None:
+            self.observe(image)
             return None
         reinit = False
         cues = compute_cues(image, appearance_only=True)
-        self._previous_intensity = cues.intensity
         fg = self._consistency(cues)
         res = self.tracker.step(self.spline, fg, self.material_side, self.occluded)
         self.last_track = res
@@ -289,10 +289,18 @@ class ContourEstimator:
             if res.spline is not None and self._covers_contact(res.spline):
                 self.spline = res.spline
             if self._bad_frames >= self.params.bad_frames_to_reinit:
+                # (re-)initialisation's motion cue compares with the previous frame, still stored
                 reinit = self._reinitialise(image)
                 if not reinit:
+                    self._previous_intensity = cues.intensity
                     return None
+        self._previous_intensity = cues.intensity
         return self.current_estimate(reinit)
+
+    def observe(self, image: np.ndarray) -> None:
+        """Remember a frame seen while idle (before contact) for the motion cue of the initialisation."""
+        self._check_image(image)
+        self._previous_intensity = compute_cues(image, appearance_only=True).intensity
 
     def _covers_contact(self, spline: NaturalSpline) -> bool:
         tc = spline.closest_parameter(self.contact_pixel)

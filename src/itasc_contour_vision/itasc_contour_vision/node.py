@@ -254,6 +254,8 @@ def _make_node():
                     before = est.reinit_count
                     estimate = est.update(image)
                     self.stats["reinit"] += est.reinit_count - before
+                else:
+                    est.observe(image)
             except Exception as exc:  # noqa: BLE001 - a bad frame must never take the node down
                 self._error(f"contour estimator failed on this frame ({type(exc).__name__}: {exc}); "
                             "segmenting again on the next one")
