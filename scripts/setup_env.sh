@@ -81,7 +81,7 @@ fi
 
 # Rebuilt when its sources, the generator wheels or this script change, or when
 # its installed files have gone (e.g. a pip reinstall of the venv).
-ifc_hash="$(hash_of requirements.lock scripts/build_interfaces.sh $(find interfaces -type f | LC_ALL=C sort))"
+ifc_hash="$(hash_of requirements.lock scripts/build_interfaces.sh $(find interfaces -mindepth 2 -type f | LC_ALL=C sort))"
 if ! fresh interfaces "$ifc_hash" || [ ! -f "$site/tf2_msgs/msg/_tf_message.py" ] \
     || [ ! -f "$venv/lib/libtf2_msgs__rosidl_typesupport_fastrtps_c.so" ]; then
   if step "generated interfaces (interfaces/, scripts/build_interfaces.sh)"; then
