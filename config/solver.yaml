@@ -28,3 +28,7 @@ solver:
     person_speed: 1.5            # m/s
     joint_limit_margin: 0.02     # rad
     joint_limit_horizon: 0.2     # s
+    # rad/s^2 per joint in command order: the drives' acceleration limits (the URDF has none);
+    # commands stay within what the joints reach in one control period. Set them to the real cell's.
+    acceleration_limits: [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0]
+    retreat_speed: 0.005         # m/s: above force_limit the probe backs off at this rate

@@ -45,9 +45,16 @@ class Decision:
 
     zero_commands: bool = False
     contour_hold: bool = False
+    retreat: bool = False  # the hold backs off (too much force) rather than only stopping (no F/T)
     person_lost: bool = False
     min_distance: float | None = None  # inflated minimum distance while the person is lost
     faults: list[str] = field(default_factory=list)
+    #: one stable key per fault in ``faults`` (for throttled logging: the texts carry numbers)
+    fault_keys: list[str] = field(default_factory=list)
+
+    def fault(self, key: str, text: str) -> None:
+        self.fault_keys.append(key)
+        self.faults.append(text)
 
 
 class Supervisor:
@@ -79,35 +86,49 @@ class Supervisor:
         js_age = math.inf if self.last_joint_state is None else now - self.last_joint_state
         if js_age > c.joint_state_periods * c.control_period:
             d.zero_commands = True
-            d.faults.append("joint states stale" if self.last_joint_state is not None else "no joint states yet")
+            stale = "joint states stale" if self.last_joint_state is not None else "no joint states yet"
+            d.fault("joint_states", stale)
         ft_age = math.inf if self.last_ft is None else now - self.last_ft
         if ft_age > c.ft_timeout:
             d.contour_hold = True
-            d.faults.append("F/T sensor silent: contour task holds")
+            d.fault("ft_silent", "F/T sensor silent: contour task holds")
         elif self.force > c.force_limit:
             d.contour_hold = True
-            d.faults.append(f"contact force {self.force:.0f} N above the {c.force_limit:.0f} N limit: "
-                            "contour task holds")
+            d.retreat = True
+            d.fault("force_limit", f"contact force {self.force:.0f} N above the {c.force_limit:.0f} N limit: "
+                    "contour task backs off")
         if self.last_person is not None:
             silent = now - self.last_person
             if silent > c.person_predict:
                 d.person_lost = True
                 d.min_distance = min(self.min_distance + c.person_speed * silent, self.min_distance + c.max_inflation)
-                d.faults.append(f"people tracker silent for {silent:.1f} s: camera pointing off, "
-                                f"keeping {d.min_distance:.2f} m from the last known position")
+                d.fault("person_lost", f"people tracker silent for {silent:.1f} s: camera pointing off, "
+                        f"keeping {d.min_distance:.2f} m from the last known position")
         return d
 
 
 def joint_velocity_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, velocity_limit: np.ndarray,
-                          horizon: float, margin: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+                          horizon: float, margin: float = 0.02, qdot: np.ndarray | None = None,
+                          acceleration_limit: np.ndarray | None = None,
+                          period: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Velocity bounds that keep ``q`` inside ``[lower + margin, upper - margin]``.
 
     A joint may move towards its limit only as fast as it can still stop
     there within ``horizon`` seconds (the command is applied for about one
-    control period); never faster than its URDF velocity limit.
+    control period); never faster than its URDF velocity limit. With the
+    present ``qdot`` and ``acceleration_limit``, the command also stays within
+    what the joints can reach in one ``period``: a command the drives cannot
+    follow would be realised differently by each joint, and the robots'
+    relative motion (the contour task) would break even though the solver's
+    answer keeps it.
     """
     q = np.asarray(q, dtype=float)
     v = np.asarray(velocity_limit, dtype=float)
     lo = np.clip((lower + margin - q) / horizon, -v, 0.0)  # 0 once at (or past) the lower margin
     hi = np.clip((upper - margin - q) / horizon, 0.0, v)
+    if qdot is not None and acceleration_limit is not None and period > 0.0:
+        reach = np.asarray(acceleration_limit, dtype=float) * period
+        lo_a, hi_a = qdot - reach, qdot + reach
+        # where the position box and the reachable interval do not meet, braking wins
+        lo, hi = np.maximum(lo, np.minimum(lo_a, hi)), np.minimum(hi, np.maximum(hi_a, lo))
     return lo, hi

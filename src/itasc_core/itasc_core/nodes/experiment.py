@@ -68,6 +68,8 @@ def child_specs(cfg: dict[str, Any], args: argparse.Namespace, config_dir: Path,
                 overrides["real_time_factor"] = args.rtf
             if args.lockstep:
                 overrides["lockstep"] = True
+        if name == cfg.get("solver_node", "solver") and args.lockstep:
+            overrides["step_on_joint_states"] = True  # one command per sim control period
         params = [config_dir / f for f in node.get("params_files", [])]
         for f in params:
             if not f.is_file():

@@ -45,7 +45,7 @@ class ProgressMonitor:
     def _on_outputs(self, msg: Float64MultiArray) -> None:
         if self._s_index is None and msg.layout.dim:
             labels = msg.layout.dim[0].label.split(",")
-            self._s_index = labels.index("s") if "s" in labels else -1
+            self._s_index = labels.index("y2") if "y2" in labels else -1  # y2 = s, the arc length done
         if self._s_index is not None and 0 <= self._s_index < len(msg.data):
             self.arc_length = msg.data[self._s_index]
 

@@ -89,6 +89,9 @@ class SolverNode(Node):
         p("stop_arc_length", 1.5)
         p("joint_limit_margin", 0.02)
         p("joint_limit_horizon", 0.2)
+        # rad/s^2 per joint in command order (the drives' limits; the URDF has none): commands stay reachable
+        p("acceleration_limits", [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0])
+        p("retreat_speed", 0.005)  # m/s: the contour task backs off at this rate above the force limit
         p("joint_state_timeout_periods", 3.0)
         p("ft_timeout", 0.1)
         p("force_limit", 120.0)
@@ -140,18 +143,26 @@ class SolverNode(Node):
 
         self.enabled = bool(g("enabled").value)
         self.q: np.ndarray | None = None
+        self.qdot: np.ndarray | None = None
+        self.accel = np.asarray(g("acceleration_limits").value, dtype=float)
+        if self.accel.shape != (scene.n,) or np.any(self.accel <= 0):
+            raise SystemExit(f"solver: acceleration_limits needs {scene.n} positive values")
+        self._person_id = ""
+        self._person_switched = False
         self.q_stamp: float | None = None
         self._js_index: np.ndarray | None = None
         self._js_names: tuple[str, ...] = ()
         self.readings: list = []
         self.externals: list = []
         self.ft_bias = np.zeros(3)
+        self._last_command = np.zeros(scene.n)
         self._tare_pending = bool(g("tare_on_start").value) and self.ctl.phase == cf.APPROACH
         self._last_force_ft: np.ndarray | None = None
         self.contact = False
         self.t_contact: float | None = None
         self.person_lost = False
         self.contour_hold = False
+        self._retreat = False
         self.faults: list[str] = []
         self.step_times: deque[float] = deque(maxlen=2000)
         self.step_stamps: deque[float] = deque(maxlen=2000)
@@ -230,6 +241,8 @@ class SolverNode(Node):
                        "values: ignored")
             return
         self.q = pos[self._js_index]
+        vel = np.asarray(msg.velocity, dtype=float)
+        self.qdot = vel[self._js_index] if len(vel) == len(names) and np.isfinite(vel).all() else None
         self.q_stamp = self._stamp(msg.header)
         self.sup.joint_state(self.q_stamp)
         if self.step_on_js:
@@ -279,6 +292,10 @@ class SolverNode(Node):
         from itasc_core.controller import ExternalEstimate
 
         stamp = self._stamp(msg.header)
+        last = self.sup.last_person_position
+        if msg.child_frame_id != self._person_id or (last is not None and np.linalg.norm(pos - last) > 0.5):
+            self._person_switched = bool(self._person_id)  # another person is now the closest one
+            self._person_id = msg.child_frame_id
         self.externals.append(ExternalEstimate(["x_p", "y_p"], pos, vel, cp, cv, stamp))
         self.sup.person(stamp, pos)
 
@@ -370,18 +387,26 @@ class SolverNode(Node):
         t0 = time.perf_counter()
         decision = self.sup.decide(now)
         self.faults = decision.faults
-        for f in decision.faults:
-            self._warn(f.split(":")[0], f)
+        for key, text in zip(decision.fault_keys, decision.faults, strict=True):
+            self._warn(key, text)
         if self.q is None or decision.zero_commands or not self.enabled:
             self._publish_commands(np.zeros(self.n))
             return
         self._supervise(decision)
         scene = self.task.scene
-        lo, hi = _limits(self.q, scene, float(self.get_parameter("joint_limit_margin").value),
-                         float(self.get_parameter("joint_limit_horizon").value))
+        from itasc_core.supervision import joint_velocity_bounds
+
+        qdot_now = self.qdot if self.qdot is not None else self._last_command
+        lo, hi = joint_velocity_bounds(
+            self.q, scene.lower, scene.upper, scene.velocity_limit,
+            float(self.get_parameter("joint_limit_horizon").value),
+            float(self.get_parameter("joint_limit_margin").value), qdot_now, self.accel, self.period)
         self.ctl.solver.qdot_min, self.ctl.solver.qdot_max = lo, hi
         readings, self.readings = self.readings, []
         externals, self.externals = self.externals, []
+        if self._person_switched and externals:
+            self._person_switched = False
+            self._reclose_person(externals[-1])
         if self.person_lost and self.sup.last_person_position is not None:
             from itasc_core.controller import ExternalEstimate
 
@@ -402,19 +427,36 @@ class SolverNode(Node):
             self.get_logger().info(f"end of the contour ({self.task.contour.s_total:.3f} m): stopping")
         qdot = np.clip(res.qdot, lo, hi)  # the solver respects the box; this only removes float excess
         self._publish_commands(qdot)
+        self._last_command = qdot
         self._publish_step(res, t)
         self.last_result = res
         self.step_times.append(time.perf_counter() - t0)
         self.step_stamps.append(time.monotonic())
 
+    def _reclose_person(self, ext) -> None:
+        """Another person became the closest: loops b and c jump, so close them anew from their guesses."""
+        task = self.task
+        self.ctl.ekf.set_external(list(ext.coordinates), ext.value, ext.velocity, ext.cov_pos, ext.cov_vel)
+        task.scene.update(self.q)
+        for name in ("b", "c"):
+            lm = task.loop_model(name)
+            try:
+                task.reclose(name, lm.loop.initial_guess(task.scene, self.ctl.ekf.chi_u))
+            except RuntimeError as e:
+                self._warn("reclose", f"loop {name} did not close for the new closest person: {e}")
+        self.ctl.solver.reset()
+
     def _supervise(self, decision) -> None:
         cf = self._cf
-        if decision.contour_hold != self.contour_hold:
-            self.contour_hold = decision.contour_hold
+        hold = (decision.contour_hold, decision.retreat)
+        if hold != (self.contour_hold, self._retreat):
+            self.contour_hold, self._retreat = hold
             if self.contour_hold:
                 self.task.constraint("y2").desired = 0.0
                 self.task.constraint("y3").kind = "vel"
-                self.task.constraint("y3").desired = 0.0
+                # back off (less penetration) above the force limit; only stop without F/T
+                self.task.constraint("y3").desired = (-float(self.get_parameter("retreat_speed").value)
+                                                      if self._retreat else 0.0)
                 self.task.refresh()
             else:
                 self.ctl.phases.configure(self.ctl.phase if self.ctl.phase in (cf.APPROACH, cf.CONTOUR)
@@ -512,12 +554,6 @@ def _to_stamp(t: float):
 
     sec = math.floor(t)
     return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
-
-
-def _limits(q: np.ndarray, scene, margin: float, horizon: float) -> tuple[np.ndarray, np.ndarray]:
-    from itasc_core.supervision import joint_velocity_bounds
-
-    return joint_velocity_bounds(q, scene.lower, scene.upper, scene.velocity_limit, horizon, margin)
 
 
 def _scene(RobotScene, urdf: str, joint_names: list[str], contract: list[str]):
