@@ -23,5 +23,6 @@ contour_estimator:
     curvature_knot_fraction: 0.2    # curvature spline knots every 0.2 x image width
     min_quality: 0.35               # tracking quality that counts as lost (3 frames -> re-initialise)
     publish_debug_image: true       # only drawn while someone subscribes
-    process_period: 0.005           # s, how often the newest image is looked at
+    process_period: 0.01            # s, how often the newest image is looked at (older ones are dropped)
+    retry_frames: 10                # in contact but no contour (segmentation failed): retry this often
     image_timeout: 1.0              # s without an image before /diagnostics warns

@@ -67,7 +67,8 @@ def _parse_args(argv: list[str]) -> argparse.Namespace:
         "pixel), working_distance (m, camera to front plane), probe_axis [x, y] (m, optical frame), "
         "probe_radius (m), probe_depth_range [near, far] (m; probe_radius 0 disables the probe mask), "
         "knot_spacing_fraction, curvature_knot_fraction, min_quality, publish_debug_image, "
-        "process_period (s), image_timeout (s).",
+        "process_period (s), image_timeout (s), retry_frames (frames between initialisation attempts "
+        "while in contact without a contour).",
     )
     args, _ = parser.parse_known_args(argv)
     return args
@@ -125,7 +126,8 @@ def _make_node():
             self.p_curv = float(d("curvature_knot_fraction", 0.2).value)
             self.p_minq = float(d("min_quality", 0.35).value)
             self.p_debug = bool(d("publish_debug_image", True).value)
-            period = float(d("process_period", 0.005).value)
+            period = float(d("process_period", 0.01).value)
+            self.p_retry = max(1, int(d("retry_frames", 10).value))
             self.p_timeout = float(d("image_timeout", 1.0).value)
             self.pub_tangent = self.create_publisher(Vector3Stamped, "/contour/tangent", reliable)
             self.pub_path = self.create_publisher(Path, "/contour/path", reliable)
@@ -148,6 +150,7 @@ def _make_node():
             self._last_error = ""
             self._last_quality = 0.0
             self._last_image_wall = None
+            self._idle_frames = 0
             self.get_logger().info("contour estimator ready: waiting for /itasc/contact or /contour/seed")
 
         # -- inputs --------------------------------------------------------------------
@@ -242,6 +245,7 @@ def _make_node():
                 if self._pending_init is not False:
                     seed = self._pending_init
                     self._pending_init = False
+                    self._idle_frames = 0
                     if est.initialise(image, seed if isinstance(seed, tuple) else None):
                         self.get_logger().info(
                             f"contour initialised (threshold {est.segmentation.threshold:.2f}, "
@@ -256,6 +260,10 @@ def _make_node():
                     self.stats["reinit"] += est.reinit_count - before
                 else:
                     est.observe(image)
+                    # in contact but lost (a failed segmentation): try again every few frames
+                    self._idle_frames += 1
+                    if self._contact and self._idle_frames % self.p_retry == 0:
+                        self._pending_init = None
             except Exception as exc:  # noqa: BLE001 - a bad frame must never take the node down
                 self._error(f"contour estimator failed on this frame ({type(exc).__name__}: {exc}); "
                             "segmenting again on the next one")
