@@ -132,3 +132,25 @@ def test_drift_correction_keeps_loops_closed_along_a_motion(task):
     for lm in task.models:
         lm.evaluate(chi_u)
         assert np.linalg.norm(lm.closure_error) < 1e-9
+
+
+def test_pinocchio_evaluation_equals_the_python_chains(task):
+    """The running code evaluates all loops as Pinocchio joints; the chains give the same model."""
+    task.contour.set_curvature(4.0)
+    try:
+        for q, chi_u in _configurations(3, seed=21):
+            task.initialise(q, chi_u)
+            task.loop_model("a").chi_f[0] = 0.03  # along the arc, away from the stored contour pose
+            for lm in task.models:
+                lm.evaluate(chi_u)
+                fast = [a.copy() for a in (lm.J_q, lm.J_f, lm.J_u, lm.closure_error, lm.T_path, lm.T_o2)]
+                engine, lm.engine = lm.engine, None
+                try:
+                    lm.evaluate(chi_u)
+                    slow = (lm.J_q, lm.J_f, lm.J_u, lm.closure_error, lm.T_path, lm.T_o2)
+                    for a, b in zip(fast, slow, strict=True):
+                        np.testing.assert_allclose(a, b, atol=1e-12)
+                finally:
+                    lm.engine = engine
+    finally:
+        task.contour.set_curvature(0.0)

@@ -36,7 +36,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from itasc_core.model.chains import Arc, CompiledChain, Fixed, Item, Motion
+from itasc_core.model.chains import Arc, CompiledChain, Fixed, Item, Motion, arc_pose
 from itasc_core.model.robots import RobotScene
 
 
@@ -97,6 +97,9 @@ class LoopModel:
         self._path = CompiledChain([Fixed(loop.o1.offset), *loop.path], index)
         self._o2_path = CompiledChain([Fixed(loop.o2.offset), *loop.o2_path], index)
         self._f_direct = self._path._idx[0].tolist() == list(range(6))
+        #: set by a task: a :class:`PinocchioLoops` evaluating all its loops, and the task's stacked chi_f
+        self.engine: PinocchioLoops | None = None
+        self.engine_chi_f: np.ndarray | None = None
         self.uncertainty_indices = sorted({index[c][1] for c in loop.coordinates_used() if index[c][0] == 1})
         self.nu = len(uncertainty)
         self._fid1 = None if loop.o1.frame is None else scene.frame_id(loop.o1.frame)
@@ -125,6 +128,10 @@ class LoopModel:
         """
         if chi_f is not None:
             self.chi_f[:] = chi_f
+        if self.engine is not None:  # all loops of the task at once (their chi_f are views of one array)
+            self.engine.evaluate(self.engine_chi_f, chi_u)
+            self.T_path, self.T_o2 = self.engine.poses(self.engine.models.index(self))
+            return self.closure_error
         T1, J1 = self._attach(self._fid1)
         T2, J2 = self._attach(self._fid2)
         vf, vu = self.chi_f.tolist(), chi_u.tolist()
@@ -230,3 +237,182 @@ def _inv(T: np.ndarray) -> np.ndarray:
 
 
 __all__ = ["Attachment", "Loop", "LoopModel", "Fixed"]
+
+
+class PinocchioLoops:
+    """All loops of a task evaluated at once by Pinocchio: the virtual kinematic chains become joints.
+
+    The robots' model is extended with one branch of 1-DOF joints (prismatic or
+    revolute about x, y, z) per elementary motion of every loop path, attached
+    to the body that carries the loop's ``o1`` (or ``o2`` for ``o2_path``), the
+    fixed offsets becoming joint placements; an :class:`~itasc_core.model.chains.Arc`
+    becomes a planar joint moved along the exact arc, its column being the
+    planar joint's ``(1, 0, kappa)`` combination. One
+    ``computeJointJacobians`` then gives every loop's poses, and its spatial
+    (WORLD) Jacobian over ``(q, motions)`` maps by one constant matrix per path
+    (signs, shared coordinates) onto ``[J_q | J_f | J_u]``. This is the same
+    model as :class:`~itasc_core.model.chains.CompiledChain` (tests compare
+    them), about ten times faster than evaluating the chains in Python.
+    """
+
+    def __init__(self, scene: RobotScene, models: Sequence[LoopModel], uncertainty: Sequence[str]):
+        from itasc_core.model.chains import _cancel_inverse_pairs, _merge_fixed
+
+        self.scene = scene
+        self.models = list(models)
+        base = scene.model
+        self.model = pin.Model(base)
+        n, nu = scene.n, len(uncertainty)
+        self.n, self.nu = n, nu
+        ncol = n + 6 + nu
+        self._motions: list[tuple] = []  # (idx_q, sign, blk, col, loop model)
+        self._arcs: list[tuple] = []  # (idx_q, arc, mapping matrix, idx_v, column, source index)
+        self._dynamic: list[tuple[str, int, pin.SE3, Fixed, pin.SE3]] = []
+        self._ends: list[tuple[int, int]] = []
+        self._maps: list[tuple[np.ndarray, np.ndarray]] = []
+        pending_arcs = []
+        for lm in self.models:
+            index: dict[str, tuple[int, int]] = {c: (0, i) for i, c in enumerate(lm.names)}
+            index.update({u: (1, j) for j, u in enumerate(uncertainty)})
+            ends, maps = [], []
+            for att, items, fid in ((lm.loop.o1, lm.loop.path, lm._fid1), (lm.loop.o2, lm.loop.o2_path, lm._fid2)):
+                if fid is None:
+                    parent, acc = 0, pin.SE3(att.offset)
+                else:
+                    fr = base.frames[fid]
+                    parent, acc = fr.parentJoint, fr.placement * pin.SE3(att.offset)
+                rows: list[tuple[int, int, float]] = []  # (idx_v, column, value)
+                dyn_before: Fixed | None = None
+                dyn_after = pin.SE3.Identity()
+                for it in _merge_fixed(_cancel_inverse_pairs(items)):
+                    if isinstance(it, Fixed):
+                        if it.mutable:
+                            if dyn_before is not None:
+                                raise ValueError("two mutable offsets without a motion between them")
+                            dyn_before, dyn_after = it, pin.SE3.Identity()
+                        elif dyn_before is not None:
+                            dyn_after = dyn_after * pin.SE3(it.T)
+                        else:
+                            acc = acc * pin.SE3(it.T)
+                        continue
+                    blk, col = index[it.coordinate]
+                    c = n + (0 if blk == 0 else 6) + col
+                    if isinstance(it, Arc):
+                        jm = pin.JointModelPlanar()
+                    else:
+                        jm = getattr(pin, f"JointModel{'P' if it.kind == 'T' else 'R'}{'XYZ'[it.axis]}")()
+                    jid = self.model.addJoint(parent, jm, acc if dyn_before is None else pin.SE3.Identity(),
+                                              f"virtual_{lm.loop.name}_{len(self.model.names)}")
+                    if dyn_before is not None:
+                        self._dynamic.append(("joint", jid, acc, dyn_before, dyn_after))
+                        dyn_before = None
+                    jmod = self.model.joints[jid]
+                    if isinstance(it, Arc):
+                        pending_arcs.append((jmod.idx_q, it, len(maps), c, jmod.idx_v, lm))
+                        rows.append((jmod.idx_v, c, it.sign))
+                    else:
+                        self._motions.append((jmod.idx_q, it.sign, blk, col, lm))
+                        rows.append((jmod.idx_v, c, it.sign))
+                    parent, acc = jid, pin.SE3.Identity()
+                frame_pl = acc if dyn_before is None else pin.SE3.Identity()
+                fid_end = self.model.addFrame(pin.Frame(f"virtual_{lm.loop.name}_end{len(ends)}", parent,
+                                                        frame_pl, pin.FrameType.OP_FRAME))
+                if dyn_before is not None:
+                    self._dynamic.append(("frame", fid_end, acc, dyn_before, dyn_after))
+                ends.append(fid_end)
+                maps.append(rows)
+            self._ends.append((ends[0], ends[1]))
+            self._maps.append(maps)
+        self.data = self.model.createData()
+        nv = self.model.nv
+        # mapping matrices nv x (n + 6 + nu): robot joints -> J_q columns (contract order), motions -> J_f, J_u
+        self._M: list[tuple[np.ndarray, np.ndarray]] = []
+        for maps in self._maps:
+            pair = []
+            for rows in maps:
+                M = np.zeros((nv, ncol))
+                M[scene._v_idx, np.arange(n)] = 1.0  # J_q = J_o1 - J_o2: both sides carry their robot's columns
+                for iv, c, sgn in rows:
+                    M[iv, c] += sgn
+                pair.append(M)
+            self._M.append((pair[0], pair[1]))
+        for idx_q, arc, side, c, idx_v, lm in pending_arcs:
+            li = self.models.index(lm)
+            src = 6 * li + lm.names.index(arc.coordinate) if arc.coordinate in lm.names else \
+                6 * len(self.models) + list(uncertainty).index(arc.coordinate)
+            self._arcs.append((idx_q, arc, self._M[li][side], idx_v, c, src, lm, side))
+        self.q = pin.neutral(self.model)
+        self._q_robot = scene._q_idx
+        L = len(self.models)
+        self._end_ids = [e for pair in self._ends for e in pair]
+        self._Js = np.zeros((2 * L, 6, nv))
+        self._Mstack = np.stack([M for pair in self._M for M in pair])
+        # the arcs' kappa entries are written into the stacked copy
+        self._arcs = [(a[0], a[1], self._Mstack[2 * self.models.index(a[6]) + a[7]], a[3], a[4], a[5])
+                      for a in self._arcs]
+        self._JM = np.zeros((2 * L, 6, ncol))
+        self._J = np.zeros((L, 6, ncol))
+        self._Jf_out: np.ndarray | None = None
+        self._rhs_out: np.ndarray | None = None
+        mq = np.array([m[0] for m in self._motions], dtype=int)
+        self._mq = mq
+        self._msign = np.array([m[1] for m in self._motions])
+        # source of each motion's value in [chi_f of all loops | chi_u]
+        L = len(self.models)
+        self._msrc = np.array([(6 * self.models.index(m[4]) + m[3]) if m[2] == 0 else 6 * L + m[3]
+                               for m in self._motions], dtype=int)
+        self._src = np.zeros(6 * L + nu)
+
+    def evaluate(self, chi_f: np.ndarray, chi_u: np.ndarray) -> None:
+        """All loops at the scene's ``q`` and these coordinates: each :class:`LoopModel`'s ``J_q``,
+        ``J_f``, ``J_u``, poses and closure error (written into its arrays)."""
+        L = len(self.models)
+        src = self._src
+        src[:6 * L] = chi_f
+        src[6 * L:] = chi_u
+        q = self.q
+        q[self._q_robot] = self.scene.q
+        q[self._mq] = self._msign * src[self._msrc]
+        for idx_q, arc, M, idx_v, c, si in self._arcs:
+            T = arc_pose(arc.sign * src[si], arc.kappa)
+            q[idx_q:idx_q + 4] = (T[0, 3], T[1, 3], T[0, 0], T[1, 0])
+            M[idx_v + 2, c] = arc.sign * arc.kappa
+        for kind, ident, A, fx, B in self._dynamic:
+            pl = A * pin.SE3(fx.T) * B
+            if kind == "joint":
+                self.model.jointPlacements[ident] = pl
+            else:
+                self.model.frames[ident].placement = pl
+        model, data = self.model, self.data
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        n, nu = self.n, self.nu
+        W = pin.ReferenceFrame.WORLD
+        Js = self._Js
+        for k, fid in enumerate(self._end_ids):
+            Js[k] = pin.getFrameJacobian(model, data, fid, W)
+        # both sides of every loop mapped at once: (2L, 6, nv) @ (2L, nv, n + 6 + nu)
+        np.matmul(Js, self._Mstack, out=self._JM)
+        J = np.subtract(self._JM[0::2], self._JM[1::2], out=self._J)
+        if self._Jf_out is not None:
+            self._Jf_out[:] = J[:, :, n:n + 6]
+            self._rhs_out[:, :, :n] = J[:, :, :n]
+            self._rhs_out[:, :, n:n + nu] = J[:, :, n + 6:]
+            for i, (e1, e2) in enumerate(self._ends):
+                self._rhs_out[i, :, -1] = pin.log6(data.oMf[e1] * data.oMf[e2].inverse()).vector
+            return
+        for i, (lm, (e1, e2)) in enumerate(zip(self.models, self._ends, strict=True)):
+            lm.J_q[:] = J[i, :, :n]
+            lm.J_f[:] = J[i, :, n:n + 6]
+            lm.J_u[:] = J[i, :, n + 6:]
+            lm.closure_error[:] = pin.log6(data.oMf[e1] * data.oMf[e2].inverse()).vector
+
+    def bind(self, J_f: np.ndarray, rhs: np.ndarray) -> None:
+        """Write straight into a task's stacked buffers ``J_f`` (L, 6, 6) and ``[J_q | J_u | e]``
+        (L, 6, n + nu + 1), which the loop models' arrays are views of."""
+        self._Jf_out, self._rhs_out = J_f, rhs
+
+    def poses(self, i: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(T_path, T_o2path)`` of loop ``i`` at the last evaluation."""
+        e1, e2 = self._ends[i]
+        return self.data.oMf[e1].homogeneous, self.data.oMf[e2].homogeneous

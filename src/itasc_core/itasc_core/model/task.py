@@ -23,7 +23,7 @@ import numpy as np
 
 from itasc_core.control.solver import Level
 from itasc_core.model.constraints import Constraint, Output
-from itasc_core.model.loop import Loop, LoopModel
+from itasc_core.model.loop import Loop, LoopModel, PinocchioLoops
 from itasc_core.model.robots import RobotScene
 
 if TYPE_CHECKING:
@@ -118,6 +118,10 @@ class Task:
             s6 = slice(6 * i, 6 * i + 6)
             lm.bind(self._Jf[i], self._rhs[i, :, :n], self._rhs[i, :, n:n + self.nu], self._rhs[i, :, -1],
                     self.chi_f[s6], self.dchi_f_dq[s6], self.dchi_f_du[s6])
+        self.engine = PinocchioLoops(self.scene, self.models, self.uncertainty)
+        self.engine.bind(self._Jf, self._rhs)
+        for lm in self.models:
+            lm.engine, lm.engine_chi_f = self.engine, self.chi_f
         self._initialised = False
         self.refresh()
 
@@ -218,8 +222,8 @@ class Task:
         chi_u = np.asarray(chi_u, dtype=float)
         self.chi_f += self.dchi_f_dq @ (q - self.q) + self.dchi_f_du @ (chi_u - self.chi_u)
         self.scene.update(q)
-        for lm in self.models:  # the loops work in views of chi_f and the stacked buffers
-            lm.evaluate(chi_u)
+        # all loops in one Pinocchio pass, into views of chi_f and of the stacked buffers
+        self.engine.evaluate(self.chi_f, chi_u)
         # one batched solve: J_f^-1 [J_q, J_u, e] for all loops
         try:
             sol = np.linalg.solve(self._Jf, self._rhs)
