@@ -175,7 +175,7 @@ def _image_msg(Image, img: np.ndarray, stamp_sec: int, encoding: str = "rgb8"):
 def test_node_publishes_tangent_with_image_stamp_and_survives_bad_images(launch, sim_scene, sim_sequences):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import Vector3Stamped
+    from geometry_msgs.msg import PointStamped, Vector3Stamped
     from nav_msgs.msg import Path
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import CameraInfo, Image
@@ -286,6 +286,17 @@ def test_node_publishes_tangent_with_image_stamp_and_survives_bad_images(launch,
             for _ in range(10):
                 rclpy.spin_once(node, timeout_sec=0.02)
         assert len(tangents) == n
+        assert proc.alive(), proc.log()
+
+        # a seed on the workpiece (like a clicked point) initialises without contact
+        pub_seed = node.create_publisher(PointStamped, "/contour/seed", 10)
+        seed = PointStamped()
+        seed.point.x, seed.point.y = 159.5, 120.0
+        spin_until(lambda: pub_seed.get_subscription_count() > 0, 10.0, "the seed subscription")
+        pub_seed.publish(seed)
+        spin_until(lambda: "seed (159.5, 120.0)" in proc.log(), 10.0, "the seed")
+        spin_until(lambda: any(t.header.stamp.sec >= 600 for t in tangents), 20.0, "tangents after the seed",
+                   lambda: pub_img.publish(_image_msg(Image, frames[-1].image, 600 + len(tangents))))
         assert proc.alive(), proc.log()
     finally:
         node.destroy_node()
