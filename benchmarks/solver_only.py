@@ -87,9 +87,11 @@ def main() -> None:
         for backend in ("nullspace", "daqp"):
             solver = PrioritySolver(N, qdot_max=c["qdot_max"], backend=backend)
             last = {}
+            # built beforehand: only the solve is timed
+            problems = [_levels(A1, a, b1, q_err, c["bound"], k, c["gain"]) for k in range(args.steps)]
 
-            def step(k, solver=solver, c=c, last=last):
-                last["res"] = solver.solve(_levels(A1, a, b1, q_err, c["bound"], k, c["gain"]))
+            def step(k, solver=solver, problems=problems, last=last):
+                last["res"] = solver.solve(problems[k])
 
             step(0)
             med, p99, cpu = _time(step, args.steps)

@@ -593,7 +593,7 @@ class PrioritySolver:
             return False
         w = w / nw
         B = (M @ w)[:, None] if Z is None or Z.shape[1] == 0 else np.hstack((M @ Z, (M @ w)[:, None]))
-        s = np.linalg.svd(B, compute_uv=False)
+        s = lapack.dgesdd(B, compute_uv=0)[1]
         return bool(np.all((s >= self.eps) | (s <= self.rank_tol)))
 
     def _active_set(self, prep, states, box, box_lo, box_hi, scale_top, release: bool = True):
