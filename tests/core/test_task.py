@@ -227,3 +227,19 @@ def test_plane_coordinates_held_at_zero_without_laser_even_when_force_sees_them(
     assert np.all(res.chi_u[i] == 0.0)
     assert res.chi_u[task.uncertainty.index("y_u")] == 0.0  # folded into the contour model...
     assert task.contour.base.T[1, 3] != 0.0 or task.contour.base.T[0, 3] != 0.0
+
+
+def test_lost_contact_returns_to_the_guarded_approach():
+    task = cf.build()
+    ctl = cf.make_controller(task)
+    q = cell.nominal_posture()
+    ctl.step(0.0, q, [Reading("z1", 0.3), Reading("z2", 0.0)])
+    assert ctl.phase == cf.APPROACH
+    ctl.step(0.004, q, [Reading("z1", 12.0), Reading("z2", 0.01)])
+    assert ctl.phase == cf.CONTOUR and task.constraint("y2").desired == pytest.approx(0.01)
+    t = 0.008
+    while t < 0.4:
+        ctl.step(t, q, [Reading("z1", 0.5), Reading("z2", 0.4)])
+        t += 0.004
+    assert ctl.phase == cf.APPROACH and task.constraint("y2").desired == 0.0
+    assert task.constraint("y3").kind == "vel"

@@ -378,7 +378,9 @@ class ContourPhases:
     readings are not used. When the contact force exceeds
     ``approach.contact_force`` the contour model is re-initialised at the
     probe (``y = R + F/K``, ``theta`` from the force direction) and the phase
-    becomes ``contour``: ``y2 = speed``, ``y3 = force / K``.
+    becomes ``contour``: ``y2 = speed``, ``y3 = force / K``. A force below half
+    the contact threshold for ``approach.lost_contact_time`` means contact is
+    lost: back to ``approach`` (force and vision readings unused meanwhile).
     """
 
     def __init__(self, task: ContourFollowingTask):
@@ -389,7 +391,9 @@ class ContourPhases:
         self.approach_speed = float(p["approach"]["speed"])
         self.contact_force = float(p["approach"]["contact_force"])
         self.K = float(p["stiffness"])
+        self.lost_contact_time = float(p["approach"].get("lost_contact_time", 0.2))
         self.contact_time: float | None = None
+        self._low_since: float | None = None
 
     def configure(self, phase: str) -> None:
         t = self.task
@@ -404,6 +408,22 @@ class ContourPhases:
         t.refresh()
 
     def step(self, controller, t: float, readings):
+        if controller.phase == CONTOUR:
+            forces = [r.value for r in readings if r.name == "z1" and math.isfinite(r.value)]
+            low = any(f < 0.5 * self.contact_force for f in forces)
+            high = any(f >= 0.5 * self.contact_force for f in forces)
+            if high:
+                self._low_since = None
+            elif low and self._low_since is None:
+                self._low_since = t
+            if self._low_since is not None and t - self._low_since > self.lost_contact_time:
+                # contact lost (a corner, a gap): back to the guarded approach from here
+                self._low_since = None
+                controller.set_phase(APPROACH)
+                self.configure(APPROACH)
+                return [r for r in readings if r.name not in ("z1", "z2", "z3")]
+            # without contact the force says nothing about the contour: not used until it is back
+            return [r for r in readings if not (self._low_since is not None and r.name in ("z1", "z2", "z3"))]
         if controller.phase != APPROACH:
             return readings
         forces = [r for r in readings if r.name == "z1" and math.isfinite(r.value)]
