@@ -124,6 +124,24 @@ def test_install_setup_bash_puts_every_package_on_ament_prefix_path(ws_install: 
     assert set(prefixes) >= {ws_install / pkg for pkg in CONTRACT}
 
 
+def test_build_ws_refuses_packages_built_without_colcon_ros(tmp_path: Path) -> None:
+    """Why ROS_NOTES once saw no AMENT_PREFIX_PATH: without colcon-ros's package.xml
+    identification colcon builds setup.py as a plain `python` package (PYTHONPATH hook
+    only). build_ws.sh must fail then instead of leaving a workspace `ros2 run` cannot use."""
+    env = dict(os.environ, COLCON_EXTENSION_BLOCKLIST="colcon_core.package_identification.ros")
+    out = subprocess.run(
+        ["bash", str(ROOT / "scripts" / "build_ws.sh"), str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env=env,
+    )
+    assert out.returncode != 0
+    assert "without the ament_prefix_path hook" in out.stderr
+    hooks = tmp_path / "install" / "itasc_core" / "share" / "itasc_core" / "hook"
+    assert (hooks / "pythonpath.dsv").is_file() and not (hooks / "ament_prefix_path.dsv").exists()
+
+
 @pytest.mark.parametrize("pkg", sorted(CONTRACT))
 def test_package_prefix_found_through_ament_index(
     pkg: str, ws_install: Path, ros2_run_env: dict[str, str], monkeypatch: pytest.MonkeyPatch
