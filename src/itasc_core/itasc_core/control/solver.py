@@ -407,7 +407,7 @@ class PrioritySolver:
             lam = float(np.sqrt(lam2[-1]))
         z = Vt[:k].T @ (inv * (U[:, :k].T @ r))
         rank = k if s_min > self.rank_tol else int(np.count_nonzero(s > self.rank_tol))
-        self._factors = (M, b, Z, U, inv, Vt, k, lam > 0.0)
+        self._factors = (M, b, Z, U, inv, Vt, k, lam > 0.0, MZ)
         step = z if Z is None else Z @ z
         return (step if u is None else u + step), (Vt[rank:].T if Z is None else Z @ Vt[rank:].T), s_min, lam
 
@@ -434,9 +434,9 @@ class PrioritySolver:
                 if st.shape[0] and st.any():
                     act = st != 0
                     trace.append((k, act.nonzero()[0], (p.Min[act], np.where(st[act] > 0, p.hi[act], p.lo[act]),
-                                                        None, None, None, None, 0, False)))
+                                                        None, None, None, None, 0, False, None)))
                 if p.Meq.shape[0]:
-                    trace.append((k, None, (p.Meq, beq, None, None, None, None, 0, False)))
+                    trace.append((k, None, (p.Meq, beq, None, None, None, None, 0, False, None)))
                 sig.append(np.inf)
                 lam.append(0.0)
                 continue
@@ -461,7 +461,7 @@ class PrioritySolver:
                 u, Z, smin, lmax = self._stage(p.Meq, beq, u, Z)
                 trace.append((k, None, self._factors))
             elif p.Meq.shape[0]:
-                trace.append((k, None, (p.Meq, beq, None, None, None, None, 0, False)))
+                trace.append((k, None, (p.Meq, beq, None, None, None, None, 0, False, None)))
                 smin, lmax = np.inf, 0.0
             else:
                 smin, lmax = np.inf, 0.0
@@ -555,7 +555,7 @@ class PrioritySolver:
         d = None
         d_before = []  # d as it enters each later stage: the direction the release frees there
         for si in range(start, len(trace)):
-            M, _, Zin, U, inv, Vt, kk, _ = trace[si][2]
+            M, _, Zin, U, inv, Vt, kk, _, _ = trace[si][2]
             d_before.append(d)
             if U is None:
                 d_before.extend([d] * (len(trace) - si - 1))
@@ -576,7 +576,7 @@ class PrioritySolver:
             Md = M @ d
             nn = float(Md @ Md)
             if nn > 1e-14:
-                if not self._undamped_when_freed(M, Zin, d_before[j]):
+                if not self._undamped_when_freed(M, Zin, trace[si][2][8], d_before[j]):
                     return None
                 return -float(Md @ (M @ u - b)) / nn
             free_cols = 0 if Zin is None or trace[si][2][3] is None else Zin.shape[1]
@@ -585,14 +585,18 @@ class PrioritySolver:
         dd = float(d @ d)
         return -float(d @ u) / dd if dd > 0.0 else None
 
-    def _undamped_when_freed(self, M: np.ndarray, Z: np.ndarray | None, d_in: np.ndarray) -> bool:
+    def _undamped_when_freed(self, M: np.ndarray, Z: np.ndarray | None, MZ: np.ndarray | None,
+                             d_in: np.ndarray) -> bool:
         """Would stage ``M`` stay undamped with the released row's direction added to its freedom?"""
         w = d_in if Z is None else d_in - Z @ (Z.T @ d_in)
         nw = float(np.sqrt(w @ w))
         if nw < 1e-9:
             return False
-        w = w / nw
-        B = (M @ w)[:, None] if Z is None or Z.shape[1] == 0 else np.hstack((M @ Z, (M @ w)[:, None]))
+        r = 0 if MZ is None else MZ.shape[1]
+        B = np.empty((M.shape[0], r + 1))
+        if r:
+            B[:, :r] = MZ
+        B[:, r] = M @ (w / nw)
         s = lapack.dgesdd(B, compute_uv=0)[1]
         return bool(np.all((s >= self.eps) | (s <= self.rank_tol)))
 
