@@ -169,10 +169,14 @@ def test_every_contract_topic_at_its_rate_in_sim_time(launch, graph):
         else:
             stamps = sorted({_t(m.header.stamp) for m in msgs})
         window = (stamps[0], t_end - 0.1)
-        inside = [s for s in stamps if window[0] <= s <= window[1]]
-        measured = (len(inside) - 1) / (inside[-1] - inside[0])
-        assert measured == pytest.approx(rate, rel=0.1), topic
-        assert len(inside) >= 0.9 * (window[1] - window[0]) * rate, topic
+        inside = np.array([s for s in stamps if window[0] <= s <= window[1]])
+        # the rate in sim time: the spacing of the stamps, and every stamp on the period's grid.
+        # Counting would measure this loaded machine's delivery (best effort drops), not the cell.
+        spacing = float(np.median(np.diff(inside)))
+        assert 1.0 / spacing == pytest.approx(rate, rel=0.1), topic
+        phase = inside * rate
+        assert np.abs(phase - np.round(phase)).max() < 1e-6, f"{topic}: stamps off the {rate} Hz grid"
+        assert len(inside) >= 0.5 * (window[1] - window[0]) * rate, f"{topic}: most messages lost"
 
     # contents that the contract fixes
     js = graph.get("/joint_states")[-1]
@@ -190,6 +194,10 @@ def test_every_contract_topic_at_its_rate_in_sim_time(launch, graph):
     assert rng.header.frame_id == "laser_distance" and rng.radiation_type == Range.INFRARED
     assert graph.get("/ft_sensor/wrench")[-1].header.frame_id == "ft_sensor"
     assert len(graph.get("/sim/ground_truth/people")[-1].poses) >= 1
+    diag = [m for m in graph.get("/diagnostics") if m.status[0].name.startswith("sim_bridge")][-1]
+    values = {kv.key: kv.value for kv in diag.status[0].values}
+    assert float(values["rate_hz.joint_states"]) == pytest.approx(250.0)
+    assert float(values["rate_hz.camera2/image"]) == pytest.approx(10.0)
 
     # latched topics reach a late subscriber; the description is the NOMINAL cell
     wait_for(lambda: graph.get("/robot_description") and graph.get("/sim/ground_truth/contour"), 10.0,

@@ -16,6 +16,7 @@ import math
 import sys
 import threading
 import time
+from collections import defaultdict
 from collections.abc import Sequence
 from typing import Any
 
@@ -145,6 +146,8 @@ class SimBridge:
         self._make_publishers()
         self._lock = threading.Condition()
         self._pending: dict[int, np.ndarray] = {}
+        self._sent: dict[str, int] = defaultdict(int)
+        self._sent_at_last_diag: tuple[float, dict[str, int]] = (0.0, {})
         self._fresh: set[int] = set()
         self.stats = {"commands": 0, "rejected": 0, "lockstep_timeouts": 0, "step_time": 0.0, "rtf": 0.0}
         from std_msgs.msg import Float64MultiArray
@@ -216,7 +219,7 @@ class SimBridge:
         from nav_msgs.msg import Path
         from std_msgs.msg import String
 
-        self.pub["robot_description"].publish(String(data=self.scene.nominal_urdf))
+        self._send("robot_description", String(data=self.scene.nominal_urdf))
         c = self.scene.workpiece.contour
         stamp = self._stamp(self.scene.time)
         path = Path()
@@ -232,9 +235,9 @@ class SimBridge:
             yaw = math.atan2(t[1], t[0])
             ps.pose.orientation.z, ps.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
             path.poses.append(ps)
-        self.pub["ground_truth_contour"].publish(path)
+        self._send("ground_truth_contour", path)
         if self.tf_type is not None:
-            self.pub["tf_static"].publish(self.tf_type(transforms=[
+            self._send("tf_static", self.tf_type(transforms=[
                 self._transform(par, ch, stamp) for par, ch, fixed in self.scene.frames() if fixed
             ]))
 
@@ -333,6 +336,10 @@ class SimBridge:
                     # far behind (a loaded machine): run on at best speed, do not sprint to catch up
                     wall0, sim0 = time.monotonic(), scene.time
 
+    def _send(self, key: str, msg: Any) -> None:
+        self.pub[key].publish(msg)
+        self._sent[key] += 1
+
     def _due(self, key: str, k: int) -> bool:
         n = self.periods.get(key, 0)
         return n > 0 and k % n == 0
@@ -343,7 +350,7 @@ class SimBridge:
         if self._due("clock", k):
             from rosgraph_msgs.msg import Clock
 
-            self.pub["clock"].publish(Clock(clock=stamp))
+            self._send("clock", Clock(clock=stamp))
         if self._due("ft_sensor", k):
             self._publish_ft(stamp)
         if self._due("laser_distance", k):
@@ -357,7 +364,7 @@ class SimBridge:
             ):
                 self._publish_camera(cam, stamp)
         if self._due("tf", k) and self.tf_type is not None:
-            self.pub["tf"].publish(self.tf_type(transforms=[
+            self._send("tf", self.tf_type(transforms=[
                 self._transform(par, ch, stamp) for par, ch, fixed in self.scene.frames() if not fixed
             ]))
         if self._due("ground_truth_people", k) and self.scene.people is not None:
@@ -373,7 +380,7 @@ class SimBridge:
             msg.header.stamp = stamp
             msg.position = j.q[self.contract_index].tolist()
             msg.velocity = j.qdot[self.contract_index].tolist()
-            self.pub["joint_states"].publish(msg)
+            self._send("joint_states", msg)
 
     def _publish_ft(self, stamp: Any) -> None:
         from geometry_msgs.msg import WrenchStamped
@@ -384,7 +391,7 @@ class SimBridge:
         msg.header.frame_id = "ft_sensor"
         f, tq = msg.wrench.force, msg.wrench.torque
         f.x, f.y, f.z, tq.x, tq.y, tq.z = map(float, w)
-        self.pub["ft_sensor"].publish(msg)
+        self._send("ft_sensor", msg)
 
     def _publish_range(self, stamp: Any) -> None:
         from sensor_msgs.msg import Range
@@ -394,7 +401,7 @@ class SimBridge:
                     min_range=las.range_min, max_range=las.range_max, range=self.scene.laser_range())
         msg.header.stamp = stamp
         msg.header.frame_id = "laser_distance"
-        self.pub["laser_distance"].publish(msg)
+        self._send("laser_distance", msg)
 
     def _publish_scan(self, stamp: Any) -> None:
         from sensor_msgs.msg import LaserScan
@@ -407,7 +414,7 @@ class SimBridge:
         msg.ranges = ranges.astype(np.float32).tolist()
         msg.header.stamp = stamp
         msg.header.frame_id = "laser_scanner"
-        self.pub["scan"].publish(msg)
+        self._send("scan", msg)
 
     def _publish_camera(self, cam: str, stamp: Any) -> None:
         from sensor_msgs.msg import CameraInfo, Image
@@ -419,7 +426,7 @@ class SimBridge:
         msg.data = np.ascontiguousarray(img, dtype=np.uint8).tobytes()
         msg.header.stamp = stamp
         msg.header.frame_id = frame
-        self.pub[f"{cam}/image"].publish(msg)
+        self._send(f"{cam}/image", msg)
         K = self.scene.cameras[cam].intrinsics()
         info = CameraInfo(width=int(K["width"]), height=int(K["height"]), distortion_model=K["distortion_model"])
         info.header = msg.header
@@ -427,7 +434,7 @@ class SimBridge:
         info.d = np.asarray(K["D"], dtype=float).reshape(-1).tolist()
         info.r = np.asarray(K["R"], dtype=float).reshape(-1).tolist()
         info.p = np.asarray(K["P"], dtype=float).reshape(-1).tolist()
-        self.pub[f"{cam}/info"].publish(info)
+        self._send(f"{cam}/info", info)
 
     def _publish_people(self, stamp: Any) -> None:
         from geometry_msgs.msg import Pose, PoseArray
@@ -440,7 +447,7 @@ class SimBridge:
             pose.position.x, pose.position.y, pose.position.z = map(float, h)
             pose.orientation.w = 1.0
             msg.poses.append(pose)
-        self.pub["ground_truth_people"].publish(msg)
+        self._send("ground_truth_people", msg)
 
     def _publish_diagnostics(self, stamp: Any) -> None:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -468,10 +475,17 @@ class SimBridge:
             "contact": str(contact is not None),
             "penetration_m": f"{contact.penetration if contact is not None else 0.0:.6f}",
         }
+        # publication rates over the last diagnostics period, in sim time
+        t0, sent0 = self._sent_at_last_diag
+        dt = self.scene.time - t0
+        if dt > 0.0:
+            for key in sorted(self._sent):
+                kv[f"rate_hz.{key}"] = f"{(self._sent[key] - sent0.get(key, 0)) / dt:.1f}"
+        self._sent_at_last_diag = (self.scene.time, dict(self._sent))
         status.values = [KeyValue(key=k, value=v) for k, v in kv.items()]
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = stamp
-        self.pub["diagnostics"].publish(msg)
+        self._send("diagnostics", msg)
 
     def close(self) -> None:
         self.scene.close()
