@@ -469,6 +469,18 @@ class PrioritySolver:
             lam.append(lmax)
         return (np.zeros(n) if u is None else u), (sig, lam)
 
+    def _errors(self, prep: list[_Prepared], states: list[np.ndarray], u: np.ndarray,
+                scale_top: float | None) -> list[float]:
+        """Per level: equality error plus how far active inequality rows are on the wrong side."""
+        out = self._residuals(prep, u, scale_top)
+        for k, (p, st) in enumerate(zip(prep, states, strict=True)):
+            if st.shape[0] and st.any():
+                act = st != 0
+                val = p.Min[act] @ u
+                wrong = np.where(st[act] > 0, val - p.hi[act], p.lo[act] - val)
+                out[k] += float(np.sqrt(np.sum(np.maximum(wrong, 0.0) ** 2)))
+        return out
+
     @staticmethod
     def _residuals(prep: list[_Prepared], u: np.ndarray, scale_top: float | None) -> list[float]:
         """Weighted norm of each level's equality error (computed only where it is needed)."""
@@ -746,7 +758,7 @@ class PrioritySolver:
                 box[worst[0]] = worst[1]
                 u2, diag2 = self._active_set(sub, sst, box, box_lo, box_hi, scale_top, release=last)
                 if k > 0 and any(r2 > r + 1e-9 * (1.0 + r) for r2, r in zip(
-                        self._residuals(sub[:k], u2, scale_top), self._residuals(sub[:k], u_k, scale_top),
+                        self._errors(sub[:k], sst[:k], u2, scale_top), self._errors(sub[:k], sst[:k], u_k, scale_top),
                         strict=True)):
                     box[worst[0]] = 0
                     alpha = self._box_step(u, u_k, box_lo, box_hi)
