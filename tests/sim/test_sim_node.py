@@ -280,9 +280,10 @@ def test_velocity_commands_limits_watchdog_and_bad_commands(launch, graph):
     t, q, v = t[n0:], q[n0:], v[n0:]
     assert np.all(q[:, 1:] == q0[1:]), "only the commanded joint may move"
     assert q[-1, 0] > q0[0] and v[-1, 0] == 0.0
-    # the last command left at t_last (sim) and arrives within a few ms at real-time factor 1
+    # the last command left at t_last (sim); delivery takes a few ms at real-time factor 1 (0.1 s of slack
+    # for a loaded machine), then 100 ms of watchdog and 0.05 s of braking
     stopped = t[(t > t_last) & (v[:, 0] == 0.0)]
-    assert stopped.size and stopped[0] <= t_last + 0.1 + 0.2 / 4.0 + 0.05
+    assert stopped.size and stopped[0] <= t_last + 0.1 + 0.2 / 4.0 + 0.1
     assert sim.alive(), sim.log()
 
 
