@@ -247,8 +247,11 @@ class Scene:
     def sync(self, people: bool = False) -> None:
         """Write the joints and the plate (and the people, for the sensors that can see them)."""
         if self._dirty:
-            for j, q, v in zip(self._pb_joints, self.joints.q, self.joints.qdot, strict=True):
-                p.resetJointState(self.body, j, q, v, physicsClientId=self.client)
+            # one call for all joints: 6x cheaper than a resetJointState each, and this runs at 250 Hz
+            p.resetJointStatesMultiDof(
+                self.body, self._pb_joints, [[q] for q in self.joints.q], [[v] for v in self.joints.qdot],
+                physicsClientId=self.client,
+            )
             states = p.getLinkStates(
                 self.body, self._links, computeForwardKinematics=1, physicsClientId=self.client
             )
