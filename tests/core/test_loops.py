@@ -154,3 +154,19 @@ def test_pinocchio_evaluation_equals_the_python_chains(task):
                     lm.engine = engine
     finally:
         task.contour.set_curvature(0.0)
+
+
+def test_a_jump_of_the_closest_person_is_followed_by_a_full_closure(task):
+    q, chi_u = next(_configurations(1, seed=5))
+    chi_u[2:4] = [1.8, -2.0]
+    task.initialise(q, chi_u)
+    before = task.output("y7")
+    chi_u = chi_u.copy()
+    chi_u[2:4] = [0.2, -1.2]  # the tracker now reports another person, 1.7 m away from the first
+    task.update(q, chi_u)
+    for lm in task.models:
+        lm.evaluate(chi_u)
+        assert np.linalg.norm(lm.closure_error) < 1e-9
+    wp = task.scene.pose("workpiece")[:3, 3]
+    assert task.output("y7") == pytest.approx(np.hypot(0.2 - wp[0], -1.2 - wp[1]), abs=1e-3)
+    assert task.output("y7") != pytest.approx(before, abs=0.1)

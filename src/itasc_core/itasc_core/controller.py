@@ -194,7 +194,7 @@ class Controller:
                                        dtype=int)
         try:
             task.update(q, ekf.chi_u)
-        except (np.linalg.LinAlgError, ValueError) as e:
+        except (np.linalg.LinAlgError, ValueError, RuntimeError) as e:
             return self.stopped_result(q, f"task model: {e}")
         ignored: dict[str, bool] = {}
         if self.phases is not None:

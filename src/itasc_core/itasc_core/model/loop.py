@@ -67,6 +67,9 @@ class Loop:
     o2_path: list[Item] = field(default_factory=list)
     initial_guess: Callable[[RobotScene, np.ndarray], np.ndarray] | None = None
     description: str = ""
+    #: after a jump of the inputs (another person becomes the closest), restart the closure from
+    #: ``initial_guess``; False when the guess re-initialises a model (loop a's contour)
+    reinitialise_on_jump: bool = True
 
     @property
     def feature_coordinates(self) -> list[str]:
@@ -97,6 +100,9 @@ class LoopModel:
         self._path = CompiledChain([Fixed(loop.o1.offset), *loop.path], index)
         self._o2_path = CompiledChain([Fixed(loop.o2.offset), *loop.o2_path], index)
         self._f_direct = self._path._idx[0].tolist() == list(range(6))
+        #: feature coordinates that are angles (driven by rotations): 2 pi ambiguous
+        rot = {it.coordinate for it in (*loop.path, *loop.o2_path) if isinstance(it, Motion) and it.kind == "R"}
+        self.angular = np.array([c in rot for c in self.names])
         #: set by a task: a :class:`PinocchioLoops` evaluating all its loops, and the task's stacked chi_f
         self.engine: PinocchioLoops | None = None
         self.engine_chi_f: np.ndarray | None = None

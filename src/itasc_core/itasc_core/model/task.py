@@ -118,6 +118,8 @@ class Task:
             s6 = slice(6 * i, 6 * i + 6)
             lm.bind(self._Jf[i], self._rhs[i, :, :n], self._rhs[i, :, n:n + self.nu], self._rhs[i, :, -1],
                     self.chi_f[s6], self.dchi_f_dq[s6], self.dchi_f_du[s6])
+        #: closure error [m or rad] after the first-order prediction above which a loop is closed anew
+        self.reclose_threshold = 1e-4
         self.engine = PinocchioLoops(self.scene, self.models, self.uncertainty)
         self.engine.bind(self._Jf, self._rhs)
         for lm in self.models:
@@ -236,6 +238,25 @@ class Task:
         np.negative(sol[:, :, n:n + nu].reshape(self.nf, nu), out=self.dchi_f_du)
         self.chi_f -= sol[:, :, -1].reshape(self.nf)  # Newton step on the closure (drift correction)
         self.q = q.copy()
+        err = np.abs(self._rhs[:, :, -1]).max(axis=1)
+        if err.max() > self.reclose_threshold:
+            # a jump the first-order prediction cannot follow (the tracker switched to another person):
+            # close those loops fully, from their initial guess if Newton from here does not converge
+            self.chi_u = chi_u.copy()
+            for i in np.flatnonzero(err > self.reclose_threshold):
+                lm = self.models[i]
+                start = lm.chi_f.copy()
+                if lm.loop.initial_guess is not None and lm.loop.reinitialise_on_jump:
+                    # the closed-form guess is on the right branch; angles kept next to their last values
+                    guess = np.asarray(lm.loop.initial_guess(self.scene, chi_u), dtype=float)
+                    d = guess - start
+                    d[lm.angular] = (d[lm.angular] + np.pi) % (2.0 * np.pi) - np.pi
+                    start = start + d
+                lm.close(chi_u, chi_f0=start)
+            self.engine.evaluate(self.chi_f, chi_u)
+            sol = np.linalg.solve(self._Jf, self._rhs)
+            np.negative(sol[:, :, :n].reshape(self.nf, n), out=self.dchi_f_dq)
+            np.negative(sol[:, :, n:n + nu].reshape(self.nf, nu), out=self.dchi_f_du)
         self.chi_u = chi_u.copy()
         np.add(self.C_q, self.C_f @ self.dchi_f_dq, out=self.A)
         np.matmul(self.C_f, self.dchi_f_du, out=self.B)

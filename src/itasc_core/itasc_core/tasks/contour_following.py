@@ -256,7 +256,7 @@ def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | No
         path=[*plane_uncertainty(), contour.base, contour.arc, ch.T("z", "z", -1.0),
               ch.T("y", "y_u"), ch.R("z", "theta_u"),
               Fixed(_trans(y=-2.0 * Rp)), ch.T("y", "y"), *ch.euler("ZXY", ("theta", "phi", "psi"))],
-        initial_guess=lambda sc, u: contour.initialise(sc, u),
+        initial_guess=lambda sc, u: contour.initialise(sc, u), reinitialise_on_jump=False,
         description="contour following: workpiece (+ plane uncertainty) -> contact point -> probe")
     loop_b = Loop(
         "b", Attachment("workpiece"), Attachment(None), LOOP_B,
