@@ -13,7 +13,7 @@ from mcap_ros2.reader import read_ros2_messages
 @dataclass(frozen=True)
 class BagMessage:
     topic: str
-    stamp: float  # header stamp if the message has one, else the log time (s)
+    stamp: float  # header stamp (a TFMessage's first transform's) if any, else the log time (s)
     log_time: float
     msg: Any
 
@@ -34,7 +34,9 @@ def read_messages(bag: Path, topics: Iterable[str]) -> Iterator[BagMessage]:
     wanted = list(topics)
     for path in mcap_files(bag):
         for m in read_ros2_messages(str(path), topics=wanted):
-            header = getattr(m.ros_msg, "header", None)
             log_time = m.log_time_ns * 1e-9
+            header = getattr(m.ros_msg, "header", None)
+            if header is None and getattr(m.ros_msg, "transforms", None):
+                header = m.ros_msg.transforms[0].header  # tf2_msgs/TFMessage: stamps are per transform
             stamp = log_time if header is None else header.stamp.sec + 1e-9 * header.stamp.nanosec
             yield BagMessage(m.channel.topic, stamp, log_time, m.ros_msg)

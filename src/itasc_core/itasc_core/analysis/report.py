@@ -33,7 +33,7 @@ GT_CONTOUR = "/sim/ground_truth/contour"
 GT_PEOPLE = "/sim/ground_truth/people"
 TOPICS = [
     "/tf", "/tf_static", GT_CONTOUR, GT_PEOPLE, "/itasc/outputs", "/itasc/desired",
-    "/itasc/contour_estimate", "/people/poses", "/ft_sensor/wrench",
+    "/itasc/contour_estimate", "/people/poses", "/ft_sensor/wrench", "/clock",
 ]
 # o2a = probe frame turned by pi about its y axis: x along the contour, z out of the front plane
 R_PROBE_TO_O2A = Rotation.from_euler("y", np.pi).as_matrix()
@@ -59,6 +59,14 @@ class Series:
     labels: list[str] = field(default_factory=list)
     contour_true: np.ndarray | None = None
     contour_est: np.ndarray | None = None
+    clock_log: list[float] = field(default_factory=list)  # receive time of each /clock ...
+    clock_sim: list[float] = field(default_factory=list)  # ... and the sim time it carried
+
+    def sim_time(self, log_times: list[float]) -> np.ndarray:
+        """Sim time of messages without a header (Float64MultiArray) from their receive times."""
+        if len(self.clock_log) < 2:
+            return np.asarray(log_times)
+        return np.interp(log_times, self.clock_log, self.clock_sim)
 
 
 def gather(bag: Path) -> Series:
@@ -74,6 +82,9 @@ def gather(bag: Path) -> Series:
                 s.R_wp_o2a.append(T_wp_probe[:3, :3] @ R_PROBE_TO_O2A)
                 s.flange_xy.append(tf.pose("robot1_tool0")[:2, 3].copy())
                 s.T_cam1.append(tf.pose("camera1_optical_frame"))
+        elif m.topic == "/clock":
+            s.clock_log.append(m.log_time)
+            s.clock_sim.append(m.msg.clock.sec + 1e-9 * m.msg.clock.nanosec)
         elif m.topic == GT_CONTOUR:
             s.contour_true = np.array([[p.pose.position.x, p.pose.position.y] for p in m.msg.poses])
         elif m.topic == GT_PEOPLE:
@@ -270,15 +281,16 @@ def _plot_contours(plt: Any, out: Path) -> None:
 def _plot_outputs(plt: Any, s: Series, out: Path) -> None:
     y = np.asarray(s.outputs)
     yd = np.asarray(s.desired)
-    t0 = s.out_t[0]
+    t_out, t_des = s.sim_time(s.out_t), s.sim_time(s.des_t)
+    t0 = t_out[0]
     names = s.labels or [f"y{i + 1}" for i in range(y.shape[1])]
     idx = list(range(1, min(10, y.shape[1])))  # y2..y10
     fig, axes = plt.subplots(len(idx), 1, figsize=(8, 1.6 * len(idx)), sharex=True)
     for ax, i in zip(np.atleast_1d(axes), idx, strict=True):
-        ax.plot(np.asarray(s.out_t) - t0, y[:, i], label="output")
-        ax.plot(np.asarray(s.des_t) - t0, yd[:, i], "--", label="desired")
+        ax.plot(t_out - t0, y[:, i], label="output")
+        ax.plot(t_des - t0, yd[:, i], "--", label="desired")
         ax.set_ylabel(names[i] if i < len(names) else f"y{i + 1}")
-    np.atleast_1d(axes)[-1].set_xlabel("t [s]")
+    np.atleast_1d(axes)[-1].set_xlabel("sim time t [s]")
     np.atleast_1d(axes)[0].legend(loc="upper right")
     fig.suptitle("Fig. 8: outputs y2..y10 against desired")
     fig.savefig(out / "fig8_outputs.png", dpi=120, bbox_inches="tight")
