@@ -51,6 +51,12 @@ class CueImages:
     def shape(self) -> tuple[int, int]:
         return self.intensity.shape
 
+    def crop(self, y0: int, y1: int, x0: int, x1: int) -> CueImages:
+        """The cues of the window ``[y0:y1, x0:x1]`` (views, no copy)."""
+        def c(a):
+            return None if a is None else a[y0:y1, x0:x1]
+        return CueImages(c(self.intensity), c(self.hue), c(self.saturation), c(self.defocus), c(self.motion))
+
 
 def compute_cues(image: np.ndarray, previous_intensity: np.ndarray | None = None,
                  appearance_only: bool = False) -> CueImages:

@@ -276,8 +276,8 @@ class ContourEstimator:
             return None
         reinit = False
         cues = compute_cues(image, appearance_only=True)
-        fg = self._consistency(cues)
-        res = self.tracker.step(self.spline, fg, self.material_side, self.occluded)
+        res = self.tracker.step(self.spline, lambda y0, y1, x0, x1: self._consistency(cues.crop(y0, y1, x0, x1)),
+                                self.material_side, self.occluded, shape=cues.shape)
         self.last_track = res
         good = res.spline is not None and res.quality >= self.params.min_quality \
             and self._covers_contact(res.spline)

@@ -27,6 +27,7 @@ contour entering the view is picked up (and trimmed where no edge is found).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import cv2
@@ -98,10 +99,15 @@ class KnotTracker:
     def __init__(self, params: TrackerParams | None = None):
         self.params = params or TrackerParams()
 
-    def step(self, spline: NaturalSpline, fg: np.ndarray, material_side: int,
-             occluded: np.ndarray | None = None, extend: bool = True,
-             search_half_width: float | None = None, iterations: int | None = None) -> TrackResult:
+    def step(self, spline: NaturalSpline, fg: np.ndarray | Callable[[int, int, int, int], np.ndarray],
+             material_side: int, occluded: np.ndarray | None = None, extend: bool = True,
+             search_half_width: float | None = None, iterations: int | None = None,
+             shape: tuple[int, int] | None = None) -> TrackResult:
         """Correct ``spline`` on the foreground-consistency map ``fg`` (float32 HxW in [0, 1]).
+
+        ``fg`` is the whole map, or a function ``fg(y0, y1, x0, x1)`` returning
+        the window of it (then ``shape`` = the image's (H, W)): only the window
+        around the curve is ever looked at, so it need not be computed elsewhere.
 
         ``material_side`` = +1 if the workpiece lies on the spline's
         :meth:`~.spline.NaturalSpline.normal` side; ``occluded``: pixels hidden
@@ -111,25 +117,34 @@ class KnotTracker:
         """
         p = self.params
         result = None
-        current = extend_ends(spline, p.extend, fg.shape, p.border_margin) if extend else spline
+        if callable(fg):
+            if shape is None:
+                raise ValueError("KnotTracker.step: give the image shape with a windowed fg")
+        else:
+            full = fg
+            shape = full.shape
+
+            def fg(y0, y1, x0, x1):
+                return full[y0:y1, x0:x1]
+        current = extend_ends(spline, p.extend, shape, p.border_margin) if extend else spline
         n_it = max(1, iterations if iterations is not None else p.iterations)
         widest = max(p.search_half_width, search_half_width or 0.0)
         # the ISEF only where the searches look: the curve's bounding box grown by the search reach
         # and the filter's support (the recursion needs ~ln(1e-3)/ln(b) px to settle)
         margin = widest + p.side_depth + 2.0 + np.ceil(np.log(1e-3) / np.log(p.isef_b))
         _, pts = current.sample(4.0)
-        h, w = fg.shape
+        h, w = shape
         x0 = int(max(0, np.floor(pts[:, 0].min() - margin)))
         y0 = int(max(0, np.floor(pts[:, 1].min() - margin)))
         x1 = int(min(w, np.ceil(pts[:, 0].max() + margin) + 1))
         y1 = int(min(h, np.ceil(pts[:, 1].max() + margin) + 1))
-        crop = np.ascontiguousarray(fg[y0:y1, x0:x1])
+        crop = np.ascontiguousarray(fg(y0, y1, x0, x1), dtype=np.float32)
         smoothed, bll = band_limited_laplacian(crop, p.isef_b)
         origin = np.array([x0, y0], dtype=np.float64)
         for it in range(n_it):
             # a wide first pass, then the normal width to settle on the edge
             hw = search_half_width if (search_half_width is not None and it == 0) else p.search_half_width
-            result = self._correct(current, crop, smoothed, bll, origin, fg.shape, material_side, occluded, hw)
+            result = self._correct(current, crop, smoothed, bll, origin, shape, material_side, occluded, hw)
             if result.spline is None:
                 return result
             current = result.spline
