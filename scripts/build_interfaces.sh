@@ -46,7 +46,8 @@ export CMAKE_PREFIX_PATH="$venv"
 export PYTHONWARNINGS="ignore"
 
 log="$work/build.log"
-echo "[interfaces] generating $(ls "$root/interfaces" | tr '\n' ' ')into $venv (log: $log)"
+pkgs="$(cd "$root/interfaces" && for x in */package.xml; do printf '%s ' "${x%/package.xml}"; done)"
+echo "[interfaces] generating ${pkgs}into $venv (log: $log)"
 # CMake installs into DESTDIR (a staging copy of the venv prefix) and the files
 # are then moved into the venv with new inodes: CMake's install rewrites a file
 # in place, which would crash a running node that has the old library mapped.

@@ -36,6 +36,13 @@ pip_install() {
   "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-input "$@"
 }
 
+# Several `make test` in one checkout at once (or CI beside a developer) must
+# not run pip or the interface build concurrently: take a lock, then decide.
+if [ "$check_only" -eq 0 ] && command -v flock >/dev/null 2>&1; then
+  exec 9>"$venv.setup.lock"
+  flock 9
+fi
+
 stale=()
 # In --check mode record the step instead of running it.
 step() {
