@@ -192,6 +192,7 @@ def test_every_contract_topic_at_its_rate_in_sim_time(launch, graph):
     assert any(np.isfinite(scan.ranges))
     rng = graph.get("/laser_distance/range")[-1]
     assert rng.header.frame_id == "laser_distance" and rng.radiation_type == Range.INFRARED
+    assert rng.variance == pytest.approx(0.0005**2, rel=1e-3)  # laser_distance.noise_std of config/sim.yaml
     assert graph.get("/ft_sensor/wrench")[-1].header.frame_id == "ft_sensor"
     assert len(graph.get("/sim/ground_truth/people")[-1].poses) >= 1
     diag = [m for m in graph.get("/diagnostics") if m.status[0].name.startswith("sim_bridge")][-1]

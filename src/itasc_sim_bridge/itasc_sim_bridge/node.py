@@ -398,7 +398,8 @@ class SimBridge:
 
         las = self.scene.laser
         msg = Range(radiation_type=Range.INFRARED, field_of_view=las.field_of_view,
-                    min_range=las.range_min, max_range=las.range_max, range=self.scene.laser_range())
+                    min_range=las.range_min, max_range=las.range_max, range=self.scene.laser_range(),
+                    variance=las.noise_std**2)
         msg.header.stamp = stamp
         msg.header.frame_id = "laser_distance"
         self._send("laser_distance", msg)
