@@ -199,7 +199,8 @@ def _run(args, reader: BagReader, topics: dict, overrides: dict[str, QosProfile]
     if args.start_paused:
         clock.pause()
     clock.anchor(start_ns)
-    stats = {"published": 0, "bytes": 0, "loops": 0, "error": None}
+    stats = {"published": 0, "bytes": 0, "loops": 0, "error": None, "late_sum": 0, "late_max": 0,
+             "t_first": 0.0, "t_last": 0.0}
     names = set(publishers)
 
     def wait_for_subscribers() -> None:
@@ -220,12 +221,21 @@ def _run(args, reader: BagReader, topics: dict, overrides: dict[str, QosProfile]
                 if args.delay > 0 and stop.wait(args.delay):
                     break
                 clock.anchor(start_ns)
+                started.set()
                 for msg in reader.messages(topics=names, start_ns=start_ns):
                     if msg.log_time_ns > end_ns:
                         break
                     if not clock.wait_until(msg.log_time_ns, stop):
                         return
                     publishers[msg.topic].publish(msg.data)
+                    # lateness of the publish against its deadline: the schedule's accuracy
+                    due = clock.deadline(msg.log_time_ns)
+                    if due is not None:
+                        late = time.monotonic_ns() - due
+                        stats["late_sum"] += late
+                        stats["late_max"] = max(stats["late_max"], late)
+                    if stats["published"] == 0:
+                        stats["t_first"] = time.monotonic()
                     stats["published"] += 1
                     stats["bytes"] += len(msg.data)
                 if stop.is_set():
@@ -238,10 +248,17 @@ def _run(args, reader: BagReader, topics: dict, overrides: dict[str, QosProfile]
         except Exception as e:  # noqa: BLE001 - report instead of a traceback from a thread
             stats["error"] = repr(e)
         finally:
+            stats["t_last"] = time.monotonic()
             stop.set()
             clock.wake()
 
+    started = threading.Event()
+
     def clock_loop() -> None:
+        # /clock starts with the playback: no ticks while waiting for subscribers or the delay
+        while not started.wait(0.05):
+            if stop.is_set():
+                return
         period = 1e9 / args.clock
         t0 = time.monotonic_ns()
         k = 0
@@ -280,7 +297,14 @@ def _run(args, reader: BagReader, topics: dict, overrides: dict[str, QosProfile]
             pub.wait_for_all_acked(timeout=rclpy.duration.Duration(seconds=1.0))
         except Exception:  # noqa: BLE001 - best effort at shutdown
             pass
-    print(f"played {stats['published']} messages ({stats['bytes'] / 1e6:.1f} MB) from {args.bag}", flush=True)
+    n = stats["published"]
+    wall = max(1e-9, stats["t_last"] - stats["t_first"])
+    summary = f"played {n} messages ({stats['bytes'] / 1e6:.1f} MB) from {args.bag}"
+    if n > 1:
+        summary += (f" in {wall:.2f} s ({n / wall:.0f} msg/s, {stats['bytes'] / 1e6 / wall:.1f} MB/s); "
+                    f"publish after deadline: mean {stats['late_sum'] / n / 1e6:.3f} ms, "
+                    f"max {stats['late_max'] / 1e6:.3f} ms")
+    print(summary, flush=True)
     code = 0
     if stats["error"]:
         print(f"play: playback stopped: {stats['error']}", file=sys.stderr)

@@ -11,9 +11,10 @@ polling the graph every ``--polling-interval`` ms. The subscription QoS is
 adapted to what the publishers offer (rosbag2's rule, see
 :func:`.qos.adapt_request_to_offers`) and the offers are stored per channel.
 
-The executor thread only queues (topic, bytes, receive time, send time); a
-writer thread does the MCAP work, so a slow chunk compression does not stall
-reception. SIGINT and SIGTERM finish the bag (summary, ``metadata.yaml``).
+The receiving thread drains all subscription queues per wake-up
+(:class:`_RawTaker`) and only queues (topic, bytes, receive time, send
+time); a writer thread does the MCAP work, so a slow chunk compression does
+not stall reception. SIGINT and SIGTERM finish the bag (summary, ``metadata.yaml``).
 After SIGKILL everything up to the last closed chunk is readable (a chunk is
 closed when full or ``--max-chunk-age`` seconds after its first message).
 """
@@ -219,14 +220,68 @@ def main(argv: list[str] | None = None) -> int:
     return _run(args, writer)
 
 
+class _RawTaker:
+    """Takes every queued message of the raw subscriptions with one wait per batch.
+
+    rclpy's executors wrap each message in a task and rebuild the wait set per
+    callback; at the experiment's ~4000 messages/s that cost more than one core
+    here. This waits on all subscriptions at once and drains each ready queue,
+    which keeps up with the full topic set (benchmarks/bags.py). It uses the
+    same ``_rclpy.WaitSet``/``take_message`` calls as ``rclpy.executors``.
+    """
+
+    MAX_BATCH = 2000  # per subscription and wake-up, so one busy topic cannot starve the others
+
+    def __init__(self, context) -> None:
+        self._context = context
+        self._subs: list[tuple[object, object]] = []  # (subscription, handler(data, info))
+        self._wait_set = None
+
+    def add(self, subscription, handler) -> None:
+        self._subs.append((subscription, handler))
+        self._wait_set = None
+
+    def spin_once(self, timeout_s: float) -> int:
+        from contextlib import ExitStack
+
+        from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+        if not self._subs:
+            time.sleep(timeout_s)
+            return 0
+        with ExitStack() as stack:
+            for sub, _ in self._subs:
+                stack.enter_context(sub.handle)
+            stack.enter_context(self._context.handle)
+            if self._wait_set is None:
+                self._wait_set = _rclpy.WaitSet(len(self._subs), 0, 0, 0, 0, 0, self._context.handle)
+            ws = self._wait_set
+            ws.clear_entities()
+            for sub, _ in self._subs:
+                ws.add_subscription(sub.handle)
+            ws.wait(int(timeout_s * 1e9))
+            ready = set(ws.get_ready_entities("subscription"))
+            n = 0
+            for sub, handler in self._subs:
+                if sub.handle.pointer not in ready:
+                    continue
+                for _ in range(self.MAX_BATCH):
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                    if taken is None:
+                        break
+                    handler(taken[0], taken[1])
+                    n += 1
+            return n
+
+
 def _run(args: argparse.Namespace, writer: BagWriter) -> int:
     import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
-    from rclpy.parameter import Parameter
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
 
     from .ros_shell import message_class, qos_from_rclpy, qos_to_rclpy
+    from .schema import type_hash as file_type_hash
 
     stop = threading.Event()
 
@@ -239,8 +294,6 @@ def _run(args: argparse.Namespace, writer: BagWriter) -> int:
     signal.signal(signal.SIGTERM, on_signal)
 
     node = Node(args.node_name, enable_rosout=False, start_parameter_services=False)
-    if args.use_sim_time:
-        node.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, True)])
     log = node.get_logger()
     filt = TopicFilter(
         all_topics=args.all or args.all_topics,
@@ -252,21 +305,32 @@ def _run(args: argparse.Namespace, writer: BagWriter) -> int:
     )
     wt = _WriterThread(writer, args.progress_interval)
     wt.start()
+    taker = _RawTaker(node.context)
     subscriptions: dict[str, object] = {}
     skipped: dict[str, str] = {}
-    clock = node.get_clock()
+    sim_now = [0]  # latest /clock (ns) with --use-sim-time
 
-    def make_callback(topic: str):
+    if args.use_sim_time:
+        from rosgraph_msgs.msg import Clock
+
+        def on_clock(msg, _info) -> None:
+            sim_now[0] = msg.clock.sec * 1_000_000_000 + msg.clock.nanosec
+
+        clock_sub = node.create_subscription(
+            Clock, "/clock", lambda _m: None, QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
+        )
+        taker.add(clock_sub, on_clock)
+
+    def make_handler(topic: str):
         put = wt.put
         if args.use_sim_time:
-            def cb(data, info):
-                now = clock.now().nanoseconds
-                if now > 0:  # no /clock yet: rosbag2 writes nothing either
-                    put(("m", topic, data, now, info["source_timestamp"]))
+            def handler(data, info):
+                if sim_now[0] > 0:  # no /clock yet: rosbag2 writes nothing either
+                    put(("m", topic, data, sim_now[0], info["source_timestamp"]))
         else:
-            def cb(data, info):
+            def handler(data, info):
                 put(("m", topic, data, info["received_timestamp"], info["source_timestamp"]))
-        return cb
+        return handler
 
     def discover() -> None:
         for name, types in node.get_topic_names_and_types():
@@ -293,33 +357,30 @@ def _run(args: argparse.Namespace, writer: BagWriter) -> int:
                 if h.startswith("RIHS"):
                     type_hash = h
                     break
-            if not type_hash:
-                from .schema import type_hash as file_type_hash
-
-                type_hash = file_type_hash(type_name)
-            request = adapt_request_to_offers(offers, depth=args.qos_depth) if offers else QosProfile(
-                depth=args.qos_depth
-            )
+            type_hash = type_hash or file_type_hash(type_name)
+            request = (adapt_request_to_offers(offers, depth=args.qos_depth) if offers
+                       else QosProfile(depth=args.qos_depth))
             wt.put(("t", name, type_name, offers, type_hash))
-            subscriptions[name] = node.create_subscription(
-                cls, name, make_callback(name), qos_to_rclpy(request), raw=True
-            )
+            sub = node.create_subscription(cls, name, lambda _m: None, qos_to_rclpy(request), raw=True)
+            subscriptions[name] = sub
+            taker.add(sub, make_handler(name))
             log.info(
                 f"recording {name} [{type_name}] ({request.reliability}, {request.durability}, "
                 f"{len(offers)} publisher(s))"
             )
 
     discover()
-    if not args.no_discovery:
-        node.create_timer(args.polling_interval / 1000.0, discover)
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
     print(f"recording to {writer.output} (chunk compression {writer.compression})", flush=True)
+    poll_s = args.polling_interval / 1000.0
+    next_poll = time.monotonic() + poll_s
     try:
         while not stop.is_set() and wt.is_alive():
-            executor.spin_once(timeout_sec=0.1)
+            taker.spin_once(timeout_s=min(0.05, poll_s))
+            if not args.no_discovery and time.monotonic() >= next_poll:
+                next_poll = time.monotonic() + poll_s
+                discover()
     except Exception as e:  # noqa: BLE001 - the bag must still be closed
-        log.error(f"stopping on an error in the executor: {e!r}")
+        log.error(f"stopping on an error while receiving: {e!r}")
     for sub in list(subscriptions.values()):
         node.destroy_subscription(sub)
     wt.stop_requested = True
@@ -340,7 +401,6 @@ def _run(args: argparse.Namespace, writer: BagWriter) -> int:
         for name, why in skipped.items():
             print(f"record: {name} was not recorded: {why}", file=sys.stderr)
         code = code or 3
-    executor.shutdown()
     node.destroy_node()
     rclpy.try_shutdown()
     return code
