@@ -113,7 +113,6 @@ class SimBridge:
     """The ROS side of the cell: parameters, publishers, subscriptions and the sim thread."""
 
     def __init__(self, duration: float | None = None):
-        import rclpy
         from rcl_interfaces.msg import ParameterDescriptor
         from rclpy.node import Node
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -121,7 +120,6 @@ class SimBridge:
         from itasc_sim_bridge.config import DEFAULTS, merge
         from itasc_sim_bridge.scene import Scene
 
-        self.rclpy = rclpy
         self.node = node = Node("sim_bridge")
         dyn = ParameterDescriptor(dynamic_typing=True)
         values = {k: node.declare_parameter(k, v, dyn).value for k, v in DEFAULTS.items()}
