@@ -367,6 +367,35 @@ def test_joint_limits_respected_with_primaries_preserved_when_feasible() -> None
     assert checked > 20 and cut > 0
 
 
+def test_primaries_met_whenever_the_box_allows_them() -> None:
+    """Three levels with inequalities under tight limits: whenever a linear program finds the
+    top level feasible within the box, the solver meets it exactly (greedy saturation alone
+    misses about 1 % of these; the exact saturation set then comes from a QP)."""
+    rng = np.random.default_rng(7)
+    feasible = 0
+    for _ in range(160):
+        lim = rng.uniform(0.3, 1.5)
+        m1 = rng.integers(2, 9)
+        A1 = rng.standard_normal((m1, N))
+        b1 = A1 @ rng.uniform(-0.8 * lim, 0.8 * lim, N)
+        G1, l1 = rng.standard_normal((1, N)), rng.uniform(-1, 0.5, 1)
+        m2 = rng.integers(1, 5)
+        A2, b2 = rng.standard_normal((m2, N)), rng.standard_normal(m2)
+        G2, l2 = rng.standard_normal((1, N)), rng.uniform(-1, 1, 1)
+        levels = [Level.stack([Level.equality(A1, b1), Level.inequality(G1, lower=l1)]),
+                  Level.stack([Level.equality(A2, b2), Level.inequality(G2, upper=l2)]),
+                  Level.equality(np.eye(N), rng.standard_normal(N) * 2)]
+        res = PrioritySolver(N, qdot_max=lim).solve(levels)
+        assert np.all(np.abs(res.qdot) <= lim + 1e-9)
+        lp = linprog(np.zeros(N), A_ub=-G1, b_ub=-l1, A_eq=A1, b_eq=b1, bounds=[(-lim, lim)] * N, method="highs")
+        if lp.status == 0:
+            feasible += 1
+            np.testing.assert_allclose(A1 @ res.qdot, b1, atol=1e-7)
+            assert G1 @ res.qdot >= l1 - 1e-7
+            assert res.feasible
+    assert feasible > 100
+
+
 def test_infeasible_primary_is_scaled_and_reported() -> None:
     rng = np.random.default_rng(11)
     lim = 0.5

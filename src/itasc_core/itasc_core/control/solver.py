@@ -580,6 +580,8 @@ class PrioritySolver:
             z = Vt[:kk].T @ (inv * (U[:, :kk].T @ r))
             step = z if Zin is None else Zin @ z
             d = step if d is None else d + step
+        if d is None:
+            return None  # the row sits in a level without freedom left
         M0 = trace[start][2][0]
         if abs(float(M0[pos] @ d) - 1.0) > 1e-6:
             return None
@@ -770,11 +772,56 @@ class PrioritySolver:
                 u_k, diag_k = u2, diag2
             if k == 0 and prep[0].Meq.shape[0] and box.any() and not self._top_feasible(
                     prep[0], states[0], self._residuals(prep[:1], u_k, None)[0], 1.0):
-                top_scale, u_k, diag_k = self._scale_top(sub, sst, box, box_lo, box_hi)
-                scale_top = top_scale
-                level_scale[0] = top_scale
+                # greedy saturation found no way; before scaling, ask an exact QP whether one exists
+                exact = self._top_saturation_qp(prep[0], states[0], box_lo, box_hi)
+                if exact is not None:
+                    box[:] = exact[0]
+                    states[0][:] = exact[1]
+                    u_k, diag_k = self._active_set(sub, sst, box, box_lo, box_hi, None, release=last)
+                if exact is None or self._box_violation(u_k, box, box_lo, box_hi) is not None or \
+                        not self._top_feasible(prep[0], states[0], self._residuals(prep[:1], u_k, None)[0], 1.0):
+                    top_scale, u_k, diag_k = self._scale_top(sub, sst, box, box_lo, box_hi)
+                    scale_top = top_scale
+                    level_scale[0] = top_scale
             u, diag = u_k, diag_k
         return u, diag, top_scale, level_scale
+
+    def _top_saturation_qp(self, top: _Prepared, st: np.ndarray, box_lo, box_hi
+                           ) -> tuple[np.ndarray, np.ndarray] | None:
+        """The joints saturated (and the inequality rows active) in the minimum-norm solution
+        of the top level within the box.
+
+        SNS saturates greedily and can miss a feasible saturation set (about 1 % of random
+        heavily saturated problems). The minimum-norm point of {top level met, box} solves,
+        by its KKT conditions, the same equality problem as the hierarchy with its active
+        bounds fixed, so its active sets make the null-space solver exact. Its inequality rows
+        are all of the level's, as hard constraints. Needs DAQP; None if it is missing or the
+        level is infeasible within the box.
+        """
+        try:
+            import daqp
+        except ImportError:
+            return None
+        n = self.n
+        A = np.vstack((top.Meq, top.Min)) if top.Min.shape[0] else top.Meq
+        upper = np.concatenate((box_hi, top.beq, top.hi))
+        lower = np.concatenate((box_lo, top.beq, top.lo))
+        sense = np.zeros(upper.shape[0], dtype=np.int32)
+        sense[n:n + top.beq.shape[0]] = 5  # equality rows
+        x, _, exitflag, _ = daqp.solve(np.eye(n), np.zeros(n), np.ascontiguousarray(A), upper, lower, sense)
+        if exitflag != 1:
+            return None
+        x = np.asarray(x)
+        tol = 1e-9 * (1.0 + np.minimum(np.abs(box_lo), np.abs(box_hi)))
+        sat = np.zeros(n, dtype=np.int8)
+        sat[x >= box_hi - tol] = 1
+        sat[x <= box_lo + tol] = -1
+        rows = np.zeros(st.shape[0], dtype=np.int8)
+        if st.shape[0]:
+            val = top.Min @ x
+            rows[val >= top.hi - 1e-9 * (1.0 + np.abs(np.nan_to_num(top.hi)))] = 1
+            rows[val <= top.lo + 1e-9 * (1.0 + np.abs(np.nan_to_num(top.lo)))] = -1
+        return sat, rows
 
     @staticmethod
     def _pad(diag, prep):
