@@ -5,7 +5,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 import pytest
-from synthetic import BACKGROUND, PLATE, disc_image
+from vision_synthetic import BACKGROUND, PLATE, disc_image
 
 from itasc_contour_vision.estimator import CameraModel, ContourEstimator, EstimatorParams, ProbeOcclusion
 from itasc_contour_vision.node import ImageError, camera_from_info, image_to_array

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from synthetic import disc_image
+from vision_synthetic import disc_image
 
 from itasc_contour_vision.cues import compute_cues, integrate_cues, learn_cue_model
 from itasc_contour_vision.floodfill import flood_fill, segment, smooth_mask
