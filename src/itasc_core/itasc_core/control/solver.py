@@ -57,10 +57,11 @@ nothing; otherwise that level's contribution is scaled down to fit (and the
 levels below it get no motion; ``level_scale``). When the highest level itself
 cannot be met within the box, its equality targets are scaled by the largest
 factor found (``scale``, ``feasible = False``): the direction of the primary
-motion is kept, never clipped joint by joint. SNS is greedy: the primary
-levels are exact whenever it finds them feasible (always, in the tests), but
-with many saturated joints a lower level can end up somewhat worse than the
-optimum that the DAQP backend finds.
+motion is kept, never clipped joint by joint. SNS is greedy: before the top
+level is scaled, the saturation set of its minimum-norm point within the box
+is taken from a small QP (DAQP), so the top level is met whenever the box
+allows it; with many saturated joints a lower level can still end up
+somewhat worse than the optimum that the DAQP backend finds.
 
 Cost: one hierarchy solve is one SVD per level (two when an active inequality
 conflicts with its level's equalities). Whether an active inequality can be
