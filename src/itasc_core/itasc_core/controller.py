@@ -130,6 +130,9 @@ class Controller:
         self.last_seen: dict[str, float] = {}
         self._rows = {m.name: self.measurements.rows([m.name]) for m in self.measurements.measurements}
         self._external = {m.name for m in self.measurements.measurements if m.external}
+        # per measurement: (row, default variance, is an angle)
+        self._info = {m.name: (i, m.variance, m.name in self.angular)
+                      for i, m in enumerate(self.measurements.measurements)}
         self._held_now: set[str] = set()
         self._held_cols = np.zeros(0, dtype=int)
 
@@ -244,11 +247,11 @@ class Controller:
         if not use:
             return accepted
         mm, ekf, task = self.measurements, self.ekf, self.task
-        rows = np.array([int(self._rows[r.name][0]) for r in use])
+        info = self._info
+        rows = np.array([info[r.name][0] for r in use])
         z = np.array([r.value for r in use])
-        R = np.array([mm.measurements[i].variance if r.variance is None else r.variance
-                      for i, r in zip(rows, use, strict=True)])
-        ang = np.array([r.name in self.angular for r in use])
+        R = np.array([info[r.name][1] if r.variance is None else r.variance for r in use])
+        ang = np.array([info[r.name][2] for r in use])
         H = mm.H_u(rows)
         if self._held_cols.size:
             # held coordinates stay at their value (loop d without the laser): no other sensor moves them

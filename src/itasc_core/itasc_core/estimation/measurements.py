@@ -98,8 +98,9 @@ class MeasurementModel:
     def h(self, rows: np.ndarray | None = None) -> np.ndarray:
         """Predicted measurements at the task's current ``(q, chi_f, chi_u)``."""
         t = self.task
-        z = self._sel_f @ t.chi_f + self._sel_u @ t.chi_u + self._sel_q @ t.q + self._offset
-        return z if rows is None else z[rows]
+        if rows is None:
+            return self._sel_f @ t.chi_f + self._sel_u @ t.chi_u + self._sel_q @ t.q + self._offset
+        return self._sel_f[rows] @ t.chi_f + self._sel_u[rows] @ t.chi_u + self._sel_q[rows] @ t.q + self._offset[rows]
 
     def H_u(self, rows: np.ndarray | None = None) -> np.ndarray:
         """``dh/dchi_u`` through the loop closure (``dchi_f/dchi_u = -J_f^-1 J_u``)."""

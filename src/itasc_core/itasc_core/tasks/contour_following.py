@@ -128,6 +128,8 @@ class ContourModel:
     path: list[tuple[float, float, float]] = field(default_factory=list)  # (s, x, y)
     curvature: list[tuple[float, float]] = field(default_factory=list)  # (s, kappa)
     path_spacing: float = 0.001
+    _iu: np.ndarray | None = None
+    _is: int = 0
 
     def set_curvature(self, kappa: float) -> None:
         if math.isfinite(kappa):
@@ -182,27 +184,30 @@ class ContourModel:
         ``shift_uncertainty(indices, delta)`` subtracts the folded part from
         the estimator's state (the estimate itself, not its covariance).
         """
-        lm = task.loop_model("a")
-        s = float(lm.chi_f[0])
-        iu = [task.uncertainty.index("y_u"), task.uncertainty.index("theta_u")]
+        if self._iu is None:
+            self._iu = np.array([task.uncertainty.index("y_u"), task.uncertainty.index("theta_u")])
+            self._is = 6 * task.loop_index["a"] + task.loops[task.loop_index["a"]].feature_coordinates.index("s")
+        iu = self._iu
+        s = float(task.chi_f[self._is])
         yu, thu = float(task.chi_u[iu[0]]), float(task.chi_u[iu[1]])
-        # Tz(-z) commutes with Ty and Rz, so the contour error folds in right after the arc
-        U = ch.motion_pose(_RZ_THETA_U, thu)
-        U[1, 3] = yu
-        self.base.T = self.base.T @ ch.arc_pose(s, self.arc.kappa) @ U
+        # the arc then Ty(y_u) Rz(theta_u), as one planar motion (Tz(-z) commutes with both, so the
+        # contour error folds in right after the arc)
+        A = ch.arc_pose(s, self.arc.kappa)
+        ca, sa = A[0, 0], A[1, 0]
+        c, sn = math.cos(thu), math.sin(thu)
+        A[0, 3] -= sa * yu
+        A[1, 3] += ca * yu
+        A[0, 0], A[0, 1], A[1, 0], A[1, 1] = ca * c - sa * sn, -(ca * sn + sa * c), sa * c + ca * sn, ca * c - sa * sn
+        self.base.T = self.base.T @ A
         self.s_total += s
-        lm.chi_f[0] = 0.0
-        task.chi_f[6 * task.loop_index["a"]] = 0.0
-        chi_u = task.chi_u.copy()
-        chi_u[iu] = 0.0
+        task.chi_f[self._is] = 0.0  # the loop models' chi_f are views of this array
         if yu != 0.0 or thu != 0.0:
-            shift_uncertainty(np.array(iu), -np.array([yu, thu]))
-        # chi_f relative to the (unchanged) real f1 stays valid; record the new point
-        task.chi_u = chi_u
+            shift_uncertainty(iu, -np.array([yu, thu]))
+            chi_u = task.chi_u.copy()
+            chi_u[iu] = 0.0
+            # chi_f relative to the (unchanged) real f1 stays valid
+            task.chi_u = chi_u
         self._record()
-
-
-_RZ_THETA_U = ch.R("z", "theta_u")
 
 
 def _guess_b(scene: RobotScene, chi_u: np.ndarray) -> np.ndarray:
