@@ -18,6 +18,9 @@
   <exec_depend>python3-opencv</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
+  <!-- the evaluation harness renders camera 2 in the sim's cell -->
+  <test_depend>itasc_sim_bridge</test_depend>
+  <test_depend>itasc_core</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

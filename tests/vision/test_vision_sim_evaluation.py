@@ -310,3 +310,12 @@ def test_help_exits_zero_without_ros(ros_env):
                          capture_output=True, text=True, timeout=30)
     assert out.returncode == 0
     assert "contact_pixel" in out.stdout
+
+
+def test_bad_parameter_exits_non_zero_with_a_message(ros_env):
+    import subprocess
+
+    out = subprocess.run([str(VENV_BIN / "itasc-contour-estimator"), "--ros-args", "-p", "working_distance:=-1.0"],
+                         env=ros_env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2
+    assert "working_distance must be > 0" in out.stderr

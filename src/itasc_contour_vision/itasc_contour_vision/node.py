@@ -30,6 +30,26 @@ class ImageError(ValueError):
     """An image message that cannot be used (the text says what to fix)."""
 
 
+class ParameterError(ValueError):
+    """A parameter the node cannot start with (the text says what to fix)."""
+
+
+def check_parameters(contact_pixel: list[float], seed_pixel: list[float], working_distance: float,
+                     probe_axis: list[float], probe_radius: float, probe_depth_range: list[float]) -> None:
+    """Raise :class:`ParameterError` for values the estimator cannot work with."""
+    for name, px in (("contact_pixel", contact_pixel), ("seed_pixel", seed_pixel)):
+        if len(px) != 2 or not all(np.isfinite(px)):
+            raise ParameterError(f"{name} must be [u, v] in pixels ([-1, -1] for the default), got {list(px)}")
+    if not (np.isfinite(working_distance) and working_distance > 0):
+        raise ParameterError(f"working_distance must be > 0 m (camera 2 to the front plane), got {working_distance}")
+    if probe_radius > 0:
+        if len(probe_axis) != 2 or not all(np.isfinite(probe_axis)):
+            raise ParameterError(f"probe_axis must be [x, y] in m in camera2_optical_frame, got {list(probe_axis)}")
+        if len(probe_depth_range) != 2 or not 0 < probe_depth_range[0] < probe_depth_range[1]:
+            raise ParameterError(f"probe_depth_range must be [near, far] with 0 < near < far (m), "
+                                 f"got {list(probe_depth_range)}")
+
+
 def image_to_array(encoding: str, height: int, width: int, step: int, data: bytes) -> np.ndarray:
     """A sensor_msgs/Image's fields -> RGB (HxWx3) or intensity (HxW) uint8 array."""
     if encoding not in ENCODINGS:
@@ -88,6 +108,9 @@ def main(argv: list[str] | None = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ParameterError as exc:
+        print(f"contour_estimator: {exc}", file=sys.stderr)
+        return 2
     finally:
         if node is not None:
             node.destroy_node()
@@ -129,6 +152,7 @@ def _make_node():
             period = float(d("process_period", 0.01).value)
             self.p_retry = max(1, int(d("retry_frames", 10).value))
             self.p_timeout = float(d("image_timeout", 1.0).value)
+            check_parameters(self.p_contact, self.p_seed, self.p_wd, self.p_axis, self.p_radius, self.p_depths)
             self.pub_tangent = self.create_publisher(Vector3Stamped, "/contour/tangent", reliable)
             self.pub_path = self.create_publisher(Path, "/contour/path", reliable)
             self.pub_debug = self.create_publisher(Image, "/contour/debug_image", sensor_out)
