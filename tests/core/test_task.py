@@ -243,3 +243,42 @@ def test_lost_contact_returns_to_the_guarded_approach():
         t += 0.004
     assert ctl.phase == cf.APPROACH and task.constraint("y2").desired == 0.0
     assert task.constraint("y3").kind == "vel"
+
+
+def test_plane_estimate_from_the_laser_is_consistent_nees():
+    """Loop d's three plane coordinates seen by one scalar laser distance while robot 2 moves the spot
+    over the plane: the estimate converges and its covariance is consistent (NEES, Monte Carlo)."""
+    from scipy.stats import chi2
+
+    model, truth = cf.build(), cf.build()
+    plane = [model.uncertainty.index(n) for n in cf.PLANE]
+    p = model.params["ekf"]
+    P0 = np.diag(p["P0_pos"])
+    sigma = 5e-4
+    rng = np.random.default_rng(42)
+    q0 = cell.nominal_posture()
+    mm = MeasurementModel(model)
+    row = mm.rows(["z6"])
+    runs, steps, nees = 15, 150, []
+    for _ in range(runs):
+        u_true = np.zeros(model.nu)
+        u_true[2:4] = [1.5, -2.5]
+        u_true[plane] = rng.normal(0.0, np.sqrt(np.diag(P0)[plane]))
+        ekf = make_ekf(model, p["accel_noise"], P0, np.diag(p["P0_vel"]))
+        ekf.reset(np.array([0, 0, 1.5, -2.5, 0, 0, 0], dtype=float))
+        model._initialised = truth._initialised = False
+        for k in range(steps):
+            q = q0.copy()
+            # robot 2 sweeps the laser spot over the plate (about 10 cm each way)
+            q[6] += 0.06 * np.sin(0.11 * k)
+            q[7] += 0.05 * np.sin(0.07 * k + 1.0)
+            truth.update(q, u_true)
+            ekf.predict(0.02)
+            model.update(q, ekf.chi_u)
+            z = truth.feature("d", "d") + rng.normal(0.0, sigma)
+            ekf.update(np.array([z]), mm.h(row), mm.H_u(row), np.array([sigma**2]), gate=1.0)
+        e = ekf.chi_u[plane] - u_true[plane]
+        nees.append(float(e @ np.linalg.solve(ekf.P_pos[np.ix_(plane, plane)], e)))
+        assert abs(e[0]) < 2e-3  # the height is observed well
+    lo, hi = chi2.ppf([0.005, 0.995], 3 * runs) / runs
+    assert lo <= np.mean(nees) <= hi, (np.mean(nees), lo, hi)
