@@ -168,6 +168,7 @@ def _make_node():
             self._camera: CameraModel | None = None
             self.estimator: ContourEstimator | None = None
             self._contact = False
+            # False: nothing pending; None: initialise from the configured seed; (u, v): from that pixel
             self._pending_init: tuple[float, float] | None | bool = False
             self.stats = dict(received=0, processed=0, dropped=0, published=0, bad_images=0, reinit=0)
             self._step_times: list[float] = []
@@ -181,7 +182,9 @@ def _make_node():
         def _on_image(self, msg: Image) -> None:
             self.stats["received"] += 1
             if self._latest is not None:
-                self.stats["dropped"] += 1  # never processed: a newer frame replaced it
+                # never processed: a newer frame replaced it (frames the depth-1 DDS reader itself
+                # overwrote while a callback ran are not seen here at all)
+                self.stats["dropped"] += 1
             self._latest = msg
             self._last_image_wall = time.monotonic()
 
@@ -204,6 +207,10 @@ def _make_node():
             u, v = float(msg.point.x), float(msg.point.y)
             if not (np.isfinite(u) and np.isfinite(v)):
                 self._error("seed pixel is not finite; send x = u, y = v in pixels")
+                return
+            cam = self._camera
+            if cam is not None and not (0 <= u < cam.width and 0 <= v < cam.height):
+                self._error(f"seed ({u:.1f}, {v:.1f}) is outside the {cam.width}x{cam.height} image")
                 return
             self.get_logger().info(f"seed ({u:.1f}, {v:.1f}): initialising on the next image")
             self._pending_init = (u, v)
