@@ -20,7 +20,9 @@ derivative of the closure is
     J_u = columns of the uncertainty motions of ``path`` minus those of ``o2_path``,
 
 all analytic (Pinocchio for ``J_q``, :mod:`itasc_core.model.chains` for the
-rest). The loop-closure solve (:meth:`LoopModel.close`) is Newton on ``chi_f``:
+rest; inside a task, :class:`PinocchioLoops` evaluates every loop at once with
+the chains as virtual Pinocchio joints, the same model, faster). The
+loop-closure solve (:meth:`LoopModel.close`) is Newton on ``chi_f``:
 ``J_f dchi_f = -log6(T_path T_o2path^-1)``; it initialises ``chi_f`` and
 corrects its drift every control step. From it, ``dchi_f/dq = -J_f^-1 J_q``
 and ``dchi_f/dchi_u = -J_f^-1 J_u``, from which :mod:`itasc_core.model.task`
@@ -233,16 +235,7 @@ class LoopModel:
 _EYE4 = np.eye(4)
 
 
-def _inv(T: np.ndarray) -> np.ndarray:
-    out = np.empty((4, 4))
-    Rt = T[:3, :3].T
-    out[:3, :3] = Rt
-    out[:3, 3] = -Rt @ T[:3, 3]
-    out[3] = (0.0, 0.0, 0.0, 1.0)
-    return out
-
-
-__all__ = ["Attachment", "Loop", "LoopModel", "Fixed"]
+__all__ = ["Attachment", "Fixed", "Loop", "LoopModel", "PinocchioLoops"]
 
 
 class PinocchioLoops:
