@@ -46,11 +46,13 @@ def _levels(A1, a, b1, q_err, bound, k, posture_gain=1.0):
     return [primary, secondary]
 
 
-def _time(fn, steps: int) -> tuple[float, float, float]:
-    """Wall-clock median and p99, and the median CPU time of this thread [us].
+def _time(fn, steps: int) -> tuple[float, float, float, float]:
+    """Wall-clock median and p99, the median CPU time of this thread, and the fastest call [us].
 
     On a shared machine the wall clock also counts the time other processes held
-    the core; the thread's CPU time does not, so it is the figure to compare.
+    the core; the thread's CPU time does not. Where other processes also slow the
+    core itself (a loaded virtual machine), the fastest call is the best guide to
+    the cost on an idle one.
     """
     wall = np.empty(steps)
     cpu = np.empty(steps)
@@ -60,7 +62,8 @@ def _time(fn, steps: int) -> tuple[float, float, float]:
         fn(k)
         wall[k] = time.perf_counter_ns() - t0
         cpu[k] = time.thread_time_ns() - c0
-    return float(np.median(wall) / 1e3), float(np.percentile(wall, 99) / 1e3), float(np.median(cpu) / 1e3)
+    return (float(np.median(wall) / 1e3), float(np.percentile(wall, 99) / 1e3), float(np.median(cpu) / 1e3),
+            float(wall.min() / 1e3))
 
 
 def main() -> None:
@@ -82,7 +85,7 @@ def main() -> None:
                                                                        gain=3.0),
     }
     results: dict[str, dict[str, float]] = {}
-    print(f"{'case':58s} {'backend':10s} {'median us':>10s} {'p99 us':>10s} {'cpu us':>8s}  notes")
+    print(f"{'case':58s} {'backend':10s} {'median us':>10s} {'p99 us':>10s} {'cpu us':>8s} {'min us':>8s}  notes")
     for name, c in cases.items():
         for backend in ("nullspace", "daqp"):
             solver = PrioritySolver(N, qdot_max=c["qdot_max"], backend=backend)
@@ -94,25 +97,26 @@ def main() -> None:
                 last["res"] = solver.solve(problems[k])
 
             step(0)
-            med, p99, cpu = _time(step, args.steps)
+            med, p99, cpu, fastest = _time(step, args.steps)
             res = last["res"]
             note = (f"active={int(res.active[0].sum())} saturated={int(res.saturated.sum())} "
                     f"scale={res.scale:.3f} solves={res.iterations}")
-            print(f"{name:58s} {backend:10s} {med:10.1f} {p99:10.1f} {cpu:8.1f}  {note}")
+            print(f"{name:58s} {backend:10s} {med:10.1f} {p99:10.1f} {cpu:8.1f} {fastest:8.1f}  {note}")
             results[f"{name} [{backend}]"] = {"median_us": round(med, 1), "p99_us": round(p99, 1),
-                                              "cpu_median_us": round(cpu, 1)}
+                                              "cpu_median_us": round(cpu, 1), "min_us": round(fastest, 1)}
 
     # the estimator: 7 uncertainty coordinates (2 + 2 + 3), one scalar measurement per call
     ekf = UncertaintyEKF(["y_u", "theta_u", "x_p", "y_p", "h_u", "alpha_u", "beta_u"], 0.1, 0.01, 0.01)
     H = rng.standard_normal((1, 7)) * 0.1
-    med_p, p99_p, cpu_p = _time(lambda k: ekf.predict(0.004), args.steps)
-    med_u, p99_u, cpu_u = _time(lambda k: ekf.update(np.array([1e-3 * np.sin(k)]), H @ ekf.chi_u, H, 1e-4),
-                                args.steps)
-    print(f"{'EKF predict (7 coordinates)':58s} {'':10s} {med_p:10.1f} {p99_p:10.1f} {cpu_p:8.1f}")
-    print(f"{'EKF scalar update (7 coordinates)':58s} {'':10s} {med_u:10.1f} {p99_u:10.1f} {cpu_u:8.1f}")
-    results["ekf predict"] = {"median_us": round(med_p, 1), "p99_us": round(p99_p, 1), "cpu_median_us": round(cpu_p, 1)}
+    med_p, p99_p, cpu_p, min_p = _time(lambda k: ekf.predict(0.004), args.steps)
+    med_u, p99_u, cpu_u, min_u = _time(lambda k: ekf.update(np.array([1e-3 * np.sin(k)]), H @ ekf.chi_u, H, 1e-4),
+                                       args.steps)
+    print(f"{'EKF predict (7 coordinates)':58s} {'':10s} {med_p:10.1f} {p99_p:10.1f} {cpu_p:8.1f} {min_p:8.1f}")
+    print(f"{'EKF scalar update (7 coordinates)':58s} {'':10s} {med_u:10.1f} {p99_u:10.1f} {cpu_u:8.1f} {min_u:8.1f}")
+    results["ekf predict"] = {"median_us": round(med_p, 1), "p99_us": round(p99_p, 1),
+                              "cpu_median_us": round(cpu_p, 1), "min_us": round(min_p, 1)}
     results["ekf scalar update"] = {"median_us": round(med_u, 1), "p99_us": round(p99_u, 1),
-                                    "cpu_median_us": round(cpu_u, 1)}
+                                    "cpu_median_us": round(cpu_u, 1), "min_us": round(min_u, 1)}
     load = os.getloadavg()[0]
     print(f"load average (1 min) during the run: {load:.1f} on {os.cpu_count()} cores")
     results["load_average"] = round(load, 1)
