@@ -177,6 +177,7 @@ def test_node_publishes_tangent_with_image_stamp_and_survives_bad_images(launch,
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PointStamped, Vector3Stamped
     from nav_msgs.msg import Path
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import CameraInfo, Image
     from std_msgs.msg import Bool
@@ -185,8 +186,12 @@ def test_node_publishes_tangent_with_image_stamp_and_survives_bad_images(launch,
                    str(CONFIG / "vision.yaml")], name="contour_estimator")
     frames = sim_sequences[0.8]
     cam = sim_scene.camera
-    rclpy.init()
-    node = rclpy.create_node("vision_test_client")
+    # a private context: other tests in this pytest process may use rclpy too
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("vision_test_client", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
     try:
         sensor = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -209,7 +214,7 @@ def test_node_publishes_tangent_with_image_stamp_and_survives_bad_images(launch,
                 if publish is not None and time.monotonic() - last[0] > 0.2:
                     publish()
                     last[0] = time.monotonic()
-                rclpy.spin_once(node, timeout_sec=0.02)
+                executor.spin_once(timeout_sec=0.02)
                 return pred()
             wait_for(step, timeout, period=0.0, what=f"{what}; node log:\n{proc.log()[-2000:]}")
 
@@ -248,7 +253,7 @@ def test_node_publishes_tangent_with_image_stamp_and_survives_bad_images(launch,
             # ~10 Hz, as the sim's camera; the node keeps only the newest frame
             t_next = time.monotonic() + 0.1
             while time.monotonic() < t_next:
-                rclpy.spin_once(node, timeout_sec=0.02)
+                executor.spin_once(timeout_sec=0.02)
         spin_until(lambda: len(tangents) >= len(frames) // 2, 30.0, "tangents")
         # a burst far faster than the node works: it keeps only the newest frame, so the last
         # image of the burst is the one that gets answered (stale ones are dropped, not queued)
@@ -279,12 +284,12 @@ def test_node_publishes_tangent_with_image_stamp_and_survives_bad_images(launch,
         pub_contact.publish(contact)
         spin_until(lambda: "contact lost" in proc.log(), 10.0, "contact lost")
         for _ in range(20):
-            rclpy.spin_once(node, timeout_sec=0.02)
+            executor.spin_once(timeout_sec=0.02)
         n = len(tangents)
         for _ in range(5):
             pub_img.publish(_image_msg(Image, frames[-1].image, 500))
             for _ in range(10):
-                rclpy.spin_once(node, timeout_sec=0.02)
+                executor.spin_once(timeout_sec=0.02)
         assert len(tangents) == n
         assert proc.alive(), proc.log()
 
@@ -299,8 +304,9 @@ def test_node_publishes_tangent_with_image_stamp_and_survives_bad_images(launch,
                    lambda: pub_img.publish(_image_msg(Image, frames[-1].image, 600 + len(tangents))))
         assert proc.alive(), proc.log()
     finally:
+        executor.shutdown()
         node.destroy_node()
-        rclpy.shutdown()
+        rclpy.shutdown(context=ctx)
 
 
 def test_help_exits_zero_without_ros(ros_env):

@@ -21,6 +21,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 def test_contour_estimator_on_the_sim_bridge_camera(launch):
     import rclpy
     from geometry_msgs.msg import Vector3Stamped
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import Image
     from std_msgs.msg import Bool
@@ -32,8 +33,12 @@ def test_contour_estimator_on_the_sim_bridge_camera(launch):
                   "-p", "rates.scan:=0.0"], name="sim_bridge")
     vision = launch([str(VENV_BIN / "itasc-contour-estimator"), "--ros-args", "--params-file",
                      str(CONFIG / "vision.yaml"), "-p", "use_sim_time:=true"], name="contour_estimator")
-    rclpy.init()
-    node = rclpy.create_node("vision_sim_test")
+    # a private context: other tests in this pytest process may use rclpy too
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("vision_sim_test", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
     try:
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -48,7 +53,7 @@ def test_contour_estimator_on_the_sim_bridge_camera(launch):
 
         def spin_until(pred, timeout, what):
             def step():
-                rclpy.spin_once(node, timeout_sec=0.05)
+                executor.spin_once(timeout_sec=0.05)
                 return pred()
             wait_for(step, timeout, period=0.0,
                      what=f"{what}\nsim:\n{sim.log()[-1500:]}\nvision:\n{vision.log()[-1500:]}")
@@ -60,7 +65,7 @@ def test_contour_estimator_on_the_sim_bridge_camera(launch):
         spin_until(lambda: len(tangents) >= 10, 60.0, "tangents from the estimator")
         time.sleep(0.2)
         for _ in range(10):
-            rclpy.spin_once(node, timeout_sec=0.02)
+            executor.spin_once(timeout_sec=0.02)
         assert sim.alive() and vision.alive()
         stamps = [(t.header.stamp.sec, t.header.stamp.nanosec) for t in tangents]
         assert all(s in image_stamps for s in stamps[-5:]), "tangents must carry the images' stamps"
@@ -70,5 +75,6 @@ def test_contour_estimator_on_the_sim_bridge_camera(launch):
         assert abs(np.median([t.vector.x for t in tangents[-10:]])) < np.radians(10.0)
         assert max(t.vector.z for t in tangents[-10:]) < 0.2  # the contact pixel is ~45 px off the contour
     finally:
+        executor.shutdown()
         node.destroy_node()
-        rclpy.shutdown()
+        rclpy.shutdown(context=ctx)
