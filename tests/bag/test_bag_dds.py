@@ -309,6 +309,18 @@ def test_sigkill_keeps_all_closed_chunks(probe, launch, tmp_path):
     assert same_payloads(stored, wire[: len(stored)])
     probe.node.destroy_publisher(pub)
 
+    # reindex makes it a complete bag that other tools open (rosbags needs the summary and metadata.yaml)
+    import subprocess
+
+    from rosbags.rosbag2 import Reader as RosbagsReader
+
+    out = subprocess.run([str(VENV_BIN / "itasc-bag-info"), "--reindex", str(bag)], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "rewrote" in out.stdout and "wrote metadata.yaml" in out.stdout
+    with RosbagsReader(bag) as r:
+        assert [bytes(raw) for _, _, raw in r.messages()] == stored
+
 
 def test_disk_full_stops_recording_with_a_message_and_a_readable_bag(probe, launch, tmp_path):
     from rclpy.qos import QoSProfile

@@ -1,12 +1,13 @@
 """``bag_info``: what a bag holds, like ``ros2 bag info``.
 
-    itasc-bag-info BAG [--fast]
+    itasc-bag-info BAG [--fast] [--reindex]
 
 Prints files, size, storage, duration, start and end, message count, chunk
 compression, and per topic: type, count, mean frequency, stored bytes and
 serialization format. Without ``--fast`` every chunk is read (that gives
 per-topic sizes and checks the whole file); with it only the MCAP summary is
-used. Exit codes: 0 fine; 2 not a bag; 3 damaged (what was readable is shown).
+used. ``--reindex`` first repairs a bag directory whose recorder was killed
+(see :func:`.storage.reindex`). Exit codes: 0 fine; 2 not a bag; 3 damaged (what was readable is shown).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .storage import BagError, BagReader
+from .storage import BagError, BagReader, reindex
 
 
 @dataclass
@@ -168,7 +169,17 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="bag_info", description="Show what a rosbag2/MCAP bag holds.")
     p.add_argument("bag", help="bag directory or .mcap file")
     p.add_argument("--fast", action="store_true", help="use only the MCAP summary (no per-topic sizes)")
+    p.add_argument("--reindex", action="store_true",
+                   help="repair a bag directory first (like ros2 bag reindex): rewrite files without an "
+                   "intact summary (after SIGKILL or a full disk) and write metadata.yaml")
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
+    if args.reindex:
+        try:
+            for line in reindex(args.bag):
+                print(f"reindex: {line}")
+        except BagError as e:
+            print(f"bag_info: {e}", file=sys.stderr)
+            return 2
     try:
         info = collect(args.bag, fast=args.fast)
     except BagError as e:

@@ -703,3 +703,134 @@ def _metadata_record(reader, name: str) -> BagMetadata | None:
     except (McapError, struct.error, ValueError):
         return None
     return None
+
+
+# ---------------------------------------------------------------------------- repair
+
+
+def _copy_readable(src: Path, dst: Path, compression: str) -> tuple[int, bool]:
+    """Copy every readable record of ``src`` into a complete, indexed MCAP ``dst``.
+
+    Schemas and channels are copied as they were (ids renumbered), messages
+    in file order. Returns (messages copied, whether ``src`` ended cleanly).
+    """
+    with open(src, "rb") as f:
+        reader = StreamReader(f, emit_chunks=True, record_size_limit=1 << 31)
+        records = reader.records
+        out = _UnbufferedFile(dst)
+        writer = Writer(out, compression=COMPRESSIONS[compression])  # type: ignore[arg-type]
+        header_done = False
+        schema_ids: dict[int, int] = {}
+        channel_ids: dict[int, int] = {}
+        schemas: dict[int, Schema] = {}
+        metadata: list[Metadata] = []
+        n = 0
+        clean = False
+
+        def note(r) -> None:
+            nonlocal n
+            if isinstance(r, Schema) and r.id not in schema_ids:
+                schemas[r.id] = r
+                schema_ids[r.id] = writer.register_schema(r.name, r.encoding, r.data)
+            elif isinstance(r, Channel) and r.id not in channel_ids:
+                channel_ids[r.id] = writer.register_channel(
+                    r.topic, r.message_encoding, schema_ids.get(r.schema_id, 0), dict(r.metadata)
+                )
+            elif isinstance(r, Message) and r.channel_id in channel_ids:
+                writer.add_message(channel_ids[r.channel_id], r.log_time, r.data, r.publish_time, r.sequence)
+                n += 1
+
+        while True:
+            try:
+                rec = next(records)
+            except StopIteration:
+                clean = True
+                break
+            except (McapError, struct.error, EOFError, ValueError, UnicodeDecodeError, MemoryError):
+                break
+            if not header_done:
+                profile = getattr(rec, "profile", "ros2") or "ros2"
+                writer.start(profile=profile, library=LIBRARY)
+                header_done = True
+            if isinstance(rec, Chunk):
+                try:
+                    inner = breakup_chunk(rec)
+                except Exception:  # noqa: BLE001 - a corrupt chunk is skipped, the rest copied
+                    continue
+                for r in inner:
+                    note(r)
+            elif isinstance(rec, Metadata):
+                metadata.append(rec)
+            elif isinstance(rec, Footer):
+                clean = True
+                break
+            else:
+                note(rec)
+        if not header_done:
+            writer.start(profile="ros2", library=LIBRARY)
+        for m in metadata:
+            writer.add_metadata(m.name, dict(m.metadata))
+        writer.finish()
+        out.close()
+        return n, clean
+
+
+def reindex(bag_dir: Path | str, compression: str = "zstd") -> list[str]:
+    """Make a damaged bag directory whole again, like ``ros2 bag reindex``.
+
+    Each ``.mcap`` without an intact summary (a recorder killed by SIGKILL, a
+    full disk) is rewritten as a complete, indexed file holding everything
+    readable (the original is kept as ``<name>.mcap.damaged``), and
+    ``metadata.yaml`` is written from the files' contents. Afterwards rosbag2,
+    rosbags and Foxglove open the bag. Returns one line per action.
+    """
+    bag_dir = Path(bag_dir)
+    if not bag_dir.is_dir():
+        raise BagError(f"{bag_dir} is not a bag directory (reindex works on directories)")
+    files = sorted(bag_dir.glob("*.mcap"), key=_natural_key)
+    if not files:
+        raise BagError(f"{bag_dir} holds no .mcap file")
+    log: list[str] = []
+    for p in files:
+        if BagReader(p)._summary_from_index(p) is not None:
+            continue  # intact summary: nothing to repair
+        fixed = p.with_name(p.name + ".recovered")
+        try:
+            n, _clean = _copy_readable(p, fixed, compression)
+            p.rename(p.with_name(p.name + ".damaged"))
+            fixed.rename(p)
+        except OSError as e:
+            raise BagError(f"cannot rewrite {p}: {e.strerror}") from e
+        log.append(f"{p.name}: rewrote {n} readable messages into a complete file "
+                   f"(original kept as {p.name}.damaged)")
+    reader = BagReader(bag_dir) if (bag_dir / METADATA_FILENAME).exists() else None
+    if reader is None or reader.problems:
+        topics: dict[str, TopicInfo] = {}
+        infos = []
+        for p in files:
+            s = BagReader(p).summary(p)
+            for name, t in s.topics.items():
+                if name in topics:
+                    topics[name].message_count += t.message_count
+                else:
+                    topics[name] = t
+            start = s.start_ns or 0
+            infos.append(FileInfo(p.name, start, (s.end_ns or start) - start, s.message_count))
+        with_msgs = [f for f in infos if f.message_count]
+        start = min((f.starting_time_ns for f in with_msgs), default=0)
+        end = max((f.starting_time_ns + f.duration_ns for f in with_msgs), default=0)
+        meta = BagMetadata(
+            starting_time_ns=start,
+            duration_ns=max(0, end - start),
+            message_count=sum(f.message_count for f in infos),
+            topics=list(topics.values()),
+            relative_file_paths=[f.path for f in infos],
+            files=infos,
+            ros_distro=os.environ.get("ROS_DISTRO", "jazzy"),
+        )
+        try:
+            write_metadata_yaml(bag_dir, meta)
+        except OSError as e:
+            raise BagError(f"cannot write {bag_dir / METADATA_FILENAME}: {e.strerror}") from e
+        log.append(f"wrote {METADATA_FILENAME} ({meta.message_count} messages, {len(topics)} topics)")
+    return log
