@@ -225,3 +225,15 @@ def test_estimated_contour_lies_on_the_true_contour(experiment1):
     assert after_contact[-1, 0] > 0.1  # more than 10 cm of contour travelled
     r = np.hypot(after_contact[:, 1] - true.centre[0], after_contact[:, 2] - true.centre[1])
     assert np.abs(r - CIRCLE_R).max() < 5e-4
+
+
+def test_reported_arc_length_and_contour_in_the_workpiece_frame(experiment1):
+    true, ctl, log = experiment1
+    task = ctl.task
+    y2 = [e["y"][task.output_index["y2"]] for e in log]
+    assert y2[-1] == pytest.approx(task.contour.s_total) and y2[-1] > 0.1
+    assert np.all(np.diff(y2) >= -1e-6)  # nanometre jitter of the closure during the approach
+    pts = task.contour.estimated_contour(log[-1]["chi_u"])
+    assert pts.shape == (len(task.contour.path), 3)
+    # the plane estimate moves the points out of z = 0 of the modelled frame by about h_u (2 mm)
+    assert np.abs(pts[:, 2]).max() < 0.01 and np.abs(pts[:, 2]).mean() > 5e-4

@@ -118,7 +118,9 @@ class ContourModel:
     by the loop closure from ``sdot``) is folded into the stored pose with the
     current curvature, and so is the estimated contour error
     ``(y_u, theta_u)``, which the estimator then continues from 0. The
-    contact points form :attr:`path` (x, y in the workpiece frame; Fig. 6a).
+    contact points form :attr:`path` (s, x, y in the estimated front plane; Fig. 6a;
+    :meth:`estimated_contour` gives them in the modelled workpiece frame). The
+    reported ``y2`` is the arc length travelled, :attr:`s_total`.
     """
 
     radius: float
@@ -130,6 +132,7 @@ class ContourModel:
     path_spacing: float = 0.001
     _iu: np.ndarray | None = None
     _is: int = 0
+    _iy2: int = 0
 
     def set_curvature(self, kappa: float) -> None:
         if math.isfinite(kappa):
@@ -140,6 +143,19 @@ class ContourModel:
         if not self.path or math.hypot(x - self.path[-1][1], y - self.path[-1][2]) >= self.path_spacing:
             self.path.append((self.s_total, x, y))
             self.curvature.append((self.s_total, self.arc.kappa))
+
+    def estimated_contour(self, chi_u: np.ndarray) -> np.ndarray:
+        """The contact points (N x 3) in the modelled ``workpiece`` frame (``/itasc/contour_estimate``).
+
+        :attr:`path` is in the estimated (real) front plane, which the plane
+        uncertainty ``(h_u, alpha_u, beta_u)`` places relative to the model.
+        """
+        if not self.path:
+            return np.zeros((0, 3))
+        u = dict(zip(UNCERTAINTY, chi_u, strict=True))
+        U = ch.chain_pose(plane_uncertainty(), u)
+        pts = np.array([(x, y, 0.0) for _, x, y in self.path])
+        return pts @ U[:3, :3].T + U[:3, 3]
 
     def initialise(self, scene: RobotScene, chi_u: np.ndarray, y: float | None = None, theta: float = 0.0,
                    reset_path: bool = True) -> np.ndarray:
@@ -187,6 +203,7 @@ class ContourModel:
         if self._iu is None:
             self._iu = np.array([task.uncertainty.index("y_u"), task.uncertainty.index("theta_u")])
             self._is = 6 * task.loop_index["a"] + task.loops[task.loop_index["a"]].feature_coordinates.index("s")
+            self._iy2 = task.output_index["y2"]
         iu = self._iu
         s = float(task.chi_f[self._is])
         yu, thu = float(task.chi_u[iu[0]]), float(task.chi_u[iu[1]])
@@ -201,6 +218,8 @@ class ContourModel:
         self.base.T = self.base.T @ A
         self.s_total += s
         task.chi_f[self._is] = 0.0  # the loop models' chi_f are views of this array
+        # y2 = s has no position reference (velocity only, never fed back): report the arc length travelled
+        task.y[self._iy2] = self.s_total
         if yu != 0.0 or thu != 0.0:
             shift_uncertainty(iu, -np.array([yu, thu]))
             chi_u = task.chi_u.copy()
