@@ -57,9 +57,13 @@ class TrackerConfig:
     tentative_max_misses: consecutive misses [scans] that end a tentative track.
     delete_visible_miss: time unseen while visible that ends a confirmed track [s].
     max_coast: time unseen (occluded) that ends a confirmed track [s].
+    delete_gone: time unseen that ends a track predicted outside the field of view or behind a wall [s].
     max_position_std: a track whose position std exceeds this is ended [m].
     merge_distance, merge_time: two tracks closer than this for this long are merged [m, s].
     protect_radius: beams within this of a walked track are not learned as background [m].
+    point_spacing: foreground points closer than this along the scan are thinned out [m], so a
+        person close to the scanner (hundreds of points) weighs as much evidence as one far away
+        and the VBC prior on a person's size keeps both legs in one cluster at every range.
     """
 
     method: str = "jpdaf"
@@ -79,6 +83,7 @@ class TrackerConfig:
     tentative_max_misses: int = 3
     delete_visible_miss: float = 0.6
     max_coast: float = 3.0
+    delete_gone: float = 0.2
     max_position_std: float = 1.0
     merge_distance: float = 0.3
     merge_time: float = 0.5
@@ -87,6 +92,8 @@ class TrackerConfig:
     max_exact_events: int = 2000
     k_best: int = 64
     max_gap: float = 2.0
+    point_spacing: float = 0.03
+    count_deletion: bool = False
     background: BackgroundConfig = field(default_factory=BackgroundConfig)
     clustering: VBCConfig = field(default_factory=VBCConfig)
     count: CountConfig = field(default_factory=CountConfig)
@@ -136,6 +143,7 @@ class _Track:
     travel: float = 0.0
     close_time: float = 0.0
     detection_probability: float = 0.9
+    public_id: int = 0
     wide_hits: int = 0  # detections as a person-wide cluster (two legs), not a narrow post
 
     def person_like(self, min_travel: float) -> bool:
@@ -169,7 +177,9 @@ class PeopleTracker:
         else:
             self.bank = ParticleBank(c.process_noise, c.measurement_std, c.n_particles)
         self.tracks: dict[int, _Track] = {}
-        self.next_id = getattr(self, "next_id", 1)  # ids are never reused, even across a reset
+        self.next_id = getattr(self, "next_id", 1)  # internal keys, tentative tracks included
+        # public ids (person_<id>) are given at confirmation, consecutive and never reused
+        self.next_public_id = getattr(self, "next_public_id", 1)
         self.background: BackgroundModel | None = None
         self.geometry: ScanGeometry | None = None
         self.vbc = VariationalClustering(c.clustering)
@@ -191,9 +201,8 @@ class PeopleTracker:
     # ------------------------------------------------------------------ outputs
     def _estimate(self, tid: int) -> TrackEstimate:
         x, P = self.bank.mean_cov(tid)
-        return TrackEstimate(
-            tid, x[:2].copy(), x[2:].copy(), P[:2, :2].copy(), P[2:, 2:].copy(), self.tracks[tid].confirmed
-        )
+        tr = self.tracks[tid]
+        return TrackEstimate(tr.public_id, x[:2].copy(), x[2:].copy(), P[:2, :2].copy(), P[2:, 2:].copy(), tr.confirmed)
 
     def _output(self, stamp: float, removed: list[int], warnings: list[str], processed: bool, **kw) -> TrackerOutput:
         tracks = [self._estimate(t) for t, tr in self.tracks.items() if tr.confirmed]
@@ -218,7 +227,7 @@ class PeopleTracker:
         tr = self.tracks.pop(tid)
         self.bank.remove(tid)
         if tr.confirmed:
-            removed.append(tid)
+            removed.append(tr.public_id)
 
     # ------------------------------------------------------------------ input checks
     def _clean(
@@ -318,6 +327,7 @@ class PeopleTracker:
         pred = np.array([self.bank.mean_cov(t)[0][:2] for t in ids]).reshape(-1, 2)
 
         # foreground points and clusters
+        t_fg = time.perf_counter()
         fg = bg.foreground(r)
         n_fg = int(fg.sum())
         pts_s = np.stack([r[fg] * np.cos(angles[fg]), r[fg] * np.sin(angles[fg])], axis=1)
@@ -325,6 +335,7 @@ class PeopleTracker:
         Z = np.zeros((0, 2))
         counts = np.zeros(0)
         wide = np.zeros(0, dtype=bool)
+        pts_w = thin_points(pts_w, c.point_spacing)
         if len(pts_w):
             cl = self.vbc.fit(pts_w, init_means=pred if len(pred) else None)
             ok = np.flatnonzero(cl.counts >= c.min_cluster_points)
@@ -340,6 +351,7 @@ class PeopleTracker:
         for tid, p in zip(ids, pd, strict=True):
             self.tracks[tid].detection_probability = p
 
+        t_assoc = time.perf_counter()
         # association and update
         stats: dict = {}
         if ids:
@@ -375,13 +387,15 @@ class PeopleTracker:
                     tr.travel >= c.confirm_min_travel or tr.wide_hits >= c.confirm_hits
                 ):
                     tr.confirmed = True
+                    tr.public_id = self.next_public_id
+                    self.next_public_id += 1
             else:
                 std = float(np.sqrt(np.max(np.linalg.eigvalsh(P[:2, :2]))))
                 if (
                     tr.visible_miss > c.delete_visible_miss
                     or stamp - tr.last_seen > c.max_coast
                     or std > c.max_position_std
-                    or pd[i] < 0.02 and stamp - tr.last_seen > 0.5
+                    or pd[i] < 0.02 and stamp - tr.last_seen > c.delete_gone
                 ):
                     self._drop(tid, removed)
         self._merge(stamp, dt, removed)
@@ -406,11 +420,12 @@ class PeopleTracker:
         confirmed = [t for t, tr in self.tracks.items() if tr.confirmed]
         self.count.update(len(Z), np.array([self.tracks[t].detection_probability for t in confirmed]))
         post = self.count.posterior
-        if confirmed and post[: len(confirmed)].sum() > 0.95:
+        if c.count_deletion and confirmed and post[: len(confirmed)].sum() > 0.95:
             stale = max(confirmed, key=lambda t: stamp - self.tracks[t].last_seen)
             if stamp - self.tracks[stale].last_seen > 0.3:
                 self._drop(stale, removed)
 
+        t_learn = time.perf_counter()
         # background learning, protecting tracks that look like persons
         protect = np.zeros(geom.n_beams, dtype=bool)
         walked = [
@@ -423,7 +438,12 @@ class PeopleTracker:
             protect[np.flatnonzero(valid)[d < c.protect_radius]] = True
         bg.update(r, dt, protect)
 
+        t_end = time.perf_counter()
         stats = dict(stats)
+        # where the time goes [s]: foreground + clustering, association + track management, learning
+        stats["time_detection"] = t_assoc - t_fg
+        stats["time_tracking"] = t_learn - t_assoc
+        stats["time_background_update"] = t_end - t_learn
         return self._output(
             stamp,
             removed,
@@ -445,12 +465,15 @@ class PeopleTracker:
         k = (bearing - geom.angle_min) / geom.angle_increment
         if rng > geom.range_max - 0.3 or k < 0 or k > geom.n_beams - 1:
             return 0.01
-        half = max(1, int(np.ceil(np.arctan2(0.2, max(rng, 0.1)) / abs(geom.angle_increment))))
-        lo, hi = max(0, int(k) - half), min(geom.n_beams, int(k) + half + 1)
-        window = r[lo:hi]
-        window = window[~np.isnan(window)]
-        if window.size and np.all(window < rng - 0.35):
-            return c.occluded_detection_probability
+        def hidden(lateral: float) -> bool:
+            half = max(1, int(np.ceil(np.arctan2(lateral, max(rng, 0.1)) / abs(geom.angle_increment))))
+            window = r[max(0, int(k) - half) : min(geom.n_beams, int(k) + half + 1)]
+            window = window[~np.isnan(window)]
+            return bool(window.size) and bool(np.all(window < rng - 0.35))
+
+        if hidden(0.2):
+            # behind something as wide as a wall: the person has left the room, not stepped behind a post
+            return 0.01 if hidden(0.6) else c.occluded_detection_probability
         return c.detection_probability
 
     def _merge(self, stamp: float, dt: float, removed: list[int]) -> None:
@@ -474,3 +497,16 @@ class PeopleTracker:
             else:
                 tr.close_time = 0.0
 
+
+
+def thin_points(points: np.ndarray, spacing: float) -> np.ndarray:
+    """Keep points (in beam order) at least ``spacing`` apart from the previously kept one."""
+    if len(points) < 2 or spacing <= 0.0:
+        return points
+    keep = [0]
+    last = points[0]
+    for i in range(1, len(points)):
+        if abs(points[i, 0] - last[0]) + abs(points[i, 1] - last[1]) >= spacing:
+            keep.append(i)
+            last = points[i]
+    return points[keep]

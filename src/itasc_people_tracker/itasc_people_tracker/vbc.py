@@ -80,6 +80,18 @@ def _empty() -> Clusters:
     return Clusters(np.zeros((0, 2)), np.zeros((0, 2, 2)), np.zeros(0), np.zeros(0), np.zeros(0, dtype=int))
 
 
+def _renormalise(resp: np.ndarray, X: np.ndarray, means: np.ndarray) -> np.ndarray:
+    """Rows back to sum 1 after pruning; a point left with no support goes to the nearest kept mean."""
+    tot = resp.sum(axis=1, keepdims=True)
+    lost = tot[:, 0] <= 1e-300
+    if lost.any():
+        nearest = np.argmin(((X[lost, None, :] - means[None, :, :]) ** 2).sum(axis=2), axis=1)
+        resp[lost] = 0.0
+        resp[np.flatnonzero(lost), nearest] = 1.0
+        tot = resp.sum(axis=1, keepdims=True)
+    return resp / tot
+
+
 def seed_centres(points: np.ndarray, spacing: float) -> np.ndarray:
     """Seeds along the scan order: a new seed whenever the path walked from the last one exceeds ``spacing``.
 
@@ -186,8 +198,7 @@ class VariationalClustering:
             Nk_new = resp.sum(axis=0)
             keep = Nk_new >= min(c.min_weight, 0.5 * N) * 0.1
             if not keep.all():
-                resp = resp[:, keep]
-                resp /= resp.sum(axis=1, keepdims=True)
+                resp = _renormalise(resp[:, keep], X, mk[keep])
                 Nk_old = None
                 continue
             if Nk_old is not None and len(Nk_old) == len(Nk_new) and np.max(np.abs(Nk_new - Nk_old)) < c.tol * N:
@@ -198,8 +209,7 @@ class VariationalClustering:
         keep = Nk >= min(c.min_weight, float(N))
         if not keep.any():
             keep = Nk == Nk.max()
-        resp = resp[:, keep]
-        resp /= resp.sum(axis=1, keepdims=True)
+        resp = _renormalise(resp[:, keep], X, mk[keep])
         Nk = resp.sum(axis=0) + 1e-10
         xbar = (resp.T @ X) / Nk[:, None]
         beta = c.beta0 + Nk
