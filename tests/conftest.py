@@ -21,6 +21,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
+# shared/ lies beside the project (the developers' checkout and CI's fresh clone alike)
+SHARED = Path(os.environ.get("ITASC_SHARED_DIR", ROOT.parent / "shared"))
+LEG_TRACKER_DEMO = SHARED / "data" / "leg_tracker_demo" / "stationary_simple_environment.mcap"
 VENV_BIN = Path(sys.executable).parent
 
 
