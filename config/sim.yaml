@@ -30,7 +30,7 @@ sim_bridge:
     calibration:
       # the true cell differs from its nominal model (cell.yaml) by these errors,
       # [dx, dy, dz, droll, dpitch, dyaw] (m, rad): true = nominal * error
-      robot2_base: [0.01, -0.015, 0.0, 0.0, 0.0, 0.01]   # the poorly calibrated relative pose
+      robot2_base: [0.004, -0.012, 0.006, 0.0, 0.0, 0.008]   # the poorly calibrated relative pose (mostly in the front plane)
       workpiece: [0.0, 0.0, 0.002, 0.005, -0.005, 0.0]    # loop d: front-plane height and tilts
     rates:
       joint_states: 250.0       # also the control period (lockstep granularity)
