@@ -1,0 +1,55 @@
+"""Experiment 1 end to end, short enough for CI (issue 7 item 7).
+
+The real launcher starts the real nodes (sim bridge, tracker, vision, solver,
+recorder) over DDS in an isolated domain, in lockstep so the result does not
+depend on how loaded the machine is; the checks read the recorded bag.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from itasc_core.analysis.bag_reader import mcap_files
+
+CONTRACT_TOPICS = [
+    "/joint_states", "/joint_velocity_controller/commands", "/ft_sensor/wrench", "/laser_distance/range", "/scan",
+    "/camera2/image_raw", "/camera2/camera_info", "/clock", "/robot_description", "/tf", "/tf_static",
+    "/people/closest", "/people/reference_point", "/people/poses", "/people/markers", "/contour/tangent",
+    "/contour/path", "/itasc/contact", "/itasc/outputs", "/itasc/desired", "/itasc/uncertainty",
+    "/itasc/contour_estimate", "/diagnostics", "/sim/ground_truth/people", "/sim/ground_truth/contour",
+]
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+def test_experiment1_makes_contact_and_settles_the_force(ros_env: dict[str, str], tmp_path: Path) -> None:
+    out = tmp_path / "experiment1"
+    proc = subprocess.run(
+        [str(Path(sys.executable).parent / "itasc-experiment"), "experiment1", "--duration", "20", "--lockstep",
+         "--rtf", "0", "--output", str(out)],
+        env=ros_env, capture_output=True, text=True, timeout=1500,
+    )
+    logs = "\n".join(f"--- {p.name}\n{p.read_text(errors='replace')[-3000:]}" for p in (out / "logs").glob("*.log"))
+    assert proc.returncode == 0, f"{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}\n{logs}"
+    assert "died" not in proc.stderr  # every node stayed alive to the end
+
+    from mcap.reader import make_reader
+
+    topics = set()
+    for f in mcap_files(out / "bag"):
+        with open(f, "rb") as fh:
+            topics |= {c.topic for c in make_reader(fh).get_summary().channels.values()}
+    missing = [t for t in CONTRACT_TOPICS if t not in topics]
+    assert not missing, f"the bag lacks {missing}"
+
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["contact"], metrics
+    # K x the true penetration (sim geometry, not the solver's estimate), from 5 s after first contact
+    assert abs(metrics["contact_force_mean_N"] - 30.0) < 8.0, metrics
+    for png in ("fig8_outputs.png", "contact_force.png", "fig7_people.png"):
+        assert (out / png).stat().st_size > 10_000
