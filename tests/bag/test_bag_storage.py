@@ -25,7 +25,7 @@ from itasc_core.bag.qos import (
     profiles_to_yaml_text,
 )
 from itasc_core.bag.schema import type_hash
-from itasc_core.bag.storage import BagError, BagReader, BagWriter
+from itasc_core.bag.storage import BagError, BagReader, BagWriter, reindex
 
 sys.path.insert(0, str(Path(__file__).parent))
 from contract_messages import available_topics, cdr_bytes  # noqa: E402
@@ -125,6 +125,15 @@ def test_truncated_file_gives_the_complete_chunks_and_a_problem(tmp_path):
     assert 500 < len(got) < 2000
     assert got == payloads["/s"][1][: len(got)]
     assert any("truncated" in p for p in r.problems)
+
+    # reindex turns it into a complete file that an independent reader opens
+    from rosbags.highlevel import AnyReader
+
+    log = reindex(tmp_path / "cut.mcap")
+    assert "rewrote" in log[0] and (tmp_path / "cut.mcap.damaged").exists()
+    with AnyReader([tmp_path / "cut.mcap"]) as ar:
+        assert [bytes(raw) for _, _, raw in ar.messages()] == got
+    assert not BagReader(tmp_path / "cut.mcap").problems
 
 
 def test_corrupt_chunk_is_skipped_and_the_rest_read(tmp_path):

@@ -170,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("bag", help="bag directory or .mcap file")
     p.add_argument("--fast", action="store_true", help="use only the MCAP summary (no per-topic sizes)")
     p.add_argument("--reindex", action="store_true",
-                   help="repair a bag directory first (like ros2 bag reindex): rewrite files without an "
+                   help="repair a bag directory or .mcap first (like ros2 bag reindex): rewrite files without an "
                    "intact summary (after SIGKILL or a full disk) and write metadata.yaml")
     args = p.parse_args(sys.argv[1:] if argv is None else argv)
     if args.reindex:

@@ -182,6 +182,10 @@ class _WriterThread(threading.Thread):
                 self.error = str(e)
                 self.queue.clear()
                 return
+            except Exception as e:  # noqa: BLE001 - a writer bug must still end in a closed bag and a message
+                self.error = f"internal error while writing: {e!r}"
+                self.queue.clear()
+                return
             now = time.monotonic()
             if self.progress_interval > 0 and now >= next_progress:
                 next_progress = now + self.progress_interval
@@ -392,8 +396,10 @@ def _run(args: argparse.Namespace, writer: BagWriter) -> int:
     except BagWriteError as e:
         wt.error = wt.error or str(e)
     if wt.error:
+        hint = ("report this as a bug" if wt.error.startswith("internal error")
+                else "free disk space (or raise the file size limit) and record again")
         print(f"record: recording stopped: {wt.error}. The data written before it is in {writer.output} "
-              f"(read it with itasc-bag-info / itasc-play); free disk space and record again.", file=sys.stderr)
+              f"(itasc-bag-info --reindex {writer.output} makes it a complete bag); {hint}.", file=sys.stderr)
         code = 1
     wt.print_progress(final=True)
     print(f"bag written: {writer.output}", flush=True)

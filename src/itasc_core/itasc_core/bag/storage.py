@@ -776,7 +776,7 @@ def _copy_readable(src: Path, dst: Path, compression: str) -> tuple[int, bool]:
 
 
 def reindex(bag_dir: Path | str, compression: str = "zstd") -> list[str]:
-    """Make a damaged bag directory whole again, like ``ros2 bag reindex``.
+    """Make a damaged bag directory (or one ``.mcap``) whole again, like ``ros2 bag reindex``.
 
     Each ``.mcap`` without an intact summary (a recorder killed by SIGKILL, a
     full disk) is rewritten as a complete, indexed file holding everything
@@ -785,9 +785,10 @@ def reindex(bag_dir: Path | str, compression: str = "zstd") -> list[str]:
     rosbags and Foxglove open the bag. Returns one line per action.
     """
     bag_dir = Path(bag_dir)
-    if not bag_dir.is_dir():
-        raise BagError(f"{bag_dir} is not a bag directory (reindex works on directories)")
-    files = sorted(bag_dir.glob("*.mcap"), key=_natural_key)
+    single = bag_dir.is_file() and bag_dir.suffix == ".mcap"
+    if not (bag_dir.is_dir() or single):
+        raise BagError(f"{bag_dir} is neither a bag directory nor a .mcap file")
+    files = [bag_dir] if single else sorted(bag_dir.glob("*.mcap"), key=_natural_key)
     if not files:
         raise BagError(f"{bag_dir} holds no .mcap file")
     log: list[str] = []
@@ -803,6 +804,8 @@ def reindex(bag_dir: Path | str, compression: str = "zstd") -> list[str]:
             raise BagError(f"cannot rewrite {p}: {e.strerror}") from e
         log.append(f"{p.name}: rewrote {n} readable messages into a complete file "
                    f"(original kept as {p.name}.damaged)")
+    if single:
+        return log
     reader = BagReader(bag_dir) if (bag_dir / METADATA_FILENAME).exists() else None
     if reader is None or reader.problems:
         topics: dict[str, TopicInfo] = {}
