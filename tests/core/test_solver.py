@@ -427,8 +427,9 @@ def test_daqp_backend_agrees_on_feasible_problems() -> None:
         b1 = A1 @ rng.uniform(-0.5, 0.5, N)
         level = _level_with_inequality(A1, b1, a, rng.uniform(-1.0, 1.0))
         secondary = Level.equality(np.eye(N), rng.standard_normal(N))
-        ours = PrioritySolver(N, qdot_max=1.0).solve([level, secondary])
-        theirs = PrioritySolver(N, qdot_max=1.0, backend="daqp").solve([level, secondary])
+        wq = rng.uniform(0.5, 2.0, N)
+        ours = PrioritySolver(N, joint_weights=wq, qdot_max=1.0).solve([level, secondary])
+        theirs = PrioritySolver(N, joint_weights=wq, qdot_max=1.0, backend="daqp").solve([level, secondary])
         if not ours.feasible:
             continue
         assert theirs.backend == "daqp"
@@ -436,6 +437,15 @@ def test_daqp_backend_agrees_on_feasible_problems() -> None:
         assert ours.active[0].tolist() == theirs.active[0].tolist()
         compared += ours.saturated.any() or ours.active[0].any()
     assert compared >= 5
+
+
+def test_daqp_backend_keeps_the_row_weights() -> None:
+    pytest.importorskip("daqp")
+    A = np.zeros((2, N))
+    A[:, 4] = 1.0
+    level = Level(A, np.array([1.0, 0.0]), np.array([1.0, 0.0]), np.array([1.0, 9.0]))
+    qdot = PrioritySolver(N, backend="daqp").solve([level]).qdot
+    assert qdot[4] == pytest.approx(0.1, abs=1e-5)  # DAQP alone would normalise the rows: 0.5
 
 
 def test_nan_rows_are_dropped_and_reported_shapes_are_checked() -> None:

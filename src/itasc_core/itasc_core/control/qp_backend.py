@@ -7,7 +7,9 @@ soft constraints ``lower <= M u <= upper`` separated by break points, and the
 joint velocity box as hard simple bounds. Each level minimises its squared
 violation without increasing any higher level's, which is the same strict
 priority as eq. (22); weights and ``W_q`` enter through the same scaling as the
-null-space solver (rows by ``sqrt(w)``, variable ``u = W_q^1/2 qdot``).
+null-space solver (rows by ``sqrt(w)``, variable ``u = W_q^1/2 qdot``), with one
+residual variable per row so that DAQP's row normalisation cannot undo the
+weights (see :func:`solve_daqp`).
 
 Differences to the default backend, worth knowing when comparing them:
 * no singularity damping: DAQP's soft-constraint regularisation (about 1e-6)
@@ -26,11 +28,20 @@ import numpy as np
 from itasc_core.control.solver import PrioritySolver, SolveResult, _Prepared
 
 _SOFT = 8  # DAQP sense flag: a soft constraint, the building block of its hierarchies
+_EQUALITY = 5  # DAQP sense flag: an equality constraint
 
 
 def solve_daqp(solver: PrioritySolver, prep: list[_Prepared], lo_q: np.ndarray | None,
                hi_q: np.ndarray | None) -> SolveResult:
-    """Solve the prepared levels with DAQP's hierarchical mode."""
+    """Solve the prepared levels with DAQP's hierarchical mode.
+
+    DAQP normalises every constraint row, so weighted rows given to it directly would
+    lose their weights. Each weighted row ``m_i u`` therefore gets a residual variable
+    ``t_i`` with the hard row ``lower_i <= m_i u - t_i <= upper_i``, and the level's soft
+    rows are ``t_i = 0`` (unit rows: nothing to normalise). A level then minimises
+    ``sum t_i^2 = sum w_i (a_i qdot - target_i)^2`` (eq. (20)'s ``W_y``), as the null-space
+    solver does.
+    """
     import daqp  # imported here: the default backend must not need it
 
     n = solver.n
@@ -38,27 +49,40 @@ def solve_daqp(solver: PrioritySolver, prep: list[_Prepared], lo_q: np.ndarray |
         box_lo, box_hi = np.full(n, -np.inf), np.full(n, np.inf)
     else:
         box_lo, box_hi = lo_q * solver._wq_sqrt, hi_q * solver._wq_sqrt
-    blocks, lows, highs, breaks = [], [box_lo], [box_hi], [n]
+    blocks, lows, highs, sizes = [], [], [], []
     for p in prep:
         rows = p.Meq.shape[0] + p.Min.shape[0]
         if rows == 0:
             continue
-        blocks.append(p.Meq)
-        blocks.append(p.Min)
+        blocks += [p.Meq, p.Min]
         lows += [p.beq, p.lo]
         highs += [p.beq, p.hi]
-        breaks.append(breaks[-1] + rows)
+        sizes.append(rows)
     if not blocks:
         u = np.clip(np.zeros(n), box_lo, box_hi)
         return _result(solver, prep, u, box_lo, box_hi, 1, True)
-    A = np.ascontiguousarray(np.vstack(blocks))
-    lower = np.concatenate(lows)
-    upper = np.concatenate(highs)
+    M = np.vstack(blocks)
+    m = M.shape[0]
+    nv = n + m
+    # hard rows [M, -I] (u, t) within the bounds, then the soft rows [0, I] t = 0, level by level
+    A = np.zeros((2 * m, nv))
+    A[:m, :n] = M
+    A[:m, n:] = -np.eye(m)
+    A[m:, n:] = np.eye(m)
+    lower_rows = np.concatenate(lows)
+    upper_rows = np.concatenate(highs)
+    lower = np.concatenate((box_lo, np.full(m, -np.inf), lower_rows, np.zeros(m)))
+    upper = np.concatenate((box_hi, np.full(m, np.inf), upper_rows, np.zeros(m)))
     sense = np.zeros(lower.shape[0], dtype=np.int32)
-    sense[n:] = _SOFT
+    hard = slice(nv, nv + m)
+    sense[hard] = np.where(lower_rows == upper_rows, _EQUALITY, 0)
+    sense[nv + m:] = _SOFT
+    breaks = [nv + m]
+    for rows in sizes:
+        breaks.append(breaks[-1] + rows)
     x, _, exitflag, info = daqp.solve(None, None, A, upper, lower, sense, np.asarray(breaks, dtype=np.int32))
     ok = exitflag in (1, 2)  # 2: optimal with some soft rows violated, the normal case for lower levels
-    u = np.asarray(x, dtype=float) if ok else np.zeros(n)
+    u = np.asarray(x, dtype=float)[:n] if ok else np.zeros(n)
     return _result(solver, prep, u, box_lo, box_hi, int(info.get("iterations", 0)), ok)
 
 
