@@ -1,0 +1,95 @@
+"""The solver's fallback when the people tracker dies, and its recovery (issue 7 items 3 and 7).
+
+Real processes over DDS: sim bridge (lockstep), people tracker, solver and
+recorder. The tracker is killed mid-run and started again; robot 1's flange
+must never come closer to a person than the minimum distance allows, the
+solver must say on /diagnostics that it fell back, and recover when the
+tracker is back.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from itasc_core.analysis.bag_reader import read_messages
+from itasc_core.analysis.report import gather
+from conftest import CONFIG, wait_for
+
+BIN = Path(sys.executable).parent
+
+
+def _sim_time_reader():
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    if not rclpy.ok():
+        rclpy.init()
+    node = rclpy.create_node("fallback_test_clock")
+    now = {"t": 0.0}
+
+    def on_clock(msg: Clock) -> None:
+        now["t"] = msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+    node.create_subscription(Clock, "/clock", on_clock, QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
+
+    def sim_time() -> float:
+        rclpy.spin_once(node, timeout_sec=0.05)
+        return now["t"]
+
+    return node, sim_time
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+def test_tracker_killed_and_back(launch, tmp_path: Path) -> None:
+    bag = tmp_path / "bag"
+    rec = launch([str(BIN / "itasc-record"), "-o", str(bag), "--all"], name="record")
+    time.sleep(2.0)
+    tracker_cmd = [str(BIN / "itasc-people-tracker"), "--ros-args", "--params-file", str(CONFIG / "tracker.yaml"),
+                   "-p", "use_sim_time:=true"]
+    tracker = launch(tracker_cmd, name="tracker")
+    solver = launch([str(BIN / "itasc-solver"), "--ros-args", "--params-file", str(CONFIG / "solver.yaml"),
+                     "-p", "use_sim_time:=true", "-p", "step_on_joint_states:=true"], name="solver")
+    sim = launch([str(BIN / "itasc-sim-bridge"), "--duration", "36", "--ros-args", "--params-file",
+                  str(CONFIG / "sim.yaml"), "-p", "lockstep:=true", "-p", "real_time_factor:=0.0",
+                  "-p", "rates.camera1:=0.0", "-p", "rates.camera2:=0.0"], name="sim")
+    node, sim_time = _sim_time_reader()
+    try:
+        wait_for(lambda: sim_time() > 10.0, timeout=600, what="sim time 10 s")
+        tracker.proc.send_signal(signal.SIGKILL)
+        tracker.proc.wait()
+        wait_for(lambda: sim_time() > 20.0, timeout=600, what="sim time 20 s")
+        launch(tracker_cmd, name="tracker_again")
+        wait_for(lambda: not sim.alive(), timeout=900, what="the sim to finish its 36 s")
+        assert solver.alive(), solver.log()[-3000:]
+    finally:
+        node.destroy_node()
+    rec.stop()
+
+    s = gather(bag)
+    t = np.asarray(s.t)
+    flange = np.asarray(s.flange_xy)
+    closest = []
+    for tp, heads in zip(s.people_t, s.people, strict=True):
+        if heads.size:
+            i = min(int(np.searchsorted(t, tp)), len(t) - 1)
+            closest.append((tp, float(np.min(np.linalg.norm(heads[:, :2] - flange[i], axis=1)))))
+    tc, dc = np.array(closest).T
+    t0 = t[0]
+    assert np.min(dc[tc - t0 > 3.0]) >= 0.68, "a person came closer than the minimum distance"
+
+    faults = []
+    for m in read_messages(bag, ["/diagnostics"]):
+        for st in m.msg.status:
+            if st.name == "itasc/solver":
+                faults.append((m.stamp - t0, st.message))
+    lost = [tt for tt, msg in faults if "people tracker silent" in msg]
+    assert lost and 11.0 <= min(lost) <= 15.0, faults  # predicted for 1 s after the last scan, then fallback
+    assert not [tt for tt, msg in faults if "people tracker silent" in msg and tt > 26.0], faults  # recovered
