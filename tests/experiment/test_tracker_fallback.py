@@ -16,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import CONFIG, wait_for
 
 from itasc_core.analysis.bag_reader import read_messages
 from itasc_core.analysis.report import gather
-from conftest import CONFIG, wait_for
 
 BIN = Path(sys.executable).parent
 
