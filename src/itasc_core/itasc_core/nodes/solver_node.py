@@ -91,7 +91,10 @@ class SolverNode(Node):
         p("joint_limit_horizon", 0.2)
         # rad/s^2 per joint in command order (the drives' limits; the URDF has none): commands stay reachable
         p("acceleration_limits", [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0])
-        p("retreat_speed", 0.005)  # m/s: the contour task backs off at this rate above the force limit
+        p("retreat_speed", 0.005)
+        # a sensor whose every reading the innovation gate rejects this many times in a row means the
+        # estimate, not the sensor, is off (e.g. locked by an early outlier): its coordinates start over
+        p("max_rejections", 15)  # m/s: the contour task backs off at this rate above the force limit
         p("joint_state_timeout_periods", 3.0)
         p("ft_timeout", 0.1)
         p("force_limit", 120.0)
@@ -148,6 +151,7 @@ class SolverNode(Node):
         if self.accel.shape != (scene.n,) or np.any(self.accel <= 0):
             raise SystemExit(f"solver: acceleration_limits needs {scene.n} positive values")
         self._person_id = ""
+        self._rejections: dict[str, int] = {}
         self._person_switched = False
         self.q_stamp: float | None = None
         self._js_index: np.ndarray | None = None
@@ -416,6 +420,7 @@ class SolverNode(Node):
         res = self.ctl.step(t, self.q, readings, externals)
         if res.fault:
             self._warn("step_fault", f"control step: {res.fault}")
+        self._recover_rejected(res.accepted)
         if not self.contact and res.phase == self._cf.CONTOUR:
             self.contact = True
             self.t_contact = t
@@ -432,6 +437,26 @@ class SolverNode(Node):
         self.last_result = res
         self.step_times.append(time.perf_counter() - t0)
         self.step_stamps.append(time.monotonic())
+
+    def _recover_rejected(self, accepted: dict[str, bool]) -> None:
+        """Re-open the covariance of coordinates whose sensor the gate keeps rejecting."""
+        limit = int(self.get_parameter("max_rejections").value)
+        for name, ok in accepted.items():
+            n = 0 if ok else self._rejections.get(name, 0) + 1
+            self._rejections[name] = n
+            if n != limit:
+                continue
+            mm = self.ctl.measurements
+            H = mm.H_u(mm.rows([name]))
+            idx = np.flatnonzero(np.abs(H).max(axis=0) > 1e-9)
+            if idx.size == 0:
+                continue
+            e = self.params["ekf"]
+            ekf = self.ctl.ekf
+            ekf.set_external(idx, ekf.chi_u[idx], ekf.chidot_u[idx], np.diag(np.asarray(e["P0_pos"])[idx]),
+                             np.diag(np.asarray(e["P0_vel"])[idx]))
+            self._warn(f"reopen_{name}", f"{limit} readings of {name} rejected in a row: the estimate of "
+                       f"{[self.task.uncertainty[i] for i in idx]} starts over from its prior covariance")
 
     def _reclose_person(self, ext) -> None:
         """Another person became the closest: loops b and c jump, so close them anew from their guesses."""
