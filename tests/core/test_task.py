@@ -282,3 +282,26 @@ def test_plane_estimate_from_the_laser_is_consistent_nees():
         assert abs(e[0]) < 2e-3  # the height is observed well
     lo, hi = chi2.ppf([0.005, 0.995], 3 * runs) / runs
     assert lo <= np.mean(nees) <= hi, (np.mean(nees), lo, hi)
+
+
+def test_run_time_changes_in_place_equal_a_full_refresh(paper):
+    _person_at(paper, [1.2, -1.0])
+    try:
+        paper.set_weight("y8", 0.3)
+        paper.set_gain("y3", 4.0)
+        paper.set_desired("y1", 0.012)
+        paper.set_desired("y2", 0.02)
+        fast = paper.levels(0.5, np.ones(paper.nu) * 0.01)
+        fast = [(lv.A.copy(), lv.lower.copy(), lv.upper.copy(), lv.weights.copy()) for lv in fast]
+        paper.refresh()
+        for (A, lo, hi, w), lv in zip(fast, paper.levels(0.5, np.ones(paper.nu) * 0.01), strict=True):
+            np.testing.assert_array_equal(A, lv.A)
+            np.testing.assert_array_equal(lo, lv.lower)
+            np.testing.assert_array_equal(hi, lv.upper)
+            np.testing.assert_array_equal(w, lv.weights)
+        assert paper.desired(0.0)[paper.output_index["y1"]] == 0.012
+    finally:
+        paper.set_weight("y8", 1.0)
+        paper.set_gain("y3", 2.0)
+        paper.set_desired("y1", 0.01)
+        paper.set_desired("y2", 0.01)

@@ -148,6 +148,8 @@ class Task:
         self._rows = [np.array([self.output_index[c.output] for c in cons if c.level == lv], dtype=int)
                       for lv in self._levels_of]
         self._members = [[c for c in cons if c.level == lv] for lv in self._levels_of]
+        # constraint name -> (level position, row within the level): run-time changes in place
+        self._where = {c.name: (k, i) for k, members in enumerate(self._members) for i, c in enumerate(members)}
         self._arrays = []
         for members in self._members:
             kinds = np.array([c.kind for c in members])
@@ -171,19 +173,32 @@ class Task:
         """Change a constraint's weight (0 switches it off; experiment 2)."""
         if not weight >= 0.0:
             raise ValueError(f"weight of {name} must be >= 0, got {weight}")
-        self.constraint(name).weight = float(weight)
-        self.refresh()
+        c = self.constraint(name)
+        c.weight = float(weight)
+        k, i = self._where[name]  # in place: cheap enough to call every step
+        self._arrays[k]["weights"][i] = c.weight
 
     def set_gain(self, name: str, gain: float) -> None:
         if not gain >= 0.0:
             raise ValueError(f"gain of {name} must be >= 0, got {gain}")
-        self.constraint(name).gain = float(gain)
-        self.refresh()
+        c = self.constraint(name)
+        c.gain = float(gain)
+        k, i = self._where[name]
+        self._arrays[k]["gain"][i] = 0.0 if c.kind == "vel" else c.gain
 
     def set_desired(self, name: str, desired) -> None:
         """A new desired value (or velocity for ``"vel"``) or trajectory ``t -> (y_d, ydot_d)``."""
-        self.constraint(name).desired = desired
-        self.refresh()
+        c = self.constraint(name)
+        was_trajectory = callable(c.desired)
+        c.desired = desired
+        if was_trajectory or callable(desired):
+            self.refresh()
+            return
+        k, i = self._where[name]
+        y_d, yd_d = c.reference(0.0)
+        self._arrays[k]["y_d"][i], self._arrays[k]["yd_d"][i] = y_d, yd_d
+        if c.kind != "vel":
+            self._desired[self.output_index[c.output]] = y_d
 
     def set_level(self, name: str, level: int) -> None:
         self.constraint(name).level = int(level)
