@@ -343,14 +343,25 @@ class PinocchioLoops:
         self.q = pin.neutral(self.model)
         self._q_robot = scene._q_idx
         L = len(self.models)
-        self._end_ids = [e for pair in self._ends for e in pair]
-        self._Js = np.zeros((2 * L, 6, nv))
-        self._Mstack = np.stack([M for pair in self._M for M in pair])
-        # the arcs' kappa entries are written into the stacked copy
-        self._arcs = [(a[0], a[1], self._Mstack[2 * self.models.index(a[6]) + a[7]], a[3], a[4], a[5])
-                      for a in self._arcs]
-        self._JM = np.zeros((2 * L, 6, ncol))
-        self._J = np.zeros((L, 6, ncol))
+        # In the WORLD convention a joint's Jacobian column is the same for every frame it supports, so
+        # all loops come from Pinocchio's joint Jacobian data.J (6 x nv) and one mapping per loop:
+        # [J_q | J_f | J_u] = data.J (S1 M1 - S2 M2), S = the joints supporting each end frame
+        for i, (e1, e2) in enumerate(self._ends):
+            for side, e in enumerate((e1, e2)):
+                support = np.zeros(nv, dtype=bool)
+                for j in self.model.supports[self.model.frames[e].parentJoint][1:]:
+                    jm = self.model.joints[j]
+                    support[jm.idx_v:jm.idx_v + jm.nv] = True
+                self._M[i][side][~support] = 0.0
+        self._Mcat = np.zeros((nv, L, ncol))
+        self._loop_arcs = []
+        for a in self._arcs:
+            li, side = self.models.index(a[6]), a[7]
+            self._loop_arcs.append((a[0], a[1], li, 1.0 if side == 0 else -1.0, a[3], a[4], a[5]))
+        for i, (M1, M2) in enumerate(self._M):
+            self._Mcat[:, i, :] = M1 - M2
+        self._Mflat = self._Mcat.reshape(nv, L * ncol)
+        self._ncol = ncol
         self._Jf_out: np.ndarray | None = None
         self._rhs_out: np.ndarray | None = None
         mq = np.array([m[0] for m in self._motions], dtype=int)
@@ -372,10 +383,10 @@ class PinocchioLoops:
         q = self.q
         q[self._q_robot] = self.scene.q
         q[self._mq] = self._msign * src[self._msrc]
-        for idx_q, arc, M, idx_v, c, si in self._arcs:
+        for idx_q, arc, li, side_sign, idx_v, c, si in self._loop_arcs:
             T = arc_pose(arc.sign * src[si], arc.kappa)
             q[idx_q:idx_q + 4] = (T[0, 3], T[1, 3], T[0, 0], T[1, 0])
-            M[idx_v + 2, c] = arc.sign * arc.kappa
+            self._Mcat[idx_v + 2, li, c] = side_sign * arc.sign * arc.kappa
         for kind, ident, A, fx, B in self._dynamic:
             pl = A * pin.SE3(fx.T) * B
             if kind == "joint":
@@ -386,13 +397,9 @@ class PinocchioLoops:
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacements(model, data)
         n, nu = self.n, self.nu
-        W = pin.ReferenceFrame.WORLD
-        Js = self._Js
-        for k, fid in enumerate(self._end_ids):
-            Js[k] = pin.getFrameJacobian(model, data, fid, W)
-        # both sides of every loop mapped at once: (2L, 6, nv) @ (2L, nv, n + 6 + nu)
-        np.matmul(Js, self._Mstack, out=self._JM)
-        J = np.subtract(self._JM[0::2], self._JM[1::2], out=self._J)
+        L = len(self.models)
+        # every loop at once: (6, nv) @ (nv, L (n + 6 + nu)) -> (L, 6, n + 6 + nu)
+        J = (data.J @ self._Mflat).reshape(6, L, self._ncol).transpose(1, 0, 2)
         if self._Jf_out is not None:
             self._Jf_out[:] = J[:, :, n:n + 6]
             self._rhs_out[:, :, :n] = J[:, :, :n]
