@@ -33,7 +33,7 @@ py_include="$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths
 
 # A fresh build tree every time: CMake caches CMAKE_INSTALL_PREFIX and the
 # Python it found, and this only runs when an input changed (setup_env.sh's stamp).
-rm -rf "$work/build" "$work/stage"
+rm -rf "$work/build" "$work/stage" "$work/log"
 mkdir -p "$work"
 
 # The venv is both the place the generators and dependencies come from and the
