@@ -309,9 +309,7 @@ class SolverNode(Node):
             return
         if self.ctl.phase != self._cf.CONTOUR:
             return
-        scene = self.task.scene
-        R_o2a = scene.pose("probe")[:3, :3] @ self._cf._rot("y", math.pi)[:3, :3]
-        R_o2a_cam = R_o2a.T @ scene.pose("camera2_optical_frame")[:3, :3]
+        R_o2a_cam = self._cf.camera2_rotation(self.task.scene)
         from itasc_core.controller import Reading
 
         sigma = float(self.params["noise"]["theta_camera"]) / max(conf, 0.1)
@@ -423,9 +421,14 @@ class SolverNode(Node):
         self._recover_rejected(res.accepted)
         if not self.contact and res.phase == self._cf.CONTOUR:
             self.contact = True
-            self.t_contact = t
+            if self.t_contact is None:
+                self.t_contact = t
             self._pub_contact.publish(self._msgs["Bool"](data=True))
             self.get_logger().info("contact established: contour following")
+        elif self.contact and res.phase == self._cf.APPROACH:
+            self.contact = False  # contact lost: back to the guarded approach; vision re-initialises at the next
+            self._pub_contact.publish(self._msgs["Bool"](data=False))
+            self.get_logger().warning("contact lost: guarded approach again")
         stop_at = float(self.get_parameter("stop_arc_length").value)
         if res.phase == self._cf.CONTOUR and self.task.contour.s_total >= stop_at:
             self.ctl.set_phase("stop")
@@ -548,9 +551,10 @@ class SolverNode(Node):
         res = self.last_result
         active_ineq = []
         if res is not None and res.active:
-            members = self.task._members
-            for lv_active, lv_members in zip(res.active, members, strict=False):
-                active_ineq += [c.name for a, c in zip(lv_active, lv_members, strict=False) if a]
+            levels = sorted({c.level for c in self.task.constraints})
+            for level, lv_active in zip(levels, res.active, strict=False):
+                members = [c for c in self.task.constraints if c.level == level]
+                active_ineq += [c.name for a, c in zip(lv_active, members, strict=False) if a]
         st.level = DiagnosticStatus.WARN if self.faults else DiagnosticStatus.OK
         st.message = "; ".join(self.faults) if self.faults else f"phase {self.ctl.phase}"
         vals = {
@@ -560,6 +564,12 @@ class SolverNode(Node):
             "active_inequalities": ",".join(active_ineq), "switched_off": ",".join(res.switched_off) if res else "",
             "arc_length_m": self.task.contour.s_total, "faults": "; ".join(self.faults),
         }
+        sol = res.solve if res is not None else None
+        if sol is not None:
+            vals.update(task_scale=sol.scale, feasible=sol.feasible, saturated_joints=int(np.sum(sol.saturated)),
+                        sigma_min=np.round(np.asarray(sol.sigma_min, dtype=float), 5).tolist(),
+                        damping=np.round(np.asarray(sol.damping, dtype=float), 5).tolist(),
+                        iterations=sol.iterations)
         st.values = [KeyValue(key=k, value=str(v)) for k, v in vals.items()]
         arr = self._msgs["DiagnosticArray"]()
         arr.header.stamp = _to_stamp(now)
