@@ -14,11 +14,14 @@ setup(
     zip_safe=True,
     maintainer="iTASC ROS 2 maintainers",
     maintainer_email="itasc-ros2@users.noreply.github.com",
-    description="People tracker on a 2D laser scanner: probabilistic background subtraction, variational Bayesian clustering, JPDAF and sample-based JPDAF, discrete person-count estimator.",
+    description=(
+        "People tracker on a 2D laser scanner: probabilistic background subtraction, variational "
+        "Bayesian clustering, JPDAF and sample-based JPDAF, discrete person-count estimator."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            # `ros2 run itasc_people_tracker <name>` finds these in lib/itasc_people_tracker/; the itasc- names are for the venv PATH
+            # `ros2 run itasc_people_tracker <name>` finds these in lib/itasc_people_tracker/
             "people_tracker = itasc_people_tracker.node:main",
             "itasc-people-tracker = itasc_people_tracker.node:main",
         ],

@@ -14,11 +14,14 @@ setup(
     zip_safe=True,
     maintainer="iTASC ROS 2 maintainers",
     maintainer_email="itasc-ros2@users.noreply.github.com",
-    description="Simulated robot cell (PyBullet): two 6-DOF arms, workpiece, people, F/T sensor, laser distance sensor, laser scanner and two cameras, as ROS 2 topics.",
+    description=(
+        "Simulated robot cell (PyBullet): two 6-DOF arms, workpiece, people, F/T sensor, "
+        "laser distance sensor, laser scanner and two cameras, as ROS 2 topics."
+    ),
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            # `ros2 run itasc_sim_bridge <name>` finds these in lib/itasc_sim_bridge/; the itasc- names are for the venv PATH
+            # `ros2 run itasc_sim_bridge <name>` finds these in lib/itasc_sim_bridge/; the itasc- names: venv PATH
             "sim_bridge = itasc_sim_bridge.node:main",
             "itasc-sim-bridge = itasc_sim_bridge.node:main",
         ],
