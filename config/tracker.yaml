@@ -18,7 +18,7 @@ people_tracker:
     startup_scans: 25
     adaptation_time: 120.0
     # constant-velocity model: white-acceleration density [m^2/s^3]; cluster centre noise [m]
-    process_noise: 2.0
+    process_noise: 0.5
     measurement_std: 0.08
     # P_D of a visible person; clutter clusters per m^2 per scan
     detection_probability: 0.9

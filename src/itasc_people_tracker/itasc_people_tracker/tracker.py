@@ -68,7 +68,7 @@ class TrackerConfig:
 
     method: str = "jpdaf"
     scanner_pose: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    process_noise: float = 2.0
+    process_noise: float = 0.5
     measurement_std: float = 0.08
     gate_probability: float = 0.999
     detection_probability: float = 0.9
@@ -85,7 +85,7 @@ class TrackerConfig:
     max_coast: float = 3.0
     delete_gone: float = 0.2
     max_position_std: float = 1.0
-    merge_distance: float = 0.3
+    merge_distance: float = 0.4
     merge_time: float = 0.5
     protect_radius: float = 0.45
     n_particles: int = 200
@@ -495,7 +495,8 @@ class PeopleTracker:
                 if tr.close_time > c.merge_time or not tr.confirmed:
                     self._drop(tid, removed)
             else:
-                tr.close_time = 0.0
+                # two tracks on one person drift apart now and then: forget slowly, not at once
+                tr.close_time = max(0.0, tr.close_time - 0.5 * dt)
 
 
 
