@@ -94,7 +94,10 @@ class SolverNode(Node):
         p("retreat_speed", 0.005)
         # a sensor whose every reading the innovation gate rejects this many times in a row means the
         # estimate, not the sensor, is off (e.g. locked by an early outlier): its coordinates start over
-        p("max_rejections", 15)  # m/s: the contour task backs off at this rate above the force limit
+        p("max_rejections", 15)
+        # only sensors whose coordinates no other reading can correct (the laser: loop d's plane); the force
+        # readings are rejected for good reasons around contact changes
+        p("recover_measurements", ["z6"])  # m/s: the contour task backs off at this rate above the force limit
         p("joint_state_timeout_periods", 3.0)
         p("ft_timeout", 0.1)
         p("force_limit", 120.0)
@@ -444,7 +447,10 @@ class SolverNode(Node):
     def _recover_rejected(self, accepted: dict[str, bool]) -> None:
         """Re-open the covariance of coordinates whose sensor the gate keeps rejecting."""
         limit = int(self.get_parameter("max_rejections").value)
+        watched = set(self.get_parameter("recover_measurements").value)
         for name, ok in accepted.items():
+            if name not in watched:
+                continue
             n = 0 if ok else self._rejections.get(name, 0) + 1
             self._rejections[name] = n
             if n != limit:
