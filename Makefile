@@ -10,8 +10,12 @@ PY := $(VENV)/bin/python
 setup:
 	@bash scripts/setup_env.sh
 
+# The main job: the paper's experiment in the simulated cell (all nodes, a bag, plots, metrics.json in
+# output/$(EXPERIMENT)/). Lockstep at full speed: results do not depend on how loaded the machine is.
+EXPERIMENT ?= experiment1
+ARGS ?=
 run: setup
-	@source scripts/env.sh && $(VENV)/bin/itasc-sim-bridge --duration 60 --ros-args --params-file config/sim.yaml
+	@source scripts/env.sh && $(VENV)/bin/itasc-experiment $(EXPERIMENT) --lockstep --rtf 0 $(ARGS)
 
 # pytest exits 5 when it collected no test: that is a failure here, never a pass.
 test: setup
