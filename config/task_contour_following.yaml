@@ -50,7 +50,11 @@ contour_following:
   # order y_u, theta_u, x_p, y_p, h_u, alpha_u, beta_u.
   ekf:
     accel_noise: [0.002, 0.05, 1.0, 1.0, 1.0e-6, 1.0e-6, 1.0e-6]   # [unit/s^2] spectral std
-    P0_pos: [1.0e-4, 0.01, 4.0, 4.0, 1.0e-4, 1.0e-3, 1.0e-3]
+    # Prior of loop d's plane (h_u, alpha_u, beta_u): the poorly calibrated robots' relative pose shows
+    # mostly as an offset (2 cm std), a clamped workpiece tilts little (0.01 rad std); with equal tilt
+    # and height priors one laser reading near the edge made the estimate explain a height error as a
+    # 10 deg tilt, and the probe followed the wrong plane.
+    P0_pos: [1.0e-4, 0.01, 4.0, 4.0, 4.0e-4, 1.0e-4, 1.0e-4]
     P0_vel: [1.0e-6, 1.0e-4, 1.0, 1.0, 1.0e-8, 1.0e-8, 1.0e-8]
     gate: 0.999          # innovation gate: chi-square acceptance probability
   approach:
