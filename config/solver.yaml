@@ -32,3 +32,5 @@ solver:
     # commands stay within what the joints reach in one control period. Set them to the real cell's.
     acceleration_limits: [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0]
     retreat_speed: 0.005         # m/s: above force_limit the probe backs off at this rate
+    use_vision: true             # false: ignore /contour/tangent (a cell without camera 2)
+    vision_min_confidence: 0.3   # tangents below this confidence are not used

@@ -105,6 +105,8 @@ class SolverNode(Node):
         p("person_speed", 1.5)
         p("probe_mass", float(cell_cfg["probe"]["mass"]))
         p("task_config", "")
+        p("use_vision", True)  # false: /contour/tangent is ignored (a cell without camera 2)
+        p("vision_min_confidence", 0.3)
         p("tare_on_start", True)  # zero the F/T bias from the first readings, before any contact
         g = self.get_parameter
 
@@ -308,7 +310,10 @@ class SolverNode(Node):
 
     def _on_tangent(self, msg) -> None:
         angle, kappa, conf = msg.vector.x, msg.vector.y, msg.vector.z
-        if not (math.isfinite(angle) and math.isfinite(conf)) or conf <= 0.05 or self.q is None:
+        if not self.get_parameter("use_vision").value or self.q is None:
+            return
+        min_conf = float(self.get_parameter("vision_min_confidence").value)
+        if not (math.isfinite(angle) and math.isfinite(conf)) or conf < min_conf:
             return
         if self.ctl.phase != self._cf.CONTOUR:
             return
