@@ -247,6 +247,7 @@ def experiment1_plot(duration: float) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
     from itasc_sim_bridge.people import simulate_scans
 
     times, ranges, params, truth = simulate_scans(ROOT / "config/people/experiment1.yaml", duration)

@@ -272,3 +272,14 @@ def test_metrics():
     assert gospa(np.array([[0.0, 0.0]]), np.array([[0.0, 0.5], [9.0, 9.0]]), c=1.0) == pytest.approx(
         np.sqrt(0.25 + 0.5)
     )
+
+
+def test_pointwise_environment_density_equals_the_full_model():
+    rng = np.random.default_rng(0)
+    bg = BackgroundModel(50, 8.0)
+    for _ in range(40):
+        r = rng.uniform(0.5, 7.9, 50)
+        r[rng.random(50) < 0.1] = np.inf
+        bg.update(r, 0.04)
+    beams, bins = np.arange(50), rng.integers(0, bg.n_bins, 50)
+    np.testing.assert_allclose(bg._density_at(beams, bins), bg._environment_density()[beams, bins], atol=1e-12)

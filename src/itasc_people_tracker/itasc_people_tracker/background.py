@@ -99,6 +99,7 @@ class BackgroundModel:
         self.n_bins = int(np.ceil(self.range_max / self.config.bin_size)) + 1
         # last column: "no return" (inf, or beyond range_max)
         self.hist = np.zeros((self.n_beams, self.n_bins + 1))
+        self._cols = np.arange(self.n_bins + 1)
         self.scans_seen = 0
         self._density: np.ndarray | None = None
         self.angles: np.ndarray | None = None  # set by the owner to enable releasing persons
@@ -134,17 +135,29 @@ class BackgroundModel:
             self._density = out
         return self._density
 
+    def _density_at(self, beams: np.ndarray, bins: np.ndarray) -> np.ndarray:
+        """p(r | env) [1/m] at the given (beam, bin) pairs: the same smoothing as
+        :meth:`_environment_density`, evaluated only where a scan needs it."""
+        h = self.hist
+        nb = self.n_bins
+        lo, hi = np.maximum(bins - 1, 0), np.minimum(bins + 1, nb - 1)
+        best = np.zeros(len(beams))
+        for off in range(-self.config.beam_neighbours, self.config.beam_neighbours + 1):
+            bb = np.clip(beams + off, 0, self.n_beams - 1)
+            s = h[bb, bins] + 0.5 * np.where(bins > 0, h[bb, lo], 0.0) + 0.5 * np.where(bins < nb - 1, h[bb, hi], 0.0)
+            best = np.maximum(best, s)
+        return best / (2.0 * self.config.bin_size)
+
     def probability_environment(self, ranges: np.ndarray) -> np.ndarray:
         """P(env | r_b) for every beam; beams without a return get 1 (nothing to track there).
 
         ranges: (n_beams,) [m], ``inf`` = no return, ``nan`` = unusable reading.
         """
         valid = np.isfinite(ranges)
-        dens = self._environment_density()
         idx = self._bins(ranges, valid)
         p_env = np.ones(self.n_beams)
         b = np.flatnonzero(valid)
-        pe = self.config.prior_environment * dens[b, idx[b]]
+        pe = self.config.prior_environment * self._density_at(b, idx[b])
         pf = (1.0 - self.config.prior_environment) * self.config.foreground_density
         p_env[b] = pe / (pe + pf)
         behind = valid & (ranges > self.released_range + 0.3)
@@ -183,17 +196,15 @@ class BackgroundModel:
             # once relearned, a beam's returns are judged by its histogram again
             self.released_range[~fresh] = np.inf
         w = np.where(learn, w, 0.0)
-        if np.any(w > 0.0):
-            self.hist *= (1.0 - w)[:, None]
-            self.hist[rows, idx] += w
-        # free space in front of each return
+        factor = np.broadcast_to((1.0 - w)[:, None], self.hist.shape)
+        # free space in front of each return (the bins it clears never include the return's own bin)
         decay = min(1.0, max(dt, 0.0) / cfg.free_space_time) if self.scans_seen > 0 else 0.0
         if decay > 0.0:
             reach = np.where(valid, ranges - cfg.free_space_margin, np.where(usable, self.range_max, 0.0))
             last = np.clip((reach / cfg.bin_size).astype(np.intp), 0, self.n_bins)
-            cols = np.arange(self.n_bins + 1)
-            clear = cols[None, :] < last[:, None]
-            self.hist[clear] *= 1.0 - decay
+            factor = factor * np.where(self._cols[None, :] < last[:, None], 1.0 - decay, 1.0)
+        self.hist *= factor
+        self.hist[rows, idx] += w
         self.scans_seen += 1
         self._density = None
         if self.learning and cfg.release_persons and self.angles is not None:

@@ -21,7 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import poisson
+from scipy.special import gammaln
 
 
 @dataclass
@@ -67,17 +67,17 @@ class PersonCount:
         p_i = np.full(n_max, c.detection_probability)
         k = min(len(pds), n_max)
         p_i[:k] = pds[:k]
-        clutter = poisson.pmf(np.arange(m + 1), c.clutter_clusters)
-        out = np.zeros(n_max + 1)
-        dist = np.zeros(n_max + 2)
-        dist[0] = 1.0  # distribution of detections among the first n persons
-        for n in range(n_max + 1):
-            d = np.arange(min(n, m) + 1)
-            out[n] = dist[d] @ clutter[m - d]
-            if n < n_max:
-                p = p_i[n]
-                dist[1:] = dist[1:] * (1.0 - p) + dist[:-1] * p
-                dist[0] *= 1.0 - p
+        lam = c.clutter_clusters
+        k = np.arange(m + 1)
+        clutter = np.exp(-lam + k * np.log(max(lam, 1e-300)) - gammaln(k + 1.0))  # Poisson(k; lambda_c)
+        # rows: the distribution of detections among the first n persons (Poisson-binomial), n = 0..n_max
+        dist = np.zeros((n_max + 1, m + 1))
+        dist[0, 0] = 1.0
+        for n in range(n_max):
+            p = p_i[n]
+            dist[n + 1] = dist[n] * (1.0 - p)
+            dist[n + 1, 1:] += dist[n, :-1] * p
+        out = dist @ clutter[::-1]
         return out
 
     def update(self, m: int, track_detection: np.ndarray) -> int:

@@ -164,31 +164,33 @@ class VariationalClustering:
         m0 = X.mean(axis=0)
         it = 0
         Nk_old = None
+        x, y = X[:, 0], X[:, 1]
+        moments = np.stack([x, y, x * x, y * y, x * y], axis=1)  # per-point sufficient statistics
+        w0a, w0b, w0d = self.W0_inv[0, 0], self.W0_inv[0, 1], self.W0_inv[1, 1]
         for it in range(1, c.max_iter + 1):  # noqa: B007 (it is reported)
-            # M-step (Bishop 10.51-10.53, 10.58, 10.60-10.63)
+            # M-step (Bishop 10.51-10.53, 10.58, 10.60-10.63) from the responsibility-weighted moments;
+            # 2x2 matrices as their three distinct elements, which is several times faster than einsum
             Nk = resp.sum(axis=0) + 1e-10
-            xbar = (resp.T @ X) / Nk[:, None]
-            diff = X[:, None, :] - xbar[None, :, :]  # (N, K, 2)
-            Sk = np.einsum("nk,nki,nkj->kij", resp, diff, diff) / Nk[:, None, None]
+            sx, sy, sxx, syy, sxy = moments.T @ resp
+            mx, my = sx / Nk, sy / Nk  # xbar_k
             alpha = c.alpha0 + Nk
             beta = c.beta0 + Nk
-            mk = (c.beta0 * m0 + Nk[:, None] * xbar) / beta[:, None]
-            dm = xbar - m0
-            Winv = (
-                self.W0_inv[None]
-                + Nk[:, None, None] * Sk
-                + (c.beta0 * Nk / (c.beta0 + Nk))[:, None, None] * dm[:, :, None] * dm[:, None, :]
-            )
+            mk = (c.beta0 * m0 + Nk[:, None] * np.stack([mx, my], axis=1)) / beta[:, None]
+            f = c.beta0 * Nk / (c.beta0 + Nk)
+            dx, dy = mx - m0[0], my - m0[1]
+            a = w0a + (sxx - Nk * mx * mx) + f * dx * dx  # W_k^-1 = W0^-1 + N_k S_k + f (xbar - m0)(.)^T
+            b = w0b + (sxy - Nk * mx * my) + f * dx * dy
+            d = w0d + (syy - Nk * my * my) + f * dy * dy
             nu = c.nu0 + Nk
             # E-step (10.64-10.67); 2x2 inverse and determinant in closed form
-            a, b, d = Winv[:, 0, 0], Winv[:, 0, 1], Winv[:, 1, 1]
             det_inv = a * d - b * b
             W00, W01, W11 = d / det_inv, -b / det_inv, a / det_inv
             ln_det_W = -np.log(det_inv)
             e_ln_lambda = digamma(0.5 * nu) + digamma(0.5 * (nu - 1.0)) + 2.0 * _LN2 + ln_det_W
             e_ln_pi = digamma(alpha) - digamma(alpha.sum())
-            dx = X[:, None, :] - mk[None, :, :]
-            quad = W00 * dx[..., 0] ** 2 + 2.0 * W01 * dx[..., 0] * dx[..., 1] + W11 * dx[..., 1] ** 2
+            ex = x[:, None] - mk[None, :, 0]
+            ey = y[:, None] - mk[None, :, 1]
+            quad = W00 * ex * ex + 2.0 * W01 * ex * ey + W11 * ey * ey
             e_quad = 2.0 / beta + nu * quad
             log_rho = e_ln_pi + 0.5 * e_ln_lambda - _LN2PI - 0.5 * e_quad
             log_rho -= log_rho.max(axis=1, keepdims=True)
