@@ -56,3 +56,16 @@ def test_joint_bounds_respect_position_and_velocity_limits() -> None:
     for _ in range(100):
         q = q + 0.004 * joint_velocity_bounds(q, lower, upper, v, 0.1, 0.02)[1]
     assert np.all(q <= upper - 0.02 + 1e-12)
+
+
+def test_acceleration_limit_blends_all_joints_by_one_fraction() -> None:
+    from itasc_core.supervision import limit_acceleration
+
+    now = np.array([0.1, -0.2, 0.0])
+    cmd = np.array([0.5, -0.2, -0.1])
+    out, alpha = limit_acceleration(cmd, now, np.array([10.0, 10.0, 10.0]), 0.004)  # 0.04 rad/s per step
+    assert alpha == pytest.approx(0.1)
+    np.testing.assert_allclose(out, now + 0.1 * (cmd - now))
+    assert np.all(np.abs(out - now) <= 0.04 + 1e-12)
+    same, alpha = limit_acceleration(now + 0.01, now, np.array([10.0, 10.0, 10.0]), 0.004)
+    assert alpha == 1.0

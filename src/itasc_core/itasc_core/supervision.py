@@ -132,3 +132,21 @@ def joint_velocity_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, v
         # where the position box and the reachable interval do not meet, braking wins
         lo, hi = np.maximum(lo, np.minimum(lo_a, hi)), np.minimum(hi, np.maximum(hi_a, lo))
     return lo, hi
+
+
+def limit_acceleration(qdot_cmd: np.ndarray, qdot_now: np.ndarray, acceleration_limit: np.ndarray,
+                       period: float) -> tuple[np.ndarray, float]:
+    """Move from ``qdot_now`` towards ``qdot_cmd`` by the largest common fraction the drives allow.
+
+    Every joint covers the same fraction ``alpha`` of its change in one
+    ``period``, so the command stays a blend of two solutions of the task
+    (the present motion and the new one) instead of each drive clipping its
+    own acceleration: per-joint clipping would realise a motion that keeps
+    no constraint, and the robots' relative motion (the contact) would break.
+    Returns the command and ``alpha`` (1: the solver's answer as it is).
+    """
+    dq = np.asarray(qdot_cmd, dtype=float) - qdot_now
+    reach = np.asarray(acceleration_limit, dtype=float) * period
+    worst = float(np.max(np.abs(dq) / reach)) if dq.size else 0.0
+    alpha = 1.0 if worst <= 1.0 else 1.0 / worst
+    return qdot_now + alpha * dq, alpha

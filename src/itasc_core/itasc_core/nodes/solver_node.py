@@ -165,6 +165,7 @@ class SolverNode(Node):
         self.externals: list = []
         self.ft_bias = np.zeros(3)
         self._last_command = np.zeros(scene.n)
+        self._accel_fraction = 1.0
         self._tare_pending = bool(g("tare_on_start").value) and self.ctl.phase == cf.APPROACH
         self._last_force_ft: np.ndarray | None = None
         self.contact = False
@@ -404,13 +405,12 @@ class SolverNode(Node):
             return
         self._supervise(decision)
         scene = self.task.scene
-        from itasc_core.supervision import joint_velocity_bounds
+        from itasc_core.supervision import joint_velocity_bounds, limit_acceleration
 
-        qdot_now = self.qdot if self.qdot is not None else self._last_command
         lo, hi = joint_velocity_bounds(
             self.q, scene.lower, scene.upper, scene.velocity_limit,
             float(self.get_parameter("joint_limit_horizon").value),
-            float(self.get_parameter("joint_limit_margin").value), qdot_now, self.accel, self.period)
+            float(self.get_parameter("joint_limit_margin").value))
         self.ctl.solver.qdot_min, self.ctl.solver.qdot_max = lo, hi
         readings, self.readings = self.readings, []
         externals, self.externals = self.externals, []
@@ -442,6 +442,8 @@ class SolverNode(Node):
             self.ctl.set_phase("stop")
             self.get_logger().info(f"end of the contour ({self.task.contour.s_total:.3f} m): stopping")
         qdot = np.clip(res.qdot, lo, hi)  # the solver respects the box; this only removes float excess
+        qdot_now = self.qdot if self.qdot is not None else self._last_command
+        qdot, self._accel_fraction = limit_acceleration(qdot, qdot_now, self.accel, self.period)
         self._publish_commands(qdot)
         self._last_command = qdot
         self._publish_step(res, t)
@@ -574,6 +576,7 @@ class SolverNode(Node):
             "active_constraints": ",".join(c.name for c in self.task.constraints if c.weight > 0),
             "active_inequalities": ",".join(active_ineq), "switched_off": ",".join(res.switched_off) if res else "",
             "arc_length_m": self.task.contour.s_total, "faults": "; ".join(self.faults),
+            "acceleration_fraction": round(self._accel_fraction, 4),
         }
         sol = res.solve if res is not None else None
         if sol is not None:
