@@ -22,7 +22,10 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 VENV_BIN = Path(sys.executable).parent
 DEMO = Path("/work/shared/data/leg_tracker_demo/stationary_simple_environment.mcap")
 OUTPUTS = ["/people/poses", "/people/closest"]
-SECONDS = 15.0  # of the demo bag: the background start-up (25 scans) and people walking in
+SECONDS = 10.0  # of the demo bag: the background start-up (25 scans) and people walking in
+# Half speed: the tracker's first scans (imports, first allocations) take longer than the 100 ms
+# between scans, and a dropped scan changes the background model, hence everything after it.
+RATE = 0.5
 
 
 def _by_stamp(bag: Path, topic: str, cls) -> dict[int, object]:
@@ -35,7 +38,7 @@ def _by_stamp(bag: Path, topic: str, cls) -> dict[int, object]:
     return out
 
 
-def _run_tracker_on(launch, bag: Path, out: Path, record_scan: bool, name: str) -> None:
+def _run_tracker_on(launch, bag: Path, out: Path, record_scan: bool, name: str, extra: list[str]) -> None:
     tracker = launch([str(VENV_BIN / "itasc-people-tracker")], name=f"tracker_{name}")
     topics = OUTPUTS + (["/scan"] if record_scan else [])
     rec = launch([str(VENV_BIN / "itasc-record"), "-o", str(out), *topics, "--progress-interval", "0"],
@@ -43,10 +46,9 @@ def _run_tracker_on(launch, bag: Path, out: Path, record_scan: bool, name: str) 
     wait_for(lambda: all(f"recording {t} " in rec.log() for t in OUTPUTS), timeout=60,
              what="the recorder to subscribe to the tracker's outputs")
     time.sleep(0.5)  # subscription matching
-    # rate 1: the demo runs at 10 Hz, well within the tracker's speed, so no scan is dropped
-    play = launch([str(VENV_BIN / "itasc-play"), str(bag), "--topics", "/scan", "--playback-duration",
-                   str(SECONDS), "--wait-for-subscribers", "15", "--delay", "1.5"], name=f"play_{name}")
-    assert play.proc.wait(timeout=SECONDS + 60) == 0, play.log()
+    play = launch([str(VENV_BIN / "itasc-play"), str(bag), "--topics", "/scan", *extra,
+                   "--wait-for-subscribers", "15", "--delay", "1.5"], name=f"play_{name}")
+    assert play.proc.wait(timeout=SECONDS / RATE + 60) == 0, play.log()
     time.sleep(1.5)  # the last outputs reach the recorder
     assert rec.stop() == 0, rec.log()
     assert tracker.alive(), tracker.log()
@@ -61,10 +63,12 @@ def test_tracker_replay_equals_live(launch, tmp_path):
 
     live = tmp_path / "live"
     replay = tmp_path / "replay"
-    _run_tracker_on(launch, DEMO, live, record_scan=True, name="live")
+    _run_tracker_on(launch, DEMO, live, record_scan=True, name="live",
+                    extra=["--playback-duration", str(SECONDS), "--rate", str(RATE)])
     scans = [m for m in BagReader(live).messages(topics={"/scan"})]
     assert len(scans) >= 0.95 * SECONDS * 10  # the live experiment has (nearly) all scans
-    _run_tracker_on(launch, live, replay, record_scan=False, name="replay")
+    # the live bag's receive times already run at RATE: replaying it at rate 1 repeats that timing
+    _run_tracker_on(launch, live, replay, record_scan=False, name="replay", extra=[])
 
     live_poses = _by_stamp(live, "/people/poses", PoseArray)
     replay_poses = _by_stamp(replay, "/people/poses", PoseArray)
