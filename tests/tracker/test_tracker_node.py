@@ -59,9 +59,8 @@ def test_node_tracks_a_walker_and_survives_bad_scans(launch):
     node.create_subscription(Odometry, "/people/closest", got["closest"].append, reliable)
     node.create_subscription(MarkerArray, "/people/markers", got["markers"].append, reliable)
     node.create_subscription(DiagnosticArray, "/diagnostics", got["diag"].append, reliable)
-    pub = node.create_publisher(
-        LaserScan, "/scan", QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
-    )
+    sensor = QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
+    pub = node.create_publisher(LaserScan, "/scan", sensor)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     stop = threading.Event()

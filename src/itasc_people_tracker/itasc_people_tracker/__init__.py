@@ -1,1 +1,5 @@
-"""People tracker on a 2D laser scanner: probabilistic background subtraction, variational Bayesian clustering, JPDAF and sample-based JPDAF, discrete person-count estimator."""
+"""People tracker on a 2D laser scanner.
+
+Probabilistic background subtraction, variational Bayesian clustering, JPDAF and
+sample-based JPDAF, discrete person-count estimator (shared/TASK.md section 4).
+"""

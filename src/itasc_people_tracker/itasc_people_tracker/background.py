@@ -282,8 +282,9 @@ def person_shaped_objects(
     ``max_clutter_width`` and ``max_person_width`` (:func:`looks_like_leg_pair`).
     """
     fin = np.isfinite(ranges)
-    x = np.where(fin, ranges * np.cos(angles), np.nan)
-    y = np.where(fin, ranges * np.sin(angles), np.nan)
+    rr = np.where(fin, ranges, 0.0)
+    x = np.where(fin, rr * np.cos(angles), np.nan)
+    y = np.where(fin, rr * np.sin(angles), np.nan)
     pts = np.stack([x, y], axis=1)
     runs: list[list[int]] = []
     for i in np.flatnonzero(fin):

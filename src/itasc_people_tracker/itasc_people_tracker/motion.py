@@ -4,7 +4,8 @@
 
     x_{k+1} = F(\\Delta t)\\, x_k + w_k, \\quad
     F = \\begin{bmatrix} I & \\Delta t I \\\\ 0 & I \\end{bmatrix}, \\quad
-    Q = q \\begin{bmatrix} \\Delta t^3/3\\, I & \\Delta t^2/2\\, I \\\\ \\Delta t^2/2\\, I & \\Delta t\\, I \\end{bmatrix}
+    Q = q \\begin{bmatrix} \\Delta t^3/3\\, I & \\Delta t^2/2\\, I \\\\
+                          \\Delta t^2/2\\, I & \\Delta t\\, I \\end{bmatrix}
 
 (continuous white-noise acceleration of spectral density ``q`` [m^2/s^3]);
 measurements are positions, ``z = H x + v``, ``H = [I 0]``, ``v ~ N(0, R)``.

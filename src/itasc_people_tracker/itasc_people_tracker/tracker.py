@@ -245,14 +245,17 @@ class PeopleTracker:
             warnings.append("empty scan: ignored")
             return None
         if not (np.isfinite(angle_increment) and abs(angle_increment) > 1e-9 and np.isfinite(angle_min)):
-            warnings.append(f"unusable scan angles: angle_increment {angle_increment}, angle_min {angle_min}; scan ignored")
+            warnings.append(
+                f"unusable scan angles: angle_increment {angle_increment}, angle_min {angle_min}; scan ignored"
+            )
             return None
         if angle_max is not None and np.isfinite(angle_max):
             expected = int(round((angle_max - angle_min) / angle_increment)) + 1
             if abs(expected - r.size) > 1:
                 warnings.append(
                     f"ranges do not match the angles: {r.size} ranges but the angles give {expected} beams "
-                    f"(angle_min {angle_min:.4f}, angle_max {angle_max:.4f}, increment {angle_increment:.6f}); scan ignored"
+                    f"(angle_min {angle_min:.4f}, angle_max {angle_max:.4f}, "
+                    f"increment {angle_increment:.6f}); scan ignored"
                 )
                 return None
         if not (np.isfinite(range_max) and range_max > 0.0):
@@ -264,7 +267,9 @@ class PeopleTracker:
         out = np.where(r > range_max, np.inf, r)
         out[bad] = np.nan
         if n_bad:
-            warnings.append(f"unusable ranges: {n_bad} of {r.size} (NaN, negative or below range_min), treated as missing")
+            warnings.append(
+                f"unusable ranges: {n_bad} of {r.size} (NaN, negative or below range_min), treated as missing"
+            )
         return out, ScanGeometry(r.size, float(angle_min), float(angle_increment), float(range_max))
 
     # ------------------------------------------------------------------ the step
@@ -404,10 +409,9 @@ class PeopleTracker:
         explained = beta[:, 1:].sum(axis=0) if len(ids) else np.zeros(len(Z))
         for j in range(len(Z)):
             if explained[j] < 0.2 and counts[j] >= c.birth_min_points:
-                near = [
-                    tid for tid in self.tracks if np.linalg.norm(self.bank.mean_cov(tid)[0][:2] - Z[j]) < c.merge_distance
-                ]
-                if near:
+                if any(
+                    np.linalg.norm(self.bank.mean_cov(tid)[0][:2] - Z[j]) < c.merge_distance for tid in self.tracks
+                ):
                     continue
                 tid = self.next_id
                 self.next_id += 1
