@@ -28,7 +28,7 @@ def _to_float(stamp) -> float:
 def test_node_tracks_a_walker_and_survives_bad_scans(launch):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import PoseArray
+    from geometry_msgs.msg import PointStamped, PoseArray
     from nav_msgs.msg import Odometry
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -36,8 +36,11 @@ def test_node_tracks_a_walker_and_survives_bad_scans(launch):
     from visualization_msgs.msg import MarkerArray
 
     scene = room()
-    # appears after the start-up phase, walks across and vanishes at t = 6 s
-    scene.walkers = [Walker([(2.5, -3.0), (2.5, 3.0)], speed=1.2, start=1.5, stop=6.0)]
+    # two walkers appear after the start-up phase, walk across and vanish at t = 6 s
+    scene.walkers = [
+        Walker([(2.5, -3.0), (2.5, 3.0)], speed=1.2, start=1.5, stop=6.0),
+        Walker([(6.0, -3.0), (6.0, 3.0)], speed=1.2, start=1.5, stop=6.0),
+    ]
     times, ranges, angles, truth = simulate(scene, duration=9.0)
 
     proc = launch(
@@ -61,6 +64,7 @@ def test_node_tracks_a_walker_and_survives_bad_scans(launch):
     node.create_subscription(DiagnosticArray, "/diagnostics", got["diag"].append, reliable)
     sensor = QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
     pub = node.create_publisher(LaserScan, "/scan", sensor)
+    pub_ref = node.create_publisher(PointStamped, "/people/reference_point", reliable)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
     stop = threading.Event()
@@ -101,6 +105,13 @@ def test_node_tracks_a_walker_and_survives_bad_scans(launch):
                 msg = scan(t, r)
             pub.publish(msg)
             sent.add(round(_to_float(msg.header.stamp), 6))
+            if 4.0 <= t < 6.0 and k % 5 == 0:
+                # from t = 4 s the solver's reference point sits at the far walker: it becomes the closest
+                ref = PointStamped()
+                ref.header.stamp = msg.header.stamp
+                ref.header.frame_id = "world"
+                ref.point.x, ref.point.y = 6.0, 0.0
+                pub_ref.publish(ref)
             # the tracker keeps up with far more than this; pacing keeps best-effort delivery lossless
 
             time.sleep(0.01)
@@ -125,15 +136,20 @@ def test_node_tracks_a_walker_and_survives_bad_scans(launch):
     for pa in tracked:
         t = _to_float(pa.header.stamp) - 1000.0
         k = int(round(t * 25.0))
-        if 0 in truth[k]:
-            gt = np.array(truth[k][0])
+        for gt in truth[k].values():
             errs.append(min(np.hypot(p.position.x - gt[0], p.position.y - gt[1]) for p in pa.poses))
     assert errs and np.median(errs) < 0.15, f"median error {np.median(errs) if errs else None}"
+    assert max(len(pa.poses) for pa in got["poses"]) == 2
+    # closest: to closest_to (0, 0) = the near walker, then to the reference point = the far one
+    before = [od for od in got["closest"] if _to_float(od.header.stamp) - 1000.0 < 3.9]
+    after = [od for od in got["closest"] if 4.6 < _to_float(od.header.stamp) - 1000.0 < 5.9]
+    assert before and all(abs(od.pose.pose.position.x - 2.5) < 0.3 for od in before)
+    assert after and all(abs(od.pose.pose.position.x - 6.0) < 0.3 for od in after)
     # nobody after the walker vanished (plus the time to notice it): no phantom tracks from the bad scans
     late = [pa for pa in got["poses"] if _to_float(pa.header.stamp) - 1000.0 > 7.5]
     assert late and all(len(pa.poses) == 0 for pa in late)
 
-    od = got["closest"][-1]
+    od = after[-1]
     assert od.header.frame_id == "world" and od.child_frame_id.startswith("person_")
     assert round(_to_float(od.header.stamp), 6) in sent
     cov = np.array(od.pose.covariance).reshape(6, 6)
