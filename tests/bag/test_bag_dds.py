@@ -369,3 +369,21 @@ def test_unknown_types_are_reported_and_the_rest_played(probe, launch, tmp_path)
     assert "no_such_msgs" in play.log() and "Traceback" not in play.log()
     assert same_payloads([d for _, d in probe.get("/bag_test/known")],
                          [cdr_bytes("std_msgs/msg/String", i) for i in range(5)])
+
+
+@pytest.mark.skipif(not DEMO.exists(), reason="shared leg_tracker_demo bag not present")
+def test_record_with_sim_time_stamps_messages_with_the_played_clock(launch, tmp_path):
+    """play --clock drives /clock from the bag; record --use-sim-time stores that time as log time."""
+    bag = tmp_path / "simtime"
+    rec = launch(_record_cmd(bag, "/scan", "--use-sim-time", "--progress-interval", "0"), name="record")
+    play = launch([str(VENV_BIN / "itasc-play"), str(DEMO), "--topics", "/scan", "--clock", "100",
+                   "--playback-duration", "1.0", "--rate", "2", "--delay", "1.5", "--wait-for-subscribers", "10"],
+                  name="play")
+    assert play.proc.wait(timeout=60) == 0, play.log()
+    time.sleep(0.5)
+    assert rec.stop() == 0, rec.log()
+    start, _end = BagReader(DEMO).time_range()
+    stored = list(BagReader(bag).messages())
+    assert len(stored) >= 5
+    # log times are the demo's 2014 bag time (within the clock's 10 ms tick), not this machine's wall clock
+    assert all(start - 20_000_000 <= m.log_time_ns <= start + 1_100_000_000 for m in stored)
