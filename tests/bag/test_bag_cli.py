@@ -76,3 +76,18 @@ def test_play_and_record_refuse_bad_arguments_clearly(tmp_path):
         assert out.returncode == 2, (args, out.stderr)
         assert text in out.stderr, (args, out.stderr)
         assert "Traceback" not in out.stderr
+
+
+def test_a_sqlite3_bag_is_refused_with_the_reason(tmp_path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Writer(tmp_path / "db3bag", version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
+        conn = w.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
+        msg = store.types["std_msgs/msg/String"](data="hi")
+        w.write(conn, 1, store.serialize_cdr(msg, "std_msgs/msg/String"))
+    for tool in ("itasc-bag-info", "itasc-play"):
+        out = run(tool, str(tmp_path / "db3bag"))
+        assert out.returncode == 2 and "sqlite3" in out.stderr and "only mcap" in out.stderr, out.stderr
+        assert "Traceback" not in out.stderr
