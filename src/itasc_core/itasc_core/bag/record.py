@@ -118,7 +118,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--custom-data", nargs="*", default=[], metavar="KEY=VALUE")
     p.add_argument("--progress-interval", type=float, default=1.0, metavar="S",
                    help="seconds between progress lines (0: none)")
-    args, ros_args = p.parse_known_args(argv)
+    argv = list(argv if argv is not None else sys.argv[1:])
+    # everything after --ros-args goes to rclpy; anything else unknown is a mistake to report
+    ros_args = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
+    args = p.parse_args(argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv)
     args.ros_args = ros_args
     args.topics = list(args.topics) + list(args.topics_positional)
     if not (args.all or args.all_topics or args.topics or args.regex):
