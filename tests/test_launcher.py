@@ -56,6 +56,10 @@ def test_stop_all_leaves_nothing_behind(tmp_path: Path) -> None:
     assert codes["polite"] == 0  # stopped by SIGINT, cleanly
     assert codes["stubborn"] is not None and codes["stubborn"] != 0  # needed SIGTERM
     for pid in (polite.proc.pid, stubborn.proc.pid, grandchild):
+        # SIGKILL is delivered asynchronously: give the kernel a moment to finish the process
+        deadline = time.monotonic() + 5.0
+        while _alive(pid) and time.monotonic() < deadline:
+            time.sleep(0.02)
         assert not _alive(pid), pid
 
 
