@@ -352,7 +352,7 @@ class PeopleTracker:
                 Z = Z + c.surface_offset * away
 
         # visibility -> detection probability per track
-        pd = np.array([self._detection_probability(p, r, geom, Rw, tw) for p in pred])
+        pd = np.array([self._detection_probability(p, r, fg, geom, Rw, tw) for p in pred])
         for tid, p in zip(ids, pd, strict=True):
             self.tracks[tid].detection_probability = p
 
@@ -460,7 +460,7 @@ class PeopleTracker:
         )
 
     def _detection_probability(
-        self, p_world: np.ndarray, r: np.ndarray, geom: ScanGeometry, Rw: np.ndarray, tw: np.ndarray
+        self, p_world: np.ndarray, r: np.ndarray, fg: np.ndarray, geom: ScanGeometry, Rw: np.ndarray, tw: np.ndarray
     ) -> float:
         c = self.config
         ps = Rw.T @ (p_world - tw)
@@ -469,15 +469,18 @@ class PeopleTracker:
         k = (bearing - geom.angle_min) / geom.angle_increment
         if rng > geom.range_max - 0.3 or k < 0 or k > geom.n_beams - 1:
             return 0.01
-        def hidden(lateral: float) -> bool:
+        def hidden(lateral: float, by_background: bool) -> bool:
             half = max(1, int(np.ceil(np.arctan2(lateral, max(rng, 0.1)) / abs(geom.angle_increment))))
-            window = r[max(0, int(k) - half) : min(geom.n_beams, int(k) + half + 1)]
-            window = window[~np.isnan(window)]
-            return bool(window.size) and bool(np.all(window < rng - 0.35))
+            sl = slice(max(0, int(k) - half), min(geom.n_beams, int(k) + half + 1))
+            window, fgw = r[sl], fg[sl]
+            ok = ~np.isnan(window)
+            nearer = bool(ok.any()) and bool(np.all(window[ok] < rng - 0.35))
+            return nearer and (not by_background or not bool(np.any(fgw[ok])))
 
-        if hidden(0.2):
-            # behind something as wide as a wall: the person has left the room, not stepped behind a post
-            return 0.01 if hidden(0.6) else c.occluded_detection_probability
+        if hidden(0.2, False):
+            # behind static scene as wide as a wall: the person has left the room, not stepped
+            # behind a post or another person
+            return 0.01 if hidden(0.6, True) else c.occluded_detection_probability
         return c.detection_probability
 
     def _merge(self, stamp: float, dt: float, removed: list[int]) -> None:
