@@ -103,6 +103,9 @@ class SolverNode(Node):
         p("force_limit", 120.0)
         p("person_predict", 1.0)
         p("person_speed", 1.5)
+        # the minimum distance is kept from the estimate plus this many standard deviations of it (at most 0.2 m):
+        # the tracker sees legs, and its error must not eat into the safety distance
+        p("person_sigma_margin", 2.0)
         p("probe_mass", float(cell_cfg["probe"]["mass"]))
         p("task_config", "")
         p("use_vision", True)  # false: /contour/tangent is ignored (a cell without camera 2)
@@ -156,13 +159,14 @@ class SolverNode(Node):
         if self.accel.shape != (scene.n,) or np.any(self.accel <= 0):
             raise SystemExit(f"solver: acceleration_limits needs {scene.n} positive values")
         self._person_id = ""
+        self._person_margin = 0.0
         self._rejections: dict[str, int] = {}
         self._person_switched = False
         self.q_stamp: float | None = None
         self._js_index: np.ndarray | None = None
         self._js_names: tuple[str, ...] = ()
-        self.readings: list = []
-        self.externals: list = []
+        self._inbox: list = []
+        self._min_distance = float(self.params["min_distance"])
         self.ft_bias = np.zeros(3)
         self._last_command = np.zeros(scene.n)
         self._accel_fraction = 1.0
@@ -258,35 +262,25 @@ class SolverNode(Node):
         if self.step_on_js:
             self._step(self.q_stamp)
 
+    # Sensor callbacks only check and queue; :meth:`_drain` turns the queue into readings at the step, in stamp
+    # order, so the step's result does not depend on the order in which DDS delivered the messages (replay).
+    _ORDER = {"ft": 0, "range": 1, "person": 2, "tangent": 3}
+
+    def _queue(self, stamp: float, kind: str, payload) -> None:
+        self._inbox.append((stamp, self._ORDER[kind], kind, payload))
+
     def _on_wrench(self, msg) -> None:
         f = np.array([msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z])
         if not np.isfinite(f).all():
             self._warn("ft_bad", "non-finite F/T reading: ignored")
             return
-        self._last_force_ft = f
-        if self.q is None:
-            return
-        if self._tare_pending:
-            self._tare_pending = False
-            self._tare()
-        R = self.task.scene.pose("ft_sensor")[:3, :3]
-        contact = self._cf.contact_force(f, R, float(self.get_parameter("probe_mass").value), self.ft_bias)
-        z1, z2 = self._cf.force_measurements(contact)
-        stamp = self._stamp(msg.header)
-        self.sup.ft(stamp, float(np.linalg.norm(contact)))
-        from itasc_core.controller import Reading
-
-        self.readings.append(Reading("z1", z1, stamp=stamp))
-        if z1 > float(self.params["approach"]["contact_force"]):
-            self.readings.append(Reading("z2", z2, stamp=stamp))  # the direction means nothing without contact
+        self._queue(self._stamp(msg.header), "ft", f)
 
     def _on_range(self, msg) -> None:
         r = float(msg.range)
         if not math.isfinite(r) or r < msg.min_range or r > msg.max_range:
             return  # no reading: loop d's coordinates are held at 0 by the controller after its timeout
-        from itasc_core.controller import Reading
-
-        self.readings.append(Reading("z6", r, stamp=self._stamp(msg.header)))
+        self._queue(self._stamp(msg.header), "range", r)
 
     def _on_person(self, msg) -> None:
         pos = np.array([msg.pose.pose.position.x, msg.pose.pose.position.y])
@@ -299,33 +293,63 @@ class SolverNode(Node):
             return
         cp = np.asarray(msg.pose.covariance).reshape(6, 6)[:2, :2]
         cv = np.asarray(msg.twist.covariance).reshape(6, 6)[:2, :2]
-        from itasc_core.controller import ExternalEstimate
-
-        stamp = self._stamp(msg.header)
-        last = self.sup.last_person_position
-        if msg.child_frame_id != self._person_id or (last is not None and np.linalg.norm(pos - last) > 0.5):
-            self._person_switched = bool(self._person_id)  # another person is now the closest one
-            self._person_id = msg.child_frame_id
-        self.externals.append(ExternalEstimate(["x_p", "y_p"], pos, vel, cp, cv, stamp))
-        self.sup.person(stamp, pos)
+        self._queue(self._stamp(msg.header), "person", (msg.child_frame_id, pos, vel, cp, cv))
 
     def _on_tangent(self, msg) -> None:
         angle, kappa, conf = msg.vector.x, msg.vector.y, msg.vector.z
-        if not self.get_parameter("use_vision").value or self.q is None:
+        if not self.get_parameter("use_vision").value:
             return
         min_conf = float(self.get_parameter("vision_min_confidence").value)
         if not (math.isfinite(angle) and math.isfinite(conf)) or conf < min_conf:
             return
-        if self.ctl.phase != self._cf.CONTOUR:
-            return
-        R_o2a_cam = self._cf.camera2_rotation(self.task.scene)
-        from itasc_core.controller import Reading
+        self._queue(self._stamp(msg.header), "tangent", (angle, kappa, conf))
 
-        sigma = float(self.params["noise"]["theta_camera"]) / max(conf, 0.1)
-        self.readings.append(Reading("z3", self._cf.camera_theta(angle, R_o2a_cam), sigma**2,
-                                     self._stamp(msg.header)))
-        if math.isfinite(kappa):
-            self.task.contour.set_curvature(kappa)
+    def _drain(self, t: float) -> tuple[list, list]:
+        """Readings and external estimates from the queued messages stamped before ``t`` (all of them when
+        stepping on a timer)."""
+        from itasc_core.controller import ExternalEstimate, Reading
+
+        if self.step_on_js:
+            ready = [x for x in self._inbox if x[0] < t]
+            self._inbox = [x for x in self._inbox if x[0] >= t]
+        else:
+            ready, self._inbox = self._inbox, []
+        ready.sort(key=lambda x: (x[0], x[1]))
+        readings, externals = [], []
+        for stamp, _, kind, payload in ready:
+            if kind == "ft":
+                self._last_force_ft = payload
+                if self._tare_pending:
+                    self._tare_pending = False
+                    self._tare()
+                R = self.task.scene.pose("ft_sensor")[:3, :3]
+                contact = self._cf.contact_force(payload, R, float(self.get_parameter("probe_mass").value),
+                                                 self.ft_bias)
+                z1, z2 = self._cf.force_measurements(contact)
+                self.sup.ft(stamp, float(np.linalg.norm(contact)))
+                readings.append(Reading("z1", z1, stamp=stamp))
+                if z1 > float(self.params["approach"]["contact_force"]):
+                    readings.append(Reading("z2", z2, stamp=stamp))  # the direction means nothing without contact
+            elif kind == "range":
+                readings.append(Reading("z6", payload, stamp=stamp))
+            elif kind == "person":
+                child, pos, vel, cp, cv = payload
+                last = self.sup.last_person_position
+                if child != self._person_id or (last is not None and np.linalg.norm(pos - last) > 0.5):
+                    self._person_switched = bool(self._person_id)  # another person is now the closest one
+                    self._person_id = child
+                externals.append(ExternalEstimate(["x_p", "y_p"], pos, vel, cp, cv, stamp))
+                self.sup.person(stamp, pos)
+                sigma = math.sqrt(max(float(np.max(np.linalg.eigvalsh(0.5 * (cp + cp.T)))), 0.0))
+                self._person_margin = min(float(self.get_parameter("person_sigma_margin").value) * sigma, 0.2)
+            elif kind == "tangent" and self.ctl.phase == self._cf.CONTOUR:
+                angle, kappa, conf = payload
+                sigma = float(self.params["noise"]["theta_camera"]) / max(conf, 0.1)
+                z3 = self._cf.camera_theta(angle, self._cf.camera2_rotation(self.task.scene))
+                readings.append(Reading("z3", z3, sigma**2, stamp))
+                if math.isfinite(kappa):
+                    self.task.contour.set_curvature(kappa)
+        return readings, externals
 
     # ------------------------------------------------------------------ services and parameters
     def _on_enable(self, req, resp):
@@ -375,6 +399,8 @@ class SolverNode(Node):
                 self.weights[key] = v
             elif kind == "gains":
                 self.task.set_gain(key, v)
+            elif key == "y7":  # the minimum distance: the supervision adds its margins to it every step
+                self._min_distance = self.sup.min_distance = v
             else:
                 self.task.set_desired(key, v)
         self._apply_weights()
@@ -396,6 +422,10 @@ class SolverNode(Node):
 
     def _step(self, now: float) -> None:
         t0 = time.perf_counter()
+        if self.q is None:
+            self._publish_commands(np.zeros(self.n))
+            return
+        readings, externals = self._drain(self.q_stamp if self.step_on_js else now)
         decision = self.sup.decide(now)
         self.faults = decision.faults
         for key, text in zip(decision.fault_keys, decision.faults, strict=True):
@@ -412,8 +442,6 @@ class SolverNode(Node):
             float(self.get_parameter("joint_limit_horizon").value),
             float(self.get_parameter("joint_limit_margin").value))
         self.ctl.solver.qdot_min, self.ctl.solver.qdot_max = lo, hi
-        readings, self.readings = self.readings, []
-        externals, self.externals = self.externals, []
         if self._person_switched and externals:
             self._person_switched = False
             self._reclose_person(externals[-1])
@@ -506,10 +534,11 @@ class SolverNode(Node):
             self.person_lost = decision.person_lost
             self._apply_weights()
             if not self.person_lost:
-                self.task.constraint("y7").desired = float(self.params["min_distance"])
                 self.get_logger().info("people tracker back: loops b and c as configured")
         if self.person_lost and decision.min_distance is not None:
-            self.task.constraint("y7").desired = decision.min_distance
+            self.task.set_desired("y7", decision.min_distance + self._person_margin)
+        else:
+            self.task.set_desired("y7", self._min_distance + self._person_margin)
 
     # ------------------------------------------------------------------ outputs
     def _publish_commands(self, qdot: np.ndarray) -> None:
