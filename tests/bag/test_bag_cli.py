@@ -7,11 +7,12 @@ import sys
 from pathlib import Path
 
 import pytest
+from conftest import LEG_TRACKER_DEMO
 
 from itasc_core.bag.storage import BagWriter
 
 VENV_BIN = Path(sys.executable).parent
-DEMO = Path("/work/shared/data/leg_tracker_demo/stationary_simple_environment.mcap")
+DEMO = LEG_TRACKER_DEMO
 
 
 def run(tool: str, *args: str, timeout: float = 60) -> subprocess.CompletedProcess:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import wait_for
+from conftest import LEG_TRACKER_DEMO, wait_for
 
 from itasc_core.bag.qos import QosProfile
 from itasc_core.bag.storage import BagReader, BagWriter
@@ -26,7 +26,7 @@ from contract_messages import available_topics, cdr_bytes, message_class, qos_fo
 pytestmark = pytest.mark.ros
 VENV_BIN = Path(sys.executable).parent
 HERE = Path(__file__).parent
-DEMO = Path("/work/shared/data/leg_tracker_demo/stationary_simple_environment.mcap")
+DEMO = LEG_TRACKER_DEMO
 
 
 class Probe:

@@ -14,13 +14,13 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import wait_for
+from conftest import LEG_TRACKER_DEMO, wait_for
 
 from itasc_core.bag.storage import BagReader
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 VENV_BIN = Path(sys.executable).parent
-DEMO = Path("/work/shared/data/leg_tracker_demo/stationary_simple_environment.mcap")
+DEMO = LEG_TRACKER_DEMO
 OUTPUTS = ["/people/poses", "/people/closest"]
 SECONDS = 10.0  # of the demo bag: the background start-up (25 scans) and people walking in
 # Half speed: the tracker's first scans (imports, first allocations) take longer than the 100 ms
