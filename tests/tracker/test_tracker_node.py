@@ -169,3 +169,16 @@ def test_node_tracks_a_walker_and_survives_bad_scans(launch):
     keys = {kv.key: kv.value for kv in got["diag"][-1].status[0].values}
     assert int(keys["warnings_total"]) >= 4
     assert got["diag"][-1].status[0].name == "people_tracker"
+
+
+def test_node_help_and_bad_parameters(ros_env):
+    import subprocess
+
+    exe = str(VENV_BIN / "itasc-people-tracker")
+    done = subprocess.run([exe, "--help"], env=ros_env, capture_output=True, text=True, timeout=30)
+    assert done.returncode == 0 and "/people/closest" in done.stdout
+    done = subprocess.run(
+        [exe, "--ros-args", "-p", "scanner_pose:=[1.0, 2.0]"], env=ros_env, capture_output=True, text=True, timeout=30
+    )
+    assert done.returncode == 2
+    assert "scanner_pose = [x, y, z, yaw]" in done.stderr

@@ -49,6 +49,10 @@ _DEFAULT_SCANNER_POSE = [1.0, -3.5, 0.30, math.pi / 2.0]  # config/cell.yaml fix
 _UNKNOWN_VARIANCE = 1e6
 
 
+class ConfigError(ValueError):
+    """Start-up parameters that cannot work; the node exits non-zero with what to fix."""
+
+
 def _parse_cli(argv: list[str]) -> None:
     """Handle --help before anything starts ROS; ROS arguments pass through untouched."""
     own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
@@ -70,6 +74,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         node = _make_node()
         rclpy.spin(node)
+    except ConfigError as e:
+        print(f"people_tracker: {e}", file=sys.stderr)
+        return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -113,9 +120,17 @@ def _make_node():
             p("person_std", VBCConfig.person_std)
             p("reference_timeout", 2.0)
             g = lambda name: self.get_parameter(name).value  # noqa: E731
+            pose = self._pose(g("scanner_pose"))
+            xy = self._xy(g("closest_to"))
+            method = str(g("method"))
+            if pose is None or xy is None or method not in ("jpdaf", "sjpdaf"):
+                raise ConfigError(
+                    "fix the parameters: scanner_pose = [x, y, z, yaw] (4 finite numbers), "
+                    f"closest_to = [x, y] (2 finite numbers), method = 'jpdaf' or 'sjpdaf' (got {method!r})"
+                )
             cfg = TrackerConfig(
-                method=str(g("method")),
-                scanner_pose=self._pose(g("scanner_pose")) or tuple(_DEFAULT_SCANNER_POSE),
+                method=method,
+                scanner_pose=pose,
                 process_noise=float(g("process_noise")),
                 measurement_std=float(g("measurement_std")),
                 detection_probability=float(g("detection_probability")),
@@ -130,14 +145,8 @@ def _make_node():
                 clustering=VBCConfig(person_std=float(g("person_std"))),
                 count=CountConfig(detection_probability=float(g("detection_probability"))),
             )
-            try:
-                self.tracker = PeopleTracker(cfg)
-            except ValueError as e:
-                self.get_logger().error(f"{e}; falling back to method 'jpdaf'")
-                cfg.method = "jpdaf"
-                self.tracker = PeopleTracker(cfg)
-            xy = self._xy(g("closest_to"))
-            self.closest_to = np.zeros(2) if xy is None else xy
+            self.tracker = PeopleTracker(cfg)
+            self.closest_to = xy
             self.reference: np.ndarray | None = None
             self.reference_scan_stamp = -math.inf
             self.reference_timeout = float(g("reference_timeout"))
