@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import datetime as dt
+import os
 import sys
 import tempfile
 import time
@@ -37,7 +38,11 @@ from itasc_people_tracker.tracker import PeopleTracker, TrackerConfig
 from itasc_people_tracker.vbc import VariationalClustering, VBCConfig
 
 ROOT = Path(__file__).resolve().parents[1]
-RECORDING = Path("/work/shared/data/leg_tracker_demo/stationary_simple_environment.mcap")
+# shared/ lies beside the project (as in tests/conftest.py); ITASC_SHARED_DIR or --recording override it
+RECORDING = (
+    Path(os.environ.get("ITASC_SHARED_DIR", ROOT.parent / "shared"))
+    / "data" / "leg_tracker_demo" / "stationary_simple_environment.mcap"
+)
 
 
 def visible(gt: dict, pose, range_max: float) -> dict:
@@ -185,14 +190,14 @@ def bench_vbc(points: list[np.ndarray]) -> tuple[float, float]:
     return float(np.median(ours)), float(np.median(theirs))
 
 
-def real_recording(plot: bool) -> None:
+def real_recording(path: Path, plot: bool) -> None:
     from rosbags.highlevel import AnyReader
 
-    if not RECORDING.exists():
-        print(f"real recording: {RECORDING} not found, skipped")
+    if not path.exists():
+        print(f"real recording: {path} not found, skipped (give --recording)")
         return
     scans = []
-    with AnyReader([RECORDING]) as reader:
+    with AnyReader([path]) as reader:
         for con, _, raw in reader.messages():
             m = reader.deserialize(raw, con.msgtype)
             scans.append((m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, np.asarray(m.ranges, dtype=float),
@@ -281,6 +286,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=30.0, help="simulated seconds per scene (default 30)")
     ap.add_argument("--no-plots", action="store_true", help="do not write docs/tracker_*.png")
+    ap.add_argument("--recording", type=Path, default=RECORDING, help=f"real scans (default {RECORDING})")
     args = ap.parse_args(argv)
     try:
         from itasc_sim_bridge.people import simulate_scans
@@ -309,7 +315,7 @@ def main(argv: list[str] | None = None) -> int:
     vo, vs = bench_vbc(all_points)
     print(f"\nVBC on {len(all_points)} foreground point sets: ours median {vo * 1e3:.2f} ms, scikit-learn BGMM "
           f"{vs * 1e3:.2f} ms, ours/sklearn = 1/{vs / vo:.1f}")
-    real_recording(not args.no_plots)
+    real_recording(args.recording, not args.no_plots)
     if not args.no_plots:
         experiment1_plot(90.0)
     return 0
