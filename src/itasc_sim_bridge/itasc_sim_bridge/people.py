@@ -34,12 +34,8 @@ The pure part (:class:`PersonPath`, :func:`body_poses`) has no PyBullet state.
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
-import sys
-import tempfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -489,21 +485,6 @@ class People:
         return dict(self._torsos)
 
 
-@contextlib.contextmanager
-def _quiet_c_stdout() -> Iterator[None]:
-    """Silence Bullet's C-level stdout (its URDF importer warns about every frame-only link)."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
-
-
 def load_nominal_cell(client: int) -> int:
     """Load the nominal cell URDF (both arms, tools) at the nominal posture; returns its body id.
 
@@ -511,16 +492,10 @@ def load_nominal_cell(client: int) -> int:
     are in the scan plane and the arm carries camera 1.
     """
     from itasc_core.description.cell import build_cell_urdf, joint_names, load_cell_config, nominal_posture
+    from itasc_sim_bridge.bullet import load_urdf_text
 
     cfg = load_cell_config()
-    with tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False) as f:
-        f.write(build_cell_urdf(cfg))
-        urdf = f.name
-    try:
-        with _quiet_c_stdout():
-            body = p.loadURDF(urdf, useFixedBase=True, physicsClientId=client)
-    finally:
-        Path(urdf).unlink(missing_ok=True)
+    body = load_urdf_text(client, build_cell_urdf(cfg))
     q = dict(zip(joint_names(cfg), nominal_posture(cfg), strict=True))
     for j in range(p.getNumJoints(body, physicsClientId=client)):
         name = p.getJointInfo(body, j, physicsClientId=client)[1].decode()

@@ -17,11 +17,7 @@ the cost.
 
 from __future__ import annotations
 
-import contextlib
-import os
-import sys
-import tempfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +31,7 @@ from itasc_core.description.cell import (
     load_cell_config,
     nominal_posture,
 )
+from itasc_sim_bridge.bullet import load_urdf_text
 from itasc_sim_bridge.config import DEFAULTS, config_file, merge
 from itasc_sim_bridge.robots import JointLimits, VelocityControlledJoints, solve_frame_ik
 from itasc_sim_bridge.sensors.ft_sensor import FTSensor
@@ -43,21 +40,6 @@ from itasc_sim_bridge.workpiece import Workpiece, plate_mesh
 
 # seed offsets: each sensor gets its own noise stream from the one `seed` parameter
 _SEED_FT, _SEED_LASER, _SEED_SCAN, _SEED_CAM1, _SEED_CAM2, _SEED_PEOPLE = range(6)
-
-
-@contextlib.contextmanager
-def _quiet_c_stdout() -> Iterator[None]:
-    """Bullet's URDF importer prints a line for every frame-only link on the C stdout."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    devnull = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(devnull, 1)
-        yield
-    finally:
-        os.dup2(saved, 1)
-        os.close(saved)
-        os.close(devnull)
 
 
 def _matrix(pos: Sequence[float], quat: Sequence[float]) -> np.ndarray:
@@ -126,14 +108,7 @@ class Scene:
     # --- construction -----------------------------------------------------------------
     def _load_cell(self) -> None:
         prm = self.params
-        with tempfile.NamedTemporaryFile("w", suffix=".urdf", delete=False) as f:
-            f.write(self.true_urdf)
-            path = f.name
-        try:
-            with _quiet_c_stdout():
-                self.body = p.loadURDF(path, useFixedBase=True, physicsClientId=self.client)
-        finally:
-            Path(path).unlink(missing_ok=True)
+        self.body = load_urdf_text(self.client, self.true_urdf)
         self.link_index: dict[str, int] = {"world": -1}
         self.link_parent: dict[str, str] = {}
         self.fixed_link: dict[str, bool] = {}

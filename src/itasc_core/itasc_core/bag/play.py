@@ -29,6 +29,8 @@ from pathlib import Path
 
 import yaml
 
+from itasc_core.cli import split_ros_args
+
 from .qos import QosProfile, adapt_offer_to_recorded_offers, profile_from_yaml
 from .scheduler import PlaybackClock
 from .storage import BagError, BagReader
@@ -74,9 +76,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--progress-interval", type=float, default=0.0, metavar="S",
                    help="seconds between progress lines (0: none)")
     argv = list(argv if argv is not None else sys.argv[1:])
-    # everything after --ros-args goes to rclpy; anything else unknown is a mistake to report
-    ros_args = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
-    args = p.parse_args(argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv)
+    own, ros_args = split_ros_args(argv)
+    args = p.parse_args(own)
     args.ros_args = ros_args
     for rx in (args.regex, args.exclude_regex):
         if rx:

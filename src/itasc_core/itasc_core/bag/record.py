@@ -31,6 +31,8 @@ import threading
 import time
 from dataclasses import dataclass, field
 
+from itasc_core.cli import split_ros_args
+
 from .qos import QosProfile, adapt_request_to_offers
 from .storage import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagError, BagWriteError, BagWriter
 
@@ -119,9 +121,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--progress-interval", type=float, default=1.0, metavar="S",
                    help="seconds between progress lines (0: none)")
     argv = list(argv if argv is not None else sys.argv[1:])
-    # everything after --ros-args goes to rclpy; anything else unknown is a mistake to report
-    ros_args = argv[argv.index("--ros-args") + 1:] if "--ros-args" in argv else []
-    args = p.parse_args(argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv)
+    own, ros_args = split_ros_args(argv)
+    args = p.parse_args(own)
     args.ros_args = ros_args
     args.topics = list(args.topics) + list(args.topics_positional)
     if not (args.all or args.all_topics or args.topics or args.regex):

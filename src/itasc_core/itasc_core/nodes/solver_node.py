@@ -20,6 +20,8 @@ from collections import deque
 import numpy as np
 from rclpy.node import Node
 
+from itasc_core.cli import split_ros_args
+
 USAGE = """solver [--help] [--ros-args ...]
 
 The iTASC solver node: contour following among people (shared/TASK.md).
@@ -34,7 +36,7 @@ Subscribes /joint_states, /ft_sensor/wrench, /laser_distance/range,
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
-    own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
+    own, _ = split_ros_args(argv)
     parser = argparse.ArgumentParser(prog="solver", usage=USAGE, add_help=True)
     parser.parse_args(own)
     import rclpy
