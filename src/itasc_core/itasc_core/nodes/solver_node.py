@@ -321,8 +321,8 @@ class SolverNode(Node):
         for stamp, _, kind, payload in ready:
             if kind == "ft":
                 self._last_force_ft = payload
-                if self._tare_pending:
-                    self._tare_pending = False
+                if self._tare_pending and not any(x[2] == "ft" and x[0] > stamp for x in ready):
+                    self._tare_pending = False  # from the latest reading before the first step: replayable
                     self._tare()
                 R = self.task.scene.pose("ft_sensor")[:3, :3]
                 contact = self._cf.contact_force(payload, R, float(self.get_parameter("probe_mass").value),

@@ -1,0 +1,78 @@
+"""Deterministic replay of the solver (issue 6 item 4), in its mode that steps once per /joint_states.
+
+"Live": the sim bridge (lockstep) and the solver run together while ``record``
+captures everything. "Replay": the recorded joint states and sensor messages
+are played into a fresh solver. Its commands must equal the live ones, step by
+step, within float noise: the solver uses, at the joint state stamped t, the
+messages stamped before t in stamp order, whatever order DDS delivered them in.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import CONFIG, wait_for
+
+from itasc_core.bag.storage import BagReader
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+BIN = Path(sys.executable).parent
+INPUTS = ["/joint_states", "/ft_sensor/wrench", "/laser_distance/range"]
+COMMANDS = "/joint_velocity_controller/commands"
+SOLVER = [str(BIN / "itasc-solver"), "--ros-args", "--params-file", str(CONFIG / "solver.yaml"),
+          "-p", "use_sim_time:=true", "-p", "step_on_joint_states:=true"]
+
+
+def _commands(bag: Path) -> np.ndarray:
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    return np.array([deserialize_message(m.data, Float64MultiArray).data
+                     for m in BagReader(bag).messages(topics={COMMANDS})])
+
+
+def _solver_up(launch, name: str):
+    solver = launch(SOLVER, name=name)
+    wait_for(lambda: "solver ready" in solver.log(), timeout=120, what="the solver to start")
+    time.sleep(2.0)  # discovery: its subscriptions matched before the first message
+    return solver
+
+
+def test_solver_replay_equals_live(launch, tmp_path: Path) -> None:
+    live, replay = tmp_path / "live", tmp_path / "replay"
+    rec = launch([str(BIN / "itasc-record"), "-o", str(live), *INPUTS, COMMANDS, "--progress-interval", "0"],
+                 name="record_live")
+    solver = _solver_up(launch, "solver_live")
+    sim = launch([str(BIN / "itasc-sim-bridge"), "--duration", "6", "--ros-args", "--params-file",
+                  str(CONFIG / "sim.yaml"), "-p", "lockstep:=true", "-p", "real_time_factor:=0.0",
+                  "-p", "people_scenario:=none", "-p", "rates.camera1:=0.0", "-p", "rates.camera2:=0.0",
+                  "-p", "rates.scan:=0.0"], name="sim")
+    wait_for(lambda: not sim.alive(), timeout=600, what="the sim to finish its 6 s")
+    time.sleep(1.0)
+    assert rec.stop() == 0, rec.log()
+    solver.stop()
+
+    rec2 = launch([str(BIN / "itasc-record"), "-o", str(replay), COMMANDS, "--progress-interval", "0"],
+                  name="record_replay")
+    solver2 = _solver_up(launch, "solver_replay")
+    wait_for(lambda: f"recording {COMMANDS} " in rec2.log(), timeout=60, what="the recorder to subscribe")
+    play = launch([str(BIN / "itasc-play"), str(live), "--topics", *INPUTS, "--wait-for-subscribers", "15"],
+                  name="play")
+    assert play.proc.wait(timeout=600) == 0, play.log()
+    time.sleep(1.5)
+    assert rec2.stop() == 0, rec2.log()
+    assert solver2.alive(), solver2.log()
+
+    a, b = _commands(live), _commands(replay)
+    n_js = sum(1 for _ in BagReader(live).messages(topics={"/joint_states"}))
+    assert len(a) >= 0.98 * n_js, (len(a), n_js)  # live answered (nearly) every joint state
+    # the sim's first joint states can precede the live solver's first answer by a step or two
+    best = min(range(0, 5), key=lambda k: np.abs(a[: len(a) - 5] - b[k: k + len(a) - 5]).max())
+    n = min(len(a), len(b) - best)
+    diff = np.abs(a[:n] - b[best: best + n]).max()
+    assert n >= 0.98 * len(a) and diff < 1e-9, f"offset {best}, {n} of {len(a)} steps, max difference {diff}"
+    assert np.abs(a).max() > 1e-3  # the robots really moved (not a comparison of zeros)
