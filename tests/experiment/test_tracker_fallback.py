@@ -25,13 +25,17 @@ BIN = Path(sys.executable).parent
 
 
 def _sim_time_reader():
+    """A /clock listener in its own rclpy context, so the test leaves the default one untouched."""
     import rclpy
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
 
-    if not rclpy.ok():
-        rclpy.init()
-    node = rclpy.create_node("fallback_test_clock")
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node("fallback_test_clock", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
     now = {"t": 0.0}
 
     def on_clock(msg: Clock) -> None:
@@ -40,10 +44,15 @@ def _sim_time_reader():
     node.create_subscription(Clock, "/clock", on_clock, QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
 
     def sim_time() -> float:
-        rclpy.spin_once(node, timeout_sec=0.05)
+        executor.spin_once(timeout_sec=0.05)
         return now["t"]
 
-    return node, sim_time
+    def close() -> None:
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
+
+    return close, sim_time
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +87,7 @@ def _run(launch, tmp_path: Path):
     sim = launch([str(BIN / "itasc-sim-bridge"), "--duration", "36", "--ros-args", "--params-file",
                   str(CONFIG / "sim.yaml"), "-p", "lockstep:=true", "-p", "real_time_factor:=0.0",
                   "-p", "rates.camera1:=0.0", "-p", "rates.camera2:=0.0"], name="sim")
-    node, sim_time = _sim_time_reader()
+    close_clock, sim_time = _sim_time_reader()
     try:
         wait_for(lambda: sim_time() > 10.0, timeout=600, what="sim time 10 s")
         tracker.proc.send_signal(signal.SIGKILL)
@@ -88,7 +97,7 @@ def _run(launch, tmp_path: Path):
         wait_for(lambda: not sim.alive(), timeout=900, what="the sim to finish its 36 s")
         assert solver.alive(), solver.log()[-3000:]
     finally:
-        node.destroy_node()
+        close_clock()
     rec.stop()
     return bag
 
