@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import argparse
+import sys
+
 
 def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
     """``(own, ros)``: the program's own options, and what follows ``--ros-args`` (for rclpy).
@@ -14,3 +17,11 @@ def split_ros_args(argv: list[str]) -> tuple[list[str], list[str]]:
         return list(argv), []
     i = argv.index("--ros-args")
     return list(argv[:i]), list(argv[i + 1:])
+
+
+def parse_with_ros_args(parser: argparse.ArgumentParser, argv: list[str] | None = None) -> argparse.Namespace:
+    """Parse the program's own options (``argv`` default: ``sys.argv[1:]``); ``args.ros_args`` holds the rest."""
+    own, ros = split_ros_args(list(sys.argv[1:] if argv is None else argv))
+    args = parser.parse_args(own)
+    args.ros_args = ros
+    return args

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import yaml
 
-from itasc_core.cli import split_ros_args
+from itasc_core.cli import parse_with_ros_args
 
 from .qos import QosProfile, adapt_offer_to_recorded_offers, profile_from_yaml
 from .scheduler import PlaybackClock
@@ -75,10 +75,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--node-name", default="itasc_play")
     p.add_argument("--progress-interval", type=float, default=0.0, metavar="S",
                    help="seconds between progress lines (0: none)")
-    argv = list(argv if argv is not None else sys.argv[1:])
-    own, ros_args = split_ros_args(argv)
-    args = p.parse_args(own)
-    args.ros_args = ros_args
+    args = parse_with_ros_args(p, argv)
     for rx in (args.regex, args.exclude_regex):
         if rx:
             try:

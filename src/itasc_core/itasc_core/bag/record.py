@@ -31,7 +31,7 @@ import threading
 import time
 from dataclasses import dataclass, field
 
-from itasc_core.cli import split_ros_args
+from itasc_core.cli import parse_with_ros_args
 
 from .qos import QosProfile, adapt_request_to_offers
 from .storage import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagError, BagWriteError, BagWriter
@@ -120,10 +120,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     p.add_argument("--custom-data", nargs="*", default=[], metavar="KEY=VALUE")
     p.add_argument("--progress-interval", type=float, default=1.0, metavar="S",
                    help="seconds between progress lines (0: none)")
-    argv = list(argv if argv is not None else sys.argv[1:])
-    own, ros_args = split_ros_args(argv)
-    args = p.parse_args(own)
-    args.ros_args = ros_args
+    args = parse_with_ros_args(p, argv)
     args.topics = list(args.topics) + list(args.topics_positional)
     if not (args.all or args.all_topics or args.topics or args.regex):
         p.error("say what to record: --all, a list of topics, or --regex")
