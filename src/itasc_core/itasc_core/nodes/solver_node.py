@@ -93,13 +93,13 @@ class SolverNode(Node):
         p("joint_limit_horizon", 0.2)
         # rad/s^2 per joint in command order (the drives' limits; the URDF has none): commands stay reachable
         p("acceleration_limits", [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0])
-        p("retreat_speed", 0.005)
+        p("retreat_speed", 0.005)  # m/s: the contour task backs off at this rate above the force limit
         # a sensor whose every reading the innovation gate rejects this many times in a row means the
         # estimate, not the sensor, is off (e.g. locked by an early outlier): its coordinates start over
         p("max_rejections", 15)
         # only sensors whose coordinates no other reading can correct (the laser: loop d's plane); the force
         # readings are rejected for good reasons around contact changes
-        p("recover_measurements", ["z6"])  # m/s: the contour task backs off at this rate above the force limit
+        p("recover_measurements", ["z6"])
         p("joint_state_timeout_periods", 3.0)
         p("ft_timeout", 0.1)
         p("force_limit", 120.0)
@@ -115,6 +115,10 @@ class SolverNode(Node):
         p("tare_on_start", True)  # zero the F/T bias from the first readings, before any contact
         g = self.get_parameter
 
+        # values read in the control step, kept current by _on_parameters (get_parameter costs more per step)
+        self._prm = {n: g(n).value for n in (
+            "use_vision", "vision_min_confidence", "probe_mass", "person_sigma_margin", "joint_limit_horizon",
+            "joint_limit_margin", "stop_arc_length", "max_rejections", "recover_measurements", "retreat_speed")}
         urdf = g("robot_description").value or ""
         if not urdf and g("urdf_path").value:
             with open(g("urdf_path").value, encoding="utf-8") as f:
@@ -299,9 +303,9 @@ class SolverNode(Node):
 
     def _on_tangent(self, msg) -> None:
         angle, kappa, conf = msg.vector.x, msg.vector.y, msg.vector.z
-        if not self.get_parameter("use_vision").value:
+        if not self._prm["use_vision"]:
             return
-        min_conf = float(self.get_parameter("vision_min_confidence").value)
+        min_conf = float(self._prm["vision_min_confidence"])
         if not (math.isfinite(angle) and math.isfinite(conf)) or conf < min_conf:
             return
         self._queue(self._stamp(msg.header), "tangent", (angle, kappa, conf))
@@ -325,7 +329,7 @@ class SolverNode(Node):
                     self._tare_pending = False  # from the latest reading before the first step: replayable
                     self._tare()
                 R = self.task.scene.pose("ft_sensor")[:3, :3]
-                contact = self._cf.contact_force(payload, R, float(self.get_parameter("probe_mass").value),
+                contact = self._cf.contact_force(payload, R, float(self._prm["probe_mass"]),
                                                  self.ft_bias)
                 z1, z2 = self._cf.force_measurements(contact)
                 self.sup.ft(stamp, float(np.linalg.norm(contact)))
@@ -343,7 +347,7 @@ class SolverNode(Node):
                 externals.append(ExternalEstimate(["x_p", "y_p"], pos, vel, cp, cv, stamp))
                 self.sup.person(stamp, pos)
                 sigma = math.sqrt(max(float(np.max(np.linalg.eigvalsh(0.5 * (cp + cp.T)))), 0.0))
-                self._person_margin = min(float(self.get_parameter("person_sigma_margin").value) * sigma, 0.2)
+                self._person_margin = min(float(self._prm["person_sigma_margin"]) * sigma, 0.2)
             elif kind == "tangent" and self.ctl.phase == self._cf.CONTOUR:
                 angle, kappa, conf = payload
                 sigma = float(self.params["noise"]["theta_camera"]) / max(conf, 0.1)
@@ -376,7 +380,7 @@ class SolverNode(Node):
         """The bias is what remains of the reading after the probe's weight, with no contact."""
         self.task.scene.update(self.q)
         R = self.task.scene.pose("ft_sensor")[:3, :3]
-        self.ft_bias = self._cf.contact_force(self._last_force_ft, R, float(self.get_parameter("probe_mass").value))
+        self.ft_bias = self._cf.contact_force(self._last_force_ft, R, float(self._prm["probe_mass"]))
         self.get_logger().info(f"F/T tared: bias {np.round(self.ft_bias, 3).tolist()} N")
 
     def _on_parameters(self, params):
@@ -384,6 +388,8 @@ class SolverNode(Node):
 
         for prm in params:
             name, value = prm.name, prm.value
+            if name in self._prm:
+                self._prm[name] = value
             kind, _, key = name.partition(".")
             if kind not in ("weights", "gains", "desired") or not key:
                 continue
@@ -441,8 +447,8 @@ class SolverNode(Node):
 
         lo, hi = joint_velocity_bounds(
             self.q, scene.lower, scene.upper, scene.velocity_limit,
-            float(self.get_parameter("joint_limit_horizon").value),
-            float(self.get_parameter("joint_limit_margin").value))
+            float(self._prm["joint_limit_horizon"]),
+            float(self._prm["joint_limit_margin"]))
         self.ctl.solver.qdot_min, self.ctl.solver.qdot_max = lo, hi
         if self._person_switched and externals:
             self._person_switched = False
@@ -467,7 +473,7 @@ class SolverNode(Node):
             self.contact = False  # contact lost: back to the guarded approach; vision re-initialises at the next
             self._pub_contact.publish(self._msgs["Bool"](data=False))
             self.get_logger().warning("contact lost: guarded approach again")
-        stop_at = float(self.get_parameter("stop_arc_length").value)
+        stop_at = float(self._prm["stop_arc_length"])
         if res.phase == self._cf.CONTOUR and self.task.contour.s_total >= stop_at:
             self.ctl.set_phase("stop")
             self.get_logger().info(f"end of the contour ({self.task.contour.s_total:.3f} m): stopping")
@@ -483,8 +489,8 @@ class SolverNode(Node):
 
     def _recover_rejected(self, accepted: dict[str, bool]) -> None:
         """Re-open the covariance of coordinates whose sensor the gate keeps rejecting."""
-        limit = int(self.get_parameter("max_rejections").value)
-        watched = set(self.get_parameter("recover_measurements").value)
+        limit = int(self._prm["max_rejections"])
+        watched = set(self._prm["recover_measurements"])
         for name, ok in accepted.items():
             if name not in watched:
                 continue
@@ -526,7 +532,7 @@ class SolverNode(Node):
                 self.task.constraint("y2").desired = 0.0
                 self.task.constraint("y3").kind = "vel"
                 # back off (less penetration) above the force limit; only stop without F/T
-                self.task.constraint("y3").desired = (-float(self.get_parameter("retreat_speed").value)
+                self.task.constraint("y3").desired = (-float(self._prm["retreat_speed"])
                                                       if self._retreat else 0.0)
                 self.task.refresh()
             else:
