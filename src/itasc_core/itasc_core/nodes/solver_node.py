@@ -480,6 +480,7 @@ class SolverNode(Node):
         qdot = np.clip(res.qdot, lo, hi)  # the solver respects the box; this only removes float excess
         qdot_now = self.qdot if self.qdot is not None else self._last_command
         qdot, self._accel_fraction = limit_acceleration(qdot, qdot_now, self.accel, self.period)
+        qdot = np.clip(qdot, lo, hi)  # the URDF's position and velocity limits win over a smooth blend
         self._publish_commands(qdot)
         self._last_command = qdot
         self._publish_step(res, t)
