@@ -70,9 +70,15 @@ def test_solver_replay_equals_live(launch, tmp_path: Path) -> None:
     a, b = _commands(live), _commands(replay)
     n_js = sum(1 for _ in BagReader(live).messages(topics={"/joint_states"}))
     assert len(a) >= 0.98 * n_js, (len(a), n_js)  # live answered (nearly) every joint state
-    # the sim's first joint states can precede the live solver's first answer by a step or two
-    best = min(range(0, 5), key=lambda k: np.abs(a[: len(a) - 5] - b[k: k + len(a) - 5]).max())
-    n = min(len(a), len(b) - best)
-    diff = np.abs(a[:n] - b[best: best + n]).max()
-    assert n >= 0.98 * len(a) and diff < 1e-9, f"offset {best}, {n} of {len(a)} steps, max difference {diff}"
+    # the sim's first joint states can precede the live solver's first answer by a step or two (and the
+    # replay's last by one): compare the longest overlap at the best of a few offsets
+    def overlap(k: int) -> tuple[np.ndarray, np.ndarray]:
+        lo_a, lo_b = max(0, -k), max(0, k)
+        n = min(len(a) - lo_a, len(b) - lo_b)
+        return a[lo_a: lo_a + n], b[lo_b: lo_b + n]
+
+    best = min(range(-4, 5), key=lambda k: float(np.abs(np.subtract(*overlap(k))).max()))
+    x, y = overlap(best)
+    diff = float(np.abs(x - y).max())
+    assert len(x) >= 0.98 * len(a) and diff < 1e-9, f"offset {best}, {len(x)} of {len(a)} steps, max difference {diff}"
     assert np.abs(a).max() > 1e-3  # the robots really moved (not a comparison of zeros)
