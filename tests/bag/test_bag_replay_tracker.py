@@ -67,8 +67,9 @@ def test_tracker_replay_equals_live(launch, tmp_path):
                     extra=["--playback-duration", str(SECONDS), "--rate", str(RATE)])
     scans = [m for m in BagReader(live).messages(topics={"/scan"})]
     assert len(scans) >= 0.95 * SECONDS * 10  # the live experiment has (nearly) all scans
-    # the live bag's receive times already run at RATE: replaying it at rate 1 repeats that timing
-    _run_tracker_on(launch, live, replay, record_scan=False, name="replay", extra=[])
+    # the live bag's receive times already run at RATE; the replay goes at half that again, because a
+    # fresh tracker's first scans (imports, first allocations) were seen to take longer than even that
+    _run_tracker_on(launch, live, replay, record_scan=False, name="replay", extra=["--rate", "0.5"])
 
     live_poses = _by_stamp(live, "/people/poses", PoseArray)
     replay_poses = _by_stamp(replay, "/people/poses", PoseArray)
