@@ -215,9 +215,11 @@ def test_replay_timing_rate_and_start_offset(probe, launch, tmp_path):
         # correctness of the schedule, with a tolerance generous enough for a loaded 2-core host
         assert np.median(err) < 10.0, (rate, err)
         assert err.max() < 100.0, (rate, err)
-        # deadlines are absolute: the errors do not add up over the run (no drift)
-        span = (got[-1][0] - got[0][0]) / 1e6
-        assert abs(span - (expected[-1] - expected[0]) / 1e6 / rate) < 60.0, (rate, span)
+        # deadlines are absolute: the errors do not add up over the run (no drift). Measured against the
+        # median lag, not the first message's: the first delivery can be late on its own (seen: 82 ms)
+        lag = np.array([t for t, _ in got]) / 1e6 - (np.asarray(expected) - expected[0]) / 1e6 / rate
+        lag -= np.median(lag)
+        assert abs(lag[-1]) < 60.0, (rate, lag)
         print(f"rate {rate}: interval error median {np.median(err):.2f} ms, max {err.max():.2f} ms")
 
 
