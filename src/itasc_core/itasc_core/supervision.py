@@ -108,29 +108,19 @@ class Supervisor:
 
 
 def joint_velocity_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, velocity_limit: np.ndarray,
-                          horizon: float, margin: float = 0.02, qdot: np.ndarray | None = None,
-                          acceleration_limit: np.ndarray | None = None,
-                          period: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                          horizon: float, margin: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
     """Velocity bounds that keep ``q`` inside ``[lower + margin, upper - margin]``.
 
     A joint may move towards its limit only as fast as it can still stop
     there within ``horizon`` seconds (the command is applied for about one
-    control period); never faster than its URDF velocity limit. With the
-    present ``qdot`` and ``acceleration_limit``, the command also stays within
-    what the joints can reach in one ``period``: a command the drives cannot
-    follow would be realised differently by each joint, and the robots'
-    relative motion (the contour task) would break even though the solver's
-    answer keeps it.
+    control period); never faster than its URDF velocity limit. (The drives'
+    acceleration limits are met by :func:`limit_acceleration`, not by a box:
+    a box around the present velocity made the task infeasible.)
     """
     q = np.asarray(q, dtype=float)
     v = np.asarray(velocity_limit, dtype=float)
     lo = np.clip((lower + margin - q) / horizon, -v, 0.0)  # 0 once at (or past) the lower margin
     hi = np.clip((upper - margin - q) / horizon, 0.0, v)
-    if qdot is not None and acceleration_limit is not None and period > 0.0:
-        reach = np.asarray(acceleration_limit, dtype=float) * period
-        lo_a, hi_a = qdot - reach, qdot + reach
-        # where the position box and the reachable interval do not meet, braking wins
-        lo, hi = np.maximum(lo, np.minimum(lo_a, hi)), np.minimum(hi, np.maximum(hi_a, lo))
     return lo, hi
 
 

@@ -112,11 +112,8 @@ def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0,
     curve = Polyline(s.contour_true)
     t = np.asarray(s.t)
     tip = np.asarray(s.tip_wp)
-    arc, dist, tangent = curve.closest(tip[:, :2])
-    # outside the plate the probe axis is `dist` from the contour: penetration R - dist (where below the plane)
-    inside = _inside(curve, tip[:, :2])
-    signed = np.where(inside, -dist, dist)
-    penetration = np.where(tip[:, 2] < 0, np.maximum(0.0, radius - signed), 0.0)
+    arc, _, tangent = curve.closest(tip[:, :2])
+    penetration = true_penetration(curve, tip, radius)
     contact_force = stiffness * penetration
     touching = np.flatnonzero(penetration > 0)
     m: dict[str, Any] = {"samples": len(t), "duration_s": float(t[-1] - t[0])}
@@ -153,10 +150,17 @@ def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0,
     return m
 
 
-def _inside(curve: Polyline, q: np.ndarray) -> np.ndarray:
+def true_penetration(curve: Polyline, tip: np.ndarray, radius: float) -> np.ndarray:
+    """Penetration ``R - d`` of the probe into the true contour (0 when clear of it or above the plane).
+
+    ``tip``: probe tip positions in the true workpiece frame; ``d`` is the signed
+    distance from the probe axis to the contour (negative inside the plate).
+    """
     from matplotlib.path import Path as MplPath
 
-    return MplPath(curve.points).contains_points(q)
+    _, dist, _ = curve.closest(tip[:, :2])
+    signed = np.where(MplPath(curve.points).contains_points(tip[:, :2]), -dist, dist)
+    return np.where(tip[:, 2] < 0, np.maximum(0.0, radius - signed), 0.0)
 
 
 def _people_metrics(s: Series, t: np.ndarray) -> dict[str, Any]:
@@ -250,9 +254,7 @@ def write_report(bag: Path, out: Path, experiment: str, stiffness: float = 5000.
         tip = np.asarray(s.tip_wp)
         curve = Polyline(s.contour_true) if s.contour_true is not None else None
         if curve is not None:
-            _, dist, _ = curve.closest(tip[:, :2])
-            signed = np.where(_inside(curve, tip[:, :2]), -dist, dist)
-            force = stiffness * np.where(tip[:, 2] < 0, np.maximum(0.0, radius - signed), 0.0)
+            force = stiffness * true_penetration(curve, tip, radius)
             fig, ax = plt.subplots(figsize=(8, 3))
             ax.plot(t - t[0], force)
             ax.axhline(30.0, color="k", ls="--", lw=0.8)
