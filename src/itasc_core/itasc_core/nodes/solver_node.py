@@ -21,6 +21,8 @@ import numpy as np
 from rclpy.node import Node
 
 from itasc_core.cli import split_ros_args
+from itasc_core.controller import ExternalEstimate, Reading
+from itasc_core.supervision import joint_velocity_bounds, limit_acceleration
 
 USAGE = """solver [--help] [--ros-args ...]
 
@@ -313,8 +315,6 @@ class SolverNode(Node):
     def _drain(self, t: float) -> tuple[list, list]:
         """Readings and external estimates from the queued messages stamped before ``t`` (all of them when
         stepping on a timer)."""
-        from itasc_core.controller import ExternalEstimate, Reading
-
         if self.step_on_js:
             ready = [x for x in self._inbox if x[0] < t]
             self._inbox = [x for x in self._inbox if x[0] >= t]
@@ -438,13 +438,11 @@ class SolverNode(Node):
         self.faults = decision.faults
         for key, text in zip(decision.fault_keys, decision.faults, strict=True):
             self._warn(key, text)
-        if self.q is None or decision.zero_commands or not self.enabled:
+        if decision.zero_commands or not self.enabled:
             self._publish_commands(np.zeros(self.n))
             return
         self._supervise(decision)
         scene = self.task.scene
-        from itasc_core.supervision import joint_velocity_bounds, limit_acceleration
-
         lo, hi = joint_velocity_bounds(
             self.q, scene.lower, scene.upper, scene.velocity_limit,
             float(self._prm["joint_limit_horizon"]),
@@ -454,8 +452,6 @@ class SolverNode(Node):
             self._person_switched = False
             self._reclose_person(externals[-1])
         if self.person_lost and self.sup.last_person_position is not None:
-            from itasc_core.controller import ExternalEstimate
-
             # loop b holds its distance from where the person was last seen (not a predicted drift)
             externals = [ExternalEstimate(["x_p", "y_p"], self.sup.last_person_position, np.zeros(2))]
         t = self.q_stamp if self.step_on_js else now
