@@ -168,9 +168,15 @@ def main() -> None:
     from rclpy.node import Node
 
     rate, duration = float(sys.argv[1]), float(sys.argv[2])
+    # optional: wait (at most 30 s) until every topic has this many subscribers, so that no
+    # receiver misses the first messages only because its discovery was slower
+    subscribers = int(sys.argv[3]) if len(sys.argv) > 3 else 0
     rclpy.init()
     node = Node("bag_test_contract_publisher")
     pubs = [(t, ty, node.create_publisher(message_class(ty), t, qos_for(kind))) for t, ty, kind in available_topics()]
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline and any(p.get_subscription_count() < subscribers for _, _, p in pubs):
+        time.sleep(0.05)
     print("publishing " + " ".join(t for t, _, _ in pubs), flush=True)
     t0 = time.monotonic()
     i = 0

@@ -137,7 +137,7 @@ def test_round_trip_of_every_contract_type_is_byte_exact(probe, launch, tmp_path
     bag = tmp_path / "contract"
     rec = launch(_record_cmd(bag, *[t for t, _, _ in topics], "--max-chunk-age", "0.2"), name="record")
     time.sleep(1.0)
-    pub = launch([sys.executable, str(HERE / "contract_messages.py"), "20", "4"], name="publisher")
+    pub = launch([sys.executable, str(HERE / "contract_messages.py"), "20", "4", "2"], name="publisher")
     wait_for(lambda: pub.proc.poll() is not None, timeout=30, what="publisher to finish")
     time.sleep(0.5)
     os.killpg(rec.proc.pid, signal.SIGTERM)  # SIGTERM must finish the bag as cleanly as SIGINT
@@ -162,7 +162,9 @@ def test_round_trip_of_every_contract_type_is_byte_exact(probe, launch, tmp_path
             if k is not None:  # (under load either receiver can miss a sample the other got)
                 assert d == wire[k], f"{topic}: stored bytes differ from the wire bytes"
                 positions.append(k)
-        assert len(positions) >= 0.8 * len(got), (topic, len(positions), len(got))
+        # most of what both could have received is matched (neither is required to have every sample)
+        assert len(positions) >= 10 and len(positions) >= 0.8 * min(len(got), len(wire)), (
+            topic, len(positions), len(got), len(wire))
         if len(wire_index) == len(wire):  # (std_msgs/Bool has two contents only: no order to check)
             assert positions == sorted(positions), f"{topic}: stored out of order"
 
