@@ -77,7 +77,9 @@ class SolverNode(Node):
         from itasc_core.tasks import contour_following as cf
 
         self._cf = cf
-        sensor = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
+        # best effort as the sensors offer it; a deep queue so that a stall of the process (a loaded machine, a
+        # replay) delays readings instead of dropping them: every reading is drained in stamp order at the step
+        sensor = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         p = self.declare_parameter
@@ -213,7 +215,7 @@ class SolverNode(Node):
         self._msgs = {"Bool": Bool, "PointStamped": PointStamped, "Path": Path, "DiagnosticArray": DiagnosticArray}
         self._pub_contact.publish(Bool(data=False))
 
-        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 10)
+        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 100)
         self.create_subscription(WrenchStamped, "/ft_sensor/wrench", self._on_wrench, sensor)
         self.create_subscription(Range, "/laser_distance/range", self._on_range, sensor)
         self.create_subscription(Odometry, "/people/closest", self._on_person, 10)
