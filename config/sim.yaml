@@ -10,6 +10,10 @@ sim_bridge:
     real_time_factor: 1.0       # sim seconds per wall second; 0 = as fast as possible
     lockstep: false             # true: after each /joint_states wait for the next command
     lockstep_timeout: 1.0       # wall seconds to wait for it before stepping on
+    # hold sim time 0 until /joint_states, /ft_sensor/wrench and /laser_distance/range each have this
+    # many matched subscribers (e.g. 2: the solver and a recorder), at most the timeout (wall s)
+    wait_for_subscribers: 0
+    wait_for_subscribers_timeout: 30.0
     duration: 0.0               # stop after this many sim seconds (0 = until Ctrl-C); CLI --duration
     seed: 0                     # one seed for every noise stream (F/T, laser, scanner, cameras, gait)
     lazy_cameras: true          # render a camera only while its image or camera_info has a subscriber

@@ -42,9 +42,6 @@ def _solver_up(launch, name: str):
     return solver
 
 
-@pytest.mark.xfail(reason="issue 6 open: the live bag sometimes lacks the sim's first joint states (the recorder "
-                   "learns a topic's type from the graph after the sim has started publishing), and a replay "
-                   "from a later state differs; passed 3 of 4 runs", strict=False)
 def test_solver_replay_equals_live(launch, tmp_path: Path) -> None:
     live, replay = tmp_path / "live", tmp_path / "replay"
     rec = launch([str(BIN / "itasc-record"), "-o", str(live), *INPUTS, COMMANDS, "--progress-interval", "0"],
@@ -52,6 +49,9 @@ def test_solver_replay_equals_live(launch, tmp_path: Path) -> None:
     solver = _solver_up(launch, "solver_live")
     sim = launch([str(BIN / "itasc-sim-bridge"), "--duration", "6", "--ros-args", "--params-file",
                   str(CONFIG / "sim.yaml"), "-p", "lockstep:=true", "-p", "real_time_factor:=0.0",
+                  # the recorder learns the topics from the graph once the sim is up: time 0 waits for it
+                  # and the solver, so the bag holds every input the live solver used
+                  "-p", "wait_for_subscribers:=2",
                   "-p", "people_scenario:=none", "-p", "rates.camera1:=0.0", "-p", "rates.camera2:=0.0",
                   "-p", "rates.scan:=0.0"], name="sim")
     wait_for(lambda: not sim.alive(), timeout=600, what="the sim to finish its 6 s")
@@ -75,16 +75,10 @@ def test_solver_replay_equals_live(launch, tmp_path: Path) -> None:
 
     a, b = _commands(live), _commands(replay)
     n_js = sum(1 for _ in BagReader(live).messages(topics={"/joint_states"}))
-    assert len(a) >= 0.98 * n_js, (len(a), n_js)  # live answered (nearly) every joint state
-    # the sim's first joint states can precede the live solver's first answer by a step or two (and the
-    # replay's last by one): compare the longest overlap at the best of a few offsets
-    def overlap(k: int) -> tuple[np.ndarray, np.ndarray]:
-        lo_a, lo_b = max(0, -k), max(0, k)
-        n = min(len(a) - lo_a, len(b) - lo_b)
-        return a[lo_a: lo_a + n], b[lo_b: lo_b + n]
-
-    best = min(range(-4, 5), key=lambda k: float(np.abs(np.subtract(*overlap(k))).max()))
-    x, y = overlap(best)
-    diff = float(np.abs(x - y).max())
-    assert len(x) >= 0.98 * len(a) and diff < 1e-9, f"offset {best}, {len(x)} of {len(a)} steps, max difference {diff}"
+    # the sim waited for the solver and the recorder: live answered every recorded joint state, and so did
+    # the replay; step k of one is step k of the other
+    assert len(a) == n_js and len(b) == n_js, (len(a), len(b), n_js)
+    diff = np.abs(a - b).max(axis=1)
+    first = int(np.argmax(diff > 1e-9))
+    assert diff.max() < 1e-9, f"replay differs from step {first} of {n_js} on (max difference {diff.max():.3g})"
     assert np.abs(a).max() > 1e-3  # the robots really moved (not a comparison of zeros)

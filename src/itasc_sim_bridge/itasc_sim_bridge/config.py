@@ -20,6 +20,8 @@ DEFAULTS: dict[str, Any] = {
     "real_time_factor": 1.0,          # 0: as fast as possible
     "lockstep": False,                # each control period waits for the next command
     "lockstep_timeout": 1.0,          # wall seconds to wait for it
+    "wait_for_subscribers": 0,        # before the first step: this many matched subscribers on each controller input
+    "wait_for_subscribers_timeout": 30.0,  # wall seconds; then start anyway (with a warning)
     "duration": 0.0,                  # sim seconds; 0: run until stopped
     "seed": 0,
     "lazy_cameras": True,             # render a camera only while someone subscribes to its image

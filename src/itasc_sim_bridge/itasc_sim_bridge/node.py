@@ -33,9 +33,9 @@ options:
   -h, --help     print this help and exit
 
 Parameters (see config/sim.yaml): real_time_factor (1.0; 0 = as fast as possible),
-lockstep, lockstep_timeout, seed, joint_names, command_topics, rates.*, ft.*,
-laser_distance.*, scan.*, camera.*, calibration.robot2_base, calibration.workpiece,
-people_scenario, workpiece_config, environment_config.
+lockstep, lockstep_timeout, wait_for_subscribers, wait_for_subscribers_timeout, seed,
+joint_names, command_topics, rates.*, ft.*, laser_distance.*, scan.*, camera.*,
+calibration.robot2_base, calibration.workpiece, people_scenario, workpiece_config, environment_config.
 """
 
 
@@ -301,8 +301,36 @@ class SimBridge:
         finally:
             self.done.set()
 
+    #: what a controller needs from the cell: the topics ``wait_for_subscribers`` counts on
+    CONTROLLER_INPUTS = ("joint_states", "ft_sensor", "laser_distance")
+
+    def _wait_for_subscribers(self) -> None:
+        """Hold time 0 until the controller (and a recorder) are matched on every controller input.
+
+        Without it a recorder that discovers the topics after the first
+        control periods misses them, and a replay of the bag starts from a
+        later state than the live run did.
+        """
+        need = int(self.params["wait_for_subscribers"])
+        if need <= 0:
+            return
+        deadline = time.monotonic() + float(self.params["wait_for_subscribers_timeout"])
+        pubs = [self.pub[k] for k in self.CONTROLLER_INPUTS]
+        while not self.done.is_set():
+            counts = {p.topic_name: p.get_subscription_count() for p in pubs}
+            short = {t: n for t, n in counts.items() if n < need}
+            if not short:
+                self.log.info(f"{need} subscriber(s) matched on {', '.join(counts)}")
+                return
+            if time.monotonic() > deadline:
+                self.log.warning(f"starting without {need} subscriber(s) on: "
+                                 + ", ".join(f"{t} ({n})" for t, n in short.items()))
+                return
+            time.sleep(0.02)
+
     def _loop(self) -> None:
         prm = self.params
+        self._wait_for_subscribers()
         scene = self.scene
         per_control = self.periods["joint_states"]
         rtf = float(prm["real_time_factor"])
