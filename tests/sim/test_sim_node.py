@@ -502,3 +502,26 @@ def test_duration_stops_cleanly(launch):
     wait_for(lambda: not sim.alive(), 60.0, what="the sim to stop after 0.5 s of sim time")
     assert sim.proc.returncode == 0, sim.log()
     assert "stopped at sim time 0.500" in sim.log()
+
+
+def test_wait_for_subscribers_holds_time_zero_until_they_match(launch, graph):
+    """Nothing but the latched topics before the controller inputs have their subscribers; then from t = 0."""
+    from geometry_msgs.msg import WrenchStamped
+    from sensor_msgs.msg import JointState, Range
+
+    sim = launch(SIM + ["--duration", "0.2"] + PARAMS + LIGHT + ["-p", "real_time_factor:=0.0",
+                 "-p", "wait_for_subscribers:=1", "-p", "wait_for_subscribers_timeout:=120.0"], name="sim_wait")
+    wait_for(lambda: "cell ready" in sim.log(), 120.0, what="the sim to start")
+    time.sleep(1.0)
+    assert sim.alive() and "matched on" not in sim.log(), sim.log()  # held: nobody listens yet
+    graph.listen("/joint_states", JointState)
+    graph.listen("/ft_sensor/wrench", WrenchStamped, "sensor")
+    time.sleep(1.0)
+    assert sim.alive() and "matched on" not in sim.log(), sim.log()  # still one input without a subscriber
+    graph.listen("/laser_distance/range", Range, "sensor")
+    wait_for(lambda: not sim.alive(), 60.0, what="the sim to run its 0.2 s once all three match")
+    assert sim.proc.returncode == 0 and "1 subscriber(s) matched" in sim.log(), sim.log()
+    time.sleep(0.5)
+    for topic in ("/joint_states", "/ft_sensor/wrench", "/laser_distance/range"):
+        stamps = [_t(m.header.stamp) for m in graph.get(topic)]
+        assert stamps and stamps[0] == 0.0, (topic, stamps[:3])  # the first sample of the run reached us
