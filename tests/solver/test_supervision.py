@@ -69,3 +69,15 @@ def test_acceleration_limit_blends_all_joints_by_one_fraction() -> None:
     assert np.all(np.abs(out - now) <= 0.04 + 1e-12)
     same, alpha = limit_acceleration(now + 0.01, now, np.array([10.0, 10.0, 10.0]), 0.004)
     assert alpha == 1.0
+
+
+def test_loops_b_and_c_wait_for_the_first_person_estimate() -> None:
+    s = _sup()
+    s.joint_state(1.0)
+    s.ft(1.0, 0.0)
+    d = s.decide(1.0)
+    assert d.no_person and not d.person_lost and not d.faults  # nothing to keep away from: not a fault
+    s.person(1.5, np.array([2.0, -2.0]))
+    assert not s.decide(1.5).no_person
+    assert not s.decide(3.0).no_person  # lost later is a fallback (person_lost), not "no person"
+    assert s.decide(3.0).person_lost

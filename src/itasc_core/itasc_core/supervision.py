@@ -13,6 +13,10 @@ decides, per control step, what the task may do:
   keeps robot 1's flange at the minimum distance from the last known
   position, inflated by how far a person can have walked since
   (``person_speed`` x time), until the tracker is back;
+* no person estimate yet (the tracker confirms its first track after a few
+  scans): loops b and c are off, since the estimator's prior person (at the
+  world origin) is no person at all and pointing the camera at it, or keeping
+  a distance from it, moves robot 1 for nothing;
 * (no laser distance: loop d's coordinates held at 0, done by the
   controller's :class:`~itasc_core.controller.Hold`).
 
@@ -47,6 +51,7 @@ class Decision:
     contour_hold: bool = False
     retreat: bool = False  # the hold backs off (too much force) rather than only stopping (no F/T)
     person_lost: bool = False
+    no_person: bool = False  # no person estimate has arrived yet: loops b and c have nothing to act on
     min_distance: float | None = None  # inflated minimum distance while the person is lost
     faults: list[str] = field(default_factory=list)
     #: one stable key per fault in ``faults`` (for throttled logging: the texts carry numbers)
@@ -97,7 +102,9 @@ class Supervisor:
             d.retreat = True
             d.fault("force_limit", f"contact force {self.force:.0f} N above the {c.force_limit:.0f} N limit: "
                     "contour task backs off")
-        if self.last_person is not None:
+        if self.last_person is None:
+            d.no_person = True
+        else:
             silent = now - self.last_person
             if silent > c.person_predict:
                 d.person_lost = True

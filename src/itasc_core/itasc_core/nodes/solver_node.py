@@ -185,6 +185,8 @@ class SolverNode(Node):
         self.contact = False
         self.t_contact: float | None = None
         self.person_lost = False
+        self.no_person = True  # until the tracker's first estimate: loops b and c off
+        self._apply_weights()
         self.contour_hold = False
         self._retreat = False
         self.faults: list[str] = []
@@ -417,12 +419,13 @@ class SolverNode(Node):
         return SetParametersResult(successful=True)
 
     def _apply_weights(self) -> None:
-        """Effective weights: configured x loop scale x supervision (person lost: loop c off)."""
+        """Effective weights: configured x loop scale x supervision (person lost: loop c off; no person
+        estimate yet: loops b and c off)."""
         loop_of = {"y7": "b", "y8": "c", "y9": "c", "y10": "c"}
         for name, w in self.weights.items():
             loop = loop_of.get(name)
             scale = self.loop_scale.get(loop, 1.0) if loop else 1.0
-            if self.person_lost and loop == "c":
+            if loop is not None and (self.no_person or (self.person_lost and loop == "c")):
                 scale = 0.0
             self.task.set_weight(name, w * scale)
 
@@ -537,11 +540,14 @@ class SolverNode(Node):
             else:
                 self.ctl.phases.configure(self.ctl.phase if self.ctl.phase in (cf.APPROACH, cf.CONTOUR)
                                           else cf.CONTOUR)
-        if decision.person_lost != self.person_lost:
-            self.person_lost = decision.person_lost
+        if decision.person_lost != self.person_lost or decision.no_person != self.no_person:
+            was_lost = self.person_lost
+            self.person_lost, self.no_person = decision.person_lost, decision.no_person
             self._apply_weights()
-            if not self.person_lost:
+            if was_lost and not self.person_lost:
                 self.get_logger().info("people tracker back: loops b and c as configured")
+            elif not self.no_person and not self.person_lost:
+                self.get_logger().info("first person estimate: loops b and c as configured")
         if self.person_lost and decision.min_distance is not None:
             self.task.set_desired("y7", decision.min_distance + self._person_margin)
         else:
