@@ -241,3 +241,51 @@ def test_scalar_update_equals_the_joseph_form() -> None:
     IKH = np.eye(8) - K @ H
     np.testing.assert_allclose(ekf.x, x + K @ (z - H @ x), atol=1e-12)
     np.testing.assert_allclose(ekf.P, IKH @ P @ IKH.T + K @ R @ K.T, atol=1e-12)
+
+
+def _stacked_joseph(P: np.ndarray, x: np.ndarray, H_u: np.ndarray, r: np.ndarray, y: np.ndarray):
+    """The textbook stacked update, written out: the reference for the sequential one."""
+    n, nu = P.shape[0], H_u.shape[1]
+    H = np.hstack([H_u, np.zeros((H_u.shape[0], n - nu))])
+    R = np.diag(r)
+    S = H @ P @ H.T + R
+    K = P @ H.T @ np.linalg.inv(S)
+    IKH = np.eye(n) - K @ H
+    return x + K @ y, IKH @ P @ IKH.T + K @ R @ K.T, S, K, float(y @ np.linalg.solve(S, y))
+
+
+def test_independent_measurements_applied_in_sequence_equal_the_stacked_update() -> None:
+    rng = np.random.default_rng(6)
+    for m in (2, 3, 5):
+        ekf = UncertaintyEKF(list("abcdefg"), accel_noise=0.2, P0_pos=0.5, P0_vel=0.1)
+        L = rng.standard_normal((14, 14))
+        ekf.P[:] = L @ L.T + 0.1 * np.eye(14)
+        ekf.x[:] = rng.standard_normal(14)
+        P, x = ekf.P.copy(), ekf.x.copy()
+        H_u = rng.standard_normal((m, 7))
+        r = rng.uniform(0.1, 2.0, m)
+        z = H_u @ x[:7] + rng.normal(0.0, 0.5, m)
+        assert ekf.update(z, H_u @ x[:7], H_u, r, gate=1.0)
+        x_ref, P_ref, S_ref, K_ref, d2_ref = _stacked_joseph(P, x, H_u, r, z - H_u @ x[:7])
+        np.testing.assert_allclose(ekf.x, x_ref, rtol=0, atol=1e-12 * (1 + np.abs(x_ref).max()))
+        np.testing.assert_allclose(ekf.P, P_ref, rtol=0, atol=1e-12 * np.abs(P_ref).max())
+        np.testing.assert_array_equal(ekf.P, ekf.P.T)
+        assert ekf.nis() == pytest.approx(d2_ref, rel=1e-10)
+        np.testing.assert_allclose(ekf.S, S_ref, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(ekf.K, K_ref, rtol=1e-10, atol=1e-12)
+
+
+def test_the_sequential_update_gates_the_stack_as_a_whole() -> None:
+    """Two rows each within the gate alone, together outside it: the stack is refused, untouched."""
+    ekf = UncertaintyEKF(["a", "b"], accel_noise=0.1, P0_pos=1.0, P0_vel=1.0)
+    H = np.eye(2)
+    r = np.array([1e-4, 1e-4])
+    thr1, thr2 = chi2.ppf(0.999, 1), chi2.ppf(0.999, 2)
+    y = np.full(2, np.sqrt(0.75 * thr1 * (1.0 + r[0])))  # each row: d2 = 0.75 thr1 (accepted alone)
+    assert 2 * 0.75 * thr1 > thr2
+    x, P = ekf.x.copy(), ekf.P.copy()
+    assert not ekf.update(y, np.zeros(2), H, r)
+    np.testing.assert_array_equal(ekf.x, x)
+    np.testing.assert_array_equal(ekf.P, P)
+    assert ekf.nis() == pytest.approx(2 * 0.75 * thr1)
+    assert ekf.update(y[:1], np.zeros(1), H[:1], r[:1])

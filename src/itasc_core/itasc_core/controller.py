@@ -130,6 +130,14 @@ class Controller:
         self.last_seen: dict[str, float] = {}
         self._rows = {m.name: self.measurements.rows([m.name]) for m in self.measurements.measurements}
         self._external = {m.name for m in self.measurements.measurements if m.external}
+        #: measurements the estimator filters (the external ones set their coordinates instead)
+        self._usable = {m.name for m in self.measurements.measurements if not m.external}
+        self._plans: dict[tuple[str, ...], tuple] = {}
+        # external coordinate -> the measurement names it stands for (their last_seen)
+        self._external_of: dict[str, list[str]] = {}
+        for m in self.measurements.measurements:
+            if m.external:
+                self._external_of.setdefault(m.coordinate, []).append(m.name)
         # per measurement: (row, default variance, is an angle)
         self._info = {m.name: (i, m.variance, m.name in self.angular)
                       for i, m in enumerate(self.measurements.measurements)}
@@ -174,9 +182,9 @@ class Controller:
                 ekf.set_external(list(ext.coordinates), ext.value, ext.velocity, ext.cov_pos, ext.cov_vel)
             except (ValueError, KeyError, IndexError):
                 continue
-            for m in self.measurements.measurements:
-                if m.external and m.coordinate in ext.coordinates:
-                    self.last_seen[m.name] = t
+            for c in ext.coordinates:
+                for name in self._external_of.get(c, ()):
+                    self.last_seen[name] = t
         for r in readings:
             if math.isfinite(r.value):
                 self.last_seen[r.name] = t
@@ -239,31 +247,39 @@ class Controller:
         outlier does not discard the others."""
         accepted: dict[str, bool] = {}
         use: list[Reading] = []
+        usable = self._usable
         for r in readings:
-            if r.name not in self._rows or r.name in self._external or not math.isfinite(r.value):
-                accepted[r.name] = False
-            else:
+            if r.name in usable and math.isfinite(r.value):
                 use.append(r)
+            else:
+                accepted[r.name] = False
         if not use:
             return accepted
         mm, ekf, task = self.measurements, self.ekf, self.task
-        info = self._info
-        rows = np.array([info[r.name][0] for r in use])
-        z = np.array([r.value for r in use])
-        R = np.array([info[r.name][1] if r.variance is None else r.variance for r in use])
-        ang = np.array([info[r.name][2] for r in use])
-        H = mm.H_u(rows)
+        key = tuple(r.name for r in use)
+        plan = self._plans.get(key)
+        if plan is None:
+            # per combination of sensors (a handful): rows, default variances, angle rows
+            info = self._info
+            ang = np.array([info[n][2] for n in key])
+            plan = (tuple(info[n][0] for n in key), np.array([info[n][1] for n in key], dtype=float),
+                    ang if ang.any() else None)
+            self._plans[key] = plan
+        rows, R, ang = plan
+        z = np.array([r.value for r in use], dtype=float)
+        if any(r.variance is not None for r in use):
+            R = np.array([R[k] if r.variance is None else r.variance for k, r in enumerate(use)], dtype=float)
+        h, H = mm.predict(rows)
         if self._held_cols.size:
             # held coordinates stay at their value (loop d without the laser): no other sensor moves them
             H[:, self._held_cols] = 0.0
-        if ekf.update(z, mm.h(rows), H, R, gate=self.gate_probability, angular=ang):
+        if ekf.update(z, h, H, R, gate=self.gate_probability, angular=ang):
             task.shift_uncertainty(ekf.chi_u)
             accepted.update((r.name, True) for r in use)
             return accepted
         for k, r in enumerate(use):
-            rk = rows[k:k + 1]
-            ok = ekf.update(z[k:k + 1], mm.h(rk), H[k:k + 1], R[k:k + 1], gate=self.gate_probability,
-                            angular=ang[k:k + 1])
+            ok = ekf.update(z[k:k + 1], mm.predict(rows[k:k + 1])[0], H[k:k + 1], R[k:k + 1],
+                            gate=self.gate_probability, angular=None if ang is None else ang[k:k + 1])
             accepted[r.name] = ok
             if ok:
                 task.shift_uncertainty(ekf.chi_u)

@@ -36,7 +36,11 @@ model; the predict and update steps are written out here because filterpy's
 ``ExtendedKalmanFilter`` has one fixed measurement size and copies its inputs
 at every call, while here each sensor brings its own size at its own rate and
 a step must cost microseconds: the prediction exploits the block structure of
-``F``, and a scalar measurement (most of them) needs no matrix inverse.
+``F`` and adds ``Q`` on its ``4 n_u`` non-zeros only, a scalar measurement (most
+of them) needs no matrix inverse, and several measurements with independent
+noise (a diagonal ``R``, the controller's case) are applied one scalar update
+after the other, which for the linearised model is the same posterior and the
+same gate as the stacked update.
 """
 
 from __future__ import annotations
@@ -124,11 +128,20 @@ class UncertaintyEKF:
         self._Q_pv[nu:, :nu] = Q1[nu:, :nu]
         self._Q_vv = np.zeros((n, n))
         self._Q_vv[nu:, nu:] = Q1[nu:, nu:]
+        # Q's non-zeros (the diagonals of its four blocks) as flat indices into P, and the
+        # coefficients of dt^4, dt^3, dt^2 for each: predict adds dt-scaled values there only
+        d = np.arange(nu)
+        rows = np.concatenate([d, d, d + nu, d + nu])
+        cols = np.concatenate([d, d + nu, d, d + nu])
+        self._q_flat = rows * n + cols
+        self._q_coef = np.stack([self._Q_pp[rows, cols], self._Q_pv[rows, cols], self._Q_vv[rows, cols]], axis=1)
         self.held = np.zeros(nu, dtype=bool)
+        self._any_held = False  # held.any(), kept by the methods that change held
         self._held_value = np.zeros(nu)
         self.y = np.zeros(0)
-        self.S = np.zeros((0, 0))
-        self.K = np.zeros((n, 0))
+        self._S = np.zeros((0, 0))
+        self._K = np.zeros((n, 0))
+        self._lazy: tuple | None = None  # (P before, H_u, r) of a sequential update: S and K on demand
         self.mahalanobis2 = 0.0
         self.accepted = 0
         self.rejected = 0
@@ -160,6 +173,7 @@ class UncertaintyEKF:
         self.P[:nu, :nu] = self._P0_pos
         self.P[nu:, nu:] = self._P0_vel
         self.held[:] = False
+        self._any_held = False
 
     def indices(self, idx: Index) -> np.ndarray:
         """Integer positions of coordinates given by index, slice, name or a sequence of them."""
@@ -180,14 +194,15 @@ class UncertaintyEKF:
     # ------------------------------------------------------------------ prediction
     def predict(self, dt: float) -> None:
         """Constant velocity prediction over ``dt`` [s]: ``x = F x``, ``P = F P F^T + Q``."""
-        if not np.isfinite(dt) or dt < 0.0:
+        if not (dt >= 0.0 and dt < math.inf):  # NaN fails both comparisons
             raise ValueError(f"predict: dt must be finite and >= 0, got {dt}")
         if dt == 0.0:
             return
         nu = self.nu
         x, P = self.x, self.P
         x[:nu] += dt * x[nu:]
-        # F P F^T without forming F: P is [[A, B], [B^T, C]] with F = [[I, dt I], [0, I]]
+        # F P F^T without forming F: P is [[A, B], [B^T, C]] with F = [[I, dt I], [0, I]]; this
+        # order of the sums keeps P exactly symmetric
         A = P[:nu, :nu]
         B = P[:nu, nu:]
         C = P[nu:, nu:]
@@ -196,8 +211,9 @@ class UncertaintyEKF:
         B += dt * C
         P[nu:, :nu] = B.T
         dt2 = dt * dt
-        P += (dt2 * dt2) * self._Q_pp + (dt2 * dt) * self._Q_pv + dt2 * self._Q_vv
-        if self.held.any():
+        # Q = dt^4 Q_pp + dt^3 Q_pv + dt^2 Q_vv, added on its non-zeros only (same sums)
+        P.flat[self._q_flat] += self._q_coef @ np.array((dt2 * dt2, dt2 * dt, dt2))
+        if self._any_held:
             self._apply_hold()
         if self.t is not None:
             self.t += dt
@@ -227,7 +243,9 @@ class UncertaintyEKF:
             z: ``(m,)`` measurement.
             h: ``(m,)`` predicted measurement ``h(q, chi_f, chi_u_hat)`` at the current estimate.
             H_u: ``(m, n_u)`` Jacobian ``dh/dchi_u`` at the current estimate.
-            R: measurement noise covariance (scalar, ``(m,)`` variances or ``(m, m)``).
+            R: measurement noise covariance (scalar, ``(m,)`` variances or ``(m, m)``). Given as
+                variances (independent noise), the rows are applied one after the other
+                (:meth:`_update_sequential`: the same posterior and gate, no matrix inverse).
             gate: probability of the chi-square acceptance region for the innovation's
                 squared Mahalanobis distance ``y^T S^-1 y`` (``m`` degrees of freedom);
                 1.0 disables gating.
@@ -242,19 +260,31 @@ class UncertaintyEKF:
         z = np.asarray(z, dtype=float).reshape(-1)
         h = np.asarray(h, dtype=float).reshape(-1)
         m = z.shape[0]
-        H_u = np.asarray(H_u, dtype=float).reshape(m, -1) if m else np.zeros((0, self.nu))
-        if h.shape[0] != m or H_u.shape != (m, self.nu):
+        nu = self.nu
+        H_u = np.asarray(H_u, dtype=float).reshape(m, -1) if m else np.zeros((0, nu))
+        if h.shape[0] != m or H_u.shape != (m, nu):
             raise ValueError(f"update: z {z.shape}, h {h.shape} and H_u {H_u.shape} do not match "
                              f"({m} measurements, {self.nu} uncertainty coordinates)")
         Rm = np.asarray(R, dtype=float)
-        Rm = np.diag(np.broadcast_to(Rm, (m,))) if Rm.ndim <= 1 else Rm
-        if Rm.shape != (m, m):
-            raise ValueError(f"update: R must be scalar, ({m},) or ({m}, {m}), got {Rm.shape}")
-        # one sum per array: NaN and inf propagate into it
-        if m == 0 or not math.isfinite(z.sum() + h.sum() + H_u.sum() + Rm.sum()):
+        if Rm.ndim <= 1:
+            if Rm.ndim == 1 and Rm.shape[0] not in (1, m):
+                raise ValueError(f"update: R must be scalar, ({m},) or ({m}, {m}), got {Rm.shape}")
+            r = np.broadcast_to(Rm, (m,))
+            r_check = float(r @ r) if m else 0.0
+        else:
+            if Rm.shape != (m, m):
+                raise ValueError(f"update: R must be scalar, ({m},) or ({m}, {m}), got {Rm.shape}")
+            r = None
+            r_check = float(Rm.sum())
+        if m == 0:
             self.rejected += 1
             return False
-        nu = self.nu
+        y = z - h
+        Hf = H_u.reshape(-1)
+        # one dot product per array: NaN and inf propagate into it (y covers z and h)
+        if not math.isfinite(float(y @ y) + float(Hf @ Hf) + r_check):
+            self.rejected += 1
+            return False
         if t is not None and self.t is not None:
             if t < self.t - self.max_lag:
                 self.rejected += 1
@@ -263,18 +293,20 @@ class UncertaintyEKF:
                 before = self.x[:nu].copy()
                 self.predict_to(t)
                 h = h + H_u @ (self.x[:nu] - before)
+                y = z - h
         elif t is not None:
             self.t = float(t)
-        if self.held.any():  # held coordinates take no correction, whoever else observes them
+        if self._any_held:  # held coordinates take no correction, whoever else observes them
             H_u = H_u.copy()
             H_u[:, self.held] = 0.0
-        y = z - h
         if angular is not None:
             ang = np.asarray(angular, dtype=bool)
             y[ang] = (y[ang] + np.pi) % (2.0 * np.pi) - np.pi
+        if r is not None:
+            if m == 1:
+                return self._update_scalar(float(y[0]), H_u[0], float(r[0]), gate)
+            return self._update_sequential(y, H_u, r, gate)
         P = self.P
-        if m == 1:
-            return self._update_scalar(float(y[0]), H_u[0], float(Rm[0, 0]), gate)
         PHt = P[:, :nu] @ H_u.T  # H = [H_u, 0]: only the position columns of P enter
         S = H_u @ PHt[:nu] + Rm
         try:
@@ -294,7 +326,7 @@ class UncertaintyEKF:
         IKH[:, :nu] -= K @ H_u
         P_new = IKH @ P @ IKH.T + K @ Rm @ K.T
         self.P[:] = 0.5 * (P_new + P_new.T)
-        self.y, self.S, self.K = y, S, K
+        self.y, self._S, self._K, self._lazy = y, S, K, None
         self.accepted += 1
         return True
 
@@ -318,10 +350,68 @@ class UncertaintyEKF:
             return False
         K = PHt / S
         self.x += K * y
-        self.P -= np.outer(PHt, PHt) * (1.0 / S)  # a_i a_j == a_j a_i in floating point: stays symmetric
-        self.y, self.S, self.K = np.array([y]), np.array([[S]]), K[:, None]
+        self.P -= (PHt[:, None] * PHt) * (1.0 / S)  # a_i a_j == a_j a_i in floating point: stays symmetric
+        self.y, self._S, self._K, self._lazy = np.array([y]), np.array([[S]]), K[:, None], None
         self.accepted += 1
         return True
+
+    def _update_sequential(self, y: np.ndarray, H_u: np.ndarray, r: np.ndarray, gate: float) -> bool:
+        """``m`` measurements with independent noise (``R = diag(r)``) as ``m`` scalar updates.
+
+        For the linearised model ``z = h + H_u (chi_u - chi_u_hat)`` this is the stacked
+        update exactly (Bar-Shalom et al., sequential processing of independent
+        measurements): row ``k`` sees the innovation ``y_k - H_k (x_{k-1} - x_0)`` and the
+        covariance left by rows ``< k``. Those innovations are the stacked innovation
+        decorrelated by ``S = L D L^T``, so their ``sum y_k^2 / S_k`` is the stacked
+        ``y^T S^-1 y``: the gate is the stacked gate, and a rejected stack leaves ``x`` and
+        ``P`` as they were.
+        """
+        nu = self.nu
+        x, P = self.x, self.P
+        x0, P0 = x.copy(), P.copy()
+        d2 = 0.0
+        good = True
+        for k in range(y.shape[0]):
+            Hk = H_u[k]
+            PHt = P[:, :nu] @ Hk
+            S = float(Hk @ PHt[:nu]) + float(r[k])
+            if not S > 0.0:
+                good = False
+                break
+            yk = float(y[k]) if k == 0 else float(y[k]) - float(Hk @ (x[:nu] - x0[:nu]))
+            d2 += yk * yk / S
+            x += PHt * (yk / S)
+            P -= (PHt[:, None] * PHt) * (1.0 / S)  # symmetric, as in _update_scalar
+        self.mahalanobis2 = d2
+        if not (good and d2 <= _gate_threshold(float(gate), y.shape[0])):
+            x[:] = x0
+            P[:] = P0
+            self.rejected += 1
+            return False
+        self.y, self._lazy = y, (P0, H_u, r)
+        self.accepted += 1
+        return True
+
+    @property
+    def S(self) -> np.ndarray:
+        """Innovation covariance ``H P H^T + R`` of the last accepted update."""
+        self._expand()
+        return self._S
+
+    @property
+    def K(self) -> np.ndarray:
+        """Kalman gain ``P H^T S^-1`` of the last accepted update (``(2 n_u, m)``)."""
+        self._expand()
+        return self._K
+
+    def _expand(self) -> None:
+        # a sequential update stores what S and K are made of: nobody pays for them unless asked
+        if self._lazy is not None:
+            P0, H_u, r = self._lazy
+            PHt = P0[:, :self.nu] @ H_u.T
+            self._S = H_u @ PHt[:self.nu] + np.diag(r)
+            self._K = np.linalg.solve(self._S, PHt.T).T
+            self._lazy = None
 
     def nis(self) -> float:
         """Normalised innovation squared of the last update (chi-square, ``m`` dof, if consistent)."""
@@ -352,7 +442,9 @@ class UncertaintyEKF:
         value = np.broadcast_to(np.asarray(value, dtype=float), (k,))
         if not np.isfinite(value).all():
             raise ValueError(f"set_external: non-finite value for {[self.names[i] for i in ix]}")
-        self.held[ix] = False
+        if self._any_held:
+            self.held[ix] = False
+            self._any_held = bool(self.held.any())
         self.x[ix] = value
         pos = ix
         vel = ix + nu
@@ -383,12 +475,14 @@ class UncertaintyEKF:
         """
         ix = self.indices(idx)
         self.held[ix] = True
+        self._any_held = True
         self._held_value[ix] = np.broadcast_to(np.asarray(value, dtype=float), (ix.shape[0],))
         self._apply_hold()
 
     def release(self, idx: Index) -> None:
         """Stop holding coordinates (their sensor delivers again)."""
         self.held[self.indices(idx)] = False
+        self._any_held = bool(self.held.any())
 
     def _apply_hold(self) -> None:
         ix = np.flatnonzero(self.held)

@@ -88,6 +88,7 @@ class MeasurementModel:
                 if m.coordinate not in task.scene.joint_names:
                     raise ValueError(f"measurement {m.name}: no joint {m.coordinate!r}")
                 self._sel_q[i, task.scene.joint_names.index(m.coordinate)] = m.gain
+        self._plans: dict[tuple[int, ...], tuple] = {}
 
     def rows(self, names: Sequence[str]) -> np.ndarray:
         try:
@@ -113,3 +114,23 @@ class MeasurementModel:
         sf = self._sel_f if rows is None else self._sel_f[rows]
         sq = self._sel_q if rows is None else self._sel_q[rows]
         return sq + sf @ self.task.dchi_f_dq
+
+    def predict(self, rows: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+        """``(h, H_u)`` for the measurements ``rows`` (a tuple of row indices), as :meth:`h` and
+        :meth:`H_u` compute them, with the selections for that subset prepared once: the
+        controller asks for the same few subsets (the sensors that arrived together) every step.
+        """
+        plan = self._plans.get(rows)
+        if plan is None:
+            r = np.array(rows, dtype=int)
+            sf, su, sq = self._sel_f[r], self._sel_u[r], self._sel_q[r]
+            plan = (sf, su if su.any() else None, sq if sq.any() else None, self._offset[r])
+            self._plans[tuple(rows)] = plan
+        sf, su, sq, off = plan
+        t = self.task
+        # the same sums as h() and H_u(), without the terms that are zero for this subset
+        if su is None and sq is None:
+            return sf @ t.chi_f + off, sf @ t.dchi_f_du
+        h = sf @ t.chi_f + (0.0 if su is None else su @ t.chi_u) + (0.0 if sq is None else sq @ t.q) + off
+        H = sf @ t.dchi_f_du
+        return h, (H if su is None else su + H)
