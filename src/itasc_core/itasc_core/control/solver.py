@@ -176,12 +176,17 @@ class SolveResult:
 
 
 class _Prepared:
-    """A level in the scaled variable ``u = W_q^1/2 qdot`` with rows scaled by ``sqrt(w)``."""
+    """A level in the scaled variable ``u = W_q^1/2 qdot`` with rows scaled by ``sqrt(w)``.
+
+    ``cache`` (the solver's) keeps what a level's row pattern decides (which rows are
+    equalities, inequalities, unused or dropped, and their scaling) between calls: a task
+    sends the same pattern every step, with new numbers.
+    """
 
     __slots__ = ("m", "ineq", "Meq", "beq", "Min", "lo", "hi", "sw_in", "norm_in", "dropped", "lo_tol",
                  "hi_tol")
 
-    def __init__(self, level: Level, n: int, wq_isqrt: np.ndarray) -> None:
+    def __init__(self, level: Level, n: int, wq_isqrt: np.ndarray, cache: dict | None = None) -> None:
         A = level.A if isinstance(level.A, np.ndarray) else np.asarray(level.A, dtype=float)
         if A.ndim != 2 or A.shape[1] != n:
             raise ValueError(f"level {level.name!r}: A must be (m, {n}), got {A.shape}")
@@ -196,48 +201,103 @@ class _Prepared:
         # reductions cost ~1.5 us each in numpy; dot products ~0.5: NaN and inf propagate into
         # them, and (upper - lower) . (upper - lower) is 0 exactly when every row is an equality
         gap = upper - lower
-        if m and gap @ gap == 0.0 and math.isfinite(A.ravel() @ _ones(m * n) + weights @ lower) \
-                and weights.min() > 0.0:
-            # a pure equality level with every row usable: the common case, no fancy indexing
-            self.dropped = np.zeros(m, dtype=bool)
-            sw = np.sqrt(weights)
-            self.Meq = A * (sw[:, None] * wq_isqrt)
-            self.beq = lower * sw
-            self.ineq = _EMPTY_INT
-            self.Min = _EMPTY_ROWS[n]
-            self.sw_in = self.lo = self.hi = self.norm_in = self.lo_tol = self.hi_tol = _EMPTY
-            return
-        if m and math.isfinite(A.ravel() @ _ones(m * n) + weights @ _ones(m)) and weights.min() > 0.0 \
-                and (lower <= upper).all():
-            # every row usable, some are inequalities
-            self.dropped = np.zeros(m, dtype=bool)
-            sw = np.sqrt(weights)
-            M = A * (sw[:, None] * wq_isqrt)
-            eq = (lower == upper) & (np.abs(lower) < np.inf)
-            ineq = ~eq & ((lower > -np.inf) | (upper < np.inf))
+        A_finite = m > 0 and math.isfinite(A.ravel() @ _ones(m * n))
+        if A_finite and gap @ gap == 0.0 and math.isfinite(weights @ lower):
+            # a pure equality level: the common case, no fancy indexing
+            key = weights.tobytes()
+            scaling = None if cache is None else cache.get(key)
+            if scaling is None and weights.min() > 0.0:
+                sw = np.sqrt(weights)
+                scaling = (sw, sw[:, None] * wq_isqrt)
+                if cache is not None:
+                    _remember(cache, key, scaling)
+            if scaling is not None:
+                self.dropped = np.zeros(m, dtype=bool)
+                self.Meq = A * scaling[1]
+                self.beq = lower * scaling[0]
+                self.ineq = _EMPTY_INT
+                self.Min = _EMPTY_ROWS[n]
+                self.sw_in = self.lo = self.hi = self.norm_in = self.lo_tol = self.hi_tol = _EMPTY
+                return
+        if cache is not None and A_finite:
+            key = ((lower == upper).tobytes(), (lower > -np.inf).tobytes(), (upper < np.inf).tobytes(),
+                   (lower <= upper).tobytes(), weights.tobytes())
+            pattern = cache.get(key)
+            if pattern is None:
+                pattern = _remember(cache, key, _Pattern(lower, upper, weights, None, wq_isqrt))
         else:
-            # NaN compares False, so `lower <= upper` also rejects NaN bounds
-            good = np.isfinite(A).all(axis=1) & (lower <= upper) & np.isfinite(weights)
-            use = good & (weights > 0.0)
-            eq = use & (lower == upper) & (np.abs(lower) < np.inf)
-            self.dropped = ~good
-            sw = np.sqrt(np.where(use, weights, 0.0))
-            M = (A * wq_isqrt) * sw[:, None]
-            ineq = use & ~eq & ((lower > -np.inf) | (upper < np.inf))
-        eq_rows = eq.nonzero()[0]
-        rows = self.ineq = ineq.nonzero()[0]
-        self.Meq = M[eq_rows]
+            pattern = _Pattern(lower, upper, weights, np.isfinite(A).all(axis=1) if m else _EMPTY_BOOL, wq_isqrt)
+        self.dropped = pattern.dropped.copy()
+        M = (A * wq_isqrt) * pattern.sw[:, None] if pattern.general else A * pattern.S
+        rows = self.ineq = pattern.rows
+        self.Meq = M if pattern.all_eq else M[pattern.eq_rows]
+        self.beq = (lower if pattern.all_eq else lower[pattern.eq_rows]) * pattern.sw_eq
+        self.sw_in = sw_in = pattern.sw_in
+        if rows.shape[0] == 1:
+            # one inequality row (a minimum distance): scalars, the same arithmetic as below
+            r = pattern.single
+            self.Min = M[r:r + 1]
+            s = float(sw_in[0])
+            lo, hi = float(lower[r]) * s, float(upper[r]) * s
+            self.lo, self.hi = np.array((lo,)), np.array((hi,))
+            self.norm_in = _ONE
+            self.lo_tol = np.array((lo - 1e-9 * (1.0 + abs(lo)),))
+            self.hi_tol = np.array((hi + 1e-9 * (1.0 + abs(hi)),))
+            return
         self.Min = M[rows]
-        self.sw_in = sw_in = sw[rows]
-        self.beq = lower[eq_rows] * sw[eq_rows]
         self.lo = lower[rows] * sw_in
         self.hi = upper[rows] * sw_in
         # row norms make violations of differently scaled rows comparable; one row needs none
         self.norm_in = (np.maximum(np.sqrt(np.einsum("ij,ij->i", self.Min, self.Min)), 1e-12)
-                        if self.ineq.shape[0] > 1 else _ONE)
+                        if rows.shape[0] > 1 else _ONE)
         # violation thresholds, relative to the bound; an infinite bound stays infinite
         self.lo_tol = self.lo - 1e-9 * (1.0 + np.abs(self.lo))
         self.hi_tol = self.hi + 1e-9 * (1.0 + np.abs(self.hi))
+
+
+class _Pattern:
+    """Which rows of a level are equalities, inequalities, unused (weight 0) or dropped, and their
+    scaling: decided by the bounds' kinds and the weights, not by the bounds' values."""
+
+    __slots__ = ("general", "dropped", "sw", "S", "eq_rows", "rows", "all_eq", "sw_eq", "sw_in", "single")
+
+    def __init__(self, lower: np.ndarray, upper: np.ndarray, weights: np.ndarray, good_A: np.ndarray | None,
+                 wq_isqrt: np.ndarray) -> None:
+        m = lower.shape[0]
+        if good_A is None and m and math.isfinite(weights @ _ones(m)) and weights.min() > 0.0 \
+                and (lower <= upper).all():
+            # every row usable, some are inequalities
+            self.general = False
+            self.dropped = np.zeros(m, dtype=bool)
+            sw = np.sqrt(weights)
+            eq = (lower == upper) & (np.abs(lower) < np.inf)
+            ineq = ~eq & ((lower > -np.inf) | (upper < np.inf))
+        else:
+            # NaN compares False, so `lower <= upper` also rejects NaN bounds
+            good = (lower <= upper) & np.isfinite(weights)
+            if good_A is not None:
+                good &= good_A
+            use = good & (weights > 0.0)
+            eq = use & (lower == upper) & (np.abs(lower) < np.inf)
+            self.general = True
+            self.dropped = ~good
+            sw = np.sqrt(np.where(use, weights, 0.0))
+            ineq = use & ~eq & ((lower > -np.inf) | (upper < np.inf))
+        self.sw = sw
+        self.S = sw[:, None] * wq_isqrt
+        self.eq_rows = eq.nonzero()[0]
+        self.rows = ineq.nonzero()[0]
+        self.all_eq = self.eq_rows.shape[0] == m
+        self.sw_eq = sw[self.eq_rows]
+        self.sw_in = sw[self.rows]
+        self.single = int(self.rows[0]) if self.rows.shape[0] == 1 else -1
+
+
+def _remember(cache: dict, key, value):
+    if len(cache) > 256:  # patterns that never come back (a caller changing weights every step)
+        cache.clear()
+    cache[key] = value
+    return value
 
 
 class _EmptyRows(dict):
@@ -251,6 +311,7 @@ class _EmptyRows(dict):
 _EMPTY = np.zeros(0)
 _ONE = np.ones(1)
 _EMPTY_INT = np.zeros(0, dtype=np.intp)
+_EMPTY_BOOL = np.zeros(0, dtype=bool)
 _EMPTY_ROWS = _EmptyRows()
 _EMPTY_STATE = np.zeros(0, dtype=np.int8)
 
@@ -320,6 +381,7 @@ class PrioritySolver:
         self._solves = 0
         self._factors: tuple = ()
         self._trace: list = []
+        self._patterns: dict = {}
 
     # ------------------------------------------------------------------ set-up helpers
     def _limits(self, qdot_min, qdot_max) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -349,7 +411,7 @@ class PrioritySolver:
             lo_q, hi_q = self.qdot_min, self.qdot_max
         else:
             lo_q, hi_q = self._limits(qdot_min, qdot_max)
-        prep = [_Prepared(lv, self.n, self._wq_isqrt) for lv in levels]
+        prep = [_Prepared(lv, self.n, self._wq_isqrt, self._patterns) for lv in levels]
         signature = tuple(p.m for p in prep)
         if signature != self._signature:
             self._signature = signature
@@ -371,12 +433,14 @@ class PrioritySolver:
         u, diag = self._active_set(prep, states, box, box_lo, box_hi, None)
         scale = 1.0
         level_scale = [1.0] * len(prep)
-        if has_box and self._box_violation(u, box, box_lo, box_hi) is not None:
+        # a solution strictly inside the box needs no closer look (the common case)
+        if has_box and (np.count_nonzero(u > box_hi) or np.count_nonzero(u < box_lo)) \
+                and self._box_violation(u, box, box_lo, box_hi) is not None:
             u, diag, scale, level_scale = self._sns(prep, states, box, box_lo, box_hi)
         iters = self._solves - start
         active = []
         for s, p, st in zip(self._states, prep, states, strict=True):
-            if p.ineq.shape[0] or s.any():
+            if p.ineq.shape[0] or np.count_nonzero(s):
                 s[:] = 0
                 s[p.ineq] = st
             active.append(s != 0)
@@ -418,8 +482,8 @@ class PrioritySolver:
         n = self.n
         u: np.ndarray | None = None
         Z: np.ndarray | None = None
-        fixed = box != 0
-        if fixed.any():
+        if np.count_nonzero(box):
+            fixed = box != 0
             u = np.zeros(n)
             u[fixed] = np.where(box[fixed] > 0, box_hi[fixed], box_lo[fixed])
             Z = self._eye[:, ~fixed]
@@ -441,7 +505,7 @@ class PrioritySolver:
                 sig.append(np.inf)
                 lam.append(0.0)
                 continue
-            if st.shape[0] and st.any():
+            if st.shape[0] and np.count_nonzero(st):
                 act = st != 0
                 g = np.where(st[act] > 0, p.hi[act], p.lo[act])
                 if p.Meq.shape[0]:
@@ -489,7 +553,7 @@ class PrioritySolver:
         for k, p in enumerate(prep):
             if p.Meq.shape[0]:
                 e = p.Meq @ u - (p.beq if (scale_top is None or k != 0) else p.beq * scale_top)
-                out.append(float(np.sqrt(e @ e)))
+                out.append(math.sqrt(float(e @ e)))
             else:
                 out.append(0.0)
         return out
@@ -498,6 +562,15 @@ class PrioritySolver:
         """(level, row, side) of the worst violated inactive inequality row, or None."""
         for k, p in enumerate(prep):
             if not p.ineq.shape[0]:
+                continue
+            if p.ineq.shape[0] == 1:
+                # one row: the same tests on scalars (NaN fails both, as it fails np.maximum's)
+                if states[k][0] != 0:
+                    continue
+                val1 = float(p.Min[0] @ u)
+                below1, above1 = float(p.lo_tol[0]) - val1, val1 - float(p.hi_tol[0])
+                if below1 > 0.0 or above1 > 0.0:
+                    return k, 0, -1 if below1 >= above1 else 1
                 continue
             val = p.Min @ u
             below = p.lo_tol - val
@@ -519,7 +592,7 @@ class PrioritySolver:
         """
         candidates = []
         for k, st in enumerate(states):
-            if st.shape[0] and st.any():
+            if st.shape[0] and np.count_nonzero(st):
                 candidates.extend((k, int(i)) for i in st.nonzero()[0])
         if not candidates:
             return None

@@ -269,7 +269,7 @@ class UncertaintyEKF:
         if Rm.ndim <= 1:
             if Rm.ndim == 1 and Rm.shape[0] not in (1, m):
                 raise ValueError(f"update: R must be scalar, ({m},) or ({m}, {m}), got {Rm.shape}")
-            r = np.broadcast_to(Rm, (m,))
+            r = Rm if Rm.shape == (m,) else np.full(m, float(Rm.reshape(-1)[0]) if Rm.size else np.nan)
             r_check = float(r @ r) if m else 0.0
         else:
             if Rm.shape != (m, m):
