@@ -6,6 +6,7 @@ contour_following:
   speed: 0.01            # y2 = s: desired sdot along the contour [m/s] (chosen, TASK.md 5)
   force: 30.0            # desired contact force [N] (chosen, TASK.md 5)
   stiffness: 5000.0      # K, contact stiffness [N/m]: y3 = force / K = 0.006 m
+  friction: 0.02         # Coulomb coefficient probe/workpiece (materials, like K): turns the force direction z2 by atan(mu)
   depth: 0.01            # y1 = z: contact point below the front plane [m] (chosen)
   min_distance: 0.7      # y7 = x_b >= 0.7 m (horizontal, end effector of robot 1 to the closest person)
   head_height: 1.7       # o2c -> f2c: head height above the floor [m]

@@ -81,3 +81,23 @@ def test_loops_b_and_c_wait_for_the_first_person_estimate() -> None:
     assert not s.decide(1.5).no_person
     assert not s.decide(3.0).no_person  # lost later is a fallback (person_lost), not "no person"
     assert s.decide(3.0).person_lost
+
+
+def test_force_direction_without_the_friction_turn() -> None:
+    """The solver's z2: a contact force with Coulomb friction against the sliding gives back theta."""
+    import math
+
+    from itasc_core.tasks.contour_following import force_measurements
+
+    mu, fn = 0.05, 30.0
+    for theta in (-0.3, 0.0, 0.2):
+        # workpiece force on the probe in f1a: normal -y, friction -x (probe sliding along +x); o2a is f1a
+        # turned by theta about z, the probe frame is o2a turned by pi about y (x flips)
+        f1a = np.array([-mu * fn, -fn])
+        c, s = math.cos(theta), math.sin(theta)
+        o2a = np.array([c * f1a[0] + s * f1a[1], -s * f1a[0] + c * f1a[1]])
+        probe = np.array([-o2a[0], o2a[1], 0.0])
+        z1, z2 = force_measurements(probe, friction=mu, sliding=1.0)
+        assert z2 == pytest.approx(theta, abs=1e-12)
+        assert z1 == pytest.approx(fn * math.hypot(1.0, mu))
+        assert force_measurements(probe)[1] == pytest.approx(theta + math.atan(mu), abs=1e-12)  # uncorrected

@@ -112,6 +112,10 @@ class SolverNode(Node):
         # the minimum distance is kept from the estimate plus this many standard deviations of it (at most 0.2 m):
         # the tracker sees legs, and its error must not eat into the safety distance
         p("person_sigma_margin", 2.0)
+        # the frame whose horizontal distance to every person must stay >= the minimum distance (robot 1's
+        # flange); loop b constrains o1b (the workpiece frame, 0.12 m in front of it), so its bound grows by
+        # the two frames' horizontal offset (triangle inequality). "" = o1b itself
+        p("distance_frame", "robot1_tool0")
         p("probe_mass", float(cell_cfg["probe"]["mass"]))
         p("task_config", "")
         p("use_vision", True)  # false: /contour/tangent is ignored (a cell without camera 2)
@@ -177,6 +181,12 @@ class SolverNode(Node):
         self._js_names: tuple[str, ...] = ()
         self._inbox: list = []
         self._min_distance = float(self.params["min_distance"])
+        self._distance_frame = str(g("distance_frame").value)
+        if self._distance_frame:
+            try:
+                scene.frame_id(self._distance_frame)
+            except KeyError:
+                raise SystemExit(f"solver: distance_frame {self._distance_frame!r} is not a model frame") from None
         self.ft_bias = np.zeros(3)
         self._last_command = np.zeros(scene.n)
         self._accel_fraction = 1.0
@@ -335,7 +345,10 @@ class SolverNode(Node):
                 R = self.task.scene.pose("ft_sensor")[:3, :3]
                 contact = self._cf.contact_force(payload, R, float(self._prm["probe_mass"]),
                                                  self.ft_bias)
-                z1, z2 = self._cf.force_measurements(contact)
+                # sliding along +s while following (y2 = speed > 0); held or approaching: no known direction
+                sliding = (float(np.sign(self.task.constraint("y2").desired))
+                           if self.ctl.phase == self._cf.CONTOUR and not self.contour_hold else 0.0)
+                z1, z2 = self._cf.force_measurements(contact, float(self.params.get("friction", 0.0)), sliding)
                 self.sup.ft(stamp, float(np.linalg.norm(contact)))
                 readings.append(Reading("z1", z1, stamp=stamp))
                 if z1 > float(self.params["approach"]["contact_force"]):
@@ -548,10 +561,17 @@ class SolverNode(Node):
                 self.get_logger().info("people tracker back: loops b and c as configured")
             elif not self.no_person and not self.person_lost:
                 self.get_logger().info("first person estimate: loops b and c as configured")
-        if self.person_lost and decision.min_distance is not None:
-            self.task.set_desired("y7", decision.min_distance + self._person_margin)
-        else:
-            self.task.set_desired("y7", self._min_distance + self._person_margin)
+        base = decision.min_distance if self.person_lost and decision.min_distance is not None else self._min_distance
+        self.task.set_desired("y7", base + self._person_margin + self._distance_offset())
+
+    def _distance_offset(self) -> float:
+        """Horizontal distance from o1b (the workpiece frame) to ``distance_frame`` in the model: keeping o1b
+        this much further away keeps that frame at the minimum distance from any person, wherever they are."""
+        if not self._distance_frame:
+            return 0.0
+        scene = self.task.scene
+        d = scene.pose("workpiece")[:2, 3] - scene.pose(self._distance_frame)[:2, 3]
+        return float(math.hypot(d[0], d[1]))
 
     # ------------------------------------------------------------------ outputs
     def _publish_commands(self, qdot: np.ndarray) -> None:

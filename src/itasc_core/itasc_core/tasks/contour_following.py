@@ -360,15 +360,23 @@ def contact_force(force_ft: np.ndarray, R_world_ft: np.ndarray, mass: float, com
     return f - mass * (R_world_ft.T @ np.array([0.0, 0.0, -g]))
 
 
-def force_measurements(contact_ft: np.ndarray) -> tuple[float, float]:
+def force_measurements(contact_ft: np.ndarray, friction: float = 0.0, sliding: float = 0.0) -> tuple[float, float]:
     """``(z1, z2)`` from the contact force in the probe/F-T frame (same orientation).
 
     The workpiece pushes the probe along ``-y`` of ``f1a``; in the probe frame
     that is ``|F| (sin theta, -cos theta)``, so ``z1 = |F_xy|`` and
-    ``z2 = atan2(F_x, -F_y)`` (friction along the tangent biases ``z2``).
+    ``z2 = atan2(F_x, -F_y)``. Coulomb friction (coefficient ``friction``)
+    opposes the sliding along the contour: with the probe sliding along ``+x``
+    of ``f1a`` (``sliding = +1``, ``sdot > 0``) the workpiece's force is
+    ``|F_n| (-mu, -1)`` in ``f1a``, which turns the measured direction by
+    ``+atan(mu)``; that turn is removed. It is a bias, not noise: 250 readings
+    a second of it would outweigh camera 2's unbiased ``z3``. ``sliding = 0``
+    (no motion along the contour: static friction, direction unknown) leaves
+    ``z2`` as measured. (``z1`` is the total in-plane force, ``|F_n| sqrt(1 + mu^2)``,
+    which differs from ``|F_n|`` by 0.02 % at ``mu = 0.02``: kept.)
     """
     fx, fy = float(contact_ft[0]), float(contact_ft[1])
-    return math.hypot(fx, fy), math.atan2(fx, -fy)
+    return math.hypot(fx, fy), math.atan2(fx, -fy) - math.atan(friction) * float(np.sign(sliding))
 
 
 def camera2_rotation(scene: RobotScene) -> np.ndarray:
