@@ -120,14 +120,19 @@ def invert(T_: np.ndarray) -> np.ndarray:
     return out
 
 
-def arc_pose(s: float, kappa: float) -> np.ndarray:
-    """``exp(s (e_x, kappa e_z))``: the exact pose after arc length ``s`` on a circle of curvature ``kappa``."""
+def arc_planar(s: float, kappa: float) -> tuple[float, float, float, float]:
+    """``(x, y, cos, sin)`` of :func:`arc_pose`: the planar pose after arc length ``s`` (scalars, no array)."""
     a = kappa * s
     c, sn = math.cos(a), math.sin(a)
     if abs(a) > 1e-8:
-        x, y = sn / kappa, (1.0 - c) / kappa
-    else:  # series, so a straight line (kappa = 0) is exact too
-        x, y = s * (1.0 - a * a / 6.0), s * a / 2.0
+        return sn / kappa, (1.0 - c) / kappa, c, sn
+    # series, so a straight line (kappa = 0) is exact too
+    return s * (1.0 - a * a / 6.0), s * a / 2.0, c, sn
+
+
+def arc_pose(s: float, kappa: float) -> np.ndarray:
+    """``exp(s (e_x, kappa e_z))``: the exact pose after arc length ``s`` on a circle of curvature ``kappa``."""
+    x, y, c, sn = arc_planar(s, kappa)
     out = np.eye(4)
     out[0, 0], out[0, 1], out[1, 0], out[1, 1] = c, -sn, sn, c
     out[0, 3], out[1, 3] = x, y

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from itasc_core.model.chains import Arc, CompiledChain, Fixed, Item, Motion, arc_pose
+from itasc_core.model.chains import Arc, CompiledChain, Fixed, Item, Motion, arc_planar
 from itasc_core.model.robots import RobotScene
 
 
@@ -384,8 +384,8 @@ class PinocchioLoops:
         q[self._q_robot] = self.scene.q
         q[self._mq] = self._msign * src[self._msrc]
         for idx_q, arc, li, side_sign, idx_v, c, si in self._loop_arcs:
-            T = arc_pose(arc.sign * src[si], arc.kappa)
-            q[idx_q:idx_q + 4] = (T[0, 3], T[1, 3], T[0, 0], T[1, 0])
+            # the planar joint's q = (x, y, cos, sin) of the exact arc
+            q[idx_q:idx_q + 4] = arc_planar(arc.sign * float(src[si]), arc.kappa)
             self._Mcat[idx_v + 2, li, c] = side_sign * arc.sign * arc.kappa
         for kind, ident, A, fx, B in self._dynamic:
             pl = A * pin.SE3(fx.T) * B
@@ -404,8 +404,9 @@ class PinocchioLoops:
             self._Jf_out[:] = J[:, :, n:n + 6]
             self._rhs_out[:, :, :n] = J[:, :, :n]
             self._rhs_out[:, :, n:n + nu] = J[:, :, n + 6:]
+            oMf, rhs, log6 = data.oMf, self._rhs_out, pin.log6
             for i, (e1, e2) in enumerate(self._ends):
-                self._rhs_out[i, :, -1] = pin.log6(data.oMf[e1] * data.oMf[e2].inverse()).vector
+                rhs[i, :, -1] = log6(oMf[e1] * oMf[e2].inverse()).vector
             return
         for i, (lm, (e1, e2)) in enumerate(zip(self.models, self._ends, strict=True)):
             lm.J_q[:] = J[i, :, :n]

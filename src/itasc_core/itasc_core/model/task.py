@@ -162,6 +162,17 @@ class Task:
                 "yd_d": np.array([c.reference(0.0)[1] for c in members], dtype=float),
                 "clip": np.array([np.inf if c.max_feedback is None else c.max_feedback for c in members]),
             })
+        # per level, what levels() needs every step, decided here once: the rows as a slice where
+        # they are contiguous (a view, no gather), which rows clip their feedback or are one-sided
+        self._plan = []
+        for rows, arr in zip(self._rows, self._arrays, strict=True):
+            contiguous = rows.shape[0] > 0 and np.array_equal(rows, np.arange(rows[0], rows[0] + rows.shape[0]))
+            clip = arr["clip"]
+            clipped = bool(np.isfinite(clip).any())
+            self._plan.append((slice(int(rows[0]), int(rows[0]) + rows.shape[0]) if contiguous else rows,
+                               (-clip, clip) if clipped else None,
+                               arr["le"].nonzero()[0] if arr["le"].any() else None,
+                               arr["ge"].nonzero()[0] if arr["ge"].any() else None))
 
     def constraint(self, name: str) -> Constraint:
         try:
@@ -253,8 +264,8 @@ class Task:
         np.negative(sol[:, :, n:n + nu].reshape(self.nf, nu), out=self.dchi_f_du)
         self.chi_f -= sol[:, :, -1].reshape(self.nf)  # Newton step on the closure (drift correction)
         self.q = q.copy()
-        err = np.abs(self._rhs[:, :, -1]).max(axis=1)
-        if err.max() > self.reclose_threshold:
+        if float(np.abs(self._rhs[:, :, -1]).max()) > self.reclose_threshold:
+            err = np.abs(self._rhs[:, :, -1]).max(axis=1)
             # a jump the first-order prediction cannot follow (the tracker switched to another person):
             # close those loops fully, from their initial guess if Newton from here does not converge
             self.chi_u = chi_u.copy()
@@ -330,22 +341,30 @@ class Task:
         ``ydot_d + K_p (y_d - y_hat) - B chidot_u`` (eqs. (20), (21))."""
         Bu = self.B @ chidot_u if chidot_u is not None else None
         out = []
-        for lv, rows, members, arr in zip(self._levels_of, self._rows, self._members, self._arrays, strict=True):
+        y, A = self.y, self.A
+        for lv, members, arr, (rows, clip, le, ge) in zip(self._levels_of, self._members, self._arrays, self._plan,
+                                                          strict=True):
             y_d, yd_d = arr["y_d"], arr["yd_d"]
             if arr["traj"]:
                 y_d, yd_d = y_d.copy(), yd_d.copy()
                 for i in arr["traj"]:
                     y_d[i], yd_d[i] = members[i].reference(t)
-            fb = arr["gain"] * (y_d - self.y[rows])
-            np.clip(fb, -arr["clip"], arr["clip"], out=fb)
+            fb = arr["gain"] * (y_d - y[rows])
+            if clip is not None:  # the same as np.clip(fb, -clip, clip), without its overhead
+                np.maximum(fb, clip[0], out=fb)
+                np.minimum(fb, clip[1], out=fb)
             rhs = yd_d + fb
             if Bu is not None:
                 rhs -= Bu[rows]
             lower = rhs.copy()
             upper = rhs
-            lower[arr["le"]] = -np.inf
-            upper[arr["ge"]] = np.inf
-            out.append(Level(self.A[rows], lower, upper, arr["weights"], name=f"level {lv}"))
+            if le is not None:
+                lower[le] = -np.inf
+            if ge is not None:
+                upper[ge] = np.inf
+            # a copy of the rows (a slice's copy when they are contiguous): the level owns its A
+            out.append(Level(A[rows].copy() if isinstance(rows, slice) else A[rows], lower, upper, arr["weights"],
+                             name=f"level {lv}"))
         return out
 
     def counts(self) -> TaskCounts:
