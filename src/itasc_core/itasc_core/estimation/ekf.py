@@ -142,6 +142,7 @@ class UncertaintyEKF:
         self._S = np.zeros((0, 0))
         self._K = np.zeros((n, 0))
         self._lazy: tuple | None = None  # (P before, H_u, r) of a sequential update: S and K on demand
+        self._external_blocks: dict[bytes, tuple] = {}
         self.mahalanobis2 = 0.0
         self.accepted = 0
         self.rejected = 0
@@ -438,7 +439,12 @@ class UncertaintyEKF:
         """
         ix = self.indices(idx)
         k = ix.shape[0]
-        nu = self.nu
+        key = ix.tobytes()
+        blocks = self._external_blocks.get(key)
+        if blocks is None:  # an estimator sets the same coordinates every time: index blocks once
+            vel = ix + self.nu
+            blocks = self._external_blocks[key] = (vel, np.ix_(ix, ix), np.ix_(vel, vel), self._P0_vel[np.ix_(ix, ix)])
+        vel, pos_pos, vel_vel, P0_vel = blocks
         value = np.broadcast_to(np.asarray(value, dtype=float), (k,))
         if not np.isfinite(value).all():
             raise ValueError(f"set_external: non-finite value for {[self.names[i] for i in ix]}")
@@ -446,22 +452,18 @@ class UncertaintyEKF:
             self.held[ix] = False
             self._any_held = bool(self.held.any())
         self.x[ix] = value
-        pos = ix
-        vel = ix + nu
+        P = self.P
         if cov_pos is not None:
-            self._decouple(pos)
-            self.P[np.ix_(pos, pos)] = _as_matrix(cov_pos, k, "cov_pos")
+            self._decouple(ix)
+            P[pos_pos] = _as_matrix(cov_pos, k, "cov_pos")
         if velocity is not None:
             velocity = np.broadcast_to(np.asarray(velocity, dtype=float), (k,))
             if not np.isfinite(velocity).all():
                 raise ValueError("set_external: non-finite velocity")
             self.x[vel] = velocity
+            # zeroing the velocity rows and columns also decouples position from velocity
             self._decouple(vel)
-            cv = self._P0_vel[np.ix_(ix, ix)] if cov_vel is None else _as_matrix(cov_vel, k, "cov_vel")
-            self.P[np.ix_(vel, vel)] = cv
-        if cov_pos is not None and velocity is not None:
-            self.P[np.ix_(pos, vel)] = 0.0
-            self.P[np.ix_(vel, pos)] = 0.0
+            P[vel_vel] = P0_vel if cov_vel is None else _as_matrix(cov_vel, k, "cov_vel")
 
     def hold(self, idx: Index, value=0.0) -> None:
         """Hold coordinates at ``value`` with zero velocity while nothing observes them.

@@ -33,7 +33,9 @@ class RobotScene:
 
     Call :meth:`update` once per control step with the joint positions; then
     :meth:`pose` and :meth:`jacobian` read the cached results (one
-    ``computeJointJacobians`` + ``updateFramePlacements`` per step).
+    ``computeJointJacobians`` + ``updateFramePlacements`` per step, done at the
+    first of them: a task's loops take their kinematics from their own model,
+    :class:`~itasc_core.model.loop.PinocchioLoops`, so most steps need none here).
     """
 
     def __init__(self, urdf: str, joint_names: Sequence[str] | None = None):
@@ -60,6 +62,7 @@ class RobotScene:
         self._frame_ids: dict[str, int] = {}
         self._jac_cache: dict[int, np.ndarray] = {}
         self.q = np.zeros(self.n)
+        self._stale = True
 
     @classmethod
     def from_cell(cls, cfg: Mapping[str, Any] | None = None) -> RobotScene:
@@ -90,18 +93,26 @@ class RobotScene:
         if q.shape != (self.n,):
             raise ValueError(f"q needs {self.n} values, got shape {q.shape}")
         self.q = q.copy()
-        self._q_pin[self._q_idx] = q
+        self._stale = True
+
+    def _kinematics(self) -> None:
+        self._q_pin[self._q_idx] = self.q
         pin.computeJointJacobians(self.model, self.data, self._q_pin)
         pin.updateFramePlacements(self.model, self.data)
         self._jac_cache.clear()
+        self._stale = False
 
     def pose(self, frame: str | int) -> np.ndarray:
         """``T_world_frame`` (4x4) at the last :meth:`update`."""
+        if self._stale:
+            self._kinematics()
         fid = frame if isinstance(frame, int) else self.frame_id(frame)
         return self.data.oMf[fid].homogeneous
 
     def jacobian(self, frame: str | int) -> np.ndarray:
         """Spatial Jacobian (6 x n, world frame, world origin) of the body carrying ``frame``."""
+        if self._stale:
+            self._kinematics()
         fid = frame if isinstance(frame, int) else self.frame_id(frame)
         J = self._jac_cache.get(fid)
         if J is None:

@@ -292,7 +292,7 @@ class Task:
         """The estimator changed ``chi_u``: move ``chi_f`` and ``y`` along to first order (loops stay closed)."""
         chi_u = np.asarray(chi_u, dtype=float)
         d = chi_u - self.chi_u
-        if np.any(d):
+        if np.count_nonzero(d):
             self.chi_f += self.dchi_f_du @ d
             self.chi_u = chi_u.copy()
             self.y = self.C_q @ self.q + self.C_f @ self.chi_f + self.c
