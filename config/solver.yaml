@@ -31,6 +31,7 @@ solver:
     # rad/s^2 per joint in command order: the drives' acceleration limits (the URDF has none);
     # commands stay within what the joints reach in one control period. Set them to the real cell's.
     acceleration_limits: [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0]
+    acceleration_box: true       # the solver's joint box also holds what the drives reach in one period
     retreat_speed: 0.005         # m/s: above force_limit the probe backs off at this rate
     use_vision: true             # false: ignore /contour/tangent (a cell without camera 2)
     vision_min_confidence: 0.3   # tangents below this confidence are not used

@@ -97,6 +97,7 @@ class SolverNode(Node):
         p("joint_limit_horizon", 0.2)
         # rad/s^2 per joint in command order (the drives' limits; the URDF has none): commands stay reachable
         p("acceleration_limits", [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0])
+        p("acceleration_box", True)  # the solver's joint box also holds what the drives reach in one period
         p("retreat_speed", 0.005)  # m/s: the contour task backs off at this rate above the force limit
         # a sensor whose every reading the innovation gate rejects this many times in a row means the
         # estimate, not the sensor, is off (e.g. locked by an early outlier): its coordinates start over
@@ -126,7 +127,8 @@ class SolverNode(Node):
         # values read in the control step, kept current by _on_parameters (get_parameter costs more per step)
         self._prm = {n: g(n).value for n in (
             "use_vision", "vision_min_confidence", "probe_mass", "person_sigma_margin", "joint_limit_horizon",
-            "joint_limit_margin", "stop_arc_length", "max_rejections", "recover_measurements", "retreat_speed")}
+            "joint_limit_margin", "stop_arc_length", "max_rejections", "recover_measurements", "retreat_speed",
+            "acceleration_box")}
         urdf = g("robot_description").value or ""
         if not urdf and g("urdf_path").value:
             with open(g("urdf_path").value, encoding="utf-8") as f:
@@ -465,7 +467,15 @@ class SolverNode(Node):
             self.q, scene.lower, scene.upper, scene.velocity_limit,
             float(self._prm["joint_limit_horizon"]),
             float(self._prm["joint_limit_margin"]))
-        self.ctl.solver.qdot_min, self.ctl.solver.qdot_max = lo, hi
+        if self._prm["acceleration_box"]:
+            # what the drives can reach within one period: the solver then scales the task to fit (its
+            # direction kept) instead of the blend below realising a motion that no longer solves it
+            now_v = self.qdot if self.qdot is not None else self._last_command
+            reach = self.accel * self.period
+            self.ctl.solver.qdot_min = np.clip(lo, now_v - reach, now_v + reach)
+            self.ctl.solver.qdot_max = np.clip(hi, now_v - reach, now_v + reach)
+        else:
+            self.ctl.solver.qdot_min, self.ctl.solver.qdot_max = lo, hi
         if self._person_switched and externals:
             self._person_switched = False
             self._reclose_person(externals[-1])
@@ -491,7 +501,7 @@ class SolverNode(Node):
         if res.phase == self._cf.CONTOUR and self.task.contour.s_total >= stop_at:
             self.ctl.set_phase("stop")
             self.get_logger().info(f"end of the contour ({self.task.contour.s_total:.3f} m): stopping")
-        qdot = np.clip(res.qdot, lo, hi)  # the solver respects the box; this only removes float excess
+        qdot = np.clip(res.qdot, self.ctl.solver.qdot_min, self.ctl.solver.qdot_max)  # float excess only
         qdot_now = self.qdot if self.qdot is not None else self._last_command
         qdot, self._accel_fraction = limit_acceleration(qdot, qdot_now, self.accel, self.period)
         qdot = np.clip(qdot, lo, hi)  # the URDF's position and velocity limits win over a smooth blend
