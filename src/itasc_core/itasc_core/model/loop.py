@@ -364,6 +364,15 @@ class PinocchioLoops:
         self._ncol = ncol
         self._Jf_out: np.ndarray | None = None
         self._rhs_out: np.ndarray | None = None
+        # the same mapping per loop with the columns in a task's buffer order [J_q | J_u | e | J_f]
+        # (e, the closure error, written after the product): one batched product fills it in place
+        self._col = np.empty(ncol, dtype=int)
+        self._col[:n] = np.arange(n)
+        self._col[n:n + 6] = n + nu + 1 + np.arange(6)
+        self._col[n + 6:] = n + np.arange(nu)
+        self._M3 = np.zeros((L, nv, n + nu + 1 + 6))
+        self._M3[:, :, self._col] = self._Mcat.transpose(1, 0, 2)
+        self._buf: np.ndarray | None = None
         mq = np.array([m[0] for m in self._motions], dtype=int)
         self._mq = mq
         self._msign = np.array([m[1] for m in self._motions])
@@ -386,7 +395,7 @@ class PinocchioLoops:
         for idx_q, arc, li, side_sign, idx_v, c, si in self._loop_arcs:
             # the planar joint's q = (x, y, cos, sin) of the exact arc
             q[idx_q:idx_q + 4] = arc_planar(arc.sign * float(src[si]), arc.kappa)
-            self._Mcat[idx_v + 2, li, c] = side_sign * arc.sign * arc.kappa
+            self._Mcat[idx_v + 2, li, c] = self._M3[li, idx_v + 2, self._col[c]] = side_sign * arc.sign * arc.kappa
         for kind, ident, A, fx, B in self._dynamic:
             pl = A * pin.SE3(fx.T) * B
             if kind == "joint":
@@ -398,6 +407,14 @@ class PinocchioLoops:
         pin.updateFramePlacements(model, data)
         n, nu = self.n, self.nu
         L = len(self.models)
+        if self._buf is not None:
+            # every loop at once, straight into the task's buffer: (6, nv) @ (L, nv, .) -> (L, 6, .)
+            buf = self._buf
+            np.matmul(data.J, self._M3, out=buf)
+            oMf, log6, ie = data.oMf, pin.log6, n + nu
+            for i, (e1, e2) in enumerate(self._ends):
+                buf[i, :, ie] = log6(oMf[e1] * oMf[e2].inverse()).vector
+            return
         # every loop at once: (6, nv) @ (nv, L (n + 6 + nu)) -> (L, 6, n + 6 + nu)
         J = (data.J @ self._Mflat).reshape(6, L, self._ncol).transpose(1, 0, 2)
         if self._Jf_out is not None:
@@ -418,6 +435,14 @@ class PinocchioLoops:
         """Write straight into a task's stacked buffers ``J_f`` (L, 6, 6) and ``[J_q | J_u | e]``
         (L, 6, n + nu + 1), which the loop models' arrays are views of."""
         self._Jf_out, self._rhs_out = J_f, rhs
+
+    def bind_buffer(self, buf: np.ndarray) -> None:
+        """Write into one buffer ``(L, 6, n + nu + 1 + 6)`` = ``[J_q | J_u | e | J_f]`` per loop (a task's
+        ``[J_q | J_u | e]`` and ``J_f`` are views of it): no copies after the product."""
+        shape = (len(self.models), 6, self.n + self.nu + 7)
+        if buf.shape != shape:
+            raise ValueError(f"bind_buffer: expected shape {shape}, got {buf.shape}")
+        self._buf = buf
 
     def poses(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """``(T_path, T_o2path)`` of loop ``i`` at the last evaluation."""

@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
+from scipy.linalg import lapack
 
 from itasc_core.control.solver import Level
 from itasc_core.model.constraints import Constraint, Output
@@ -112,8 +114,16 @@ class Task:
         self.chi_u = np.zeros(self.nu)
         # stacked per-loop buffers: [J_q | J_u | closure error] for one batched solve with the J_f's
         L = len(self.loops)
-        self._Jf = np.zeros((L, 6, 6))
-        self._rhs = np.zeros((L, 6, n + self.nu + 1))
+        # one buffer [J_q | J_u | e | J_f] per loop, which the engine fills in place
+        self._buf = np.zeros((L, 6, n + self.nu + 7))
+        self._Jf = self._buf[:, :, n + self.nu + 1:]
+        self._rhs = self._buf[:, :, :n + self.nu + 1]
+        self._rhs_rows = self._rhs.reshape(6 * L, n + self.nu + 1)  # a view: the loops' rows stacked
+        # the J_f's as the diagonal blocks of one matrix: one LU for all loops (the pivots stay in their
+        # block, so it is the loops' own factorisations), cheaper than a batched solve of small ones
+        self._Jf_diag = np.zeros((6 * L, 6 * L))
+        st = self._Jf_diag.strides
+        self._Jf_blocks = as_strided(self._Jf_diag, shape=(L, 6, 6), strides=(6 * (st[0] + st[1]), st[0], st[1]))
         for i, lm in enumerate(self.models):
             s6 = slice(6 * i, 6 * i + 6)
             lm.bind(self._Jf[i], self._rhs[i, :, :n], self._rhs[i, :, n:n + self.nu], self._rhs[i, :, -1],
@@ -121,7 +131,7 @@ class Task:
         #: closure error [m or rad] after the first-order prediction above which a loop is closed anew
         self.reclose_threshold = 1e-4
         self.engine = PinocchioLoops(self.scene, self.models, self.uncertainty)
-        self.engine.bind(self._Jf, self._rhs)
+        self.engine.bind_buffer(self._buf)
         for lm in self.models:
             lm.engine, lm.engine_chi_f = self.engine, self.chi_f
         self._initialised = False
@@ -252,17 +262,17 @@ class Task:
         self.scene.update(q)
         # all loops in one Pinocchio pass, into views of chi_f and of the stacked buffers
         self.engine.evaluate(self.chi_f, chi_u)
-        # one batched solve: J_f^-1 [J_q, J_u, e] for all loops
+        # one solve: J_f^-1 [J_q, J_u, e] for all loops, their rows stacked
         try:
-            sol = np.linalg.solve(self._Jf, self._rhs)
+            sol = self._solve_loops()
         except np.linalg.LinAlgError:
             # a loop at an exact chain singularity: least squares keeps A and B finite (the solver damps)
-            sol = np.stack([np.linalg.lstsq(Jf, rhs, rcond=1e-10)[0] for Jf, rhs in zip(self._Jf, self._rhs,
-                                                                                            strict=True)])
+            sol = np.concatenate([np.linalg.lstsq(Jf, rhs, rcond=1e-10)[0] for Jf, rhs in zip(self._Jf, self._rhs,
+                                                                                                  strict=True)])
         n, nu = self.scene.n, self.nu
-        np.negative(sol[:, :, :n].reshape(self.nf, n), out=self.dchi_f_dq)
-        np.negative(sol[:, :, n:n + nu].reshape(self.nf, nu), out=self.dchi_f_du)
-        self.chi_f -= sol[:, :, -1].reshape(self.nf)  # Newton step on the closure (drift correction)
+        np.negative(sol[:, :n], out=self.dchi_f_dq)
+        np.negative(sol[:, n:n + nu], out=self.dchi_f_du)
+        self.chi_f -= sol[:, -1]  # Newton step on the closure (drift correction)
         self.q = q.copy()
         if float(np.abs(self._rhs[:, :, -1]).max()) > self.reclose_threshold:
             err = np.abs(self._rhs[:, :, -1]).max(axis=1)
@@ -280,13 +290,21 @@ class Task:
                     start = start + d
                 lm.close(chi_u, chi_f0=start)
             self.engine.evaluate(self.chi_f, chi_u)
-            sol = np.linalg.solve(self._Jf, self._rhs)
-            np.negative(sol[:, :, :n].reshape(self.nf, n), out=self.dchi_f_dq)
-            np.negative(sol[:, :, n:n + nu].reshape(self.nf, nu), out=self.dchi_f_du)
+            sol = self._solve_loops()
+            np.negative(sol[:, :n], out=self.dchi_f_dq)
+            np.negative(sol[:, n:n + nu], out=self.dchi_f_du)
         self.chi_u = chi_u.copy()
         np.add(self.C_q, self.C_f @ self.dchi_f_dq, out=self.A)
         np.matmul(self.C_f, self.dchi_f_du, out=self.B)
         self.y = self.C_q @ self.q + self.C_f @ self.chi_f + self.c
+
+    def _solve_loops(self) -> np.ndarray:
+        """``J_f^-1 [J_q | J_u | e]`` of every loop, rows stacked loop after loop (``nf x (n + nu + 1)``)."""
+        self._Jf_blocks[...] = self._Jf
+        _, _, sol, info = lapack.dgesv(self._Jf_diag, self._rhs_rows)
+        if info > 0:
+            raise np.linalg.LinAlgError("a loop's J_f is singular")
+        return sol
 
     def shift_uncertainty(self, chi_u: np.ndarray) -> None:
         """The estimator changed ``chi_u``: move ``chi_f`` and ``y`` along to first order (loops stay closed)."""
