@@ -26,6 +26,9 @@ solver:
     force_limit: 120.0           # N
     person_predict: 1.0          # s
     person_speed: 1.5            # m/s
+    # the frame kept at the minimum distance from the person as well as o1b (robot 1's flange): loop b's
+    # o1b is the workpiece frame in front of it, so y7's bound grows as the person's direction needs ("" = o1b only)
+    distance_frame: robot1_tool0
     joint_limit_margin: 0.02     # rad
     joint_limit_horizon: 0.2     # s
     # rad/s^2 per joint in command order: the drives' acceleration limits (the URDF has none);

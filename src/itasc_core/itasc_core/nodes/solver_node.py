@@ -113,9 +113,9 @@ class SolverNode(Node):
         # the minimum distance is kept from the estimate plus this many standard deviations of it (at most 0.2 m):
         # the tracker sees legs, and its error must not eat into the safety distance
         p("person_sigma_margin", 2.0)
-        # the frame whose horizontal distance to every person must stay >= the minimum distance (robot 1's
-        # flange); loop b constrains o1b (the workpiece frame, 0.12 m in front of it), so its bound grows by
-        # the two frames' horizontal offset (triangle inequality). "" = o1b itself
+        # the frame whose horizontal distance to the person must stay >= the minimum distance too (robot 1's
+        # flange): loop b constrains o1b (the workpiece frame, 0.12 m in front of it), so y7's bound grows by
+        # what the person's direction needs (_o1b_bound). "" = o1b only
         p("distance_frame", "robot1_tool0")
         p("probe_mass", float(cell_cfg["probe"]["mass"]))
         p("task_config", "")
@@ -184,6 +184,7 @@ class SolverNode(Node):
         self._inbox: list = []
         self._min_distance = float(self.params["min_distance"])
         self._distance_frame = str(g("distance_frame").value)
+        self._i_person = np.array([self.task.uncertainty.index("x_p"), self.task.uncertainty.index("y_p")])
         if self._distance_frame:
             try:
                 scene.frame_id(self._distance_frame)
@@ -572,16 +573,31 @@ class SolverNode(Node):
             elif not self.no_person and not self.person_lost:
                 self.get_logger().info("first person estimate: loops b and c as configured")
         base = decision.min_distance if self.person_lost and decision.min_distance is not None else self._min_distance
-        self.task.set_desired("y7", base + self._person_margin + self._distance_offset())
+        self.task.set_desired("y7", self._o1b_bound(base + self._person_margin))
 
-    def _distance_offset(self) -> float:
-        """Horizontal distance from o1b (the workpiece frame) to ``distance_frame`` in the model: keeping o1b
-        this much further away keeps that frame at the minimum distance from any person, wherever they are."""
+    def _o1b_bound(self, distance: float) -> float:
+        """The bound on ``y7`` (o1b's horizontal distance to the person) that keeps both o1b and
+        ``distance_frame`` at least ``distance`` from the estimated person.
+
+        With ``o`` the horizontal offset from the frame to o1b and ``u`` the unit direction from the person to
+        o1b, the frame's distance at ``y7 = r`` is ``|r u - o|``; it equals ``distance`` at
+        ``r = u.o + sqrt((u.o)^2 - |o|^2 + distance^2)``. A person behind the flange needs the whole offset
+        more, one beside it (``u.o = 0``) none.
+        """
         if not self._distance_frame:
-            return 0.0
+            return distance
         scene = self.task.scene
-        d = scene.pose("workpiece")[:2, 3] - scene.pose(self._distance_frame)[:2, 3]
-        return float(math.hypot(d[0], d[1]))
+        w = scene.pose("workpiece")[:2, 3]
+        o = w - scene.pose(self._distance_frame)[:2, 3]
+        person = (self.sup.last_person_position if self.person_lost and self.sup.last_person_position is not None
+                  else self.ctl.ekf.x[self._i_person])
+        v = w - person
+        n = float(math.hypot(v[0], v[1]))
+        if n < 1e-6:
+            return distance + float(math.hypot(o[0], o[1]))
+        uo = float(v @ o) / n
+        r = uo + math.sqrt(max(uo * uo - float(o @ o) + distance * distance, 0.0))
+        return max(distance, r)
 
     # ------------------------------------------------------------------ outputs
     def _publish_commands(self, qdot: np.ndarray) -> None:
