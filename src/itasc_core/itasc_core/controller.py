@@ -210,7 +210,8 @@ class Controller:
         ignored: dict[str, bool] = {}
         if self.phases is not None:
             kept = self.phases.step(self, t, readings)
-            ignored = {r.name: False for r in readings if not any(r is k for k in kept)}
+            kept_ids = {id(k) for k in kept}
+            ignored = {r.name: False for r in readings if id(r) not in kept_ids}
             readings = kept
         accepted = {**ignored, **self._correct(readings)}
         for update in task.model_updates:

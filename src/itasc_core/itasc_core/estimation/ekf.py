@@ -143,6 +143,7 @@ class UncertaintyEKF:
         self._K = np.zeros((n, 0))
         self._lazy: tuple | None = None  # (P before, H_u, r) of a sequential update: S and K on demand
         self._external_blocks: dict[bytes, tuple] = {}
+        self._views: tuple = (None, None)
         self.mahalanobis2 = 0.0
         self.accepted = 0
         self.rejected = 0
@@ -199,18 +200,17 @@ class UncertaintyEKF:
             raise ValueError(f"predict: dt must be finite and >= 0, got {dt}")
         if dt == 0.0:
             return
-        nu = self.nu
-        x, P = self.x, self.P
-        x[:nu] += dt * x[nu:]
+        views = self._views
+        if views[0] is not self.x or views[1] is not self.P:  # x or P replaced: new views
+            views = self._views = self._block_views()
+        _, P, x_pos, x_vel, A, B, C, B_T = views
+        x_pos += dt * x_vel
         # F P F^T without forming F: P is [[A, B], [B^T, C]] with F = [[I, dt I], [0, I]]; this
         # order of the sums keeps P exactly symmetric
-        A = P[:nu, :nu]
-        B = P[:nu, nu:]
-        C = P[nu:, nu:]
         B_dt = B * dt
         A += B_dt + B_dt.T + (dt * dt) * C
         B += dt * C
-        P[nu:, :nu] = B.T
+        B_T[...] = B.T
         dt2 = dt * dt
         # Q = dt^4 Q_pp + dt^3 Q_pv + dt^2 Q_vv, added on its non-zeros only (same sums)
         P.flat[self._q_flat] += self._q_coef @ np.array((dt2 * dt2, dt2 * dt, dt2))
@@ -218,6 +218,10 @@ class UncertaintyEKF:
             self._apply_hold()
         if self.t is not None:
             self.t += dt
+
+    def _block_views(self) -> tuple:
+        nu, x, P = self.nu, self.x, self.P
+        return x, P, x[:nu], x[nu:], P[:nu, :nu], P[:nu, nu:], P[nu:, nu:], P[nu:, :nu]
 
     def predict_to(self, t: float) -> bool:
         """Predict to time ``t`` [s]; False (and no change) if ``t`` is older than the estimate."""

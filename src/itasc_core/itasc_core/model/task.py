@@ -105,11 +105,15 @@ class Task:
                 raise ValueError(f"constraint {con.name}: no output {con.output!r}")
         self.constraint_index = {c.name: i for i, c in enumerate(self.constraints)}
         self.chi_f = np.zeros(self.nf)
-        self.dchi_f_dq = np.zeros((self.nf, n))
-        self.dchi_f_du = np.zeros((self.nf, self.nu))
+        # [dchi_f/dq | dchi_f/dchi_u] in one array: one product predicts chi_f from (dq, dchi_u)
+        self._D = np.zeros((self.nf, n + self.nu))
+        self.dchi_f_dq = self._D[:, :n]
+        self.dchi_f_du = self._D[:, n:]
+        self._dv = np.zeros(n + self.nu)
         self.A = np.zeros((m, n))
         self.B = np.zeros((m, self.nu))
         self.y = np.zeros(m)
+        self._y_q = np.zeros(m)  # C_q q + c at the last update: the part of y that chi_u does not move
         self.q = np.zeros(n)
         self.chi_u = np.zeros(self.nu)
         # stacked per-loop buffers: [J_q | J_u | closure error] for one batched solve with the J_f's
@@ -258,8 +262,13 @@ class Task:
             return
         q = np.asarray(q, dtype=float)
         chi_u = np.asarray(chi_u, dtype=float)
-        self.chi_f += self.dchi_f_dq @ (q - self.q) + self.dchi_f_du @ (chi_u - self.chi_u)
-        self.scene.update(q)
+        n, nu = self.scene.n, self.nu
+        q_prev = self.q
+        self.scene.update(q)  # first: it says what is wrong with a bad q
+        dv = self._dv
+        np.subtract(q, q_prev, out=dv[:n])
+        np.subtract(chi_u, self.chi_u, out=dv[n:])
+        self.chi_f += self._D @ dv
         # all loops in one Pinocchio pass, into views of chi_f and of the stacked buffers
         self.engine.evaluate(self.chi_f, chi_u)
         # one solve: J_f^-1 [J_q, J_u, e] for all loops, their rows stacked
@@ -269,9 +278,7 @@ class Task:
             # a loop at an exact chain singularity: least squares keeps A and B finite (the solver damps)
             sol = np.concatenate([np.linalg.lstsq(Jf, rhs, rcond=1e-10)[0] for Jf, rhs in zip(self._Jf, self._rhs,
                                                                                                   strict=True)])
-        n, nu = self.scene.n, self.nu
-        np.negative(sol[:, :n], out=self.dchi_f_dq)
-        np.negative(sol[:, n:n + nu], out=self.dchi_f_du)
+        np.negative(sol[:, :n + nu], out=self._D)
         self.chi_f -= sol[:, -1]  # Newton step on the closure (drift correction)
         self.q = q.copy()
         if float(np.abs(self._rhs[:, :, -1]).max()) > self.reclose_threshold:
@@ -291,12 +298,9 @@ class Task:
                 lm.close(chi_u, chi_f0=start)
             self.engine.evaluate(self.chi_f, chi_u)
             sol = self._solve_loops()
-            np.negative(sol[:, :n], out=self.dchi_f_dq)
-            np.negative(sol[:, n:n + nu], out=self.dchi_f_du)
+            np.negative(sol[:, :n + nu], out=self._D)
         self.chi_u = chi_u.copy()
-        np.add(self.C_q, self.C_f @ self.dchi_f_dq, out=self.A)
-        np.matmul(self.C_f, self.dchi_f_du, out=self.B)
-        self.y = self.C_q @ self.q + self.C_f @ self.chi_f + self.c
+        self._stack()
 
     def _solve_loops(self) -> np.ndarray:
         """``J_f^-1 [J_q | J_u | e]`` of every loop, rows stacked loop after loop (``nf x (n + nu + 1)``)."""
@@ -313,7 +317,7 @@ class Task:
         if np.count_nonzero(d):
             self.chi_f += self.dchi_f_du @ d
             self.chi_u = chi_u.copy()
-            self.y = self.C_q @ self.q + self.C_f @ self.chi_f + self.c
+            self.y = self._y_q + self.C_f @ self.chi_f
 
     def reclose(self, loop: str, chi_f0: np.ndarray | None = None) -> None:
         """Close one loop from scratch (e.g. after its model changed) and restack ``A``, ``B``, ``y``."""
@@ -329,9 +333,12 @@ class Task:
     def _stack(self) -> None:
         # the loops' chi_f and derivatives are views of the stacked arrays: nothing to copy
         # A = C_q - C_f J_f^-1 J_q ; B = -C_f J_f^-1 J_u  (dchi_f/dq, dchi_f/du carry the minus signs)
-        np.add(self.C_q, self.C_f @ self.dchi_f_dq, out=self.A)
-        np.matmul(self.C_f, self.dchi_f_du, out=self.B)
-        self.y = self.C_q @ self.q + self.C_f @ self.chi_f + self.c
+        CD = self.C_f @ self._D
+        n = self.scene.n
+        np.add(self.C_q, CD[:, :n], out=self.A)
+        self.B[...] = CD[:, n:]
+        self._y_q = self.C_q @ self.q + self.c
+        self.y = self._y_q + self.C_f @ self.chi_f
 
     @property
     def output_names(self) -> list[str]:
