@@ -198,27 +198,8 @@ class _Prepared:
             raise ValueError(f"level {level.name!r}: lower/upper/weights need {m} entries, got "
                              f"{lower.shape[0]}/{upper.shape[0]}/{weights.shape[0]}")
         self.m = m
-        # reductions cost ~1.5 us each in numpy; dot products ~0.5: NaN and inf propagate into
-        # them, and (upper - lower) . (upper - lower) is 0 exactly when every row is an equality
-        gap = upper - lower
+        # a dot product costs ~0.5 us, a reduction ~1.5: NaN and inf propagate into it
         A_finite = m > 0 and math.isfinite(A.ravel() @ _ones(m * n))
-        if A_finite and gap @ gap == 0.0 and math.isfinite(weights @ lower):
-            # a pure equality level: the common case, no fancy indexing
-            key = weights.tobytes()
-            scaling = None if cache is None else cache.get(key)
-            if scaling is None and weights.min() > 0.0:
-                sw = np.sqrt(weights)
-                scaling = (sw, sw[:, None] * wq_isqrt)
-                if cache is not None:
-                    _remember(cache, key, scaling)
-            if scaling is not None:
-                self.dropped = np.zeros(m, dtype=bool)
-                self.Meq = A * scaling[1]
-                self.beq = lower * scaling[0]
-                self.ineq = _EMPTY_INT
-                self.Min = _EMPTY_ROWS[n]
-                self.sw_in = self.lo = self.hi = self.norm_in = self.lo_tol = self.hi_tol = _EMPTY
-                return
         if cache is not None and A_finite:
             key = ((lower == upper).tobytes(), (lower > -np.inf).tobytes(), (upper < np.inf).tobytes(),
                    (lower <= upper).tobytes(), weights.tobytes())
@@ -227,6 +208,15 @@ class _Prepared:
                 pattern = _remember(cache, key, _Pattern(lower, upper, weights, None, wq_isqrt))
         else:
             pattern = _Pattern(lower, upper, weights, np.isfinite(A).all(axis=1) if m else _EMPTY_BOOL, wq_isqrt)
+        if pattern.all_eq and not pattern.general:
+            # a pure equality level with every row usable: the common case, no fancy indexing
+            self.dropped = np.zeros(m, dtype=bool)
+            self.Meq = A * pattern.S
+            self.beq = lower * pattern.sw
+            self.ineq = _EMPTY_INT
+            self.Min = _EMPTY_ROWS[n]
+            self.sw_in = self.lo = self.hi = self.norm_in = self.lo_tol = self.hi_tol = _EMPTY
+            return
         self.dropped = pattern.dropped.copy()
         M = (A * wq_isqrt) * pattern.sw[:, None] if pattern.general else A * pattern.S
         rows = self.ineq = pattern.rows
@@ -322,8 +312,9 @@ def _ones(size: int) -> np.ndarray:
 
 
 def _svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Full SVD straight from LAPACK: the numpy wrapper costs more than the factorisation here."""
-    U, s, Vt, info = lapack.dgesdd(M, compute_uv=1, full_matrices=1)
+    """SVD straight from LAPACK (the numpy wrapper costs more than the factorisation here): ``Vt``
+    always square (its last rows span the null space), ``U`` only as wide as ``s``."""
+    U, s, Vt, info = lapack.dgesdd(M, compute_uv=1, full_matrices=1 if M.shape[0] < M.shape[1] else 0)
     if info != 0:  # divide and conquer rarely fails; the QR-iteration driver is the standard fallback
         U, s, Vt = np.linalg.svd(M, full_matrices=True)
     return U, s, Vt
@@ -451,9 +442,12 @@ class PrioritySolver:
                            backend="nullspace")
 
     # ------------------------------------------------------------------ the hierarchy
-    def _stage(self, M: np.ndarray, b: np.ndarray, u: np.ndarray | None, Z: np.ndarray | None
-               ) -> tuple[np.ndarray, np.ndarray, float, float]:
-        """One strict level solved in the null space ``Z`` of the levels above it (``u`` None: 0)."""
+    def _stage(self, M: np.ndarray, b: np.ndarray, u: np.ndarray | None, Z: np.ndarray | None,
+               null_space: bool = True) -> tuple[np.ndarray, np.ndarray, float, float]:
+        """One strict level solved in the null space ``Z`` of the levels above it (``u`` None: 0).
+
+        ``null_space=False`` (the last stage) skips the null space that remains: ``Z`` is returned.
+        """
         MZ = M if Z is None else M @ Z
         r = b if u is None else b - M @ u
         U, s, Vt = _svd(MZ)
@@ -471,9 +465,11 @@ class PrioritySolver:
             inv = np.divide(s, denom, out=np.zeros_like(s), where=denom > 0.0)
             lam = float(np.sqrt(lam2[-1]))
         z = Vt[:k].T @ (inv * (U[:, :k].T @ r))
-        rank = k if s_min > self.rank_tol else int(np.count_nonzero(s > self.rank_tol))
         self._factors = (M, b, Z, U, inv, Vt, k, lam > 0.0, MZ)
         step = z if Z is None else Z @ z
+        if not null_space:
+            return (step if u is None else u + step), Z, s_min, lam
+        rank = k if s_min > self.rank_tol else int(np.count_nonzero(s > self.rank_tol))
         return (step if u is None else u + step), (Vt[rank:].T if Z is None else Z @ Vt[rank:].T), s_min, lam
 
     def _hierarchy(self, prep: list[_Prepared], states: list[np.ndarray], box: np.ndarray,
@@ -489,6 +485,7 @@ class PrioritySolver:
             Z = self._eye[:, ~fixed]
         sig, lam = [], []
         trace = self._trace = []
+        last = len(prep) - 1
         for k, p in enumerate(prep):
             st = states[k]
             free_dims = n if Z is None else Z.shape[1]
@@ -523,7 +520,7 @@ class PrioritySolver:
                 trace.append((k, act.nonzero()[0], self._factors))
                 free_dims = Z.shape[1]
             if p.Meq.shape[0] and free_dims:
-                u, Z, smin, lmax = self._stage(p.Meq, beq, u, Z)
+                u, Z, smin, lmax = self._stage(p.Meq, beq, u, Z, null_space=k < last)
                 trace.append((k, None, self._factors))
             elif p.Meq.shape[0]:
                 trace.append((k, None, (p.Meq, beq, None, None, None, None, 0, False, None)))
