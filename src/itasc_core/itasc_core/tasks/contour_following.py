@@ -208,13 +208,12 @@ class ContourModel:
         s = float(task.chi_f[self._is])
         yu, thu = float(task.chi_u[iu[0]]), float(task.chi_u[iu[1]])
         # the arc then Ty(y_u) Rz(theta_u), as one planar motion (Tz(-z) commutes with both, so the
-        # contour error folds in right after the arc)
-        A = ch.arc_pose(s, self.arc.kappa)
-        ca, sa = A[0, 0], A[1, 0]
+        # contour error folds in right after the arc); built from scalars in one array (a control step)
+        x, y, ca, sa = ch.arc_planar(s, self.arc.kappa)
         c, sn = math.cos(thu), math.sin(thu)
-        A[0, 3] -= sa * yu
-        A[1, 3] += ca * yu
-        A[0, 0], A[0, 1], A[1, 0], A[1, 1] = ca * c - sa * sn, -(ca * sn + sa * c), sa * c + ca * sn, ca * c - sa * sn
+        A = np.array(((ca * c - sa * sn, -(ca * sn + sa * c), 0.0, x - sa * yu),
+                      (sa * c + ca * sn, ca * c - sa * sn, 0.0, y + ca * yu),
+                      (0.0, 0.0, 1.0, 0.0), (0.0, 0.0, 0.0, 1.0)))
         self.base.T = self.base.T @ A
         self.s_total += s
         task.chi_f[self._is] = 0.0  # the loop models' chi_f are views of this array
@@ -258,10 +257,26 @@ def _guess_d(scene: RobotScene, chi_u: np.ndarray) -> np.ndarray:
 
 
 class ContourFollowingTask(Task):
-    """:class:`~itasc_core.model.task.Task` plus loop a's :class:`ContourModel` and the task's parameters."""
+    """:class:`~itasc_core.model.task.Task` plus loop a's :class:`ContourModel` and the task's parameters.
+
+    ``max_rate`` (config) bounds the whole rate an equality asks for, feedback and the uncertainty's
+    motion ``-B chidot_u`` together (``max_feedback`` bounds the feedback alone). Camera pointing uses it:
+    a person walking past close to camera 1 would otherwise have robot 1 pan, and turn the workpiece
+    under the probe, faster than robot 2 can follow (its joints at their velocity limits, the primary
+    level infeasible, the contact lost); with the bound the camera lags behind and catches up.
+    """
 
     contour: ContourModel
     params: dict
+    rate_limits: list[tuple[int, int, float]]  # (level, row, bound)
+
+    def levels(self, t: float, chidot_u: np.ndarray | None = None) -> list:
+        out = super().levels(t, chidot_u)
+        for k, i, bound in self.rate_limits:
+            lv = out[k]
+            if lv.lower[i] == lv.upper[i]:  # equality rows only (an inequality's bound is a safety bound)
+                lv.lower[i] = lv.upper[i] = min(max(lv.lower[i], -bound), bound)
+        return out
 
 
 def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | None = None,
@@ -343,6 +358,7 @@ def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | No
         description="contour following among people (shared/TASK.md section 3)")
     task.contour = contour
     task.params = {**cfg, "radius": Rp}
+    task.rate_limits = [(*task._where[n], float(v)) for n, v in (cfg.get("max_rate") or {}).items()]
     task.model_updates.append(contour.model_update)
     return task
 
