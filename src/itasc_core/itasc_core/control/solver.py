@@ -211,17 +211,20 @@ class _Prepared:
         if pattern.all_eq and not pattern.general:
             # a pure equality level with every row usable: the common case, no fancy indexing
             self.dropped = np.zeros(m, dtype=bool)
-            self.Meq = A * pattern.S
-            self.beq = lower * pattern.sw
+            # unit weights (the common configuration) scale by nothing: no product, the same numbers
+            self.Meq = A if pattern.S is None else A * pattern.S
+            self.beq = lower if pattern.unit_rows else lower * pattern.sw
             self.ineq = _EMPTY_INT
             self.Min = _EMPTY_ROWS[n]
             self.sw_in = self.lo = self.hi = self.norm_in = self.lo_tol = self.hi_tol = _EMPTY
             return
         self.dropped = pattern.dropped.copy()
-        M = (A * wq_isqrt) * pattern.sw[:, None] if pattern.general else A * pattern.S
+        M = (A * wq_isqrt) * pattern.sw[:, None] if pattern.general else (A if pattern.S is None else A * pattern.S)
         rows = self.ineq = pattern.rows
         self.Meq = M if pattern.all_eq else M[pattern.eq_rows]
-        self.beq = (lower if pattern.all_eq else lower[pattern.eq_rows]) * pattern.sw_eq
+        self.beq = lower if pattern.all_eq else lower[pattern.eq_rows]
+        if not pattern.unit_rows:
+            self.beq = self.beq * pattern.sw_eq
         self.sw_in = sw_in = pattern.sw_in
         if rows.shape[0] == 1:
             # one inequality row (a minimum distance): scalars, the same arithmetic as below
@@ -249,7 +252,8 @@ class _Pattern:
     """Which rows of a level are equalities, inequalities, unused (weight 0) or dropped, and their
     scaling: decided by the bounds' kinds and the weights, not by the bounds' values."""
 
-    __slots__ = ("general", "dropped", "sw", "S", "eq_rows", "rows", "all_eq", "sw_eq", "sw_in", "single")
+    __slots__ = ("general", "dropped", "sw", "S", "eq_rows", "rows", "all_eq", "sw_eq", "sw_in", "single",
+                 "unit_rows")
 
     def __init__(self, lower: np.ndarray, upper: np.ndarray, weights: np.ndarray, good_A: np.ndarray | None,
                  wq_isqrt: np.ndarray) -> None:
@@ -274,7 +278,9 @@ class _Pattern:
             sw = np.sqrt(np.where(use, weights, 0.0))
             ineq = use & ~eq & ((lower > -np.inf) | (upper < np.inf))
         self.sw = sw
-        self.S = sw[:, None] * wq_isqrt
+        #: every row's weight 1 (sqrt exactly 1): no scaling of the rows; S None: no scaling at all
+        self.unit_rows = not self.general and not np.any(sw != 1.0)
+        self.S = None if self.unit_rows and not np.any(wq_isqrt != 1.0) else sw[:, None] * wq_isqrt
         self.eq_rows = eq.nonzero()[0]
         self.rows = ineq.nonzero()[0]
         self.all_eq = self.eq_rows.shape[0] == m
@@ -354,6 +360,7 @@ class PrioritySolver:
         self.joint_weights = wq
         self._wq_sqrt = np.sqrt(wq)
         self._wq_isqrt = 1.0 / self._wq_sqrt
+        self._unit_wq = not np.any(wq != 1.0)  # W_q = I: the scaled variable is qdot itself
         self.qdot_min, self.qdot_max = self._limits(qdot_min, qdot_max)
         if eps <= 0 or lambda_max < 0:
             raise ValueError("eps must be > 0 and lambda_max >= 0")
@@ -413,7 +420,7 @@ class PrioritySolver:
             return solve_daqp(self, prep, lo_q, hi_q)
         has_box = lo_q is not None
         if has_box:
-            box_lo, box_hi = lo_q * self._wq_sqrt, hi_q * self._wq_sqrt
+            box_lo, box_hi = (lo_q, hi_q) if self._unit_wq else (lo_q * self._wq_sqrt, hi_q * self._wq_sqrt)
         else:
             box_lo = box_hi = None
             self._box_state[:] = 0
@@ -435,7 +442,8 @@ class PrioritySolver:
                 s[:] = 0
                 s[p.ineq] = st
             active.append(s != 0)
-        return SolveResult(qdot=u * self._wq_isqrt, active=active, saturated=box != 0, scale=scale,
+        return SolveResult(qdot=u if self._unit_wq else u * self._wq_isqrt, active=active, saturated=box != 0,
+                           scale=scale,
                            feasible=scale >= 1.0, sigma_min=diag[0], damping=diag[1],
                            residual=self._residuals(prep, u, scale if scale < 1.0 else None),
                            level_scale=level_scale, iterations=iters, dropped=[p.dropped for p in prep],
