@@ -203,8 +203,9 @@ class Controller:
             self._held_cols = np.array(sorted({task.uncertainty.index(c) for hd in self.holds
                                                if hd.measurement in self._held_now for c in hd.coordinates}),
                                        dtype=int)
+        nu = ekf.nu
         try:
-            task.update(q, ekf.chi_u)
+            task.update(q, ekf.x[:nu])  # the task keeps its own copy
         except (np.linalg.LinAlgError, ValueError, RuntimeError) as e:
             return self.stopped_result(q, f"task model: {e}")
         ignored: dict[str, bool] = {}
@@ -220,7 +221,7 @@ class Controller:
             res = self.stopped_result(q)
             res.accepted = accepted
             return res
-        levels = task.levels(t, ekf.chidot_u)
+        levels = task.levels(t, ekf.x[nu:])
         off = []
         for g in self.gates:
             if t - self.last_seen.get(g.measurement, -math.inf) > g.timeout:
@@ -275,7 +276,7 @@ class Controller:
             # held coordinates stay at their value (loop d without the laser): no other sensor moves them
             H[:, self._held_cols] = 0.0
         if ekf.update(z, h, H, R, gate=self.gate_probability, angular=ang):
-            task.shift_uncertainty(ekf.chi_u)
+            task.shift_uncertainty(ekf.x[:ekf.nu])  # the task keeps its own copy
             accepted.update((r.name, True) for r in use)
             return accepted
         for k, r in enumerate(use):

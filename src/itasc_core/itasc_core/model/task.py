@@ -280,7 +280,7 @@ class Task:
                                                                                                   strict=True)])
         np.negative(sol[:, :n + nu], out=self._D)
         self.chi_f -= sol[:, -1]  # Newton step on the closure (drift correction)
-        self.q = q.copy()
+        self.q = self.scene.q  # the scene's copy of q (replaced, never changed in place)
         if float(np.abs(self._rhs[:, :, -1]).max()) > self.reclose_threshold:
             err = np.abs(self._rhs[:, :, -1]).max(axis=1)
             # a jump the first-order prediction cannot follow (the tracker switched to another person):
