@@ -50,13 +50,7 @@ contour_following:
   # Constant-velocity motion model of the uncertainty coordinates:
   # order y_u, theta_u, x_p, y_p, h_u, alpha_u, beta_u.
   ekf:
-    # h_u is not a constant: loop d's coordinates sit between robot 1's flange and the workpiece, but the
-    # laser is on the poorly calibrated robot 2, so the plane offset it sees drifts by millimetres as the
-    # robots move (measured against the sim's ground truth: 2-10 mm within 10 s). With h_u modelled as
-    # constant, the one laser explained that drift as a plane tilt (up to 0.1 rad instead of the true
-    # 0.01), and the probe followed the wrong plane (depth error 3 mm, tilt 6 deg); the tilts stay nearly
-    # constant (a clamped workpiece), so the drift goes into the height.
-    accel_noise: [0.002, 0.05, 1.0, 1.0, 0.005, 1.0e-6, 1.0e-6]   # [unit/s^2] spectral std
+    accel_noise: [0.002, 0.05, 1.0, 1.0, 1.0e-6, 1.0e-6, 1.0e-6]   # [unit/s^2] spectral std
     # Prior of loop d's plane (h_u, alpha_u, beta_u): the poorly calibrated robots' relative pose shows
     # mostly as an offset (2 cm std), a clamped workpiece tilts little (0.01 rad std); with equal tilt
     # and height priors one laser reading near the edge made the estimate explain a height error as a
