@@ -28,6 +28,13 @@ contour_following:
     y8: 0.2
     y9: 0.2
     y10: 0.3
+  # Bounds on the whole rate an equality asks for, feedback + the uncertainty's motion (-B chidot_u)
+  # [unit/s]: camera 1 lags a person walking past close by instead of panning robot 1, and the workpiece
+  # under the probe, faster than robot 2 can follow (x_c, y_c in m/s at the person: ~rad/s at 1 m).
+  max_rate:
+    y8: 0.3
+    y9: 0.3
+    y10: 0.5
   # W_y diagonal. Experiment 2 sets y7..y10 (loops b and c) to 0.
   weights:
     y1: 1.0

@@ -268,12 +268,16 @@ class ContourFollowingTask(Task):
 
     contour: ContourModel
     params: dict
-    rate_limits: list[tuple[int, int, float]]  # (level, row, bound)
+    rate_limits: dict[str, float]  # constraint name -> bound
 
     def levels(self, t: float, chidot_u: np.ndarray | None = None) -> list:
         out = super().levels(t, chidot_u)
-        for k, i, bound in self.rate_limits:
-            lv = out[k]
+        for name, bound in self.rate_limits.items():
+            where = self._where.get(name)  # (level, row), current after any change of the constraints
+            if where is None:
+                continue
+            lv = out[where[0]]
+            i = where[1]
             if lv.lower[i] == lv.upper[i]:  # equality rows only (an inequality's bound is a safety bound)
                 lv.lower[i] = lv.upper[i] = min(max(lv.lower[i], -bound), bound)
         return out
@@ -358,7 +362,7 @@ def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | No
         description="contour following among people (shared/TASK.md section 3)")
     task.contour = contour
     task.params = {**cfg, "radius": Rp}
-    task.rate_limits = [(*task._where[n], float(v)) for n, v in (cfg.get("max_rate") or {}).items()]
+    task.rate_limits = {n: float(v) for n, v in (cfg.get("max_rate") or {}).items()}
     task.model_updates.append(contour.model_update)
     return task
 
