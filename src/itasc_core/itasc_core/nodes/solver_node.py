@@ -51,6 +51,11 @@ def main(argv: list[str] | None = None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # Ctrl-C while a message is being taken: rclpy's wait set is torn down under it (seen once at the
+        # end of an experiment run); an error only while the context is still up
+        if rclpy.ok():
+            raise
     finally:
         if node is not None:
             node.shutdown()
