@@ -266,7 +266,7 @@ class PinocchioLoops:
         ncol = n + 6 + nu
         self._motions: list[tuple] = []  # (idx_q, sign, blk, col, loop model)
         self._arcs: list[tuple] = []  # (idx_q, arc, mapping matrix, idx_v, column, source index)
-        self._dynamic: list[tuple[str, int, pin.SE3, Fixed, pin.SE3]] = []
+        self._dynamic: list[tuple[str, int, pin.SE3 | None, Fixed, pin.SE3 | None]] = []
         self._ends: list[tuple[int, int]] = []
         self._maps: list[tuple[np.ndarray, np.ndarray]] = []
         pending_arcs = []
@@ -323,6 +323,11 @@ class PinocchioLoops:
             self._ends.append((ends[0], ends[1]))
             self._maps.append(maps)
         self.data = self.model.createData()
+        # offsets around a mutable one that are exactly the identity (the usual case): not multiplied
+        eye = np.eye(4)
+        self._dynamic = [(kind, ident, None if np.array_equal(A.homogeneous, eye) else A, fx,
+                          None if np.array_equal(B.homogeneous, eye) else B)
+                         for kind, ident, A, fx, B in self._dynamic]
         nv = self.model.nv
         # mapping matrices nv x (n + 6 + nu): robot joints -> J_q columns (contract order), motions -> J_f, J_u
         self._M: list[tuple[np.ndarray, np.ndarray]] = []
@@ -397,7 +402,11 @@ class PinocchioLoops:
             q[idx_q:idx_q + 4] = arc_planar(arc.sign * float(src[si]), arc.kappa)
             self._Mcat[idx_v + 2, li, c] = self._M3[li, idx_v + 2, self._col[c]] = side_sign * arc.sign * arc.kappa
         for kind, ident, A, fx, B in self._dynamic:
-            pl = A * pin.SE3(fx.T) * B
+            pl = pin.SE3(fx.T)
+            if A is not None:
+                pl = A * pl
+            if B is not None:
+                pl = pl * B
             if kind == "joint":
                 self.model.jointPlacements[ident] = pl
             else:
