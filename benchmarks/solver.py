@@ -10,7 +10,10 @@ model update and the prioritised solve with the inequality and joint limits.
 Pink (pin-pink) solves differential IK on the same 12-DOF cell URDF with two
 frame tasks (probe, workpiece) and a posture task through its QP backend.
 
-Run: ``.venv/bin/python benchmarks/solver.py [--steps N]``. For figures on
+The two are timed in alternating blocks of steps (``--blocks``, each side keeping
+its state), so that other processes on a shared machine load both alike.
+
+Run: ``.venv/bin/python benchmarks/solver.py [--steps N] [--blocks B]``. For figures on
 this machine, ``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE`` may be put in
 front (see /work/.library/env/README.md); tests never change them.
 The last line printed is JSON: ``{"itasc_step_us", "pink_step_us", "ratio", ...}``.
@@ -30,44 +33,66 @@ def _stats(samples: list[float]) -> tuple[float, float]:
     return float(np.median(a)), float(np.percentile(a, 99))
 
 
-def bench_itasc(steps: int, dt: float = 0.004) -> dict:
-    from itasc_core.controller import ExternalEstimate, Reading
-    from itasc_core.description import cell
-    from itasc_core.tasks import contour_following as cf
+class ItascRun:
+    """The paper's task in the controller, stepped like the solver node at 250 Hz (state kept between blocks)."""
 
-    task = cf.build()
-    ctl = cf.make_controller(task, phase=cf.CONTOUR)
-    task.contour.set_curvature(5.0)
-    q = cell.nominal_posture()
-    rng = np.random.default_rng(0)
-    person = ExternalEstimate(["x_p", "y_p"], np.array([1.2, -1.5]), np.array([0.1, 0.0]), np.eye(2) * 1e-3,
-                              np.eye(2) * 1e-2)
-    # warm-up: first step closes all loops from scratch
-    ctl.step(0.0, q, [], [person])
-    solve_times, step_times = [], []
-    t = 0.0
-    # sensors at the contract's rates for a 250 Hz solver (shared/DESIGN.md section 4): F/T 250 Hz,
-    # laser 50 Hz, tracker 25 Hz, camera 2 10 Hz
-    for k in range(steps):
-        t += dt
-        readings = [Reading("z1", 30.0 + rng.normal(0, 1.0)), Reading("z2", rng.normal(0, 0.02))]
-        if k % 5 == 0:
-            readings.append(Reading("z6", float(task.feature("d", "d")) + rng.normal(0, 5e-4)))
-        if k % 25 == 0:
-            readings.append(Reading("z3", rng.normal(0, 0.02)))
-        externals = [person] if k % 10 == 0 else []
-        t0 = time.perf_counter()
-        res = ctl.step(t, q, readings, externals)
-        t1 = time.perf_counter()
-        step_times.append(t1 - t0)
-        levels = task.levels(t, ctl.ekf.chidot_u)
-        t2 = time.perf_counter()
-        ctl.solver.solve(levels)
-        solve_times.append(time.perf_counter() - t2)
-        q = q + dt * res.qdot
-    med, p99 = _stats(step_times)
-    smed, sp99 = _stats(solve_times)
-    return {"median_us": med, "p99_us": p99, "solve_median_us": smed, "solve_p99_us": sp99}
+    def __init__(self, dt: float = 0.004) -> None:
+        from itasc_core.controller import ExternalEstimate
+        from itasc_core.description import cell
+        from itasc_core.tasks import contour_following as cf
+
+        self.dt = dt
+        self.task = cf.build()
+        self.ctl = cf.make_controller(self.task, phase=cf.CONTOUR)
+        self.task.contour.set_curvature(5.0)
+        self.q = cell.nominal_posture()
+        self.rng = np.random.default_rng(0)
+        self.person = ExternalEstimate(["x_p", "y_p"], np.array([1.2, -1.5]), np.array([0.1, 0.0]),
+                                       np.eye(2) * 1e-3, np.eye(2) * 1e-2)
+        # warm-up: first step closes all loops from scratch
+        self.ctl.step(0.0, self.q, [], [self.person])
+        self.t = 0.0
+        self.k = 0
+        self.step_times: list[float] = []
+        self.solve_times: list[float] = []
+
+    def run(self, steps: int) -> None:
+        from itasc_core.controller import Reading
+
+        task, ctl, rng, dt = self.task, self.ctl, self.rng, self.dt
+        # sensors at the contract's rates for a 250 Hz solver (shared/DESIGN.md section 4): F/T 250 Hz,
+        # laser 50 Hz, tracker 25 Hz, camera 2 10 Hz
+        for _ in range(steps):
+            k = self.k
+            self.k += 1
+            self.t += dt
+            readings = [Reading("z1", 30.0 + rng.normal(0, 1.0)), Reading("z2", rng.normal(0, 0.02))]
+            if k % 5 == 0:
+                readings.append(Reading("z6", float(task.feature("d", "d")) + rng.normal(0, 5e-4)))
+            if k % 25 == 0:
+                readings.append(Reading("z3", rng.normal(0, 0.02)))
+            externals = [self.person] if k % 10 == 0 else []
+            t0 = time.perf_counter()
+            res = ctl.step(self.t, self.q, readings, externals)
+            t1 = time.perf_counter()
+            self.step_times.append(t1 - t0)
+            levels = task.levels(self.t, ctl.ekf.chidot_u)
+            t2 = time.perf_counter()
+            ctl.solver.solve(levels)
+            self.solve_times.append(time.perf_counter() - t2)
+            self.q = self.q + dt * res.qdot
+
+    def stats(self) -> dict:
+        med, p99 = _stats(self.step_times)
+        smed, sp99 = _stats(self.solve_times)
+        return {"median_us": med, "p99_us": p99, "solve_median_us": smed, "solve_p99_us": sp99}
+
+
+def bench_itasc(steps: int, dt: float = 0.004) -> dict:
+    """Median and p99 of :meth:`Controller.step` (and of the prioritised solve alone) over ``steps`` steps."""
+    run = ItascRun(dt)
+    run.run(steps)
+    return run.stats()
 
 
 def breakdown(steps: int) -> dict[str, float]:
@@ -108,47 +133,80 @@ def breakdown(steps: int) -> dict[str, float]:
     return out
 
 
+class PinkRun:
+    """Pink's differential IK on the same cell: two frame tasks and a posture task (state kept between blocks)."""
+
+    def __init__(self, dt: float = 0.004) -> None:
+        import pinocchio as pin
+        import qpsolvers
+        from pink import Configuration
+        from pink.tasks import FrameTask, PostureTask
+
+        from itasc_core.description import cell
+
+        self.dt = dt
+        self.model = pin.buildModelFromXML(cell.build_cell_urdf())
+        data = self.model.createData()
+        q = pin.neutral(self.model)
+        q[:] = cell.nominal_posture()  # both arms are 1-DOF revolute chains in contract order
+        self.config = Configuration(self.model, data, q)
+        probe = FrameTask("probe", position_cost=1.0, orientation_cost=0.5)
+        work = FrameTask("workpiece", position_cost=1.0, orientation_cost=0.5)
+        posture = PostureTask(cost=1e-3)
+        for task_ in (probe, work):
+            task_.set_target_from_configuration(self.config)
+        posture.set_target(q.copy())
+        probe.transform_target_to_world.translation[2] += 0.05
+        work.transform_target_to_world.translation[1] -= 0.05
+        self.solver = "daqp" if "daqp" in qpsolvers.available_solvers else qpsolvers.available_solvers[0]
+        self.tasks = [probe, work, posture]
+        self.q = q
+        from pink import solve_ik
+
+        solve_ik(self.config, self.tasks, dt, solver=self.solver)
+        self.times: list[float] = []
+
+    def run(self, steps: int) -> None:
+        import pinocchio as pin
+        from pink import solve_ik
+
+        config, tasks, dt, solver, model = self.config, self.tasks, self.dt, self.solver, self.model
+        q = self.q
+        for _ in range(steps):
+            t0 = time.perf_counter()
+            config.update(q)
+            v = solve_ik(config, tasks, dt, solver=solver)
+            self.times.append(time.perf_counter() - t0)
+            q = pin.integrate(model, q, v * dt)
+        self.q = q
+
+    def stats(self) -> dict:
+        med, p99 = _stats(self.times)
+        return {"median_us": med, "p99_us": p99, "qp_solver": self.solver}
+
+
 def bench_pink(steps: int, dt: float = 0.004) -> dict:
-    import pinocchio as pin
-    import qpsolvers
-    from pink import Configuration, solve_ik
-    from pink.tasks import FrameTask, PostureTask
-
-    from itasc_core.description import cell
-
-    model = pin.buildModelFromXML(cell.build_cell_urdf())
-    data = model.createData()
-    q = pin.neutral(model)
-    q[:] = cell.nominal_posture()  # both arms are 1-DOF revolute chains in contract order
-    config = Configuration(model, data, q)
-    probe = FrameTask("probe", position_cost=1.0, orientation_cost=0.5)
-    work = FrameTask("workpiece", position_cost=1.0, orientation_cost=0.5)
-    posture = PostureTask(cost=1e-3)
-    for task_ in (probe, work):
-        task_.set_target_from_configuration(config)
-    posture.set_target(q.copy())
-    probe.transform_target_to_world.translation[2] += 0.05
-    work.transform_target_to_world.translation[1] -= 0.05
-    solver = "daqp" if "daqp" in qpsolvers.available_solvers else qpsolvers.available_solvers[0]
-    tasks = [probe, work, posture]
-    solve_ik(config, tasks, dt, solver=solver)
-    times = []
-    for _ in range(steps):
-        t0 = time.perf_counter()
-        config.update(q)
-        v = solve_ik(config, tasks, dt, solver=solver)
-        times.append(time.perf_counter() - t0)
-        q = pin.integrate(model, q, v * dt)
-    med, p99 = _stats(times)
-    return {"median_us": med, "p99_us": p99, "qp_solver": solver}
+    """Median and p99 of one Pink step (``Configuration.update`` + ``solve_ik``) over ``steps`` steps."""
+    run = PinkRun(dt)
+    run.run(steps)
+    return run.stats()
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=3000)
+    parser.add_argument("--blocks", type=int, default=6,
+                        help="the two are timed in this many alternating blocks of steps")
     args = parser.parse_args()
-    it = bench_itasc(args.steps)
-    pk = bench_pink(args.steps)
+    # alternating blocks: whatever else the machine runs weighs on both alike (on a shared machine the
+    # load changes over a run of seconds); each keeps its state from block to block
+    itasc, pink = ItascRun(), PinkRun()
+    blocks = max(1, args.blocks)
+    for b in range(blocks):
+        n = args.steps // blocks + (1 if b < args.steps % blocks else 0)
+        itasc.run(n)
+        pink.run(n)
+    it, pk = itasc.stats(), pink.stats()
     parts = breakdown(min(args.steps, 1000))
     print(f"iTASC full step (paper's task, 4 loops, 22 constraints, EKF): median {it['median_us']:.0f} us, "
           f"p99 {it['p99_us']:.0f} us")
