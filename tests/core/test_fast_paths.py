@@ -1,0 +1,125 @@
+"""The control step's shortcuts compute what the plain computations compute (issue 3 item 10).
+
+Each shortcut is compared with a reference written out here or with the
+unshortened code path: the solver's per-pattern cache against a solver that
+sees every problem for the first time, the block-diagonal LU of the loops'
+``J_f`` against each loop's own solve, the measurement model's prepared
+subsets against :meth:`MeasurementModel.h` / :meth:`MeasurementModel.H_u`,
+and the scene's deferred kinematics against Pinocchio called directly.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from itasc_core.control.solver import Level, PrioritySolver
+from itasc_core.description import cell
+from itasc_core.estimation.measurements import MeasurementModel
+from itasc_core.tasks import contour_following as cf
+
+N = 12
+
+
+def _levels(rng: np.random.Generator, k: int) -> list[Level]:
+    """A primary level whose row kinds, weights and validity change from call to call, and a posture."""
+    A1 = rng.standard_normal((8, N))
+    b1 = rng.standard_normal(8) * 0.2
+    lower, upper = b1.copy(), b1.copy()
+    kind = k % 5
+    if kind == 1:  # one >= row
+        upper[3] = np.inf
+    elif kind == 2:  # a >= and a <= row
+        upper[3] = np.inf
+        lower[5] = -np.inf
+    elif kind == 3:  # a NaN bound: the row is dropped
+        lower[2] = upper[2] = np.nan
+    elif kind == 4:  # a row switched off
+        pass
+    weights = np.ones(8)
+    if kind == 4:
+        weights[6] = 0.0
+    if k % 3 == 0:
+        weights[0] = 4.0
+    posture = Level.equality(np.eye(N), rng.standard_normal(N) * 0.1, weights=np.full(N, 0.5 if k % 2 else 1.0))
+    return [Level(A1, lower, upper, weights), posture]
+
+
+def _same(a, b) -> None:
+    np.testing.assert_allclose(a.qdot, b.qdot, rtol=0.0, atol=1e-12)
+    assert [m.tolist() for m in a.active] == [m.tolist() for m in b.active]
+    assert [m.tolist() for m in a.dropped] == [m.tolist() for m in b.dropped]
+    assert a.saturated.tolist() == b.saturated.tolist()
+    assert a.scale == pytest.approx(b.scale, abs=1e-12)
+    np.testing.assert_allclose(a.residual, b.residual, rtol=0.0, atol=1e-12)
+    np.testing.assert_allclose(a.sigma_min, b.sigma_min, rtol=1e-12)
+
+
+@pytest.mark.parametrize("joint_weights", [None, np.linspace(0.5, 2.0, N)])
+def test_the_pattern_cache_never_changes_a_solution(joint_weights) -> None:
+    """One solver reused over changing row patterns (its cache warm) against a fresh solver per problem."""
+    rng = np.random.default_rng(11)
+    reused = PrioritySolver(N, joint_weights=joint_weights, qdot_max=0.4)
+    for k in range(60):
+        levels = _levels(rng, k)
+        fresh = PrioritySolver(N, joint_weights=joint_weights, qdot_max=0.4)
+        # the reused solver keeps its active set from the call before; the fresh one starts from
+        # the same active set, so that only the cache differs
+        fresh._signature, fresh._states = reused._signature, [s.copy() for s in reused._states]
+        _same(reused.solve(levels), fresh.solve(levels))
+    assert len(reused._patterns) > 3  # the patterns above were cached, not rebuilt
+
+
+def test_block_diagonal_solve_equals_each_loops_own_solve() -> None:
+    task = cf.build()
+    q = cell.nominal_posture()
+    chi_u = np.zeros(task.nu)
+    chi_u[2:4] = (1.2, -1.5)
+    task.initialise(q, chi_u)
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        q = q + rng.normal(0.0, 2e-3, q.shape)
+        task.update(q, chi_u)
+        for i, lm in enumerate(task.models):
+            rhs = np.hstack((lm.J_q, lm.J_u))
+            ref = -np.linalg.solve(lm.J_f, rhs)
+            np.testing.assert_allclose(task.dchi_f_dq[6 * i:6 * i + 6], ref[:, :task.scene.n], rtol=1e-10,
+                                       atol=1e-12 * np.abs(ref).max())
+            np.testing.assert_allclose(task.dchi_f_du[6 * i:6 * i + 6], ref[:, task.scene.n:], rtol=1e-10,
+                                       atol=1e-12 * np.abs(ref).max())
+
+
+def test_prepared_measurement_subsets_equal_h_and_H_u() -> None:
+    task = cf.build()
+    chi_u = np.array([0.001, 0.02, 1.2, -1.5, 0.002, 0.01, -0.01])
+    task.initialise(cell.nominal_posture(), chi_u)
+    mm = MeasurementModel(task)
+    names = [m.name for m in task.measurements]
+    for r in (1, 2, 3):
+        for combo in itertools.combinations(range(len(names)), r):
+            h, H = mm.predict(combo)
+            rows = np.array(combo)
+            np.testing.assert_array_equal(h, mm.h(rows))
+            np.testing.assert_array_equal(H, mm.H_u(rows))
+
+
+def test_deferred_scene_kinematics_equal_pinocchio() -> None:
+    task = cf.build()
+    scene = task.scene
+    rng = np.random.default_rng(4)
+    for _ in range(3):
+        q = cell.nominal_posture() + rng.normal(0.0, 0.1, scene.n)
+        scene.update(q)
+        data = scene.model.createData()
+        qp = pin.neutral(scene.model)
+        qp[scene._q_idx] = q
+        pin.computeJointJacobians(scene.model, data, qp)
+        pin.updateFramePlacements(scene.model, data)
+        for frame in ("probe", "workpiece", "camera1_optical_frame"):
+            fid = scene.frame_id(frame)
+            np.testing.assert_array_equal(scene.pose(frame), data.oMf[fid].homogeneous)
+            J = pin.getFrameJacobian(scene.model, data, fid, pin.ReferenceFrame.WORLD)[:, scene._v_idx]
+            np.testing.assert_array_equal(scene.jacobian(frame), J)
