@@ -266,6 +266,8 @@ class Controller:
             ang = np.array([info[n][2] for n in key])
             plan = (tuple(info[n][0] for n in key), np.array([info[n][1] for n in key], dtype=float),
                     ang if ang.any() else None)
+            if len(self._plans) > 256:  # combinations that do not come back (bursts of one sensor)
+                self._plans.clear()
             self._plans[key] = plan
         rows, R, ang = plan
         z = np.array([r.value for r in use], dtype=float)

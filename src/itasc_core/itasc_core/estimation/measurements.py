@@ -125,6 +125,8 @@ class MeasurementModel:
             r = np.array(rows, dtype=int)
             sf, su, sq = self._sel_f[r], self._sel_u[r], self._sel_q[r]
             plan = (sf, su if su.any() else None, sq if sq.any() else None, self._offset[r])
+            if len(self._plans) > 256:
+                self._plans.clear()
             self._plans[tuple(rows)] = plan
         sf, su, sq, off = plan
         t = self.task
