@@ -781,7 +781,9 @@ class PrioritySolver:
         free_res = self._free_residual(prep[0], states[0], 1.0)
         for _ in range(self.n + 1):
             u0, _ = self._hierarchy(top, st, box, box_lo, box_hi, 0.0)
-            u1, _ = self._hierarchy(top, st, box, box_lo, box_hi, 1.0)
+            # u(1) from the same factorisations: the hierarchy is linear in the targets
+            step = self._target_step(prep[0])
+            u1 = u0 if step is None else u0 + step
             if not self._top_feasible(prep[0], states[0], self._residuals(top, u1, 1.0)[0], 1.0, free_res):
                 break  # this saturation set leaves the level too few joints at any factor > 0
             d = u1 - u0
@@ -813,6 +815,23 @@ class PrioritySolver:
         box[:] = best_box
         u, diag = self._saturate(top, st, box, box_lo, box_hi, best_s)
         return best_s, u, diag
+
+    def _target_step(self, top: _Prepared) -> np.ndarray | None:
+        """What the top level's equality targets add to the solution of the last (top-only) hierarchy.
+
+        With the active set and the saturation fixed, the hierarchy is a fixed linear map of its
+        targets (damping included), so ``u(s) = u(0) + s * step``: read from the stored
+        factorisation of the stage that solved the equalities (stacked below the active rows when
+        they were solved together). None when the equalities have no freedom left.
+        """
+        if not top.Meq.shape[0] or not self._trace:
+            return None
+        _, act, (M, _, Z, U, inv, Vt, kk, _, _) = self._trace[-1]
+        if U is None:
+            return None
+        r = top.beq if act is None else np.concatenate((np.zeros(M.shape[0] - top.beq.shape[0]), top.beq))
+        z = Vt[:kk].T @ (inv * (U[:, :kk].T @ r))
+        return z if Z is None else Z @ z
 
     def _sns(self, prep, states, box, box_lo, box_hi):
         """Saturation in the null space, level by level (after Flacco et al. 2012).
