@@ -102,6 +102,11 @@ class SolverNode(Node):
         p("joint_limit_horizon", 0.2)
         # rad/s^2 per joint in command order (the drives' limits; the URDF has none): commands stay reachable
         p("acceleration_limits", [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0])
+        # camera pointing gives way (off for camera_yield_time s) once the primary level has been scaled
+        # below camera_yield_scale for camera_yield_after s (_camera_yield)
+        p("camera_yield_scale", 0.5)
+        p("camera_yield_after", 0.2)
+        p("camera_yield_time", 3.0)
         p("acceleration_box", True)  # the solver's joint box also holds what the drives reach in one period
         p("retreat_speed", 0.005)  # m/s: the contour task backs off at this rate above the force limit
         # a sensor whose every reading the innovation gate rejects this many times in a row means the
@@ -133,7 +138,7 @@ class SolverNode(Node):
         self._prm = {n: g(n).value for n in (
             "use_vision", "vision_min_confidence", "probe_mass", "person_sigma_margin", "joint_limit_horizon",
             "joint_limit_margin", "stop_arc_length", "max_rejections", "recover_measurements", "retreat_speed",
-            "acceleration_box")}
+            "acceleration_box", "camera_yield_scale", "camera_yield_after", "camera_yield_time")}
         urdf = g("robot_description").value or ""
         if not urdf and g("urdf_path").value:
             with open(g("urdf_path").value, encoding="utf-8") as f:
@@ -204,6 +209,9 @@ class SolverNode(Node):
         self.t_contact: float | None = None
         self.person_lost = False
         self.no_person = True  # until the tracker's first estimate: loops b and c off
+        self._camera_yields = False
+        self._camera_yield_since = 0.0
+        self._infeasible_since: float | None = None
         self._apply_weights()
         self.contour_hold = False
         self._retreat = False
@@ -446,7 +454,7 @@ class SolverNode(Node):
         for name, w in self.weights.items():
             loop = loop_of.get(name)
             scale = self.loop_scale.get(loop, 1.0) if loop else 1.0
-            if loop is not None and (self.no_person or (self.person_lost and loop == "c")):
+            if loop is not None and (self.no_person or (loop == "c" and (self.person_lost or self._camera_yields))):
                 scale = 0.0
             self.task.set_weight(name, w * scale)
 
@@ -493,6 +501,7 @@ class SolverNode(Node):
         if res.fault:
             self._warn("step_fault", f"control step: {res.fault}")
         self._recover_rejected(res.accepted)
+        self._camera_yield(res, t)
         if not self.contact and res.phase == self._cf.CONTOUR:
             self.contact = True
             if self.t_contact is None:
@@ -517,6 +526,37 @@ class SolverNode(Node):
         self.last_result = res
         self.step_times.append(time.perf_counter() - t0)
         self.step_stamps.append(time.monotonic())
+
+    def _camera_yield(self, res, t: float) -> None:
+        """Camera pointing (loop c) gives way while the primary level cannot be met.
+
+        When the joint box cannot hold all ten primary constraints, the solver scales the whole level
+        down (its direction kept), the contact and the minimum distance included: a person beside or
+        behind robot 1 that camera 1 cannot reach froze the robots at 80 N. Camera pointing is the one
+        primary subtask that neither touches the workpiece nor keeps anyone safe, so after
+        ``camera_yield_after`` s of a level scaled below ``camera_yield_scale`` it is off for
+        ``camera_yield_time`` s, then tried again.
+        """
+        sol = res.solve
+        prm = self._prm
+        if self._camera_yields:
+            if t - self._camera_yield_since >= float(prm["camera_yield_time"]):
+                self._camera_yields = False
+                self._apply_weights()
+                self.ctl.solver.reset()
+            return
+        if sol is None or sol.scale >= float(prm["camera_yield_scale"]) or self.person_lost or self.no_person:
+            self._infeasible_since = None
+            return
+        if self._infeasible_since is None:
+            self._infeasible_since = t
+        elif t - self._infeasible_since >= float(prm["camera_yield_after"]):
+            self._camera_yields, self._camera_yield_since, self._infeasible_since = True, t, None
+            self._apply_weights()
+            self.ctl.solver.reset()
+            self._warn("camera_yield", f"primary level scaled to {sol.scale:.2f} for "
+                       f"{float(prm['camera_yield_after']):.1f} s: camera pointing off for "
+                       f"{float(prm['camera_yield_time']):.1f} s")
 
     def _recover_rejected(self, accepted: dict[str, bool]) -> None:
         """Re-open the covariance of coordinates whose sensor the gate keeps rejecting."""
@@ -669,7 +709,7 @@ class SolverNode(Node):
             "active_constraints": ",".join(c.name for c in self.task.constraints if c.weight > 0),
             "active_inequalities": ",".join(active_ineq), "switched_off": ",".join(res.switched_off) if res else "",
             "arc_length_m": self.task.contour.s_total, "faults": "; ".join(self.faults),
-            "acceleration_fraction": round(self._accel_fraction, 4),
+            "acceleration_fraction": round(self._accel_fraction, 4), "camera_yields": self._camera_yields,
         }
         sol = res.solve if res is not None else None
         if sol is not None:
