@@ -53,7 +53,13 @@ contour_following:
     force: 1.0           # z1 [N]
     theta_force: 0.05    # z2 [rad] (friction biases it: kept larger than the camera's)
     theta_camera: 0.03   # z3 [rad] at confidence 1
-    laser: 0.0005        # z6 [m]
+    # z6 [m]: the sensor's noise is 0.5 mm, but the one laser on the poorly calibrated robot 2 sees the plane
+    # relative to robot 1's flange through robot 2's base error, which shifts by millimetres as robot 1 moves
+    # (against the sim's ground truth: 6 -> 9 mm in 2 s while robot 1 kept clear of a person); read with
+    # 0.5 mm, that drift became a plane tilt (0.13 rad estimated, 0.01 true). Experiment 1, 30 s, tilt phi
+    # RMS: 7.0 deg at 0.5 mm, 6.4 at 1 mm, 2.5 at 2 mm; 2 mm converges too slowly on a constant plane
+    # (test_closed_loop: h_u 2.7 mm for 2.0 +- 0.5)
+    laser: 0.001
   # Constant-velocity motion model of the uncertainty coordinates:
   # order y_u, theta_u, x_p, y_p, h_u, alpha_u, beta_u.
   ekf:
