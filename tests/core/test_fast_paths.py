@@ -123,3 +123,41 @@ def test_deferred_scene_kinematics_equal_pinocchio() -> None:
             np.testing.assert_array_equal(scene.pose(frame), data.oMf[fid].homogeneous)
             J = pin.getFrameJacobian(scene.model, data, fid, pin.ReferenceFrame.WORLD)[:, scene._v_idx]
             np.testing.assert_array_equal(scene.jacobian(frame), J)
+
+
+def test_prediction_with_kept_process_noise_equals_F_P_F_T_plus_Q() -> None:
+    """Q added through the strided view of its non-zeros, kept for the last dt, is filterpy's Q of each
+    dt (repeated, changed and repeated again)."""
+    from itasc_core.estimation.ekf import UncertaintyEKF
+
+    rng = np.random.default_rng(11)
+    nu = 7
+    ekf = UncertaintyEKF([f"c{i}" for i in range(nu)], rng.uniform(0.01, 1.0, nu), P0_pos=0.3, P0_vel=0.2)
+    L = rng.standard_normal((2 * nu, 2 * nu))
+    ekf.P[:] = L @ L.T
+    ekf.x[:] = rng.standard_normal(2 * nu)
+    for dt in (0.004, 0.004, 0.01, 0.004, 0.004):
+        F = np.eye(2 * nu)
+        F[:nu, nu:] = dt * np.eye(nu)
+        P_ref = F @ ekf.P @ F.T + ekf.process_noise(dt)
+        x_ref = F @ ekf.x
+        ekf.predict(dt)
+        np.testing.assert_allclose(ekf.P, P_ref, rtol=0.0, atol=1e-13 * np.abs(P_ref).max())
+        np.testing.assert_allclose(ekf.x, x_ref, rtol=0.0, atol=1e-14)
+        np.testing.assert_array_equal(ekf.P, ekf.P.T)
+
+
+def test_angle_rows_wrapped_on_scalars_equal_numpy_remainder() -> None:
+    """The innovation of an angle row wrapped with Python floats, as numpy's remainder wraps it."""
+    from itasc_core.estimation.ekf import UncertaintyEKF
+
+    values = [0.0, np.pi, -np.pi, 3 * np.pi, -3 * np.pi, 7.5, -7.5, 1e-17, -1e-17, np.nextafter(np.pi, 0.0)]
+    for v in values:
+        for m in (1, 2, 9):  # scalar path, a few rows on floats, many rows through numpy
+            ekf = UncertaintyEKF(list("ab"), accel_noise=0.1, P0_pos=1.0, P0_vel=1.0)
+            H = np.zeros((m, 2))
+            H[:, 0] = 1.0
+            z = np.full(m, v)
+            ang = np.ones(m, dtype=bool)
+            assert ekf.update(z, np.zeros(m), H, np.full(m, 1e6), gate=1.0, angular=ang)
+            np.testing.assert_array_equal(ekf.y, (z + np.pi) % (2.0 * np.pi) - np.pi)

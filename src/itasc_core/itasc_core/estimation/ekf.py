@@ -38,9 +38,9 @@ at every call, while here each sensor brings its own size at its own rate and
 a step must cost microseconds: the prediction exploits the block structure of
 ``F`` and adds ``Q`` on its ``4 n_u`` non-zeros only, a scalar measurement (most
 of them) needs no matrix inverse, and several measurements with independent
-noise (a diagonal ``R``, the controller's case) are applied one scalar update
-after the other, which for the linearised model is the same posterior and the
-same gate as the stacked update.
+noise (a diagonal ``R``, the controller's case) are applied through the Cholesky
+factor of ``S``: for the linearised model that is what one scalar update after
+the other computes (the same posterior and the same gate), in two LAPACK calls.
 """
 
 from __future__ import annotations
@@ -51,6 +51,8 @@ from functools import lru_cache
 
 import numpy as np
 from filterpy.common import Q_discrete_white_noise
+from numpy.lib.stride_tricks import as_strided
+from scipy.linalg import lapack
 from scipy.stats import chi2
 
 __all__ = ["UncertaintyEKF"]
@@ -62,6 +64,11 @@ Index = int | str | slice | Sequence[int] | Sequence[str] | np.ndarray
 def _gate_threshold(prob: float, dof: int) -> float:
     # chi2.ppf costs ~50 us; the (probability, dimension) pairs in a task are few
     return float(chi2.ppf(prob, dof)) if prob < 1.0 else np.inf
+
+
+def _is_vector(a) -> bool:
+    """A 1-D float64 array: used as it is, without asarray and reshape."""
+    return type(a) is np.ndarray and a.dtype.char == "d" and a.ndim == 1
 
 
 def _as_matrix(value, k: int, what: str) -> np.ndarray:
@@ -135,13 +142,14 @@ class UncertaintyEKF:
         cols = np.concatenate([d, d + nu, d, d + nu])
         self._q_flat = rows * n + cols
         self._q_coef = np.stack([self._Q_pp[rows, cols], self._Q_pv[rows, cols], self._Q_vv[rows, cols]], axis=1)
+        self._q_dt: tuple[float, np.ndarray] = (math.nan, np.zeros(4 * nu))  # Q's non-zeros at the last dt
         self.held = np.zeros(nu, dtype=bool)
         self._any_held = False  # held.any(), kept by the methods that change held
         self._held_value = np.zeros(nu)
         self.y = np.zeros(0)
         self._S = np.zeros((0, 0))
         self._K = np.zeros((n, 0))
-        self._lazy: tuple | None = None  # (P before, H_u, r) of a sequential update: S and K on demand
+        self._lazy: tuple | None = None  # (S, its Cholesky factor, L^-1 H P) of a stacked update: K on demand
         self._external_blocks: dict[bytes, tuple] = {}
         self._views: tuple = (None, None)
         self.mahalanobis2 = 0.0
@@ -203,7 +211,7 @@ class UncertaintyEKF:
         views = self._views
         if views[0] is not self.x or views[1] is not self.P:  # x or P replaced: new views
             views = self._views = self._block_views()
-        _, P, x_pos, x_vel, A, B, C, B_T = views
+        _, P, x_pos, x_vel, A, B, C, B_T, _ = views
         x_pos += dt * x_vel
         # F P F^T without forming F: P is [[A, B], [B^T, C]] with F = [[I, dt I], [0, I]]; this
         # order of the sums keeps P exactly symmetric
@@ -211,9 +219,14 @@ class UncertaintyEKF:
         A += B_dt + B_dt.T + (dt * dt) * C
         B += dt * C
         B_T[...] = B.T
-        dt2 = dt * dt
-        # Q = dt^4 Q_pp + dt^3 Q_pv + dt^2 Q_vv, added on its non-zeros only (same sums)
-        P.flat[self._q_flat] += self._q_coef @ np.array((dt2 * dt2, dt2 * dt, dt2))
+        # Q = dt^4 Q_pp + dt^3 Q_pv + dt^2 Q_vv, added on its non-zeros only (same sums); a control
+        # loop predicts over the same dt every step, so the values are kept for the last dt
+        q_dt = self._q_dt
+        if q_dt[0] != dt:
+            dt2 = dt * dt
+            q_dt = self._q_dt = (dt, self._q_coef @ np.array((dt2 * dt2, dt2 * dt, dt2)))
+        Q_nz = views[8]
+        Q_nz += q_dt[1].reshape(Q_nz.shape)
         if self._any_held:
             self._apply_hold()
         if self.t is not None:
@@ -221,7 +234,12 @@ class UncertaintyEKF:
 
     def _block_views(self) -> tuple:
         nu, x, P = self.nu, self.x, self.P
-        return x, P, x[:nu], x[nu:], P[:nu, :nu], P[:nu, nu:], P[nu:, nu:], P[nu:, :nu]
+        n = 2 * nu
+        # Q's non-zeros, the diagonals of its four blocks in _q_flat's order (pp, pv, vp, vv), as one
+        # strided view of P: block (a, b) starts at a nu n + b nu, its diagonal steps by n + 1
+        it = P.itemsize
+        Q_nz = as_strided(P, shape=(2, 2, nu), strides=(nu * n * it, nu * it, (n + 1) * it))
+        return x, P, x[:nu], x[nu:], P[:nu, :nu], P[:nu, nu:], P[nu:, nu:], P[nu:, :nu], Q_nz
 
     def predict_to(self, t: float) -> bool:
         """Predict to time ``t`` [s]; False (and no change) if ``t`` is older than the estimate."""
@@ -249,8 +267,9 @@ class UncertaintyEKF:
             h: ``(m,)`` predicted measurement ``h(q, chi_f, chi_u_hat)`` at the current estimate.
             H_u: ``(m, n_u)`` Jacobian ``dh/dchi_u`` at the current estimate.
             R: measurement noise covariance (scalar, ``(m,)`` variances or ``(m, m)``). Given as
-                variances (independent noise), the rows are applied one after the other
-                (:meth:`_update_sequential`: the same posterior and gate, no matrix inverse).
+                variances (independent noise), the rows are applied as the sequential scalar
+                updates do (:meth:`_update_sequential`: the same posterior and gate, through the
+                Cholesky factor of ``S`` instead of a general inverse).
             gate: probability of the chi-square acceptance region for the innovation's
                 squared Mahalanobis distance ``y^T S^-1 y`` (``m`` degrees of freedom);
                 1.0 disables gating.
@@ -262,15 +281,17 @@ class UncertaintyEKF:
         Returns:
             True if applied; False if gated out, stale, or the input held NaN/inf.
         """
-        z = np.asarray(z, dtype=float).reshape(-1)
-        h = np.asarray(h, dtype=float).reshape(-1)
+        # float vectors and an (m, n_u) float matrix (what the controller passes) are taken as they are
+        z = z if _is_vector(z) else np.asarray(z, dtype=float).reshape(-1)
+        h = h if _is_vector(h) else np.asarray(h, dtype=float).reshape(-1)
         m = z.shape[0]
         nu = self.nu
-        H_u = np.asarray(H_u, dtype=float).reshape(m, -1) if m else np.zeros((0, nu))
+        if not (type(H_u) is np.ndarray and H_u.dtype.char == "d" and H_u.ndim == 2):
+            H_u = np.asarray(H_u, dtype=float).reshape(m, -1) if m else np.zeros((0, nu))
         if h.shape[0] != m or H_u.shape != (m, nu):
             raise ValueError(f"update: z {z.shape}, h {h.shape} and H_u {H_u.shape} do not match "
                              f"({m} measurements, {self.nu} uncertainty coordinates)")
-        Rm = np.asarray(R, dtype=float)
+        Rm = R if _is_vector(R) else np.asarray(R, dtype=float)
         if Rm.ndim <= 1:
             if Rm.ndim == 1 and Rm.shape[0] not in (1, m):
                 raise ValueError(f"update: R must be scalar, ({m},) or ({m}, {m}), got {Rm.shape}")
@@ -285,9 +306,8 @@ class UncertaintyEKF:
             self.rejected += 1
             return False
         y = z - h
-        Hf = H_u.reshape(-1)
         # one dot product per array: NaN and inf propagate into it (y covers z and h)
-        if not math.isfinite(float(y @ y) + float(Hf @ Hf) + r_check):
+        if not math.isfinite(float(y @ y) + float(np.vdot(H_u, H_u)) + r_check):
             self.rejected += 1
             return False
         if t is not None and self.t is not None:
@@ -305,8 +325,14 @@ class UncertaintyEKF:
             H_u = H_u.copy()
             H_u[:, self.held] = 0.0
         if angular is not None:
-            ang = np.asarray(angular, dtype=bool)
-            y[ang] = (y[ang] + np.pi) % (2.0 * np.pi) - np.pi
+            if m <= 8:
+                # a few rows: Python floats, whose % is numpy's remainder (the sign of the divisor)
+                for i in range(m):
+                    if angular[i]:
+                        y[i] = (float(y[i]) + math.pi) % (2.0 * math.pi) - math.pi
+            else:
+                ang = np.asarray(angular, dtype=bool)
+                y[ang] = (y[ang] + np.pi) % (2.0 * np.pi) - np.pi
         if r is not None:
             if m == 1:
                 return self._update_scalar(float(y[0]), H_u[0], float(r[0]), gate)
@@ -361,39 +387,42 @@ class UncertaintyEKF:
         return True
 
     def _update_sequential(self, y: np.ndarray, H_u: np.ndarray, r: np.ndarray, gate: float) -> bool:
-        """``m`` measurements with independent noise (``R = diag(r)``) as ``m`` scalar updates.
+        """``m`` measurements with independent noise (``R = diag(r)``): the stacked update through
+        the Cholesky factor of ``S``, which is what ``m`` sequential scalar updates compute.
 
-        For the linearised model ``z = h + H_u (chi_u - chi_u_hat)`` this is the stacked
-        update exactly (Bar-Shalom et al., sequential processing of independent
-        measurements): row ``k`` sees the innovation ``y_k - H_k (x_{k-1} - x_0)`` and the
-        covariance left by rows ``< k``. Those innovations are the stacked innovation
-        decorrelated by ``S = L D L^T``, so their ``sum y_k^2 / S_k`` is the stacked
-        ``y^T S^-1 y``: the gate is the stacked gate, and a rejected stack leaves ``x`` and
-        ``P`` as they were.
+        For the linearised model ``z = h + H_u (chi_u - chi_u_hat)`` the sequential scalar updates
+        (Bar-Shalom et al., sequential processing of independent measurements) are the stacked update
+        decorrelated by ``S = L L^T``: with ``W = L^-1 H P`` and ``v = L^-1 y`` the posterior is
+        ``x + W^T v``, ``P - W^T W`` and the stacked gate ``y^T S^-1 y = v^T v``. Two LAPACK calls for
+        all rows instead of a loop of small products; ``W^T W`` (a symmetric rank-m product) keeps
+        ``P`` exactly symmetric, and a rejected stack leaves ``x`` and ``P`` untouched.
         """
         nu = self.nu
         x, P = self.x, self.P
-        x0, P0 = x.copy(), P.copy()
-        d2 = 0.0
-        good = True
-        for k in range(y.shape[0]):
-            Hk = H_u[k]
-            PHt = P[:, :nu] @ Hk
-            S = float(Hk @ PHt[:nu]) + float(r[k])
-            if not S > 0.0:
-                good = False
-                break
-            yk = float(y[k]) if k == 0 else float(y[k]) - float(Hk @ (x[:nu] - x0[:nu]))
-            d2 += yk * yk / S
-            x += PHt * (yk / S)
-            P -= (PHt[:, None] * PHt) * (1.0 / S)  # symmetric, as in _update_scalar
-        self.mahalanobis2 = d2
-        if not (good and d2 <= _gate_threshold(float(gate), y.shape[0])):
-            x[:] = x0
-            P[:] = P0
+        m = y.shape[0]
+        n = x.shape[0]
+        rhs = np.empty((m, n + 1))
+        # H P = (P H^T)^T: P is symmetric, and H = [H_u, 0] reads only its position rows
+        np.matmul(H_u, P[:nu], out=rhs[:, :n])
+        rhs[:, n] = y
+        S = rhs[:, :nu] @ H_u.T
+        S.flat[::m + 1] += r
+        c, info = lapack.dpotrf(S, lower=1)
+        if info != 0:  # S not positive definite (a non-positive variance): as a failed scalar update
+            self.mahalanobis2 = math.inf
             self.rejected += 1
             return False
-        self.y, self._lazy = y, (P0, H_u, r)
+        sol, info = lapack.dtrtrs(c, rhs, lower=1)
+        v = sol[:, n]
+        d2 = float(v @ v)
+        self.mahalanobis2 = d2
+        if not (info == 0 and d2 <= _gate_threshold(float(gate), m)):
+            self.rejected += 1
+            return False
+        W = sol[:, :n]
+        x += W.T @ v
+        P -= W.T @ W
+        self.y, self._lazy = y, (S, c, W)
         self.accepted += 1
         return True
 
@@ -410,12 +439,11 @@ class UncertaintyEKF:
         return self._K
 
     def _expand(self) -> None:
-        # a sequential update stores what S and K are made of: nobody pays for them unless asked
+        # a stacked update stores what S and K are made of: nobody pays for K unless asked
         if self._lazy is not None:
-            P0, H_u, r = self._lazy
-            PHt = P0[:, :self.nu] @ H_u.T
-            self._S = H_u @ PHt[:self.nu] + np.diag(r)
-            self._K = np.linalg.solve(self._S, PHt.T).T
+            S, c, W = self._lazy
+            self._S = S
+            self._K = lapack.dtrtrs(c, W, lower=1, trans=1)[0].T  # K^T = S^-1 H P = L^-T W
             self._lazy = None
 
     def nis(self) -> float:
