@@ -76,7 +76,6 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
 
 import numpy as np
 from scipy.linalg import lapack
@@ -191,15 +190,20 @@ class _Prepared:
         if A.ndim != 2 or A.shape[1] != n:
             raise ValueError(f"level {level.name!r}: A must be (m, {n}), got {A.shape}")
         m = A.shape[0]
-        lower = np.asarray(level.lower, dtype=float).reshape(-1)
-        upper = np.asarray(level.upper, dtype=float).reshape(-1)
-        weights = np.asarray(level.weights, dtype=float).reshape(-1)
+        # float vectors (what a task sends) are taken as they are
+        lower, upper, weights = level.lower, level.upper, level.weights
+        if not _is_vector(lower):
+            lower = np.asarray(lower, dtype=float).reshape(-1)
+        if not _is_vector(upper):
+            upper = np.asarray(upper, dtype=float).reshape(-1)
+        if not _is_vector(weights):
+            weights = np.asarray(weights, dtype=float).reshape(-1)
         if lower.shape[0] != m or upper.shape[0] != m or weights.shape[0] != m:
             raise ValueError(f"level {level.name!r}: lower/upper/weights need {m} entries, got "
                              f"{lower.shape[0]}/{upper.shape[0]}/{weights.shape[0]}")
         self.m = m
         # a dot product costs ~0.5 us, a reduction ~1.5: NaN and inf propagate into it
-        A_finite = m > 0 and math.isfinite(A.ravel() @ _ones(m * n))
+        A_finite = m > 0 and math.isfinite(np.dot(A.ravel(), _ONES[m * n]))
         if cache is not None and A_finite:
             key = ((lower == upper).tobytes(), (lower > -np.inf).tobytes(), (upper < np.inf).tobytes(),
                    (lower <= upper).tobytes(), weights.tobytes())
@@ -232,10 +236,10 @@ class _Prepared:
             self.Min = M[r:r + 1]
             s = float(sw_in[0])
             lo, hi = float(lower[r]) * s, float(upper[r]) * s
-            self.lo, self.hi = np.array((lo,)), np.array((hi,))
+            # the four one-element arrays as views of one
+            b4 = np.array((lo, hi, lo - 1e-9 * (1.0 + abs(lo)), hi + 1e-9 * (1.0 + abs(hi))))
+            self.lo, self.hi, self.lo_tol, self.hi_tol = b4[0:1], b4[1:2], b4[2:3], b4[3:4]
             self.norm_in = _ONE
-            self.lo_tol = np.array((lo - 1e-9 * (1.0 + abs(lo)),))
-            self.hi_tol = np.array((hi + 1e-9 * (1.0 + abs(hi)),))
             return
         self.Min = M[rows]
         self.lo = lower[rows] * sw_in
@@ -258,7 +262,7 @@ class _Pattern:
     def __init__(self, lower: np.ndarray, upper: np.ndarray, weights: np.ndarray, good_A: np.ndarray | None,
                  wq_isqrt: np.ndarray) -> None:
         m = lower.shape[0]
-        if good_A is None and m and math.isfinite(weights @ _ones(m)) and weights.min() > 0.0 \
+        if good_A is None and m and math.isfinite(weights @ _ONES[m]) and weights.min() > 0.0 \
                 and (lower <= upper).all():
             # every row usable, some are inequalities
             self.general = False
@@ -312,17 +316,31 @@ _EMPTY_ROWS = _EmptyRows()
 _EMPTY_STATE = np.zeros(0, dtype=np.int8)
 
 
-@lru_cache(maxsize=64)
-def _ones(size: int) -> np.ndarray:
-    return np.ones(size)
+class _Ones(dict):
+    """Vectors of ones by length (for sums as dot products), made once per length."""
+
+    def __missing__(self, size: int) -> np.ndarray:
+        if len(self) > 64:
+            self.clear()
+        v = self[size] = np.ones(size)
+        return v
+
+
+_ONES = _Ones()
+
+
+def _is_vector(a) -> bool:
+    """A 1-D float64 array: used as it is, without asarray and reshape."""
+    return type(a) is np.ndarray and a.dtype.char == "d" and a.ndim == 1
 
 
 def _svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """SVD straight from LAPACK (the numpy wrapper costs more than the factorisation here): ``Vt``
-    always square (its last rows span the null space), ``U`` only as wide as ``s``."""
+    always square (its last rows span the null space), ``U`` exactly as wide as ``s``."""
     U, s, Vt, info = lapack.dgesdd(M, compute_uv=1, full_matrices=1 if M.shape[0] < M.shape[1] else 0)
     if info != 0:  # divide and conquer rarely fails; the QR-iteration driver is the standard fallback
         U, s, Vt = np.linalg.svd(M, full_matrices=True)
+        U = U[:, :s.shape[0]]
     return U, s, Vt
 
 
@@ -472,7 +490,7 @@ class PrioritySolver:
             denom = s * s + lam2
             inv = np.divide(s, denom, out=np.zeros_like(s), where=denom > 0.0)
             lam = float(np.sqrt(lam2[-1]))
-        z = Vt[:k].T @ (inv * (U[:, :k].T @ r))
+        z = Vt[:k].T @ (inv * (U.T @ r))  # U has k columns (_svd)
         self._factors = (M, b, Z, U, inv, Vt, k, lam > 0.0, MZ)
         step = z if Z is None else Z @ z
         if not null_space:
