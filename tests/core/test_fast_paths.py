@@ -161,3 +161,55 @@ def test_angle_rows_wrapped_on_scalars_equal_numpy_remainder() -> None:
             ang = np.ones(m, dtype=bool)
             assert ekf.update(z, np.zeros(m), H, np.full(m, 1e6), gate=1.0, angular=ang)
             np.testing.assert_array_equal(ekf.y, (z + np.pi) % (2.0 * np.pi) - np.pi)
+
+
+def _plain_levels(task, t: float, chidot_u: np.ndarray) -> list[tuple]:
+    """Each level written out constraint by constraint: (A rows, lower, upper, weights)."""
+    out = []
+    Bu = task.B @ chidot_u
+    for lv in sorted({c.level for c in task.constraints}):
+        rows, lo, hi, w = [], [], [], []
+        for c in task.constraints:
+            if c.level != lv:
+                continue
+            i = task.output_index[c.output]
+            y_d, yd_d = c.reference(t)
+            fb = 0.0 if c.kind == "vel" else c.gain * (y_d - task.y[i])
+            if c.max_feedback is not None:
+                fb = min(max(fb, -c.max_feedback), c.max_feedback)
+            rhs = yd_d + fb - Bu[i]
+            rows.append(task.A[i])
+            lo.append(-np.inf if c.kind == "le" else rhs)
+            hi.append(np.inf if c.kind == "ge" else rhs)
+            w.append(c.weight)
+        out.append((np.array(rows), np.array(lo), np.array(hi), np.array(w)))
+    return out
+
+
+def test_levels_in_one_pass_equal_each_constraint_written_out() -> None:
+    """All levels' right-hand sides computed at once (views per level) against each constraint's own
+    arithmetic, also after weights, gains, desired values and a level change at run time."""
+    from itasc_core.model.task import Task
+
+    task = cf.build()
+    ctl = cf.make_controller(task, phase=cf.CONTOUR)
+    q = cell.nominal_posture()
+    ctl.step(0.0, q, [])
+    rng = np.random.default_rng(3)
+    changes = [lambda: None, lambda: task.set_weight("y8", 0.0), lambda: task.set_gain("y1", 3.0),
+               lambda: task.set_desired("y5", 0.02), lambda: task.set_level("y9", 2),
+               lambda: task.set_desired("y2", lambda t: (0.01 * t, 0.01))]
+    for k, change in enumerate(changes):
+        change()
+        t = 0.1 * (k + 1)
+        ctl.step(t, q + rng.normal(0.0, 1e-3, q.shape), [])
+        chidot = rng.normal(0.0, 0.1, task.nu)
+        got = Task.levels(task, t, chidot)
+        ref = _plain_levels(task, t, chidot)
+        assert len(got) == len(ref)
+        for lv, (A, lo, hi, w) in zip(got, ref, strict=True):
+            np.testing.assert_allclose(lv.A, A, rtol=0.0, atol=0.0)
+            np.testing.assert_allclose(lv.lower, lo, rtol=0.0, atol=1e-15)
+            np.testing.assert_allclose(lv.upper, hi, rtol=0.0, atol=1e-15)
+            np.testing.assert_array_equal(lv.weights, w)
+            assert not np.shares_memory(lv.A, task.A)

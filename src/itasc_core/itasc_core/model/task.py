@@ -164,29 +164,40 @@ class Task:
         self._members = [[c for c in cons if c.level == lv] for lv in self._levels_of]
         # constraint name -> (level position, row within the level): run-time changes in place
         self._where = {c.name: (k, i) for k, members in enumerate(self._members) for i, c in enumerate(members)}
+        # every level's rows one after the other (level order): levels() computes all right-hand sides
+        # in one pass and hands each level views of the result; the per-level arrays below are views of
+        # these, so the set_* methods' changes in place reach both
+        ordered = [c for members in self._members for c in members]
+        kinds = np.array([c.kind for c in ordered])
+        all_rows = np.concatenate(self._rows) if self._rows else np.zeros(0, dtype=int)
+        gain = np.array([0.0 if c.kind == "vel" else c.gain for c in ordered], dtype=float)
+        y_d = np.array([c.reference(0.0)[0] for c in ordered], dtype=float)
+        yd_d = np.array([c.reference(0.0)[1] for c in ordered], dtype=float)
+        clip = np.array([np.inf if c.max_feedback is None else c.max_feedback for c in ordered])
+        weights = np.array([c.weight for c in ordered], dtype=float)
+        ge, le = kinds == "ge", kinds == "le"
         self._arrays = []
+        bounds = []
+        start = 0
         for members in self._members:
-            kinds = np.array([c.kind for c in members])
+            sl = slice(start, start + len(members))
+            bounds.append(sl)
             self._arrays.append({
-                "weights": np.array([c.weight for c in members], dtype=float),
-                "gain": np.array([0.0 if c.kind == "vel" else c.gain for c in members], dtype=float),
-                "ge": kinds == "ge", "le": kinds == "le",
+                "weights": weights[sl], "gain": gain[sl], "ge": ge[sl], "le": le[sl],
                 "traj": [i for i, c in enumerate(members) if callable(c.desired)],
-                "y_d": np.array([c.reference(0.0)[0] for c in members], dtype=float),
-                "yd_d": np.array([c.reference(0.0)[1] for c in members], dtype=float),
-                "clip": np.array([np.inf if c.max_feedback is None else c.max_feedback for c in members]),
+                "y_d": y_d[sl], "yd_d": yd_d[sl], "clip": clip[sl],
             })
-        # per level, what levels() needs every step, decided here once: the rows as a slice where
-        # they are contiguous (a view, no gather), which rows clip their feedback or are one-sided
-        self._plan = []
-        for rows, arr in zip(self._rows, self._arrays, strict=True):
-            contiguous = rows.shape[0] > 0 and np.array_equal(rows, np.arange(rows[0], rows[0] + rows.shape[0]))
-            clip = arr["clip"]
-            clipped = bool(np.isfinite(clip).any())
-            self._plan.append((slice(int(rows[0]), int(rows[0]) + rows.shape[0]) if contiguous else rows,
-                               (-clip, clip) if clipped else None,
-                               arr["le"].nonzero()[0] if arr["le"].any() else None,
-                               arr["ge"].nonzero()[0] if arr["ge"].any() else None))
+            start += len(members)
+        contiguous = all_rows.shape[0] > 0 and np.array_equal(
+            all_rows, np.arange(all_rows[0], all_rows[0] + all_rows.shape[0]))
+        clipped = bool(np.isfinite(clip).any())
+        # what levels() needs every step, decided here once: the rows as a slice where they are
+        # contiguous (a view, no gather), which rows clip their feedback or are one-sided, trajectories
+        self._plan = (slice(int(all_rows[0]), int(all_rows[0]) + all_rows.shape[0]) if contiguous else all_rows,
+                      (-clip, clip) if clipped else None,
+                      le.nonzero()[0] if le.any() else None, ge.nonzero()[0] if ge.any() else None,
+                      [(i, c) for i, c in enumerate(ordered) if callable(c.desired)],
+                      gain, y_d, yd_d, bounds, [f"level {lv}" for lv in self._levels_of])
 
     def constraint(self, name: str) -> Constraint:
         try:
@@ -364,33 +375,30 @@ class Task:
     def levels(self, t: float, chidot_u: np.ndarray | None = None) -> list[Level]:
         """The solver's priority levels, highest first: rows of ``A`` with bounds
         ``ydot_d + K_p (y_d - y_hat) - B chidot_u`` (eqs. (20), (21))."""
-        Bu = self.B @ chidot_u if chidot_u is not None else None
-        out = []
-        y, A = self.y, self.A
-        for lv, members, arr, (rows, clip, le, ge) in zip(self._levels_of, self._members, self._arrays, self._plan,
-                                                          strict=True):
-            y_d, yd_d = arr["y_d"], arr["yd_d"]
-            if arr["traj"]:
-                y_d, yd_d = y_d.copy(), yd_d.copy()
-                for i in arr["traj"]:
-                    y_d[i], yd_d[i] = members[i].reference(t)
-            fb = arr["gain"] * (y_d - y[rows])
-            if clip is not None:  # the same as np.clip(fb, -clip, clip), without its overhead
-                np.maximum(fb, clip[0], out=fb)
-                np.minimum(fb, clip[1], out=fb)
-            rhs = yd_d + fb
-            if Bu is not None:
-                rhs -= Bu[rows]
-            lower = rhs.copy()
-            upper = rhs
-            if le is not None:
-                lower[le] = -np.inf
-            if ge is not None:
-                upper[ge] = np.inf
-            # a copy of the rows (a slice's copy when they are contiguous): the level owns its A
-            out.append(Level(A[rows].copy() if isinstance(rows, slice) else A[rows], lower, upper, arr["weights"],
-                             name=f"level {lv}"))
-        return out
+        rows, clip, le, ge, traj, gain, y_d, yd_d, bounds, names = self._plan
+        # all levels' rows at once (the same elementwise arithmetic as level by level)
+        if traj:
+            y_d, yd_d = y_d.copy(), yd_d.copy()
+            for i, c in traj:
+                y_d[i], yd_d[i] = c.reference(t)
+        fb = gain * (y_d - self.y[rows])
+        if clip is not None:  # the same as np.clip(fb, -clip, clip), without its overhead
+            np.maximum(fb, clip[0], out=fb)
+            np.minimum(fb, clip[1], out=fb)
+        rhs = yd_d + fb
+        if chidot_u is not None:
+            Bu = self.B[rows] @ chidot_u
+            rhs -= Bu
+        lower = rhs.copy()
+        upper = rhs
+        if le is not None:
+            lower[le] = -np.inf
+        if ge is not None:
+            upper[ge] = np.inf
+        # a copy of the rows (a slice's copy when they are contiguous): the levels own their A
+        A = self.A[rows].copy() if isinstance(rows, slice) else self.A[rows]
+        return [Level(A[sl], lower[sl], upper[sl], arr["weights"], name=name)
+                for sl, arr, name in zip(bounds, self._arrays, names, strict=True)]
 
     def counts(self) -> TaskCounts:
         lv0 = min((c.level for c in self.constraints), default=0)
