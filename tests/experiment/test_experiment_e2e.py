@@ -60,8 +60,6 @@ def test_experiment1_runs_every_node_and_records_every_topic(experiment1_run) ->
 
 @pytest.mark.slow
 @pytest.mark.ros
-@pytest.mark.xfail(reason="issue 7 open: with people and vision the contact is not yet held (see its notes)",
-                   strict=False)
 def test_experiment1_force_settles_near_30_newton(experiment1_run) -> None:
     out, proc = experiment1_run
     metrics = json.loads((out / "metrics.json").read_text())
