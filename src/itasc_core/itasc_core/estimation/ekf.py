@@ -52,7 +52,7 @@ from functools import lru_cache
 import numpy as np
 from filterpy.common import Q_discrete_white_noise
 from numpy.lib.stride_tricks import as_strided
-from scipy.linalg import lapack
+from scipy.linalg import blas, lapack
 from scipy.stats import chi2
 
 __all__ = ["UncertaintyEKF"]
@@ -412,11 +412,13 @@ class UncertaintyEKF:
             self.mahalanobis2 = math.inf
             self.rejected += 1
             return False
-        sol, info = lapack.dtrtrs(c, rhs, lower=1)
+        # BLAS trsm, not LAPACK trtrs: OpenBLAS runs trtrs on its thread pool whatever the size, and
+        # on a loaded machine a step then waits milliseconds for a thread
+        sol = blas.dtrsm(1.0, c, rhs, lower=1)
         v = sol[:, n]
         d2 = float(v @ v)
         self.mahalanobis2 = d2
-        if not (info == 0 and d2 <= _gate_threshold(float(gate), m)):
+        if not d2 <= _gate_threshold(float(gate), m):
             self.rejected += 1
             return False
         W = sol[:, :n]
@@ -443,7 +445,7 @@ class UncertaintyEKF:
         if self._lazy is not None:
             S, c, W = self._lazy
             self._S = S
-            self._K = lapack.dtrtrs(c, W, lower=1, trans=1)[0].T  # K^T = S^-1 H P = L^-T W
+            self._K = blas.dtrsm(1.0, c, W, lower=1, trans_a=1).T  # K^T = S^-1 H P = L^-T W
             self._lazy = None
 
     def nis(self) -> float:
