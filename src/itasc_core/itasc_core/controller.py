@@ -249,16 +249,23 @@ class Controller:
         outlier does not discard the others."""
         accepted: dict[str, bool] = {}
         use: list[Reading] = []
+        names: list[str] = []
+        values: list[float] = []
+        own_variance = False
         usable = self._usable
+        # one pass: the readings used, their names (the plan's key), values, and whether any brings its R
         for r in readings:
             if r.name in usable and math.isfinite(r.value):
                 use.append(r)
+                names.append(r.name)
+                values.append(r.value)
+                own_variance = own_variance or r.variance is not None
             else:
                 accepted[r.name] = False
         if not use:
             return accepted
         mm, ekf, task = self.measurements, self.ekf, self.task
-        key = tuple(r.name for r in use)
+        key = tuple(names)
         plan = self._plans.get(key)
         if plan is None:
             # per combination of sensors (a handful): rows, default variances, angle rows
@@ -270,8 +277,8 @@ class Controller:
                 self._plans.clear()
             self._plans[key] = plan
         rows, R, ang = plan
-        z = np.array([r.value for r in use], dtype=float)
-        if any(r.variance is not None for r in use):
+        z = np.array(values, dtype=float)
+        if own_variance:
             R = np.array([R[k] if r.variance is None else r.variance for k, r in enumerate(use)], dtype=float)
         h, H = mm.predict(rows)
         if self._held_cols.size:
@@ -279,7 +286,7 @@ class Controller:
             H[:, self._held_cols] = 0.0
         if ekf.update(z, h, H, R, gate=self.gate_probability, angular=ang):
             task.shift_uncertainty(ekf.x[:ekf.nu])  # the task keeps its own copy
-            accepted.update((r.name, True) for r in use)
+            accepted.update(dict.fromkeys(names, True))
             return accepted
         for k, r in enumerate(use):
             ok = ekf.update(z[k:k + 1], mm.predict(rows[k:k + 1])[0], H[k:k + 1], R[k:k + 1],

@@ -110,8 +110,10 @@ class Task:
         self.dchi_f_dq = self._D[:, :n]
         self.dchi_f_du = self._D[:, n:]
         self._dv = np.zeros(n + self.nu)
-        self.A = np.zeros((m, n))
-        self.B = np.zeros((m, self.nu))
+        # [A | B] in one array: one product with [dchi_f/dq | dchi_f/dchi_u] fills both (views of it)
+        self._AB = np.zeros((m, n + self.nu))
+        self.A = self._AB[:, :n]
+        self.B = self._AB[:, n:]
         self.y = np.zeros(m)
         self._y_q = np.zeros(m)  # C_q q + c at the last update: the part of y that chi_u does not move
         self.q = np.zeros(n)
@@ -123,6 +125,7 @@ class Task:
         self._Jf = self._buf[:, :, n + self.nu + 1:]
         self._rhs = self._buf[:, :, :n + self.nu + 1]
         self._rhs_rows = self._rhs.reshape(6 * L, n + self.nu + 1)  # a view: the loops' rows stacked
+        self._closure_error = self._rhs_rows[:, -1]  # every loop's closure error, a view
         # the J_f's as the diagonal blocks of one matrix: one LU for all loops (the pivots stay in their
         # block, so it is the loops' own factorisations), cheaper than a batched solve of small ones
         self._Jf_diag = np.zeros((6 * L, 6 * L))
@@ -271,8 +274,10 @@ class Task:
         if not self._initialised:
             self.initialise(q, chi_u)
             return
-        q = np.asarray(q, dtype=float)
-        chi_u = np.asarray(chi_u, dtype=float)
+        if not _is_vector(q):
+            q = np.asarray(q, dtype=float)
+        if not _is_vector(chi_u):
+            chi_u = np.asarray(chi_u, dtype=float)
         n, nu = self.scene.n, self.nu
         q_prev = self.q
         self.scene.update(q)  # first: it says what is wrong with a bad q
@@ -292,7 +297,9 @@ class Task:
         np.negative(sol[:, :n + nu], out=self._D)
         self.chi_f -= sol[:, -1]  # Newton step on the closure (drift correction)
         self.q = self.scene.q  # the scene's copy of q (replaced, never changed in place)
-        if float(np.abs(self._rhs[:, :, -1]).max()) > self.reclose_threshold:
+        e = self._closure_error
+        # max |e| <= ||e||: a norm within the threshold (the common case) needs no max; NaN fails both
+        if float(e @ e) > self.reclose_threshold ** 2 and float(np.abs(e).max()) > self.reclose_threshold:
             err = np.abs(self._rhs[:, :, -1]).max(axis=1)
             # a jump the first-order prediction cannot follow (the tracker switched to another person):
             # close those loops fully, from their initial guess if Newton from here does not converge
@@ -323,7 +330,8 @@ class Task:
 
     def shift_uncertainty(self, chi_u: np.ndarray) -> None:
         """The estimator changed ``chi_u``: move ``chi_f`` and ``y`` along to first order (loops stay closed)."""
-        chi_u = np.asarray(chi_u, dtype=float)
+        if not _is_vector(chi_u):
+            chi_u = np.asarray(chi_u, dtype=float)
         d = chi_u - self.chi_u
         if np.count_nonzero(d):
             self.chi_f += self.dchi_f_du @ d
@@ -344,10 +352,8 @@ class Task:
     def _stack(self) -> None:
         # the loops' chi_f and derivatives are views of the stacked arrays: nothing to copy
         # A = C_q - C_f J_f^-1 J_q ; B = -C_f J_f^-1 J_u  (dchi_f/dq, dchi_f/du carry the minus signs)
-        CD = self.C_f @ self._D
-        n = self.scene.n
-        np.add(self.C_q, CD[:, :n], out=self.A)
-        self.B[...] = CD[:, n:]
+        np.matmul(self.C_f, self._D, out=self._AB)
+        self.A += self.C_q
         self._y_q = self.C_q @ self.q + self.c
         self.y = self._y_q + self.C_f @ self.chi_f
 
@@ -437,6 +443,11 @@ class Task:
                 for c in self.constraints],
             "measurement_list": [m.describe() for m in self.measurements],
         }
+
+
+def _is_vector(a) -> bool:
+    """A 1-D float64 array: used as it is, without asarray."""
+    return type(a) is np.ndarray and a.dtype.char == "d" and a.ndim == 1
 
 
 def stack_levels(levels: Sequence[Level]) -> Level:
