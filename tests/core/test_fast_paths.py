@@ -126,8 +126,8 @@ def test_deferred_scene_kinematics_equal_pinocchio() -> None:
 
 
 def test_prediction_with_kept_process_noise_equals_F_P_F_T_plus_Q() -> None:
-    """Q added through the strided view of its non-zeros, kept for the last dt, is filterpy's Q of each
-    dt (repeated, changed and repeated again)."""
+    """F, F^T and Q kept for the last dt (two products and a symmetrisation) against F P F^T + Q formed
+    for each dt (repeated, changed and repeated again); P stays exactly symmetric."""
     from itasc_core.estimation.ekf import UncertaintyEKF
 
     rng = np.random.default_rng(11)

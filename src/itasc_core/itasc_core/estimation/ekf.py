@@ -35,8 +35,8 @@ an update ``y`` (innovation), ``S``, ``K``. filterpy supplies the process noise
 model; the predict and update steps are written out here because filterpy's
 ``ExtendedKalmanFilter`` has one fixed measurement size and copies its inputs
 at every call, while here each sensor brings its own size at its own rate and
-a step must cost microseconds: the prediction exploits the block structure of
-``F`` and adds ``Q`` on its ``4 n_u`` non-zeros only, a scalar measurement (most
+a step must cost microseconds: the prediction keeps ``F`` and ``Q`` for the last
+``dt`` (a control loop's period) and is two matrix products, a scalar measurement (most
 of them) needs no matrix inverse, and several measurements with independent
 noise (a diagonal ``R``, the controller's case) are applied through the Cholesky
 factor of ``S``: for the linearised model that is what one scalar update after
@@ -51,7 +51,6 @@ from functools import lru_cache
 
 import numpy as np
 from filterpy.common import Q_discrete_white_noise
-from numpy.lib.stride_tricks import as_strided
 from scipy.linalg import blas, lapack
 from scipy.stats import chi2
 
@@ -135,14 +134,7 @@ class UncertaintyEKF:
         self._Q_pv[nu:, :nu] = Q1[nu:, :nu]
         self._Q_vv = np.zeros((n, n))
         self._Q_vv[nu:, nu:] = Q1[nu:, nu:]
-        # Q's non-zeros (the diagonals of its four blocks) as flat indices into P, and the
-        # coefficients of dt^4, dt^3, dt^2 for each: predict adds dt-scaled values there only
-        d = np.arange(nu)
-        rows = np.concatenate([d, d, d + nu, d + nu])
-        cols = np.concatenate([d, d + nu, d, d + nu])
-        self._q_flat = rows * n + cols
-        self._q_coef = np.stack([self._Q_pp[rows, cols], self._Q_pv[rows, cols], self._Q_vv[rows, cols]], axis=1)
-        self._q_dt: tuple[float, np.ndarray] = (math.nan, np.zeros(4 * nu))  # Q's non-zeros at the last dt
+        self._q_dt: tuple = (math.nan, None, None, None)  # (dt, F, F^T, Q) of the last prediction
         self.held = np.zeros(nu, dtype=bool)
         self._any_held = False  # held.any(), kept by the methods that change held
         self._held_value = np.zeros(nu)
@@ -211,35 +203,30 @@ class UncertaintyEKF:
         views = self._views
         if views[0] is not self.x or views[1] is not self.P:  # x or P replaced: new views
             views = self._views = self._block_views()
-        _, P, x_pos, x_vel, A, B, C, B_T, _ = views
+        _, P, x_pos, x_vel = views
         x_pos += dt * x_vel
-        # F P F^T without forming F: P is [[A, B], [B^T, C]] with F = [[I, dt I], [0, I]]; this
-        # order of the sums keeps P exactly symmetric
-        B_dt = B * dt
-        A += B_dt + B_dt.T + (dt * dt) * C
-        B += dt * C
-        B_T[...] = B.T
-        # Q = dt^4 Q_pp + dt^3 Q_pv + dt^2 Q_vv, added on its non-zeros only (same sums); a control
-        # loop predicts over the same dt every step, so the values are kept for the last dt
+        # a control loop predicts over the same dt every step: F, F^T and Q are kept for the last dt
+        # (Q = dt^4 Q_pp + dt^3 Q_pv + dt^2 Q_vv)
         q_dt = self._q_dt
         if q_dt[0] != dt:
-            dt2 = dt * dt
-            q_dt = self._q_dt = (dt, self._q_coef @ np.array((dt2 * dt2, dt2 * dt, dt2)))
-        Q_nz = views[8]
-        Q_nz += q_dt[1].reshape(Q_nz.shape)
+            F = self._I.copy()
+            F[:self.nu, self.nu:] = dt * np.eye(self.nu)
+            q_dt = self._q_dt = (dt, F, F.T.copy(), self.process_noise(dt))
+        _, F, F_T, Q = q_dt
+        # F P F^T as two 2n x 2n products (fewer calls than the four blocks), then made exactly
+        # symmetric (the products round the two triangles differently)
+        np.matmul(F @ P, F_T, out=P)
+        P += P.T  # numpy buffers the overlapping transpose: P + P^T, symmetric to the last bit
+        P *= 0.5
+        P += Q
         if self._any_held:
             self._apply_hold()
         if self.t is not None:
             self.t += dt
 
     def _block_views(self) -> tuple:
-        nu, x, P = self.nu, self.x, self.P
-        n = 2 * nu
-        # Q's non-zeros, the diagonals of its four blocks in _q_flat's order (pp, pv, vp, vv), as one
-        # strided view of P: block (a, b) starts at a nu n + b nu, its diagonal steps by n + 1
-        it = P.itemsize
-        Q_nz = as_strided(P, shape=(2, 2, nu), strides=(nu * n * it, nu * it, (n + 1) * it))
-        return x, P, x[:nu], x[nu:], P[:nu, :nu], P[:nu, nu:], P[nu:, nu:], P[nu:, :nu], Q_nz
+        nu, x = self.nu, self.x
+        return x, self.P, x[:nu], x[nu:]
 
     def predict_to(self, t: float) -> bool:
         """Predict to time ``t`` [s]; False (and no change) if ``t`` is older than the estimate."""
