@@ -213,3 +213,22 @@ def test_levels_in_one_pass_equal_each_constraint_written_out() -> None:
             np.testing.assert_allclose(lv.upper, hi, rtol=0.0, atol=1e-15)
             np.testing.assert_array_equal(lv.weights, w)
             assert not np.shares_memory(lv.A, task.A)
+
+
+def test_closure_errors_from_kept_frame_references_equal_fresh_lookups() -> None:
+    """The engine keeps references into Pinocchio's data.oMf: after new joint positions (and a new data)
+    its closure errors are log6(T1 T2^-1) of the frames looked up afresh."""
+    task = cf.build()
+    ctl = cf.make_controller(task, phase=cf.CONTOUR)
+    q = cell.nominal_posture()
+    rng = np.random.default_rng(5)
+    eng = task.engine
+    n, nu = task.scene.n, task.nu
+    for k in range(4):
+        if k == 2:
+            eng.data = eng.model.createData()  # a new data: the references follow it
+        ctl.step(0.004 * k, q + rng.normal(0.0, 0.02, q.shape), [])
+        eng.evaluate(task.chi_f, task.chi_u)
+        for i, (e1, e2) in enumerate(eng._ends):
+            ref = pin.log6(eng.data.oMf[e1] * eng.data.oMf[e2].inverse()).vector
+            np.testing.assert_array_equal(task._buf[i, :, n + nu], ref)

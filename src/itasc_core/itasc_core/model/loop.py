@@ -378,6 +378,7 @@ class PinocchioLoops:
         self._M3 = np.zeros((L, nv, n + nu + 1 + 6))
         self._M3[:, :, self._col] = self._Mcat.transpose(1, 0, 2)
         self._buf: np.ndarray | None = None
+        self._end_refs: tuple | None = None  # (data, [(oMf[e1], oMf[e2]) per loop])
         mq = np.array([m[0] for m in self._motions], dtype=int)
         self._mq = mq
         self._msign = np.array([m[1] for m in self._motions])
@@ -420,9 +421,15 @@ class PinocchioLoops:
             # every loop at once, straight into the task's buffer: (6, nv) @ (L, nv, .) -> (L, 6, .)
             buf = self._buf
             np.matmul(data.J, self._M3, out=buf)
-            oMf, log6, ie = data.oMf, pin.log6, n + nu
-            for i, (e1, e2) in enumerate(self._ends):
-                buf[i, :, ie] = log6(oMf[e1] * oMf[e2].inverse()).vector
+            ends = self._end_refs
+            if ends is None or ends[0] is not data:
+                # references into data.oMf (Pinocchio returns the vector's own elements, updated in
+                # place by updateFramePlacements): no lookups per step; made anew for a new data
+                oMf = data.oMf
+                ends = self._end_refs = (data, [(oMf[e1], oMf[e2]) for e1, e2 in self._ends])
+            log6, ie = pin.log6, n + nu
+            for i, (T1, T2) in enumerate(ends[1]):
+                buf[i, :, ie] = log6(T1 * T2.inverse()).vector
             return
         # every loop at once: (6, nv) @ (nv, L (n + 6 + nu)) -> (L, 6, n + 6 + nu)
         J = (data.J @ self._Mflat).reshape(6, L, self._ncol).transpose(1, 0, 2)
