@@ -232,3 +232,26 @@ def test_closure_errors_from_kept_frame_references_equal_fresh_lookups() -> None
         for i, (e1, e2) in enumerate(eng._ends):
             ref = pin.log6(eng.data.oMf[e1] * eng.data.oMf[e2].inverse()).vector
             np.testing.assert_array_equal(task._buf[i, :, n + nu], ref)
+
+
+def test_external_estimate_with_both_blocks_equals_position_then_velocity() -> None:
+    """set_external with position and velocity covariances (both blocks decoupled at once, names found
+    in the prepared blocks) equals setting the position and then the velocity, by index."""
+    from itasc_core.estimation.ekf import UncertaintyEKF
+
+    rng = np.random.default_rng(8)
+    names = [f"c{i}" for i in range(7)]
+    one = UncertaintyEKF(names, 0.1, P0_pos=0.5, P0_vel=0.2)
+    two = UncertaintyEKF(names, 0.1, P0_pos=0.5, P0_vel=0.2)
+    L = rng.standard_normal((14, 14))
+    for f in (one, two):
+        f.P[:] = L @ L.T
+        f.x[:] = rng.standard_normal(14) if f is one else one.x
+    for k in range(3):
+        v, vel = rng.standard_normal(2), rng.standard_normal(2)
+        cp, cv = np.diag(rng.uniform(0.1, 1.0, 2)), np.diag(rng.uniform(0.1, 1.0, 2))
+        one.set_external(["c2", "c3"], v, vel, cp, None if k == 1 else cv)
+        two.set_external([2, 3], v, None, cp)
+        two.set_external(np.array([2, 3]), v, vel, None, None if k == 1 else cv)
+        np.testing.assert_array_equal(one.x, two.x)
+        np.testing.assert_array_equal(one.P, two.P)

@@ -458,29 +458,52 @@ class UncertaintyEKF:
                 the filter's.
             cov_vel: covariance of ``velocity``; ``None`` with a velocity given uses ``P0_vel``.
         """
-        ix = self.indices(idx)
+        # an estimator sets the same coordinates every time: their index blocks prepared once, found by
+        # the names as given (a list or tuple of names) or by the indices
+        key = tuple(idx) if isinstance(idx, (list, tuple)) and idx and isinstance(idx[0], str) else None
+        blocks = self._external_blocks.get(key) if key is not None else None
+        if blocks is None:
+            ix = self.indices(idx)
+            blocks = self._external_blocks.get(ix.tobytes())
+            if blocks is None:
+                vel = ix + self.nu
+                blocks = (ix, vel, np.ix_(ix, ix), np.ix_(vel, vel), self._P0_vel[np.ix_(ix, ix)],
+                          np.concatenate((ix, vel)))
+                self._external_blocks[ix.tobytes()] = blocks
+            if key is not None:
+                if len(self._external_blocks) > 256:
+                    self._external_blocks.clear()
+                self._external_blocks[key] = blocks
+        ix, vel, pos_pos, vel_vel, P0_vel, both = blocks
         k = ix.shape[0]
-        key = ix.tobytes()
-        blocks = self._external_blocks.get(key)
-        if blocks is None:  # an estimator sets the same coordinates every time: index blocks once
-            vel = ix + self.nu
-            blocks = self._external_blocks[key] = (vel, np.ix_(ix, ix), np.ix_(vel, vel), self._P0_vel[np.ix_(ix, ix)])
-        vel, pos_pos, vel_vel, P0_vel = blocks
         value = np.broadcast_to(np.asarray(value, dtype=float), (k,))
-        if not np.isfinite(value).all():
-            raise ValueError(f"set_external: non-finite value for {[self.names[i] for i in ix]}")
+        if velocity is not None:
+            velocity = np.broadcast_to(np.asarray(velocity, dtype=float), (k,))
+        # one sum per vector: NaN and inf propagate into it (checked before anything changes)
+        if not math.isfinite(float(np.sum(value))):
+            if not np.isfinite(value).all():
+                raise ValueError(f"set_external: non-finite value for {[self.names[i] for i in ix]}")
+        if velocity is not None and not math.isfinite(float(np.sum(velocity))) and not np.isfinite(velocity).all():
+            raise ValueError("set_external: non-finite velocity")
         if self._any_held:
             self.held[ix] = False
             self._any_held = bool(self.held.any())
         self.x[ix] = value
         P = self.P
+        if cov_pos is not None and velocity is not None:
+            # both blocks replaced: their rows and columns zeroed at once (zeroing the velocity's also
+            # decouples position from velocity), the same as one after the other
+            cp = _as_matrix(cov_pos, k, "cov_pos")
+            cv = P0_vel if cov_vel is None else _as_matrix(cov_vel, k, "cov_vel")
+            self._decouple(both)
+            P[pos_pos] = cp
+            self.x[vel] = velocity
+            P[vel_vel] = cv
+            return
         if cov_pos is not None:
             self._decouple(ix)
             P[pos_pos] = _as_matrix(cov_pos, k, "cov_pos")
         if velocity is not None:
-            velocity = np.broadcast_to(np.asarray(velocity, dtype=float), (k,))
-            if not np.isfinite(velocity).all():
-                raise ValueError("set_external: non-finite velocity")
             self.x[vel] = velocity
             # zeroing the velocity rows and columns also decouples position from velocity
             self._decouple(vel)
