@@ -27,3 +27,16 @@ people_tracker:
     max_coast: 3.0
     # expected spread of one person's leg points [m] (VBC Wishart prior)
     person_std: 0.12
+    # world circles [x, y, r, x, y, r, ...] whose scan points are never persons: robot 1's base
+    # (0, 0) and robot 2's (2.3, 0) (config/cell.yaml). A moving arm is foreground the background
+    # never absorbs; folded (joint 3 near its limit) robot 1's wrist and workpiece come down to the
+    # scanner's 0.3 m height about 0.3 m from its base and made a phantom person there.
+    # The full reach of the links at 0.3 m height (sampled over the joint limits: 1.57 m for
+    # robot 1, 2.25 m for robot 2) is where people work, and a person must never be masked, so each
+    # radius is the largest that keeps 0.05 m between it and the nearest scripted leg surface
+    # (config/people, checked by tests/tracker/test_tracker_evaluation.py): robot 1 0.45 m
+    # (experiment1.yaml person 3 passes 0.69 m from its base, legs 0.11 m beside the centre,
+    # radius 0.06 m) covers its column (0.144 m) and the folded arm; robot 2 0.65 m (many.yaml
+    # person 1 along y = -0.9) covers its column (0.192 m) and its 0.6 m x 0.6 m pedestal.
+    # Links reaching down to 0.3 m outside these circles can still look like a person. [] for none.
+    ignore_regions: [0.0, 0.0, 0.45, 2.3, 0.0, 0.65]

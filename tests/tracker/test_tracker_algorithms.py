@@ -21,7 +21,12 @@ from itasc_people_tracker.background import (  # noqa: E402
 )
 from itasc_people_tracker.evaluation import clear_mot, gospa  # noqa: E402
 from itasc_people_tracker.person_count import PersonCount  # noqa: E402
-from itasc_people_tracker.tracker import PeopleTracker, TrackerConfig  # noqa: E402
+from itasc_people_tracker.tracker import (  # noqa: E402
+    PeopleTracker,
+    TrackerConfig,
+    outside_regions,
+    regions_from_flat,
+)
 from itasc_people_tracker.vbc import VariationalClustering, VBCConfig  # noqa: E402
 
 
@@ -283,3 +288,50 @@ def test_pointwise_environment_density_equals_the_full_model():
         bg.update(r, 0.04)
     beams, bins = np.arange(50), rng.integers(0, bg.n_bins, 50)
     np.testing.assert_allclose(bg._density_at(beams, bins), bg._environment_density()[beams, bins], atol=1e-12)
+
+
+# --------------------------------------------------------------------------- ignore regions
+def _zigzag(a, b, n):
+    return [a if i % 2 == 0 else b for i in range(n)]
+
+
+def _run_regions(regions):
+    """A person-like mover that never leaves a circle (a robot's links) and a walker passing 0.95 m from it."""
+    scene = room()
+    scene.walkers = [
+        Walker(_zigzag((4.0, 1.3), (4.0, 1.7), 40), speed=0.8, start=1.5),
+        Walker([(2.0, 0.55), (7.0, 0.55)], speed=1.0, start=1.5),
+    ]
+    times, R, angles, truth = simulate(scene, duration=7.0)
+    trk = PeopleTracker(TrackerConfig(ignore_regions=regions))
+    born, errors = [], []
+    for k, t in enumerate(times):
+        out = _step(trk, t, R[k], angles)
+        born += [tr.position for tr in out.tracks]
+        if t > 3.0 and 1 in truth[k]:
+            d = [np.linalg.norm(tr.position - np.array(truth[k][1])) for tr in out.tracks]
+            errors.append(min(d, default=np.inf))
+    return np.array(born).reshape(-1, 2), np.array(errors)
+
+
+def test_points_in_an_ignore_region_never_become_a_track_and_a_walker_beside_it_is_tracked():
+    centre, radius = np.array([4.0, 1.5]), 0.7
+    # without the region the mover is a person to the tracker: the test scene really has a phantom
+    born, _ = _run_regions(())
+    assert np.any(np.linalg.norm(born - centre, axis=1) < radius)
+    born, errors = _run_regions(((4.0, 1.5, radius),))
+    assert not np.any(np.linalg.norm(born - centre, axis=1) < radius + 0.1)
+    assert len(errors) > 50 and np.all(errors < 0.2), f"walker beside the region lost: max error {errors.max()}"
+
+
+def test_ignore_regions_parameter_form():
+    assert regions_from_flat([0.0, 0.0, 0.65, 2.3, 0.0, 0.65]) == ((0.0, 0.0, 0.65), (2.3, 0.0, 0.65))
+    assert regions_from_flat([]) == ()
+    for bad in ([1.0, 2.0], [0.0, 0.0, -1.0], [0.0, float("nan"), 1.0], ["a", 0.0, 1.0], 3.0):
+        with pytest.raises(ValueError, match="ignore_regions"):
+            regions_from_flat(bad)
+    with pytest.raises(ValueError, match="r > 0"):
+        PeopleTracker(TrackerConfig(ignore_regions=((0.0, 0.0, 0.0),)))
+    pts = np.array([[0.0, 0.0], [0.5, 0.0], [0.51, 0.0], [3.0, 3.0]])
+    assert outside_regions(pts, ((0.0, 0.0, 0.5),)).tolist() == [False, False, True, True]
+    assert outside_regions(pts, ()).all()

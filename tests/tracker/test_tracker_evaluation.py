@@ -12,9 +12,10 @@ error of the *distance* to the closest person (what the minimum-distance
 constraint uses) is scored on all scans.
 
 Goals (the issue): MOTA >= 0.9, <= 2 id switches a scene, count right on >= 90 %
-of scans, closest-person RMSE <= 0.10 m. Scenes where this implementation does
-not reach a goal have their achieved figure as the bound, marked ``below goal``,
-so a regression still fails.
+of scans, closest-person RMSE <= 0.10 m. The tracker runs with config/tracker.yaml's
+``ignore_regions`` (the robots' bases), and no scripted person ever comes near them.
+Scenes where this implementation does not reach a goal have their achieved
+figure as the bound, marked ``below goal``, so a regression still fails.
 """
 
 from __future__ import annotations
@@ -24,14 +25,20 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
 from itasc_people_tracker.evaluation import clear_mot
-from itasc_people_tracker.tracker import PeopleTracker, TrackerConfig
+from itasc_people_tracker.tracker import PeopleTracker, TrackerConfig, regions_from_flat
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENES = ROOT / "config" / "people"
 REFERENCE = np.array([0.0, 0.0])
 T_EVAL = 2.0
+REGIONS = regions_from_flat(
+    yaml.safe_load((ROOT / "config" / "tracker.yaml").read_text())["people_tracker"]["ros__parameters"][
+        "ignore_regions"
+    ]
+)
 
 
 @dataclass
@@ -69,7 +76,9 @@ def _visible(gt: dict, pose, range_max: float) -> dict:
 
 def evaluate(name: str, duration: float, method: str = "jpdaf") -> Result:
     times, ranges, params, truth = _scans(name, duration)
-    trk = PeopleTracker(TrackerConfig(method=method, scanner_pose=tuple(params["scanner_pose"])))
+    trk = PeopleTracker(
+        TrackerConfig(method=method, scanner_pose=tuple(params["scanner_pose"]), ignore_regions=REGIONS)
+    )
     trk.set_reference(REFERENCE)
     T, H, count_ok, pos_err, dist_err = [], [], [], [], []
     max_confirmed = 0
@@ -150,3 +159,28 @@ def test_eight_people():
     assert r.id_switches <= 20
     assert r.count_accuracy >= 0.65
     assert r.max_confirmed <= 10
+
+
+@pytest.mark.parametrize("scene", sorted(p.stem for p in SCENES.glob("*.yaml") if p.stem != "empty"))
+def test_no_scripted_person_enters_the_ignore_regions(scene):
+    """Every leg point at the scanner's height stays outside the default regions, with a margin."""
+    sim = pytest.importorskip("itasc_sim_bridge.people")
+    sc = sim.PeopleScenario.from_yaml(SCENES / f"{scene}.yaml")
+    assert REGIONS
+    worst = np.inf
+    for ps in sc.persons:
+        for t in np.arange(0.0, sc.duration, 0.02):
+            if not ps.present(t):
+                continue
+            xy, heading, speed = ps.path.state(float(t))
+            u = np.array([np.cos(heading), np.sin(heading)])
+            n = np.array([-u[1], u[0]])
+            # shin-height leg centres: beside the torso centre, swung forward or back by up to the gait's amplitude
+            swing = (ps.hip_height - 0.30) * np.tan(sim.leg_angle_amplitude(speed, ps.gait_frequency, ps.hip_height))
+            legs = [xy + a * ps.leg_spacing / 2.0 * n + b * swing * u for a in (-1, 1) for b in (-1, 1)]
+            for x, y, r in REGIONS:
+                gap = min(float(np.hypot(*(leg - (x, y)))) for leg in legs) - ps.leg_radius - ps.sway - r
+                if gap < worst:
+                    worst, who = gap, (ps.id, round(float(t), 2), (x, y))
+    print(f"\n{scene}: closest leg surface {worst:.3f} m outside an ignore region (person, t, region) {who}")
+    assert worst >= 0.05, f"{scene}: a leg comes within {worst:.2f} m of an ignore region: {who}"

@@ -24,7 +24,7 @@ import numpy as np
 
 from .background import BackgroundConfig
 from .person_count import CountConfig
-from .tracker import PeopleTracker, TrackerConfig, TrackerOutput
+from .tracker import PeopleTracker, TrackerConfig, TrackerOutput, regions_from_flat
 from .vbc import VBCConfig
 
 HELP = """\
@@ -40,12 +40,16 @@ Parameters (ROS, e.g. --ros-args --params-file config/tracker.yaml):
   scanner_pose [x, y, z, yaw]  pose of the scanner in world (default: config/cell.yaml's laser_scanner)
   closest_to [x, y]            point the closest person is measured from until /people/reference_point arrives
   method                       'jpdaf' or 'sjpdaf'
+  ignore_regions [x, y, r, ...] world circles whose scan points are never persons (robots' links at the
+                               scanner's height), flat triples; [] for none (default: config/tracker.yaml's)
   background_threshold         a beam is foreground when P(environment) is below this
   startup_scans, adaptation_time, n_particles, process_noise, measurement_std, detection_probability,
   clutter_density, max_coast, reference_timeout (see config/tracker.yaml)
 """
 
 _DEFAULT_SCANNER_POSE = [1.0, -3.5, 0.30, math.pi / 2.0]  # config/cell.yaml fixed_frames.laser_scanner
+# config/tracker.yaml's robot-base circles (the reasoning for the radius is there)
+_DEFAULT_IGNORE_REGIONS = [0.0, 0.0, 0.45, 2.3, 0.0, 0.65]
 _UNKNOWN_VARIANCE = 1e6
 
 
@@ -92,7 +96,7 @@ def _make_node():
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from geometry_msgs.msg import Point, PointStamped, Pose, PoseArray, Quaternion
     from nav_msgs.msg import Odometry
-    from rcl_interfaces.msg import SetParametersResult
+    from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
     from rclpy.node import Node
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import LaserScan
@@ -119,6 +123,8 @@ def _make_node():
             p("max_coast", TrackerConfig.max_coast)
             p("person_std", VBCConfig.person_std)
             p("reference_timeout", 2.0)
+            # dynamic typing: an empty list (no regions) has no element type to infer a DOUBLE_ARRAY from
+            p("ignore_regions", _DEFAULT_IGNORE_REGIONS, ParameterDescriptor(dynamic_typing=True))
             g = lambda name: self.get_parameter(name).value  # noqa: E731
             pose = self._pose(g("scanner_pose"))
             xy = self._xy(g("closest_to"))
@@ -128,8 +134,13 @@ def _make_node():
                     "fix the parameters: scanner_pose = [x, y, z, yaw] (4 finite numbers), "
                     f"closest_to = [x, y] (2 finite numbers), method = 'jpdaf' or 'sjpdaf' (got {method!r})"
                 )
+            try:
+                regions = regions_from_flat(_flat(g("ignore_regions")))
+            except ValueError as e:
+                raise ConfigError(f"fix the parameter {e}") from None
             cfg = TrackerConfig(
                 method=method,
+                ignore_regions=regions,
                 scanner_pose=pose,
                 process_noise=float(g("process_noise")),
                 measurement_std=float(g("measurement_std")),
@@ -168,7 +179,8 @@ def _make_node():
             self.total_scans = 0
             self.warned: dict[str, float] = {}
             self.get_logger().info(
-                f"people tracker ({cfg.method}) with the scanner at {list(cfg.scanner_pose)} in world"
+                f"people tracker ({cfg.method}) with the scanner at {list(cfg.scanner_pose)} in world, "
+                f"ignoring scan points in {len(regions)} circles {[list(c) for c in regions]}"
             )
 
         # ---------------------------------------------------------------- parameters
@@ -204,6 +216,12 @@ def _make_node():
                     if xy is None:
                         return SetParametersResult(successful=False, reason="closest_to: 2 finite numbers")
                     self.closest_to = xy
+                elif prm.name == "ignore_regions":
+                    try:
+                        self.tracker.set_ignore_regions(regions_from_flat(_flat(prm.value)))
+                    except ValueError as e:
+                        self._warn(f"{e}; the previous regions stay")
+                        return SetParametersResult(successful=False, reason=str(e))
                 elif prm.name == "background_threshold":
                     self.tracker.config.background.threshold = float(prm.value)
                 elif prm.name == "reference_timeout":
@@ -372,6 +390,11 @@ def _make_node():
         return od
 
     return PeopleTrackerNode()
+
+
+def _flat(value):
+    """A parameter value for :func:`regions_from_flat`: unset (None) or '' means no regions."""
+    return [] if value is None or value == "" else value
 
 
 def _cov6(c2: np.ndarray) -> list[float]:

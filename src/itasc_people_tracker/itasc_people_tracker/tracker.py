@@ -6,7 +6,11 @@ scan as arrays with its stamp and returns a :class:`TrackerOutput`. Steps:
 1. clean the ranges (``nan``/``-inf``/below ``range_min`` = unusable,
    ``+inf``/above ``range_max`` = no return) and check the scan geometry;
 2. foreground beams from the :class:`~.background.BackgroundModel`;
-3. foreground points to ``world`` through ``scanner_pose``, clustered by
+3. foreground points to ``world`` through ``scanner_pose``; points inside the
+   ``ignore_regions`` (world circles where no person can be, e.g. a robot's
+   footprint and the reach of its links at the scanner's height: a moving arm
+   is foreground but never background) are dropped, so no track is born there,
+   while the beams still count as occluders in step 4; the rest are clustered by
    :class:`~.vbc.VariationalClustering`, warm-started from the tracks'
    predictions; a cluster centre is moved away from the scanner by
    ``surface_offset`` because the scanner sees the front of the legs, while a
@@ -64,6 +68,9 @@ class TrackerConfig:
     point_spacing: foreground points closer than this along the scan are thinned out [m], so a
         person close to the scanner (hundreds of points) weighs as much evidence as one far away
         and the VBC prior on a person's size keeps both legs in one cluster at every range.
+    ignore_regions: circles (x, y, r) in world [m] whose foreground points are not persons
+        (robots' links at the scanner's height); a track that walks in coasts and dies as when
+        occluded. See :func:`regions_from_flat` for the ROS parameter's flat form.
     """
 
     method: str = "jpdaf"
@@ -94,6 +101,7 @@ class TrackerConfig:
     max_gap: float = 2.0
     point_spacing: float = 0.03
     count_deletion: bool = False
+    ignore_regions: tuple[tuple[float, float, float], ...] = ()
     background: BackgroundConfig = field(default_factory=BackgroundConfig)
     clustering: VBCConfig = field(default_factory=VBCConfig)
     count: CountConfig = field(default_factory=CountConfig)
@@ -165,6 +173,7 @@ class PeopleTracker:
         self.config = config or TrackerConfig()
         if self.config.method not in ("jpdaf", "sjpdaf"):
             raise ValueError(f"method must be 'jpdaf' or 'sjpdaf', got {self.config.method!r}")
+        self.config.ignore_regions = _checked_regions(self.config.ignore_regions)
         self.reference = np.array(self.config.scanner_pose[:2], dtype=float)
         self.gate = float(chi2.ppf(self.config.gate_probability, df=2))
         self._reset()
@@ -192,6 +201,10 @@ class PeopleTracker:
 
     def set_scanner_pose(self, pose: tuple[float, float, float, float]) -> None:
         self.config.scanner_pose = tuple(float(v) for v in pose)
+
+    def set_ignore_regions(self, regions: tuple[tuple[float, float, float], ...]) -> None:
+        """Replace the ignore regions (checked as by :func:`regions_from_flat`); tracks are kept."""
+        self.config.ignore_regions = _checked_regions(regions)
 
     def _scanner_transform(self) -> tuple[np.ndarray, np.ndarray]:
         x, y, _, yaw = self.config.scanner_pose
@@ -337,6 +350,9 @@ class PeopleTracker:
         n_fg = int(fg.sum())
         pts_s = np.stack([r[fg] * np.cos(angles[fg]), r[fg] * np.sin(angles[fg])], axis=1)
         pts_w = pts_s @ Rw.T + tw
+        n_in_fg = len(pts_w)
+        pts_w = pts_w[outside_regions(pts_w, c.ignore_regions)]
+        n_ignored = n_in_fg - len(pts_w)
         Z = np.zeros((0, 2))
         counts = np.zeros(0)
         wide = np.zeros(0, dtype=bool)
@@ -444,6 +460,7 @@ class PeopleTracker:
 
         t_end = time.perf_counter()
         stats = dict(stats)
+        stats["ignored_points"] = n_ignored
         # where the time goes [s]: foreground + clustering, association + track management, learning
         stats["time_detection"] = t_assoc - t_fg
         stats["time_tracking"] = t_learn - t_assoc
@@ -518,3 +535,40 @@ def thin_points(points: np.ndarray, spacing: float) -> np.ndarray:
             keep.append(i)
             last = points[i]
     return points[keep]
+
+
+def outside_regions(points: np.ndarray, regions: tuple[tuple[float, float, float], ...]) -> np.ndarray:
+    """Mask of the ``points`` (N x 2, world) outside every circle (x, y, r) of ``regions``.
+
+    A point on a circle's boundary counts as inside.
+    """
+    keep = np.ones(len(points), dtype=bool)
+    for x, y, r in regions:
+        keep &= (points[:, 0] - x) ** 2 + (points[:, 1] - y) ** 2 > r * r
+    return keep
+
+
+def regions_from_flat(values) -> tuple[tuple[float, float, float], ...]:
+    """Circles from the flat ROS parameter form ``[x1, y1, r1, x2, y2, r2, ...]`` (world, metres).
+
+    ROS parameters cannot be nested lists, hence the flat form. Raises
+    ``ValueError`` saying what is wrong: not numbers, a length that is not a
+    multiple of 3, non-finite values or a radius that is not positive.
+    """
+    try:
+        a = [float(v) for v in values]
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"ignore_regions must be numbers [x, y, r, ...], got {values!r}") from e
+    if len(a) % 3:
+        raise ValueError(f"ignore_regions must be triples [x, y, r, ...]: {len(a)} numbers given")
+    return _checked_regions(tuple((a[i], a[i + 1], a[i + 2]) for i in range(0, len(a), 3)))
+
+
+def _checked_regions(regions) -> tuple[tuple[float, float, float], ...]:
+    out = []
+    for reg in regions:
+        x, y, r = (float(v) for v in reg)
+        if not (np.isfinite(x) and np.isfinite(y) and np.isfinite(r)) or r <= 0.0:
+            raise ValueError(f"ignore_regions: circle ({x}, {y}, r={r}) needs finite values and r > 0")
+        out.append((x, y, r))
+    return tuple(out)
