@@ -335,3 +335,19 @@ def test_ignore_regions_parameter_form():
     pts = np.array([[0.0, 0.0], [0.5, 0.0], [0.51, 0.0], [3.0, 3.0]])
     assert outside_regions(pts, ((0.0, 0.0, 0.5),)).tolist() == [False, False, True, True]
     assert outside_regions(pts, ()).all()
+
+
+def test_a_track_that_walks_into_an_ignore_region_ends_and_is_not_reborn_there():
+    scene = room()
+    scene.walkers = [Walker([(2.0, -1.5), (4.0, 1.5)], speed=1.0, start=1.5)]  # stops inside, at the centre
+    times, R, angles, _ = simulate(scene, duration=12.0)
+    trk = PeopleTracker(TrackerConfig(ignore_regions=((4.0, 1.5, 0.7),)))
+    tracked_before = False
+    t_inside = 1.5 + (np.hypot(2.0, 3.0) - 0.7 - 0.25) / 1.0  # the legs are all in the circle from here
+    for k, t in enumerate(times):
+        out = _step(trk, t, R[k], angles)
+        if t < t_inside - 0.5:
+            tracked_before |= len(out.tracks) == 1
+        elif t > t_inside + trk.config.max_coast + 0.5:
+            assert not out.tracks, f"track still alive at {t:.1f} s inside the region"
+    assert tracked_before

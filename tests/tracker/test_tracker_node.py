@@ -182,3 +182,10 @@ def test_node_help_and_bad_parameters(ros_env):
     )
     assert done.returncode == 2
     assert "scanner_pose = [x, y, z, yaw]" in done.stderr
+    for bad, says in (("[1.0, 2.0]", "triples"), ("[0.0, 0.0, -0.5]", "r > 0")):
+        done = subprocess.run(
+            [exe, "--ros-args", "-p", f"ignore_regions:={bad}"], env=ros_env, capture_output=True, text=True,
+            timeout=30,
+        )
+        assert done.returncode == 2, done.stderr
+        assert "ignore_regions" in done.stderr and says in done.stderr, done.stderr
