@@ -36,7 +36,11 @@ people_tracker:
     # radius is the largest that keeps 0.05 m between it and the nearest scripted leg surface
     # (config/people, checked by tests/tracker/test_tracker_evaluation.py): robot 1 0.45 m
     # (experiment1.yaml person 3 passes 0.69 m from its base, legs 0.11 m beside the centre,
-    # radius 0.06 m) covers its column (0.144 m) and the folded arm; robot 2 0.65 m (many.yaml
-    # person 1 along y = -0.9) covers its column (0.192 m) and its 0.6 m x 0.6 m pedestal.
-    # Links reaching down to 0.3 m outside these circles can still look like a person. [] for none.
+    # radius 0.06 m) covers its column (0.144 m) and the folded arm's phantom about 0.3 m out;
+    # robot 2 0.65 m (many.yaml person 1 along y = -0.9) its column (0.192 m) and lower links.
+    # Links reaching down to 0.3 m outside these circles can still look like a person: in two
+    # earlier experiment-1 runs whose contact failed, the arms' non-person scan points lay 0.2 m to
+    # 1.6 m from the bases (median 0.9 m), so these circles removed only part of those phantoms;
+    # in a run that keeps contact the scanner sees no robot part outside them. A mask from the
+    # robots' current link poses would be the complete answer. [] for none.
     ignore_regions: [0.0, 0.0, 0.45, 2.3, 0.0, 0.65]
