@@ -5,7 +5,9 @@ unshortened code path: the solver's per-pattern cache against a solver that
 sees every problem for the first time, the block-diagonal LU of the loops'
 ``J_f`` against each loop's own solve, the measurement model's prepared
 subsets against :meth:`MeasurementModel.h` / :meth:`MeasurementModel.H_u`,
-and the scene's deferred kinematics against Pinocchio called directly.
+the scene's deferred kinematics against Pinocchio called directly, and the
+solver's compiled common case (control/fast_path.py) against its general path
+and against the strict hierarchy written out with pseudo-inverses.
 """
 
 from __future__ import annotations
@@ -255,3 +257,82 @@ def test_external_estimate_with_both_blocks_equals_position_then_velocity() -> N
         two.set_external(np.array([2, 3]), v, vel, None, None if k == 1 else cv)
         np.testing.assert_array_equal(one.x, two.x)
         np.testing.assert_array_equal(one.P, two.P)
+
+
+def _common_case_levels(rng: np.random.Generator, k: int) -> list[Level]:
+    """Problems around the compiled common case: plain, weighted, damped, rank-deficient, with an
+    inequality row inactive or violated, joint limits met or not, one, two or three levels."""
+    m1 = 9 if k % 4 else 12
+    A1 = rng.standard_normal((m1, N))
+    kind = k % 6
+    if kind == 1:  # nearly dependent rows: a damped stage (eq. (22))
+        A1[1] = A1[0] + 1e-4 * rng.standard_normal(N)
+    elif kind == 2:  # exactly dependent rows: rank below the row count
+        A1[2] = 2.0 * A1[0]
+    b1 = rng.standard_normal(m1) * 0.2
+    lower, upper = b1.copy(), b1.copy()
+    if kind == 3:  # a minimum distance row, far from its bound (inactive) or beyond it (violated)
+        lower[6] = -5.0 if k % 12 == 3 else 5.0
+        upper[6] = np.inf
+    weights = np.ones(m1)
+    if kind == 4:
+        weights[0] = 4.0
+    levels = [Level(A1, lower, upper, weights)]
+    if k % 7 != 0:
+        levels.append(Level.equality(np.eye(N), rng.standard_normal(N) * (2.0 if k % 5 == 0 else 0.1),
+                                     weights=np.full(N, 0.5 if k % 2 else 1.0)))
+    if k % 11 == 0:
+        levels.append(Level.equality(np.eye(N)[:2], np.zeros(2)))
+    return levels
+
+
+@pytest.mark.parametrize("joint_weights", [None, np.linspace(0.5, 2.0, N)])
+def test_compiled_common_path_equals_the_general_solver(joint_weights, monkeypatch) -> None:
+    """The compiled common case (control/fast_path.py) against the general path on the same problems;
+    the cases it declines (violated rows, joint limits, three levels) fall back to that path."""
+    from itasc_core.control import fast_path
+
+    if not fast_path.AVAILABLE:
+        pytest.skip("numba not installed: every solve takes the general path")
+    rng = np.random.default_rng(5)
+    problems = [_common_case_levels(rng, k) for k in range(120)]
+    compiled = PrioritySolver(N, joint_weights=joint_weights, qdot_max=0.6)
+    results = [compiled.solve(lv) for lv in problems]
+    taken = 0
+    for lv in problems:
+        two = len(lv) == 2
+        b = lv[-1]
+        ok, _, _ = fast_path.solve_common(lv[0].A, lv[0].lower, lv[0].upper, lv[0].weights, b.A, b.lower,
+                                          b.upper, b.weights, two, compiled._wq_isqrt, compiled._unit_wq,
+                                          compiled.qdot_min * compiled._wq_sqrt,
+                                          compiled.qdot_max * compiled._wq_sqrt, True, compiled.eps,
+                                          compiled.lambda_max, compiled.rank_tol)
+        taken += bool(ok) and len(lv) <= 2
+    monkeypatch.setattr(fast_path, "AVAILABLE", False)
+    general = PrioritySolver(N, joint_weights=joint_weights, qdot_max=0.6)
+    for lv, res in zip(problems, results, strict=True):
+        ref = general.solve(lv)
+        _same(res, ref)
+        np.testing.assert_allclose(res.damping, ref.damping, rtol=1e-12, atol=0.0)
+        assert res.level_scale == ref.level_scale and res.feasible == ref.feasible
+    # both kinds occur: the comparison covers the compiled path and its refusals
+    assert 40 < taken < len(problems)
+    assert any(max(r.damping) > 0.0 for r in results)
+
+
+def test_compiled_common_path_without_a_box_and_against_plain_pseudo_inverses() -> None:
+    """Two equality levels away from singularities, no joint limits: the strict hierarchy written
+    out with numpy's pseudo-inverse (eq. (21): the second level in the first's null space)."""
+    rng = np.random.default_rng(8)
+    solver = PrioritySolver(N)
+    for _ in range(20):
+        A1, b1 = rng.standard_normal((9, N)), rng.standard_normal(9)
+        A2, b2 = rng.standard_normal((12, N)), rng.standard_normal(12)
+        res = solver.solve([Level.equality(A1, b1), Level.equality(A2, b2)])
+        P1 = np.linalg.pinv(A1)
+        u1 = P1 @ b1
+        N1 = np.eye(N) - P1 @ A1
+        u = u1 + np.linalg.pinv(A2 @ N1, rcond=1e-10) @ (b2 - A2 @ u1)
+        np.testing.assert_allclose(res.qdot, u, atol=1e-9)
+        np.testing.assert_allclose(res.residual[0], 0.0, atol=1e-9)
+        assert res.damping == [0.0, 0.0] and res.iterations == 1

@@ -80,6 +80,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.linalg import lapack
 
+from itasc_core.control import fast_path
+
 __all__ = ["Level", "PrioritySolver", "SolveResult"]
 
 
@@ -398,6 +400,8 @@ class PrioritySolver:
         self._factors: tuple = ()
         self._trace: list = []
         self._patterns: dict = {}
+        if fast_path.AVAILABLE and backend == "nullspace":
+            fast_path.warm_up()
 
     # ------------------------------------------------------------------ set-up helpers
     def _limits(self, qdot_min, qdot_max) -> tuple[np.ndarray | None, np.ndarray | None]:
@@ -427,6 +431,10 @@ class PrioritySolver:
             lo_q, hi_q = self.qdot_min, self.qdot_max
         else:
             lo_q, hi_q = self._limits(qdot_min, qdot_max)
+        if fast_path.AVAILABLE and self.backend == "nullspace":
+            res = self._solve_common(levels, lo_q, hi_q)
+            if res is not None:
+                return res
         prep = [_Prepared(lv, self.n, self._wq_isqrt, self._patterns) for lv in levels]
         signature = tuple(p.m for p in prep)
         if signature != self._signature:
@@ -466,6 +474,57 @@ class PrioritySolver:
                            residual=self._residuals(prep, u, scale if scale < 1.0 else None),
                            level_scale=level_scale, iterations=iters, dropped=[p.dropped for p in prep],
                            backend="nullspace")
+
+    def _solve_common(self, levels: Sequence[Level], lo_q, hi_q) -> SolveResult | None:
+        """The common case in one compiled call (:mod:`fast_path`: the same arithmetic), or None
+        where the general path must decide: more than two levels, a row that is not plainly
+        usable, an active inequality row kept from the last call, or one violated or a joint
+        beyond its limit in the result."""
+        L = len(levels)
+        if L == 0 or L > 2:
+            return None
+        n = self.n
+        for lv in levels:
+            A = lv.A
+            # C-contiguous float arrays (what a task sends): the one compiled specialisation
+            if not (type(A) is np.ndarray and A.dtype.char == "d" and A.ndim == 2 and A.shape[1] == n
+                    and A.flags.c_contiguous and _is_vector(lv.lower) and _is_vector(lv.upper)
+                    and _is_vector(lv.weights) and lv.lower.flags.c_contiguous
+                    and lv.upper.flags.c_contiguous and lv.weights.flags.c_contiguous):
+                return None
+            m = A.shape[0]
+            if lv.lower.shape[0] != m or lv.upper.shape[0] != m or lv.weights.shape[0] != m:
+                return None
+        signature = tuple(lv.A.shape[0] for lv in levels)
+        if signature == self._signature:
+            for s in self._states:
+                if s.shape[0] and np.count_nonzero(s):
+                    return None  # a warm-started active set: the general path
+        a, b = levels[0], levels[-1]
+        has_box = lo_q is not None
+        if has_box:
+            box_lo, box_hi = (lo_q, hi_q) if self._unit_wq else (lo_q * self._wq_sqrt, hi_q * self._wq_sqrt)
+        else:
+            box_lo = box_hi = _EMPTY
+        try:
+            ok, u, diag = fast_path.solve_common(a.A, a.lower, a.upper, a.weights, b.A, b.lower, b.upper,
+                                                 b.weights, L == 2, self._wq_isqrt, self._unit_wq, box_lo,
+                                                 box_hi, has_box, self.eps, self.lambda_max, self.rank_tol)
+        except np.linalg.LinAlgError:  # the SVD did not converge: the general path's fallback driver
+            return None
+        if not ok:
+            return None
+        if signature != self._signature:
+            self._signature = signature
+            self._states = [np.zeros(m, dtype=np.int8) for m in signature]
+        self._box_state[:] = 0
+        self._solves += 1
+        d = diag.tolist()
+        return SolveResult(qdot=u if self._unit_wq else u * self._wq_isqrt,
+                           active=[np.zeros(m, dtype=bool) for m in signature], saturated=np.zeros(n, dtype=bool),
+                           scale=1.0, feasible=True, sigma_min=d[0:3 * L:3], damping=d[1:3 * L:3],
+                           residual=d[2:3 * L:3], level_scale=[1.0] * L, iterations=1,
+                           dropped=[np.zeros(m, dtype=bool) for m in signature], backend="nullspace")
 
     # ------------------------------------------------------------------ the hierarchy
     def _stage(self, M: np.ndarray, b: np.ndarray, u: np.ndarray | None, Z: np.ndarray | None,
