@@ -180,6 +180,8 @@ def _plain_levels(task, t: float, chidot_u: np.ndarray) -> list[tuple]:
             if c.max_feedback is not None:
                 fb = min(max(fb, -c.max_feedback), c.max_feedback)
             rhs = yd_d + fb - Bu[i]
+            if c.max_rate is not None and c.kind not in ("ge", "le"):
+                rhs = min(max(rhs, -c.max_rate), c.max_rate)
             rows.append(task.A[i])
             lo.append(-np.inf if c.kind == "le" else rhs)
             hi.append(np.inf if c.kind == "ge" else rhs)
@@ -215,6 +217,14 @@ def test_levels_in_one_pass_equal_each_constraint_written_out() -> None:
             np.testing.assert_allclose(lv.upper, hi, rtol=0.0, atol=1e-15)
             np.testing.assert_array_equal(lv.weights, w)
             assert not np.shares_memory(lv.A, task.A)
+    # a fast person: camera pointing's rows at their max_rate (the config's), the same as written out
+    chidot = np.zeros(task.nu)
+    chidot[task.uncertainty.index("x_p")] = 5.0  # m/s: a person running past
+    got, ref = Task.levels(task, 1.0, chidot), _plain_levels(task, 1.0, chidot)
+    lv = task._where["y8"][0]
+    np.testing.assert_allclose(got[lv].lower, ref[lv][1], rtol=0.0, atol=1e-15)
+    bound = task.constraint("y8").max_rate
+    assert bound is not None and abs(got[lv].lower[task._where["y8"][1]]) == bound
 
 
 def test_closure_errors_from_kept_frame_references_equal_fresh_lookups() -> None:

@@ -53,6 +53,11 @@ class Constraint:
     #: bound on the feedback term ``|K_p (y_d - y_hat)|`` [unit/s]; None: unbounded. A large
     #: initial error (a person far off the optical axis) then gives a bounded rate, not a jump.
     max_feedback: float | None = None
+    #: bound on the whole rate an equality (or velocity-only) row asks for, ``ydot_d`` + feedback
+    #: ``- B chidot_u`` [unit/s]; None: unbounded; ignored on inequalities (their bound is a safety bound).
+    #: Camera pointing uses it: the camera lags a person walking past close by instead of panning the
+    #: robot faster than the rest of the task can follow.
+    max_rate: float | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:

@@ -177,6 +177,7 @@ class Task:
         y_d = np.array([c.reference(0.0)[0] for c in ordered], dtype=float)
         yd_d = np.array([c.reference(0.0)[1] for c in ordered], dtype=float)
         clip = np.array([np.inf if c.max_feedback is None else c.max_feedback for c in ordered])
+        rate = np.array([np.inf if c.max_rate is None or c.kind in ("ge", "le") else c.max_rate for c in ordered])
         weights = np.array([c.weight for c in ordered], dtype=float)
         ge, le = kinds == "ge", kinds == "le"
         self._arrays = []
@@ -194,10 +195,11 @@ class Task:
         contiguous = all_rows.shape[0] > 0 and np.array_equal(
             all_rows, np.arange(all_rows[0], all_rows[0] + all_rows.shape[0]))
         clipped = bool(np.isfinite(clip).any())
+        rate_bounded = bool(np.isfinite(rate).any())
         # what levels() needs every step, decided here once: the rows as a slice where they are
         # contiguous (a view, no gather), which rows clip their feedback or are one-sided, trajectories
         self._plan = (slice(int(all_rows[0]), int(all_rows[0]) + all_rows.shape[0]) if contiguous else all_rows,
-                      (-clip, clip) if clipped else None,
+                      (-clip, clip) if clipped else None, (-rate, rate) if rate_bounded else None,
                       le.nonzero()[0] if le.any() else None, ge.nonzero()[0] if ge.any() else None,
                       [(i, c) for i, c in enumerate(ordered) if callable(c.desired)],
                       gain, y_d, yd_d, bounds, [f"level {lv}" for lv in self._levels_of])
@@ -380,8 +382,9 @@ class Task:
 
     def levels(self, t: float, chidot_u: np.ndarray | None = None) -> list[Level]:
         """The solver's priority levels, highest first: rows of ``A`` with bounds
-        ``ydot_d + K_p (y_d - y_hat) - B chidot_u`` (eqs. (20), (21))."""
-        rows, clip, le, ge, traj, gain, y_d, yd_d, bounds, names = self._plan
+        ``ydot_d + K_p (y_d - y_hat) - B chidot_u`` (eqs. (20), (21)), the feedback within each
+        constraint's ``max_feedback`` and the whole within its ``max_rate``."""
+        rows, clip, rate, le, ge, traj, gain, y_d, yd_d, bounds, names = self._plan
         # all levels' rows at once (the same elementwise arithmetic as level by level)
         if traj:
             y_d, yd_d = y_d.copy(), yd_d.copy()
@@ -395,6 +398,9 @@ class Task:
         if chidot_u is not None:
             Bu = self.B[rows] @ chidot_u
             rhs -= Bu
+        if rate is not None:  # each constraint's max_rate (inf on inequalities and unbounded rows)
+            np.maximum(rhs, rate[0], out=rhs)
+            np.minimum(rhs, rate[1], out=rhs)
         lower = rhs.copy()
         upper = rhs
         if le is not None:

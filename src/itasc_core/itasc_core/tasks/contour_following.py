@@ -257,30 +257,10 @@ def _guess_d(scene: RobotScene, chi_u: np.ndarray) -> np.ndarray:
 
 
 class ContourFollowingTask(Task):
-    """:class:`~itasc_core.model.task.Task` plus loop a's :class:`ContourModel` and the task's parameters.
-
-    ``max_rate`` (config) bounds the whole rate an equality asks for, feedback and the uncertainty's
-    motion ``-B chidot_u`` together (``max_feedback`` bounds the feedback alone). Camera pointing uses it:
-    a person walking past close to camera 1 would otherwise have robot 1 pan, and turn the workpiece
-    under the probe, faster than robot 2 can follow (its joints at their velocity limits, the primary
-    level infeasible, the contact lost); with the bound the camera lags behind and catches up.
-    """
+    """:class:`~itasc_core.model.task.Task` plus loop a's :class:`ContourModel` and the task's parameters."""
 
     contour: ContourModel
     params: dict
-    rate_limits: dict[str, float]  # constraint name -> bound
-
-    def levels(self, t: float, chidot_u: np.ndarray | None = None) -> list:
-        out = super().levels(t, chidot_u)
-        for name, bound in self.rate_limits.items():
-            where = self._where.get(name)  # (level, row), current after any change of the constraints
-            if where is None:
-                continue
-            lv = out[where[0]]
-            i = where[1]
-            if lv.lower[i] == lv.upper[i]:  # equality rows only (an inequality's bound is a safety bound)
-                lv.lower[i] = lv.upper[i] = min(max(lv.lower[i], -bound), bound)
-        return out
 
 
 def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | None = None,
@@ -339,9 +319,12 @@ def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | No
     desired = {"y1": float(cfg["depth"]), "y2": float(cfg["speed"]), "y3": float(cfg["force"]) / K,
                "y7": float(cfg["min_distance"])}
     kinds = {"y2": "vel", "y7": "ge"}
-    clip = cfg.get("max_feedback", {})
+    # camera pointing: max_feedback brings a person far off the optical axis in at a bounded rate; max_rate
+    # bounds feedback and the person's motion together, so a person walking past close to camera 1 does
+    # not have robot 1 pan, and turn the workpiece under the probe, faster than robot 2 can follow
+    clip, rate = cfg.get("max_feedback") or {}, cfg.get("max_rate") or {}
     constraints = [Constraint(n, n, kinds.get(n, "eq"), desired.get(n, 0.0), float(g.get(n, 0.0)),
-                              float(w[n]), 0, clip.get(n)) for n in PRIMARY]
+                              float(w[n]), 0, clip.get(n), rate.get(n)) for n in PRIMARY]
     nominal = cell.nominal_posture(cell_cfg)
     for i, jn in enumerate(scene.joint_names):
         outputs.append(Output(f"ys{i + 1}", None, jn, unit="rad"))
@@ -362,7 +345,6 @@ def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | No
         description="contour following among people (shared/TASK.md section 3)")
     task.contour = contour
     task.params = {**cfg, "radius": Rp}
-    task.rate_limits = {n: float(v) for n, v in (cfg.get("max_rate") or {}).items()}
     task.model_updates.append(contour.model_update)
     return task
 
