@@ -125,6 +125,7 @@ def _make_node():
     from nav_msgs.msg import Path
     from rclpy.node import Node
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos_overriding_options import QoSOverridingOptions
     from sensor_msgs.msg import CameraInfo, Image
     from std_msgs.msg import Bool
 
@@ -153,12 +154,18 @@ def _make_node():
             self.p_retry = max(1, int(d("retry_frames", 10).value))
             self.p_timeout = float(d("image_timeout", 1.0).value)
             check_parameters(self.p_contact, self.p_seed, self.p_wd, self.p_axis, self.p_radius, self.p_depths)
-            self.pub_tangent = self.create_publisher(Vector3Stamped, "/contour/tangent", reliable)
+            # ROS 2's standard qos_overrides.<topic>.<publisher|subscription>.* parameters, e.g. a
+            # transient-local /contour/tangent that a recorder discovered late still receives in full
+            overridable = QoSOverridingOptions.with_default_policies()
+            self.pub_tangent = self.create_publisher(Vector3Stamped, "/contour/tangent", reliable,
+                                                     qos_overriding_options=overridable)
             self.pub_path = self.create_publisher(Path, "/contour/path", reliable)
             self.pub_debug = self.create_publisher(Image, "/contour/debug_image", sensor_out)
             self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", reliable)
-            self.create_subscription(Image, "/camera2/image_raw", self._on_image, sensor_in)
-            self.create_subscription(CameraInfo, "/camera2/camera_info", self._on_info, sensor_in)
+            self.create_subscription(Image, "/camera2/image_raw", self._on_image, sensor_in,
+                                     qos_overriding_options=overridable)
+            self.create_subscription(CameraInfo, "/camera2/camera_info", self._on_info, sensor_in,
+                                     qos_overriding_options=overridable)
             self.create_subscription(Bool, "/itasc/contact", self._on_contact, latched)
             self.create_subscription(PointStamped, "/contour/seed", self._on_seed, reliable)
             self.create_timer(max(period, 1e-3), self._process)

@@ -99,6 +99,7 @@ def _make_node():
     from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
     from rclpy.node import Node
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos_overriding_options import QoSOverridingOptions
     from sensor_msgs.msg import LaserScan
     from visualization_msgs.msg import Marker, MarkerArray
 
@@ -163,11 +164,17 @@ def _make_node():
             self.reference_timeout = float(g("reference_timeout"))
             self.add_on_set_parameters_callback(self._on_parameters)
 
-            self.pub_poses = self.create_publisher(PoseArray, "/people/poses", reliable_qos)
-            self.pub_closest = self.create_publisher(Odometry, "/people/closest", reliable_qos)
+            # ROS 2's standard qos_overrides.<topic>.<publisher|subscription>.* parameters on the streams a
+            # replay compares: e.g. a reliable /scan that must see every scan, or transient-local outputs a
+            # recorder discovered late still receives; the live defaults stay as the contract has them
+            overridable = QoSOverridingOptions.with_default_policies()
+            self.pub_poses = self.create_publisher(PoseArray, "/people/poses", reliable_qos,
+                                                   qos_overriding_options=overridable)
+            self.pub_closest = self.create_publisher(Odometry, "/people/closest", reliable_qos,
+                                                     qos_overriding_options=overridable)
             self.pub_markers = self.create_publisher(MarkerArray, "/people/markers", reliable_qos)
             self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", reliable_qos)
-            self.create_subscription(LaserScan, "/scan", self._on_scan, sensor_qos)
+            self.create_subscription(LaserScan, "/scan", self._on_scan, sensor_qos, qos_overriding_options=overridable)
             self.create_subscription(PointStamped, "/people/reference_point", self._on_reference, reliable_qos)
 
             self.last_scan_stamp = -math.inf

@@ -19,6 +19,7 @@ from collections import deque
 
 import numpy as np
 from rclpy.node import Node
+from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from itasc_core.cli import split_ros_args
 from itasc_core.controller import ExternalEstimate, Reading
@@ -221,17 +222,20 @@ class SolverNode(Node):
         self.last_result = None
         self._warn_last: dict[str, float] = {}
 
+        # ROS 2's standard qos_overrides.<topic>.<publisher|subscription>.* parameters on the command and
+        # sensor streams, so a cell whose drivers need other QoS (or a replay that must lose nothing) sets them
+        overridable = QoSOverridingOptions.with_default_policies()
         topics = [t for t in g("command_topics").value if t]
         self._cmd_pubs = []
         if topics:
             if self.n % len(topics):
                 raise SystemExit(f"solver: {len(topics)} command_topics do not split {self.n} joints evenly")
             k = self.n // len(topics)
-            self._cmd_pubs = [(self.create_publisher(Float64MultiArray, t, 10), slice(i * k, (i + 1) * k))
-                              for i, t in enumerate(topics)]
+            self._cmd_pubs = [(self.create_publisher(Float64MultiArray, t, 10, qos_overriding_options=overridable),
+                               slice(i * k, (i + 1) * k)) for i, t in enumerate(topics)]
         else:
-            self._cmd_pubs = [(self.create_publisher(Float64MultiArray, "/joint_velocity_controller/commands", 10),
-                               slice(0, self.n))]
+            self._cmd_pubs = [(self.create_publisher(Float64MultiArray, "/joint_velocity_controller/commands", 10,
+                                                     qos_overriding_options=overridable), slice(0, self.n))]
         self._Float64MultiArray = Float64MultiArray
         self._pub_outputs = self.create_publisher(Float64MultiArray, "/itasc/outputs", 10)
         self._pub_desired = self.create_publisher(Float64MultiArray, "/itasc/desired", 10)
@@ -243,9 +247,12 @@ class SolverNode(Node):
         self._msgs = {"Bool": Bool, "PointStamped": PointStamped, "Path": Path, "DiagnosticArray": DiagnosticArray}
         self._pub_contact.publish(Bool(data=False))
 
-        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 100)
-        self.create_subscription(WrenchStamped, "/ft_sensor/wrench", self._on_wrench, sensor)
-        self.create_subscription(Range, "/laser_distance/range", self._on_range, sensor)
+        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 100,
+                                 qos_overriding_options=overridable)
+        self.create_subscription(WrenchStamped, "/ft_sensor/wrench", self._on_wrench, sensor,
+                                 qos_overriding_options=overridable)
+        self.create_subscription(Range, "/laser_distance/range", self._on_range, sensor,
+                                 qos_overriding_options=overridable)
         self.create_subscription(Odometry, "/people/closest", self._on_person, 10)
         self.create_subscription(Vector3Stamped, "/contour/tangent", self._on_tangent, 10)
         self.create_service(SetBool, "/itasc/enable", self._on_enable)
