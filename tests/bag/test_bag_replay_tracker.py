@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 from conftest import LEG_TRACKER_DEMO, wait_for
 
 from itasc_core.bag.storage import BagReader
@@ -26,6 +27,13 @@ SECONDS = 10.0  # of the demo bag: the background start-up (25 scans) and people
 # Half speed: the tracker's first scans (imports, first allocations) take longer than the 100 ms
 # between scans, and a dropped scan changes the background model, hence everything after it.
 RATE = 0.5
+# A dropped scan changes everything after it, and a missed output hides one, so both runs carry
+# /scan and the compared outputs reliably, transient-local, with a history that holds the whole run
+# (ROS 2's standard QoS overrides: on the player, and as qos_overrides parameters of the tracker).
+# Seen without: a best-effort /scan lost single scans under load, and endpoints discovered late (2 s
+# on a loaded 2-core machine) missed the first scans or outputs; a late reader now gets them, in order.
+HISTORY = 400
+LOSSLESS = {"reliability": "reliable", "durability": "transient_local", "history": "keep_last", "depth": HISTORY}
 
 
 def _by_stamp(bag: Path, topic: str, cls) -> dict[int, object]:
@@ -39,7 +47,13 @@ def _by_stamp(bag: Path, topic: str, cls) -> dict[int, object]:
 
 
 def _run_tracker_on(launch, bag: Path, out: Path, record_scan: bool, name: str, extra: list[str]) -> None:
-    tracker = launch([str(VENV_BIN / "itasc-people-tracker")], name=f"tracker_{name}")
+    qos_file = out.parent / f"scan_qos_{name}.yaml"
+    qos_file.write_text(yaml.safe_dump({"/scan": LOSSLESS}))
+    overrides = [("/scan", "subscription")] + [(t, "publisher") for t in OUTPUTS]
+    tracker = launch([str(VENV_BIN / "itasc-people-tracker"), "--ros-args",
+                      *[a for topic, end in overrides for k, v in LOSSLESS.items()
+                        for a in ("-p", f"qos_overrides.{topic}.{end}.{k}:={v}")]],
+                     name=f"tracker_{name}")
     topics = OUTPUTS + (["/scan"] if record_scan else [])
     rec = launch([str(VENV_BIN / "itasc-record"), "-o", str(out), *topics, "--progress-interval", "0"],
                  name=f"record_{name}")
@@ -47,6 +61,7 @@ def _run_tracker_on(launch, bag: Path, out: Path, record_scan: bool, name: str, 
              what="the recorder to subscribe to the tracker's outputs")
     time.sleep(0.5)  # subscription matching
     play = launch([str(VENV_BIN / "itasc-play"), str(bag), "--topics", "/scan", *extra,
+                   "--qos-profile-overrides-path", str(qos_file),
                    "--wait-for-subscribers", "15", "--delay", "1.5"], name=f"play_{name}")
     assert play.proc.wait(timeout=SECONDS / RATE + 60) == 0, play.log()
     time.sleep(1.5)  # the last outputs reach the recorder
@@ -60,6 +75,7 @@ def test_tracker_replay_equals_live(launch, tmp_path):
     pytest.importorskip("itasc_people_tracker.node")
     from geometry_msgs.msg import PoseArray
     from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import LaserScan
 
     live = tmp_path / "live"
     replay = tmp_path / "replay"
@@ -73,8 +89,11 @@ def test_tracker_replay_equals_live(launch, tmp_path):
 
     live_poses = _by_stamp(live, "/people/poses", PoseArray)
     replay_poses = _by_stamp(replay, "/people/poses", PoseArray)
-    assert len(live_poses) >= 0.95 * len(scans), (len(live_poses), len(scans))
-    assert set(replay_poses) == set(live_poses)  # one output per input, none dropped
+    scan_stamps = sorted(_by_stamp(live, "/scan", LaserScan))
+    # one output per input, none dropped, live and replay
+    for run, poses in (("live", live_poses), ("replay", replay_poses)):
+        missed = [i for i, s in enumerate(scan_stamps) if s not in poses]
+        assert not missed and len(poses) == len(scan_stamps), f"{run}: no output for scans {missed}"
     n_people = 0
     for stamp, a in live_poses.items():
         b = replay_poses[stamp]

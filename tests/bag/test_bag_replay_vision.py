@@ -48,9 +48,17 @@ def images_stamps(bag: Path) -> set[int]:
     return out
 
 
+# A recorder whose subscription the estimator discovered late (seen: 2 s on a loaded 2-core machine)
+# would miss the first tangents; a transient-local output with a history for the whole run (ROS 2's
+# standard QoS override parameters) reaches it anyway, in order.
+LOSSLESS_OUTPUT = {"reliability": "reliable", "durability": "transient_local", "history": "keep_last", "depth": 400}
+
+
 def _vision(launch, name: str):
     return launch([str(VENV_BIN / "itasc-contour-estimator"), "--ros-args", "--params-file",
-                   str(CONFIG / "vision.yaml"), "-p", "use_sim_time:=true", "-p", "publish_debug_image:=false"],
+                   str(CONFIG / "vision.yaml"), "-p", "use_sim_time:=true", "-p", "publish_debug_image:=false",
+                   *[a for k, v in LOSSLESS_OUTPUT.items()
+                     for a in ("-p", f"qos_overrides./contour/tangent.publisher.{k}:={v}")]],
                   name=name)
 
 
