@@ -124,7 +124,7 @@ def _make_node():
     from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
     from nav_msgs.msg import Path
     from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy
     from rclpy.qos_overriding_options import QoSOverridingOptions
     from sensor_msgs.msg import CameraInfo, Image
     from std_msgs.msg import Bool
@@ -156,7 +156,8 @@ def _make_node():
             check_parameters(self.p_contact, self.p_seed, self.p_wd, self.p_axis, self.p_radius, self.p_depths)
             # ROS 2's standard qos_overrides.<topic>.<publisher|subscription>.* parameters, e.g. a
             # transient-local /contour/tangent that a recorder discovered late still receives in full
-            overridable = QoSOverridingOptions.with_default_policies()
+            overridable = QoSOverridingOptions([QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY,
+                                                   QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH])
             self.pub_tangent = self.create_publisher(Vector3Stamped, "/contour/tangent", reliable,
                                                      qos_overriding_options=overridable)
             self.pub_path = self.create_publisher(Path, "/contour/path", reliable)

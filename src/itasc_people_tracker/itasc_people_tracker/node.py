@@ -98,7 +98,7 @@ def _make_node():
     from nav_msgs.msg import Odometry
     from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
     from rclpy.node import Node
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+    from rclpy.qos import HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy
     from rclpy.qos_overriding_options import QoSOverridingOptions
     from sensor_msgs.msg import LaserScan
     from visualization_msgs.msg import Marker, MarkerArray
@@ -167,7 +167,8 @@ def _make_node():
             # ROS 2's standard qos_overrides.<topic>.<publisher|subscription>.* parameters on the streams a
             # replay compares: e.g. a reliable /scan that must see every scan, or transient-local outputs a
             # recorder discovered late still receives; the live defaults stay as the contract has them
-            overridable = QoSOverridingOptions.with_default_policies()
+            overridable = QoSOverridingOptions([QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY,
+                                                   QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH])
             self.pub_poses = self.create_publisher(PoseArray, "/people/poses", reliable_qos,
                                                    qos_overriding_options=overridable)
             self.pub_closest = self.create_publisher(Odometry, "/people/closest", reliable_qos,

@@ -19,6 +19,7 @@ from collections import deque
 
 import numpy as np
 from rclpy.node import Node
+from rclpy.qos import QoSPolicyKind
 from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from itasc_core.cli import split_ros_args
@@ -224,7 +225,8 @@ class SolverNode(Node):
 
         # ROS 2's standard qos_overrides.<topic>.<publisher|subscription>.* parameters on the command and
         # sensor streams, so a cell whose drivers need other QoS (or a replay that must lose nothing) sets them
-        overridable = QoSOverridingOptions.with_default_policies()
+        overridable = QoSOverridingOptions([QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY,
+                                               QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH])
         topics = [t for t in g("command_topics").value if t]
         self._cmd_pubs = []
         if topics:
