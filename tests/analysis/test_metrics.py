@@ -47,3 +47,39 @@ def test_speed_along_an_unwrapped_arc() -> None:
     s = (1.5 + 0.01 * t) % L  # crosses the start point
     speeds = window_speeds(t, unwrap_arc(s, L))
     np.testing.assert_allclose(speeds, 0.01, atol=1e-9)
+
+
+def test_true_penetration_is_the_cell_contact_models_for_a_tilted_probe() -> None:
+    """The evaluated contact force is the one the simulated workpiece exerts, also when the probe tilts.
+
+    The sim's contact model takes the probe axis at the middle of its immersed length; the tip
+    differs by ``depth / 2 * tan(tilt)`` (0.44 mm, 2.2 N, at 10 mm and 5 deg).
+    """
+    yaml = pytest.importorskip("yaml")
+    from scipy.spatial.transform import Rotation
+
+    from itasc_core.analysis.report import true_penetration
+    from itasc_core.description.cell import find_config_dir
+
+    ft = pytest.importorskip("itasc_sim_bridge.sensors.ft_sensor")
+    from itasc_sim_bridge.workpiece import Contour
+
+    cfg = yaml.safe_load((find_config_dir() / "workpiece.yaml").read_text())
+    contour = Contour.from_config(cfg["contour"])
+    curve = Polyline(contour.polyline(2e-4))
+    rng = np.random.default_rng(3)
+    tips, axes, expected = [], [], []
+    for s in rng.uniform(0.0, contour.length, 40):
+        foot, (nx, ny) = contour.point(s), contour.normal(s)
+        T = np.eye(4)
+        # probe axis into the plate, tilted by up to 6 deg; tip 10 mm deep, 5 mm into the contour
+        T[:3, :3] = Rotation.from_rotvec(rng.uniform(-0.1, 0.1, 3)).as_matrix() @ np.diag([1.0, -1.0, -1.0])
+        T[:3, 3] = [foot[0] + 0.005 * nx, foot[1] + 0.005 * ny, -0.01]
+        c = ft.probe_contact(T, contour, float(cfg["thickness"]), 0.01, 5000.0)
+        tips.append(T[:3, 3])
+        axes.append(T[:3, 2])
+        expected.append(0.0 if c is None else c.penetration)
+    got = true_penetration(curve, np.array(tips), 0.01, np.array(axes), float(cfg["thickness"]))
+    at_tip = true_penetration(curve, np.array(tips), 0.01)
+    assert np.abs(got - np.array(expected)).max() < 2e-5  # the polyline's sampling
+    assert np.abs(at_tip - np.array(expected)).max() > 2e-4  # the tip alone would be wrong by tenths of a mm

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 from scipy.spatial.transform import Rotation
 
 from itasc_core.analysis.bag_reader import read_messages
@@ -27,7 +28,7 @@ from itasc_core.analysis.metrics import (
     window_speeds,
 )
 from itasc_core.analysis.tf_tree import TfTree
-from itasc_core.description.cell import load_cell_config
+from itasc_core.description.cell import find_config_dir, load_cell_config
 
 GT_CONTOUR = "/sim/ground_truth/contour"
 GT_PEOPLE = "/sim/ground_truth/people"
@@ -104,8 +105,8 @@ def gather(bag: Path) -> Series:
     return s
 
 
-def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0,
-             speed: float = 0.01, force: float = 30.0, depth: float = 0.01) -> dict[str, Any]:
+def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0, speed: float = 0.01,
+             force: float = 30.0, depth: float = 0.01, thickness: float = np.inf) -> dict[str, Any]:
     """The figures of issue 7 item 5 from 5 s after first contact."""
     if s.contour_true is None or not s.t:
         raise ValueError("the bag lacks /tf with the probe and workpiece or the true contour")
@@ -113,7 +114,7 @@ def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0,
     t = np.asarray(s.t)
     tip = np.asarray(s.tip_wp)
     arc, _, tangent = curve.closest(tip[:, :2])
-    penetration = true_penetration(curve, tip, radius)
+    penetration = true_penetration(curve, tip, radius, probe_axes(s), thickness)
     contact_force = stiffness * penetration
     touching = np.flatnonzero(penetration > 0)
     m: dict[str, Any] = {"samples": len(t), "duration_s": float(t[-1] - t[0])}
@@ -150,16 +151,32 @@ def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0,
     return m
 
 
-def true_penetration(curve: Polyline, tip: np.ndarray, radius: float) -> np.ndarray:
+def probe_axes(s: Series) -> np.ndarray:
+    """The probe's axis (the ``probe`` frame's z, into the plate) in the true workpiece frame, per sample."""
+    return -np.asarray(s.R_wp_o2a)[:, :, 2]  # o2a = probe rotated by pi about y
+
+
+def true_penetration(curve: Polyline, tip: np.ndarray, radius: float, axis: np.ndarray | None = None,
+                     thickness: float = np.inf) -> np.ndarray:
     """Penetration ``R - d`` of the probe into the true contour (0 when clear of it or above the plane).
 
     ``tip``: probe tip positions in the true workpiece frame; ``d`` is the signed
     distance from the probe axis to the contour (negative inside the plate).
+    With ``axis`` (the ``probe`` frames' z in the workpiece frame, pointing into
+    the plate), ``d`` is taken where the cell's contact model takes it:
+    on the axis at the middle of the immersed length (plate ``thickness``), so a
+    tilted probe's force is the one the workpiece really exerts, not the tip's.
     """
     from matplotlib.path import Path as MplPath
 
-    _, dist, _ = curve.closest(tip[:, :2])
-    signed = np.where(MplPath(curve.points).contains_points(tip[:, :2]), -dist, dist)
+    at = tip
+    if axis is not None:
+        z_c = 0.5 * np.maximum(tip[:, 2], -thickness)
+        down = axis[:, 2] < -0.1  # otherwise the probe lies in the plane: keep the tip
+        step = np.where(down, (z_c - tip[:, 2]) / np.where(down, axis[:, 2], 1.0), 0.0)
+        at = tip + axis * step[:, None]
+    _, dist, _ = curve.closest(at[:, :2])
+    signed = np.where(MplPath(curve.points).contains_points(at[:, :2]), -dist, dist)
     return np.where(tip[:, 2] < 0, np.maximum(0.0, radius - signed), 0.0)
 
 
@@ -217,7 +234,8 @@ def write_report(bag: Path, out: Path, experiment: str, stiffness: float = 5000.
     out = Path(out)
     s = gather(bag)
     radius = float(load_cell_config()["probe"]["radius"])
-    metrics = evaluate(s, stiffness, radius)
+    thickness = _workpiece_thickness()
+    metrics = evaluate(s, stiffness, radius, thickness=thickness)
     metrics["experiment"] = experiment
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
     if s.contour_true is not None and s.contour_est is not None:
@@ -254,7 +272,7 @@ def write_report(bag: Path, out: Path, experiment: str, stiffness: float = 5000.
         tip = np.asarray(s.tip_wp)
         curve = Polyline(s.contour_true) if s.contour_true is not None else None
         if curve is not None:
-            force = stiffness * true_penetration(curve, tip, radius)
+            force = stiffness * true_penetration(curve, tip, radius, probe_axes(s), thickness)
             fig, ax = plt.subplots(figsize=(8, 3))
             ax.plot(t - t[0], force)
             ax.axhline(30.0, color="k", ls="--", lw=0.8)
@@ -262,6 +280,15 @@ def write_report(bag: Path, out: Path, experiment: str, stiffness: float = 5000.
             fig.savefig(out / "contact_force.png", dpi=120, bbox_inches="tight")
             plt.close(fig)
     return metrics
+
+
+def _workpiece_thickness() -> float:
+    """The plate's thickness from ``config/workpiece.yaml`` (inf when not given: only shallow contacts then)."""
+    try:
+        doc = yaml.safe_load((find_config_dir() / "workpiece.yaml").read_text(encoding="utf-8")) or {}
+        return float(doc.get("thickness", np.inf))
+    except (OSError, yaml.YAMLError, TypeError, ValueError, AttributeError):
+        return np.inf
 
 
 def _plot_contours(plt: Any, out: Path) -> None:
