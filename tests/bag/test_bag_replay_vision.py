@@ -66,7 +66,9 @@ def test_contour_estimator_replay_equals_live(launch, tmp_path):
     pytest.importorskip("itasc_contour_vision.node")
     pytest.importorskip("itasc_sim_bridge.node")
     import rclpy
+    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import Image
     from std_msgs.msg import Bool
 
     live, replay = tmp_path / "live", tmp_path / "replay"
@@ -87,7 +89,24 @@ def test_contour_estimator_replay_equals_live(launch, tmp_path):
                  timeout=120, what=f"recorder to subscribe\n{rec.log()[-1000:]}\n{sim.log()[-1000:]}")
         # the estimator must have matched /itasc/contact too, or it would see contact later than the bag says
         wait_for(lambda: pub.get_subscription_count() >= 2, timeout=60, what="estimator to subscribe to contact")
-        time.sleep(1.0)
+        # Contact halfway between two images, with images already flowing: the estimator initialises on the
+        # first image after contact, with the one before as the motion cue's reference, and the recorder and
+        # the estimator must agree which images those are. Published before the sim's first image, or within
+        # milliseconds of one, the two could order contact and image differently (seen on a loaded machine).
+        arrivals: list[float] = []
+        node.create_subscription(Image, "/camera2/image_raw", lambda _m: arrivals.append(time.monotonic()),
+                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        period = 0.1 / RTF  # camera 2 at 10 Hz of sim time
+        deadline = time.monotonic() + 120
+        while len(arrivals) < 5 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        n0 = len(arrivals)
+        while len(arrivals) == n0 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.005)
+        assert len(arrivals) > n0 >= 5, f"no images from the sim\n{sim.log()[-1000:]}"
+        time.sleep(max(0.0, arrivals[-1] + 0.5 * period - time.monotonic()))
         pub.publish(Bool(data=True))
         wait_for(lambda: "recording /contour/tangent " in rec.log(), timeout=60, what="estimator output")
         time.sleep(8.0)  # ~25 images in contact (10 Hz of sim time)
