@@ -1,0 +1,61 @@
+"""The solver drops into a cell that is not ours with only parameters changed (issue 7 item 6).
+
+The sim bridge plays a foreign cell: other joint names, one velocity controller per robot
+(``/robot1/commands``, ``/robot2/commands``, 6 values each). The solver gets the same
+``joint_names`` and ``command_topics`` and nothing else; real processes over DDS, lockstep,
+everything recorded to a bag and checked from the file: both controllers commanded at every
+period, and the guarded approach reaches contact with the workpiece.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import CONFIG, wait_for
+
+from itasc_core.analysis.bag_reader import read_messages
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+BIN = Path(sys.executable).parent
+FOREIGN = [f"joint_a{i}" for i in range(1, 7)] + [f"joint_b{i}" for i in range(1, 7)]
+TOPICS = ["/robot1/commands", "/robot2/commands"]
+CELL = ["-p", f"joint_names:=[{','.join(FOREIGN)}]", "-p", f"command_topics:=[{','.join(TOPICS)}]"]
+
+
+def test_solver_runs_a_foreign_cell_from_parameters_only(launch, tmp_path: Path) -> None:
+    bag = tmp_path / "foreign"
+    rec = launch([str(BIN / "itasc-record"), "-o", str(bag), "/joint_states", *TOPICS, "/itasc/contact",
+                  "--progress-interval", "0"], name="record")
+    solver = launch([str(BIN / "itasc-solver"), "--ros-args", "--params-file", str(CONFIG / "solver.yaml"),
+                     "-p", "use_sim_time:=true", *CELL], name="solver")
+    wait_for(lambda: "solver ready" in solver.log(), timeout=120, what=f"the solver to start\n{solver.log()}")
+    sim = launch([str(BIN / "itasc-sim-bridge"), "--duration", "12", "--ros-args", "--params-file",
+                  str(CONFIG / "sim.yaml"), *CELL, "-p", "lockstep:=true", "-p", "real_time_factor:=0.0",
+                  "-p", "wait_for_subscribers:=2", "-p", "people_scenario:=none", "-p", "rates.camera1:=0.0",
+                  "-p", "rates.camera2:=0.0", "-p", "rates.scan:=0.0"], name="sim")
+    wait_for(lambda: not sim.alive(), timeout=600, what=f"the sim to finish its 12 s\n{sim.log()[-2000:]}")
+    assert sim.proc.returncode == 0, sim.log()[-2000:]
+    assert solver.alive(), solver.log()[-2000:]
+    time.sleep(1.0)  # the last commands reach the recorder
+    assert rec.stop() == 0, rec.log()
+    solver.stop()
+
+    names, n_states, commands, contact = None, 0, {t: [] for t in TOPICS}, []
+    for m in read_messages(bag, ["/joint_states", *TOPICS, "/itasc/contact"]):
+        if m.topic == "/joint_states":
+            names = list(m.msg.name)
+            n_states += 1
+        elif m.topic == "/itasc/contact":
+            contact.append(bool(m.msg.data))
+        else:
+            commands[m.topic].append(list(m.msg.data))
+    assert names == FOREIGN
+    for topic, cmds in commands.items():
+        assert all(len(c) == 6 for c in cmds), topic
+        # lockstep: the sim advanced only on a command for both robots, one per joint state
+        assert len(cmds) >= 0.95 * n_states, (topic, len(cmds), n_states)
+    assert max(abs(v) for c in commands["/robot2/commands"] for v in c) > 1e-3  # robot 2 approached
+    assert any(contact), f"no contact in 12 s of the guarded approach\n{solver.log()[-2000:]}"
