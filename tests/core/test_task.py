@@ -305,3 +305,15 @@ def test_run_time_changes_in_place_equal_a_full_refresh(paper):
         paper.set_gain("y3", 2.0)
         paper.set_desired("y1", 0.01)
         paper.set_desired("y2", 0.01)
+
+
+def test_secondary_weights_per_joint_and_bad_ones_refused() -> None:
+    """``weights.secondary`` as one number or one per joint (in the scene's joint order); bad ones refused."""
+    cfg = cf.load_config()
+    heavy = [10.0] * 6 + [1.0] * 6  # robot 1 holds the workpiece still, robot 2 does the moving
+    task = cf.build({**cfg, "weights": {**cfg["weights"], "secondary": heavy}})
+    got = [c.weight for c in task.constraints if c.name.startswith("ys")]
+    assert got == heavy
+    for bad in ([1.0] * 5, [1.0] * 11 + [-1.0], [float("nan")] * 12):
+        with pytest.raises(ValueError, match="weights.secondary"):
+            cf.build({**cfg, "weights": {**cfg["weights"], "secondary": bad}})

@@ -228,6 +228,14 @@ class ContourModel:
         self._record()
 
 
+def _per_joint(value, n: int, name: str) -> list[float]:
+    """One number for every joint, or a list of ``n`` numbers (in the scene's joint order)."""
+    values = [float(value)] * n if np.isscalar(value) else [float(v) for v in value]
+    if len(values) != n or not all(math.isfinite(v) and v >= 0.0 for v in values):
+        raise ValueError(f"{name}: one number >= 0 or {n} of them (one per joint), got {value!r}")
+    return values
+
+
 def _guess_b(scene: RobotScene, chi_u: np.ndarray) -> np.ndarray:
     u = dict(zip(UNCERTAINTY, chi_u, strict=True))
     P = scene.pose("workpiece") @ ch.chain_pose(plane_uncertainty(), u)
@@ -326,10 +334,11 @@ def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | No
     constraints = [Constraint(n, n, kinds.get(n, "eq"), desired.get(n, 0.0), float(g.get(n, 0.0)),
                               float(w[n]), 0, clip.get(n), rate.get(n)) for n in PRIMARY]
     nominal = cell.nominal_posture(cell_cfg)
+    secondary = _per_joint(w["secondary"], scene.n, "weights.secondary")
     for i, jn in enumerate(scene.joint_names):
         outputs.append(Output(f"ys{i + 1}", None, jn, unit="rad"))
         constraints.append(Constraint(f"ys{i + 1}", f"ys{i + 1}", "eq", float(nominal[i]),
-                                      float(g["secondary"]), float(w["secondary"]), 1))
+                                      float(g["secondary"]), secondary[i], 1))
     noise = cfg["noise"]
     measurements = [
         Measurement("z1", "feature", "y", "a", gain=K, offset=-K * Rp, variance=noise["force"] ** 2, unit="N"),
