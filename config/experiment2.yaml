@@ -1,5 +1,5 @@
 # Experiment 2 of the paper (shared/TASK.md section 5): contour following only;
-# the weights of loops b and c are 0. `itasc-experiment experiment2`.
+# the weights of loops b and c are 0, and robot 1 holds the workpiece still (below). `itasc-experiment experiment2`.
 duration: 160.0          # sim s: the whole contour (about 1.5 m at 0.01 m/s) after the approach
 ready_timeout: 90.0      # wall s for every node to show up
 sim_node: sim_bridge
@@ -23,5 +23,12 @@ nodes:
   solver:
     executable: itasc-solver
     params_files: [solver.yaml]
-    # loops b (minimum distance) and c (camera pointing) switched off
-    parameters: {use_sim_time: true, weights.loop_b: 0.0, weights.loop_c: 0.0}
+    # loops b (minimum distance) and c (camera pointing) switched off. With them off nothing asks robot 1
+    # (holding the workpiece) to move, so its posture rows (ys1-ys6) and robot 2's wrist row (ys11) weigh
+    # 10x: robot 2 follows the contour alone and its wrist keeps clear of a5 = 0. Robot 1 turning the
+    # workpiece (up to 130 deg with equal weights) turns the robots' calibration error in the workpiece
+    # frame: the estimated contour came out 3.8 mm too small all round (160 s run). Experiment 1 keeps
+    # equal weights: robot 1 must move there (held still, the contour stalled at 0.16 m in 125 s).
+    parameters: {use_sim_time: true, weights.loop_b: 0.0, weights.loop_c: 0.0,
+                 weights.ys1: 10.0, weights.ys2: 10.0, weights.ys3: 10.0, weights.ys4: 10.0,
+                 weights.ys5: 10.0, weights.ys6: 10.0, weights.ys11: 10.0}
