@@ -186,11 +186,8 @@ class Task:
         for members in self._members:
             sl = slice(start, start + len(members))
             bounds.append(sl)
-            self._arrays.append({
-                "weights": weights[sl], "gain": gain[sl], "ge": ge[sl], "le": le[sl],
-                "traj": [i for i, c in enumerate(members) if callable(c.desired)],
-                "y_d": y_d[sl], "yd_d": yd_d[sl], "clip": clip[sl],
-            })
+            # the arrays the set_* methods change in place, per level (views of the stacked ones)
+            self._arrays.append({"weights": weights[sl], "gain": gain[sl], "y_d": y_d[sl], "yd_d": yd_d[sl]})
             start += len(members)
         contiguous = all_rows.shape[0] > 0 and np.array_equal(
             all_rows, np.arange(all_rows[0], all_rows[0] + all_rows.shape[0]))
