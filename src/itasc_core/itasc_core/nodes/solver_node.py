@@ -490,13 +490,13 @@ class SolverNode(Node):
             self.q, scene.lower, scene.upper, scene.velocity_limit,
             float(self._prm["joint_limit_horizon"]),
             float(self._prm["joint_limit_margin"]))
+        qdot_now = self.qdot if self.qdot is not None else self._last_command
         if self._prm["acceleration_box"]:
             # what the drives can reach within one period: the solver then scales the task to fit (its
             # direction kept) instead of the blend below realising a motion that no longer solves it
-            now_v = self.qdot if self.qdot is not None else self._last_command
             reach = self.accel * self.period
-            self.ctl.solver.qdot_min = np.clip(lo, now_v - reach, now_v + reach)
-            self.ctl.solver.qdot_max = np.clip(hi, now_v - reach, now_v + reach)
+            self.ctl.solver.qdot_min = np.clip(lo, qdot_now - reach, qdot_now + reach)
+            self.ctl.solver.qdot_max = np.clip(hi, qdot_now - reach, qdot_now + reach)
         else:
             self.ctl.solver.qdot_min, self.ctl.solver.qdot_max = lo, hi
         if self._person_switched and externals:
@@ -526,7 +526,6 @@ class SolverNode(Node):
             self.ctl.set_phase("stop")
             self.get_logger().info(f"end of the contour ({self.task.contour.s_total:.3f} m): stopping")
         qdot = np.clip(res.qdot, self.ctl.solver.qdot_min, self.ctl.solver.qdot_max)  # float excess only
-        qdot_now = self.qdot if self.qdot is not None else self._last_command
         qdot, self._accel_fraction = limit_acceleration(qdot, qdot_now, self.accel, self.period)
         qdot = np.clip(qdot, lo, hi)  # the URDF's position and velocity limits win over a smooth blend
         self._publish_commands(qdot)
