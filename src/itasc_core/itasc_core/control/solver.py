@@ -81,6 +81,7 @@ import numpy as np
 from scipy.linalg import lapack
 
 from itasc_core.control import fast_path
+from itasc_core.numeric import is_float_vector
 
 __all__ = ["Level", "PrioritySolver", "SolveResult"]
 
@@ -194,11 +195,11 @@ class _Prepared:
         m = A.shape[0]
         # float vectors (what a task sends) are taken as they are
         lower, upper, weights = level.lower, level.upper, level.weights
-        if not _is_vector(lower):
+        if not is_float_vector(lower):
             lower = np.asarray(lower, dtype=float).reshape(-1)
-        if not _is_vector(upper):
+        if not is_float_vector(upper):
             upper = np.asarray(upper, dtype=float).reshape(-1)
-        if not _is_vector(weights):
+        if not is_float_vector(weights):
             weights = np.asarray(weights, dtype=float).reshape(-1)
         if lower.shape[0] != m or upper.shape[0] != m or weights.shape[0] != m:
             raise ValueError(f"level {level.name!r}: lower/upper/weights need {m} entries, got "
@@ -329,11 +330,6 @@ class _Ones(dict):
 
 
 _ONES = _Ones()
-
-
-def _is_vector(a) -> bool:
-    """A 1-D float64 array: used as it is, without asarray and reshape."""
-    return type(a) is np.ndarray and a.dtype.char == "d" and a.ndim == 1
 
 
 def _svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -488,8 +484,8 @@ class PrioritySolver:
             A = lv.A
             # C-contiguous float arrays (what a task sends): the one compiled specialisation
             if not (type(A) is np.ndarray and A.dtype.char == "d" and A.ndim == 2 and A.shape[1] == n
-                    and A.flags.c_contiguous and _is_vector(lv.lower) and _is_vector(lv.upper)
-                    and _is_vector(lv.weights) and lv.lower.flags.c_contiguous
+                    and A.flags.c_contiguous and is_float_vector(lv.lower) and is_float_vector(lv.upper)
+                    and is_float_vector(lv.weights) and lv.lower.flags.c_contiguous
                     and lv.upper.flags.c_contiguous and lv.weights.flags.c_contiguous):
                 return None
             m = A.shape[0]

@@ -54,6 +54,8 @@ from filterpy.common import Q_discrete_white_noise
 from scipy.linalg import blas, lapack
 from scipy.stats import chi2
 
+from itasc_core.numeric import is_float_vector
+
 __all__ = ["UncertaintyEKF"]
 
 Index = int | str | slice | Sequence[int] | Sequence[str] | np.ndarray
@@ -63,11 +65,6 @@ Index = int | str | slice | Sequence[int] | Sequence[str] | np.ndarray
 def _gate_threshold(prob: float, dof: int) -> float:
     # chi2.ppf costs ~50 us; the (probability, dimension) pairs in a task are few
     return float(chi2.ppf(prob, dof)) if prob < 1.0 else np.inf
-
-
-def _is_vector(a) -> bool:
-    """A 1-D float64 array: used as it is, without asarray and reshape."""
-    return type(a) is np.ndarray and a.dtype.char == "d" and a.ndim == 1
 
 
 def _as_matrix(value, k: int, what: str) -> np.ndarray:
@@ -269,8 +266,8 @@ class UncertaintyEKF:
             True if applied; False if gated out, stale, or the input held NaN/inf.
         """
         # float vectors and an (m, n_u) float matrix (what the controller passes) are taken as they are
-        z = z if _is_vector(z) else np.asarray(z, dtype=float).reshape(-1)
-        h = h if _is_vector(h) else np.asarray(h, dtype=float).reshape(-1)
+        z = z if is_float_vector(z) else np.asarray(z, dtype=float).reshape(-1)
+        h = h if is_float_vector(h) else np.asarray(h, dtype=float).reshape(-1)
         m = z.shape[0]
         nu = self.nu
         if not (type(H_u) is np.ndarray and H_u.dtype.char == "d" and H_u.ndim == 2):
@@ -278,7 +275,7 @@ class UncertaintyEKF:
         if h.shape[0] != m or H_u.shape != (m, nu):
             raise ValueError(f"update: z {z.shape}, h {h.shape} and H_u {H_u.shape} do not match "
                              f"({m} measurements, {self.nu} uncertainty coordinates)")
-        Rm = R if _is_vector(R) else np.asarray(R, dtype=float)
+        Rm = R if is_float_vector(R) else np.asarray(R, dtype=float)
         if Rm.ndim <= 1:
             if Rm.ndim == 1 and Rm.shape[0] not in (1, m):
                 raise ValueError(f"update: R must be scalar, ({m},) or ({m}, {m}), got {Rm.shape}")

@@ -27,6 +27,7 @@ from itasc_core.control.solver import Level
 from itasc_core.model.constraints import Constraint, Output
 from itasc_core.model.loop import Loop, LoopModel, PinocchioLoops
 from itasc_core.model.robots import RobotScene
+from itasc_core.numeric import is_float_vector
 
 if TYPE_CHECKING:
     from itasc_core.estimation.measurements import Measurement
@@ -273,9 +274,9 @@ class Task:
         if not self._initialised:
             self.initialise(q, chi_u)
             return
-        if not _is_vector(q):
+        if not is_float_vector(q):
             q = np.asarray(q, dtype=float)
-        if not _is_vector(chi_u):
+        if not is_float_vector(chi_u):
             chi_u = np.asarray(chi_u, dtype=float)
         n, nu = self.scene.n, self.nu
         q_prev = self.q
@@ -329,7 +330,7 @@ class Task:
 
     def shift_uncertainty(self, chi_u: np.ndarray) -> None:
         """The estimator changed ``chi_u``: move ``chi_f`` and ``y`` along to first order (loops stay closed)."""
-        if not _is_vector(chi_u):
+        if not is_float_vector(chi_u):
             chi_u = np.asarray(chi_u, dtype=float)
         d = chi_u - self.chi_u
         if np.count_nonzero(d):
@@ -446,11 +447,6 @@ class Task:
                 for c in self.constraints],
             "measurement_list": [m.describe() for m in self.measurements],
         }
-
-
-def _is_vector(a) -> bool:
-    """A 1-D float64 array: used as it is, without asarray."""
-    return type(a) is np.ndarray and a.dtype.char == "d" and a.ndim == 1
 
 
 def stack_levels(levels: Sequence[Level]) -> Level:
