@@ -71,6 +71,13 @@ contour_following:
     P0_pos: [1.0e-4, 0.01, 4.0, 4.0, 4.0e-4, 1.0e-4, 1.0e-4]
     P0_vel: [1.0e-6, 1.0e-4, 1.0, 1.0, 1.0e-8, 1.0e-8, 1.0e-8]
     gate: 0.999          # innovation gate: chi-square acceptance probability
+    # The coordinates live in robot 1's flange frame, but the robots' relative calibration error is fixed
+    # in the world: as robot 1 turns the workpiece (experiment 1: camera pointing, keeping clear of people)
+    # that error turns in the flange frame and the plane and the contour seem to move. Variance std^2 per
+    # radian robot 1 turns [unit/sqrt(rad)], about the size of the calibration error (cm, 0.01 rad). Without
+    # it the plane's height drift under the one laser became a tilt (alpha_u -0.08 rad for 0.005: phi
+    # 4.1 deg RMS in a 60 s experiment 1); robot 1 still (experiment 2) adds nothing.
+    rotation_drift: [0.01, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0]
   approach:
     speed: 0.005         # guarded approach: penetration rate until contact [m/s]
     contact_force: 5.0   # contact established above this force [N]

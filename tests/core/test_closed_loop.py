@@ -108,8 +108,10 @@ class TrueCell:
         return invert(C) @ np.array([pos[0], pos[1], head, 1.0])
 
 
-def _run(true: TrueCell, duration: float, dt: float = 0.01, weights=None):
+def _run(true: TrueCell, duration: float, dt: float = 0.01, weights=None, drift: bool = True):
     task = cf.build()
+    if not drift:  # a perfectly calibrated cell: the plane stays put in the flange frame as robot 1 turns
+        task.params["ekf"] = {**task.params["ekf"], "rotation_drift": [0.0] * task.nu}
     if weights:
         for k, v in weights.items():
             task.set_weight(k, v)
@@ -144,7 +146,7 @@ def experiment1():
 
     person = _walk_in
     true = TrueCell(plane_error=(0.0, 0.0, 0.002, 0.01, -0.008, 0.0), robot2_error=(0.0,) * 6, person=person)
-    return true, *_run(true, duration=20.0)
+    return true, *_run(true, duration=20.0, drift=False)
 
 
 

@@ -125,6 +125,67 @@ def test_constraints_change_between_steps(paper):
         paper.set_level("y10", 0)
 
 
+def test_camera_pointing_demoted_keeps_the_contact_exact_when_the_box_is_too_small(paper):
+    """The solver node's fallback (CAMERA_DEMOTED_LEVEL): with all ten primaries in one level a joint box
+    that cannot hold them scales the contact rows too; with camera pointing one level down the contact
+    and distance rows stay exact and only the camera gives way."""
+    _person_at(paper, [2.6, -1.2])  # well off camera 1's axis: loop c asks robot 1 to turn
+    contact = [n for n in cf.PRIMARY if n not in cf.CAMERA_ROWS]
+    solver = PrioritySolver(paper.scene.n)
+    levels = paper.levels(0.0)
+    # a box that holds the contact rows' own minimum-norm motion, but barely moves robot 1
+    lv = levels[0]
+    alone = solver.solve([Level(lv.A[:7], lv.lower[:7], lv.upper[:7], lv.weights[:7])]).qdot
+    box = 1.2 * np.abs(alone) + 1e-4
+    together = solver.solve(levels, -box, box)
+    assert together.scale < 0.9  # the contact rows were scaled with the camera's
+    try:
+        for name in cf.CAMERA_ROWS:
+            paper.set_level(name, cf.CAMERA_DEMOTED_LEVEL)
+        demoted = paper.levels(0.0)
+        assert [lv.A.shape[0] for lv in demoted] == [7, 3, 12]
+        assert [c.name for c in paper._members[0]] == contact
+        solver.reset()
+        res = solver.solve(demoted, -box, box)
+        assert res.scale == 1.0 and res.level_scale[1] < 1.0  # the camera gave way, not the contact
+        top = demoted[0]
+        eq = top.lower == top.upper
+        assert np.allclose(top.A[eq] @ res.qdot, top.lower[eq], atol=1e-9)
+        assert np.all(np.abs(res.qdot) <= box + 1e-12)
+    finally:
+        for name in cf.CAMERA_ROWS:
+            paper.set_level(name, 0)
+    # back in one level: the same motion as before the demotion
+    solver.reset()
+    assert np.allclose(solver.solve(paper.levels(0.0), -box, box).qdot, together.qdot, atol=1e-12)
+
+
+def test_plane_coordinates_diffuse_as_robot_1_turns_not_as_robot_2_moves():
+    """ekf.rotation_drift: the variance of h_u grows by std^2 per radian robot 1 turns the workpiece."""
+    task = cf.build()
+    std = dict(zip(cf.UNCERTAINTY, task.params["ekf"]["rotation_drift"], strict=True))
+    assert std["h_u"] > 0.0 and std["x_p"] == 0.0
+    i = task.uncertainty.index("h_u")
+    q0 = cell.nominal_posture()
+
+    def growth(joint: int, angle: float) -> float:
+        ctl = cf.make_controller(task)
+        ctl.step(0.0, q0, [Reading("z6", 0.2, stamp=0.0)])  # a laser reading: loop d's plane is not held
+        before = ctl.ekf.P[i, i]
+        q = q0.copy()
+        q[joint] += angle
+        ctl.step(0.0, q)  # dt = 0: no time-based process noise
+        return ctl.ekf.P[i, i] - before
+
+    # robot 1's last joint turns the flange (and the workpiece) by exactly its angle
+    assert growth(5, 0.1) == pytest.approx(std["h_u"] ** 2 * 0.1, rel=1e-6)
+    assert growth(5, -0.1) == pytest.approx(std["h_u"] ** 2 * 0.1, rel=1e-6)
+    assert growth(11, 0.1) == 0.0  # robot 2's wrist: the workpiece frame did not turn
+    with pytest.raises(ValueError, match="drift"):
+        from itasc_core.controller import Controller, Drift
+        Controller(task, cf.make_controller(task).ekf, drift=Drift("workpiece", ["h_u"], [-1.0]))
+
+
 def _simulate_camera_task(task, q, target, duration=6.0, dt=0.01, solver=None):
     ekf = make_ekf(task, 0.5, np.eye(3) * 1.0, np.eye(3) * 0.1)
     ekf.reset(np.array(target(0.0)[0]) + 0.1)

@@ -108,12 +108,29 @@ class Hold:
     value: float = 0.0
 
 
+@dataclass
+class Drift:
+    """Uncertainty coordinates that wander as ``frame`` turns: variance ``std**2`` per radian of its rotation.
+
+    Coordinates expressed in a moving frame (the paper's front plane relative to robot 1's flange) are
+    constant only up to what the model leaves out: the robots' relative calibration error is fixed in
+    the world, so when robot 1 turns the workpiece it shows in the flange frame as a plane that moves.
+    Without this, a constant-coordinate model explains that motion with the wrong coordinates (experiment
+    1: the plane's height drift under the one laser became a 4.6 deg tilt, alpha_u -0.08 rad for 0.005).
+    """
+
+    frame: str
+    coordinates: Sequence[str]
+    std: Sequence[float]  # [unit / sqrt(rad)]
+
+
 class Controller:
     """The control and estimation loop of one task (see the module docstring)."""
 
     def __init__(self, task: Task, ekf: UncertaintyEKF, solver: PrioritySolver | None = None, *,
                  gates: Iterable[Gate] = (), holds: Iterable[Hold] = (), gate_probability: float = 0.999,
-                 angular: Iterable[str] = (), phases: PhaseLogic | None = None, phase: str = "run"):
+                 angular: Iterable[str] = (), phases: PhaseLogic | None = None, phase: str = "run",
+                 drift: Drift | None = None):
         self.task = task
         self.ekf = ekf
         if list(ekf.names) != list(task.uncertainty):
@@ -143,6 +160,17 @@ class Controller:
                       for i, m in enumerate(self.measurements.measurements)}
         self._held_now: set[str] = set()
         self._held_cols = np.zeros(0, dtype=int)
+        self._drift = None
+        if drift is not None:
+            std = np.asarray(drift.std, dtype=float)
+            if std.shape != (len(drift.coordinates),) or not (np.isfinite(std).all() and (std >= 0).all()):
+                raise ValueError(f"drift: one finite std >= 0 per coordinate of {list(drift.coordinates)}, got "
+                                 f"{np.asarray(drift.std).tolist()}")
+            idx = np.array([task.uncertainty.index(c) for c in drift.coordinates], dtype=int)
+            keep = std > 0
+            if keep.any():
+                self._drift = (task.scene.frame_id(drift.frame), idx[keep], std[keep] ** 2)
+        self._drift_R: np.ndarray | None = None
 
     # ------------------------------------------------------------------ phases
     def set_phase(self, phase: str) -> None:
@@ -208,6 +236,8 @@ class Controller:
             task.update(q, ekf.x[:nu])  # the task keeps its own copy
         except (np.linalg.LinAlgError, ValueError, RuntimeError) as e:
             return self.stopped_result(q, f"task model: {e}")
+        if self._drift is not None:
+            self._diffuse()
         ignored: dict[str, bool] = {}
         if self.phases is not None:
             kept = self.phases.step(self, t, readings)
@@ -240,6 +270,17 @@ class Controller:
         return StepResult(qdot, task.y.copy(), task.desired(t), ekf.chi_u, ekf.chidot_u, self.phase,
                           active=sol.active, accepted=accepted, switched_off=sorted(set(off)), solve=sol,
                           fault=fault)
+
+    def _diffuse(self) -> None:
+        """The drift's variance for the angle its frame turned since the last step."""
+        fid, idx, var = self._drift
+        R = self.task.scene.pose(fid)[:3, :3]
+        if self._drift_R is not None:
+            c = 0.5 * (float(np.einsum("ij,ij->", self._drift_R, R)) - 1.0)  # cos of the angle of R_prev^T R
+            angle = math.acos(min(1.0, max(-1.0, c)))
+            if angle > 0.0:
+                self.ekf.diffuse(idx, var * angle)
+        self._drift_R = R.copy()
 
     def _correct(self, readings: Sequence[Reading]) -> dict[str, bool]:
         """Measurement updates. The readings that arrived since the last step were taken at

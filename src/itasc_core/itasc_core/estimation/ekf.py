@@ -506,6 +506,13 @@ class UncertaintyEKF:
             self._decouple(vel)
             P[vel_vel] = P0_vel if cov_vel is None else _as_matrix(cov_vel, k, "cov_vel")
 
+    def diffuse(self, idx: np.ndarray, variance: np.ndarray) -> None:
+        """Add ``variance`` to the position variances of coordinates ``idx`` (a random-walk step that
+        is not a function of time, e.g. of how far the frame the coordinates live in has turned)."""
+        self.P[idx, idx] += variance
+        if self._any_held:
+            self._apply_hold()
+
     def hold(self, idx: Index, value=0.0) -> None:
         """Hold coordinates at ``value`` with zero velocity while nothing observes them.
 

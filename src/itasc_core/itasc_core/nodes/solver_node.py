@@ -104,11 +104,10 @@ class SolverNode(Node):
         p("joint_limit_horizon", 0.2)
         # rad/s^2 per joint in command order (the drives' limits; the URDF has none): commands stay reachable
         p("acceleration_limits", [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0])
-        # camera pointing gives way (off for camera_yield_time s) once the primary level has been scaled
-        # below camera_yield_scale for camera_yield_after s (_camera_yield)
-        p("camera_yield_scale", 0.5)
-        p("camera_yield_after", 0.2)
-        p("camera_yield_time", 3.0)
+        # camera pointing drops below the contact and the minimum distance while the primary level does not
+        # fit the joint box, and comes back once it has been met in full for camera_demote_hold s
+        # (_camera_priority)
+        p("camera_demote_hold", 1.0)
         p("acceleration_box", True)  # the solver's joint box also holds what the drives reach in one period
         p("retreat_speed", 0.005)  # m/s: the contour task backs off at this rate above the force limit
         # a sensor whose every reading the innovation gate rejects this many times in a row means the
@@ -140,7 +139,7 @@ class SolverNode(Node):
         self._prm = {n: g(n).value for n in (
             "use_vision", "vision_min_confidence", "probe_mass", "person_sigma_margin", "joint_limit_horizon",
             "joint_limit_margin", "stop_arc_length", "max_rejections", "recover_measurements", "retreat_speed",
-            "acceleration_box", "camera_yield_scale", "camera_yield_after", "camera_yield_time")}
+            "acceleration_box", "camera_demote_hold")}
         urdf = g("robot_description").value or ""
         if not urdf and g("urdf_path").value:
             with open(g("urdf_path").value, encoding="utf-8") as f:
@@ -211,9 +210,8 @@ class SolverNode(Node):
         self.t_contact: float | None = None
         self.person_lost = False
         self.no_person = True  # until the tracker's first estimate: loops b and c off
-        self._camera_yields = False
-        self._camera_yield_since = 0.0
-        self._infeasible_since: float | None = None
+        self._camera_demoted = False
+        self._camera_met_since: float | None = None
         self._apply_weights()
         self.contour_hold = False
         self._retreat = False
@@ -463,7 +461,7 @@ class SolverNode(Node):
         for name, w in self.weights.items():
             loop = loop_of.get(name)
             scale = self.loop_scale.get(loop, 1.0) if loop else 1.0
-            if loop is not None and (self.no_person or (loop == "c" and (self.person_lost or self._camera_yields))):
+            if loop is not None and (self.no_person or (loop == "c" and self.person_lost)):
                 scale = 0.0
             self.task.set_weight(name, w * scale)
 
@@ -510,7 +508,7 @@ class SolverNode(Node):
         if res.fault:
             self._warn("step_fault", f"control step: {res.fault}")
         self._recover_rejected(res.accepted)
-        self._camera_yield(res, t)
+        self._camera_priority(res, t)
         if not self.contact and res.phase == self._cf.CONTOUR:
             self.contact = True
             if self.t_contact is None:
@@ -535,36 +533,42 @@ class SolverNode(Node):
         self.step_times.append(time.perf_counter() - t0)
         self.step_stamps.append(time.monotonic())
 
-    def _camera_yield(self, res, t: float) -> None:
-        """Camera pointing (loop c) gives way while the primary level cannot be met.
+    def _camera_priority(self, res, t: float) -> None:
+        """Camera pointing (loop c) drops one priority level while the primary level cannot be met.
 
         When the joint box cannot hold all ten primary constraints, the solver scales the whole level
         down (its direction kept), the contact and the minimum distance included: a person beside or
         behind robot 1 that camera 1 cannot reach froze the robots at 80 N. Camera pointing is the one
-        primary subtask that neither touches the workpiece nor keeps anyone safe, so after
-        ``camera_yield_after`` s of a level scaled below ``camera_yield_scale`` it is off for
-        ``camera_yield_time`` s, then tried again.
+        primary subtask that neither touches the workpiece nor keeps anyone safe, so from the next step it
+        gets what the contact and the distance leave (a level of its own above the posture rows) instead
+        of being switched off, and returns to the primary level once it has been met in full there for
+        ``camera_demote_hold`` s. While all ten fit, both arrangements give the same motion.
         """
         sol = res.solve
-        prm = self._prm
-        if self._camera_yields:
-            if t - self._camera_yield_since >= float(prm["camera_yield_time"]):
-                self._camera_yields = False
-                self._apply_weights()
-                self.ctl.solver.reset()
+        if sol is None:
             return
-        if sol is None or sol.scale >= float(prm["camera_yield_scale"]) or self.person_lost or self.no_person:
-            self._infeasible_since = None
+        if not self._camera_demoted:
+            if sol.scale < 1.0 and not (self.person_lost or self.no_person) and self._camera_weighted():
+                self._set_camera_level(self._cf.CAMERA_DEMOTED_LEVEL)
+                self._warn("camera_demoted", f"primary level scaled to {sol.scale:.2f}: camera pointing "
+                           "below the contact and the minimum distance until it fits again")
             return
-        if self._infeasible_since is None:
-            self._infeasible_since = t
-        elif t - self._infeasible_since >= float(prm["camera_yield_after"]):
-            self._camera_yields, self._camera_yield_since, self._infeasible_since = True, t, None
-            self._apply_weights()
-            self.ctl.solver.reset()
-            self._warn("camera_yield", f"primary level scaled to {sol.scale:.2f} for "
-                       f"{float(prm['camera_yield_after']):.1f} s: camera pointing off for "
-                       f"{float(prm['camera_yield_time']):.1f} s")
+        met = sol.scale >= 1.0 and len(sol.level_scale) > 1 and sol.level_scale[1] >= 1.0
+        if not met:
+            self._camera_met_since = None
+        elif self._camera_met_since is None:
+            self._camera_met_since = t
+        elif t - self._camera_met_since >= float(self._prm["camera_demote_hold"]):
+            self._set_camera_level(0)
+
+    def _camera_weighted(self) -> bool:
+        return any(self.task.constraint(n).weight > 0.0 for n in self._cf.CAMERA_ROWS)
+
+    def _set_camera_level(self, level: int) -> None:
+        for name in self._cf.CAMERA_ROWS:
+            self.task.set_level(name, level)
+        self._camera_demoted, self._camera_met_since = level != 0, None
+        self.ctl.solver.reset()
 
     def _recover_rejected(self, accepted: dict[str, bool]) -> None:
         """Re-open the covariance of coordinates whose sensor the gate keeps rejecting."""
@@ -717,7 +721,7 @@ class SolverNode(Node):
             "active_constraints": ",".join(c.name for c in self.task.constraints if c.weight > 0),
             "active_inequalities": ",".join(active_ineq), "switched_off": ",".join(res.switched_off) if res else "",
             "arc_length_m": self.task.contour.s_total, "faults": "; ".join(self.faults),
-            "acceleration_fraction": round(self._accel_fraction, 4), "camera_yields": self._camera_yields,
+            "acceleration_fraction": round(self._accel_fraction, 4), "camera_demoted": self._camera_demoted,
         }
         sol = res.solve if res is not None else None
         if sol is not None:

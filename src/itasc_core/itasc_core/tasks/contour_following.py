@@ -81,6 +81,11 @@ LOOP_D = (("x_d", "y_d"), ("gamma_d", "alpha_d", "beta_d", "d"), ())
 PRIMARY = [f"y{i}" for i in range(1, 11)]
 #: constraints that need a person estimate (loops b and c)
 PERSON_CONSTRAINTS = ["y7", "y8", "y9", "y10"]
+CAMERA_ROWS = ("y8", "y9", "y10")
+# Priority levels: the paper's ten primary constraints at 0 and the posture rows at 2; level 1 is free for
+# camera pointing to drop to while the primary level does not fit the joint box (the solver node does that)
+CAMERA_DEMOTED_LEVEL = 1
+SECONDARY_LEVEL = 2
 
 
 def load_config(path: str | Path | None = None) -> dict[str, Any]:
@@ -338,7 +343,7 @@ def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | No
     for i, jn in enumerate(scene.joint_names):
         outputs.append(Output(f"ys{i + 1}", None, jn, unit="rad"))
         constraints.append(Constraint(f"ys{i + 1}", f"ys{i + 1}", "eq", float(nominal[i]),
-                                      float(g["secondary"]), secondary[i], 1))
+                                      float(g["secondary"]), secondary[i], SECONDARY_LEVEL))
     noise = cfg["noise"]
     measurements = [
         Measurement("z1", "feature", "y", "a", gain=K, offset=-K * Rp, variance=noise["force"] ** 2, unit="N"),
@@ -486,7 +491,7 @@ class ContourPhases:
 
 def make_controller(task: ContourFollowingTask, solver=None, phase: str = APPROACH):
     """The controller of the paper's task: estimator from the config, gates, holds and phases."""
-    from itasc_core.controller import Controller, Gate, Hold, make_ekf
+    from itasc_core.controller import Controller, Drift, Gate, Hold, make_ekf
 
     p = task.params
     e = p["ekf"]
@@ -496,6 +501,7 @@ def make_controller(task: ContourFollowingTask, solver=None, phase: str = APPROA
         task, ekf, solver,
         gates=[Gate("z4", PERSON_CONSTRAINTS, float(p["person_timeout"]))],
         holds=[Hold("z6", PLANE, float(p["laser_timeout"]))],
-        gate_probability=float(e["gate"]), angular=("z2", "z3"), phases=phases, phase=phase)
+        gate_probability=float(e["gate"]), angular=("z2", "z3"), phases=phases, phase=phase,
+        drift=Drift("workpiece", UNCERTAINTY, e.get("rotation_drift", [0.0] * len(UNCERTAINTY))))
     phases.configure(phase)
     return ctl
