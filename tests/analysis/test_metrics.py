@@ -83,3 +83,30 @@ def test_true_penetration_is_the_cell_contact_models_for_a_tilted_probe() -> Non
     at_tip = true_penetration(curve, np.array(tips), 0.01)
     assert np.abs(got - np.array(expected)).max() < 2e-5  # the polyline's sampling
     assert np.abs(at_tip - np.array(expected)).max() > 2e-4  # the tip alone would be wrong by tenths of a mm
+
+
+def test_contour_figures_start_where_the_evaluation_starts() -> None:
+    """Like every other figure, the contour's shape and curvature count from 5 s after first contact:
+    the estimate's first millimetres, laid while the probe settled, are left out (by the solver's arc
+    length y2 at that time), and nothing after them."""
+    from itasc_core.analysis.report import Series, _arc_at, _contour_metrics
+
+    true = _ellipse()
+    curve = Polyline(true)
+    est = _ellipse(4000)[:1500] + [0.003, -0.002]  # half the ellipse, shifted as a whole
+    est_kinked = est.copy()
+    est_kinked[:20] += np.linspace(0.004, 0.0, 20)[:, None] * [1.0, 0.0]  # a settling kink in the first 8 mm
+    s = Series(labels=["y1", "y2"], out_t=list(np.linspace(0.0, 20.0, 201)), clock_log=[0.0, 20.0],
+               clock_sim=[100.0, 120.0])
+    s.outputs = [np.array([0.01, 0.01 * max(0.0, t - 102.0)]) for t in np.linspace(100.0, 120.0, 201)]
+    assert _arc_at(s, 107.0) == pytest.approx(0.05)  # contact at 102 s + 5 s
+    s.contour_est = est_kinked
+    whole = _contour_metrics(s, curve)
+    late = _contour_metrics(s, curve, _arc_at(s, 107.0))
+    s.contour_est = est
+    clean = _contour_metrics(s, curve, _arc_at(s, 107.0))
+    assert whole["contour_max_error_mm"] > 1.0  # the kink counted
+    assert late["contour_max_error_mm"] < 0.05 and clean["contour_max_error_mm"] < 0.05
+    assert late["curvature_rms_error_pct"] == pytest.approx(clean["curvature_rms_error_pct"], abs=0.1)
+    assert whole["curvature_rms_error_pct"] > 10 * late["curvature_rms_error_pct"]
+    assert late["contour_offset"]["x_mm"] == pytest.approx(-3.0, abs=0.05)

@@ -147,8 +147,16 @@ def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0, sp
         m["speed_1s_max_mps"] = float(np.max(np.abs(speeds)))
         m["speed_within_5pct"] = bool(abs(m["speed_mean_mps"] - speed) <= 0.05 * speed)
     m.update(_people_metrics(s, t))
-    m.update(_contour_metrics(s, curve))
+    m.update(_contour_metrics(s, curve, _arc_at(s, t_contact + settle)))
     return m
+
+
+def _arc_at(s: Series, t_eval: float) -> float:
+    """The solver's arc length y2 (the contour it has traversed) at sim time ``t_eval``."""
+    if not s.outputs or "y2" not in s.labels:
+        return 0.0
+    y2 = np.asarray(s.outputs)[:, s.labels.index("y2")]
+    return float(np.interp(t_eval, s.sim_time(s.out_t), y2))
 
 
 def probe_axes(s: Series) -> np.ndarray:
@@ -198,11 +206,16 @@ def _people_metrics(s: Series, t: np.ndarray) -> dict[str, Any]:
     return {"min_person_distance_m": min_d, "camera1_head_offset_rms_m": rms(np.asarray(cam_err))}
 
 
-def _contour_metrics(s: Series, curve: Polyline) -> dict[str, Any]:
-    if s.contour_est is None or len(s.contour_est) < 10:
+def _contour_metrics(s: Series, curve: Polyline, from_arc: float = 0.0) -> dict[str, Any]:
+    """Contour shape and curvature over the estimate from arc length ``from_arc`` on: like every other
+    figure, from 5 s after first contact (the first millimetres are laid while the probe settles)."""
+    if s.contour_est is None:
         return {}
-    R, tr, ang = rigid_align_2d(s.contour_est, curve)
-    aligned = s.contour_est @ R.T + tr
+    est = s.contour_est[_arc(s.contour_est) >= from_arc]
+    if len(est) < 10:
+        return {}
+    R, tr, ang = rigid_align_2d(est, curve)
+    aligned = est @ R.T + tr
     arc, dist, _ = curve.closest(aligned)
     out = {
         "contour_max_error_mm": 1e3 * float(dist.max()),
