@@ -48,6 +48,15 @@ contour_following:
     y9: 1.0
     y10: 1.0
     secondary: 1.0
+  # W_q of the weighted pseudo-inverse (TASK.md section 1), one per joint in the scene's order (robot 1, then
+  # robot 2) or one number: the cost of moving a joint. Robot 1 holds the workpiece and camera 1, so its
+  # joints cost more: the contour's motion relative to the workpiece (its in-plane rotation a full round)
+  # goes to robot 2, and robot 1 moves where camera pointing and the minimum distance need it. With equal
+  # weights robot 1's last joint took 160 deg of it in experiment 1: camera 1 tilted away from the people
+  # (its level cannot hold robot 1's orientation against the contact), and the turning workpiece turned the
+  # robots' calibration error in the frame where the contour is estimated. Experiment 1, 160 s: contour
+  # 4.28 -> 0.70 mm, camera 1 head offset 1.84 -> 1.44 m; experiment 2 (robot 1 held still) unchanged.
+  joint_weights: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
   # Measurement noise (standard deviations) per reading.
   noise:
     force: 1.0           # z1 [N]

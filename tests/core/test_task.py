@@ -186,6 +186,30 @@ def test_plane_coordinates_diffuse_as_robot_1_turns_not_as_robot_2_moves():
         Controller(task, cf.make_controller(task).ekf, drift=Drift("workpiece", ["h_u"], [-1.0]))
 
 
+def test_joint_weights_give_the_contour_motion_to_robot_2():
+    """joint_weights (W_q): robot 1, holding the workpiece and camera 1, costs more to move."""
+    task = cf.build()
+    wq = np.asarray(task.params["joint_weights"], dtype=float)
+    assert wq.shape == (12,) and wq[:6].min() > wq[6:].max()
+    _person_at(task, [1.5, -2.5])
+    for name in cf.PERSON_CONSTRAINTS:  # contour following alone: any split between the robots meets it
+        task.set_weight(name, 0.0)
+    levels = task.levels(0.0)[:1]
+    weighted = cf.make_controller(task).solver
+    assert np.array_equal(weighted.joint_weights, wq)
+    share = {}
+    for name, solver in (("weighted", weighted), ("equal", PrioritySolver(task.scene.n))):
+        qdot = solver.solve(levels).qdot
+        share[name] = np.linalg.norm(qdot[:6]) / np.linalg.norm(qdot[6:])
+        lv = levels[0]
+        eq = (lv.lower == lv.upper) & (lv.weights > 0)
+        assert np.allclose(lv.A[eq] @ qdot, lv.lower[eq], atol=1e-9)  # both meet the task exactly
+    assert share["weighted"] < 0.4 * share["equal"]  # W_q 10: about 1/sqrt(10)
+    task.params["joint_weights"] = [1.0] * 11 + [0.0]
+    with pytest.raises(ValueError, match="joint_weights"):
+        cf.make_controller(task)
+
+
 def _simulate_camera_task(task, q, target, duration=6.0, dt=0.01, solver=None):
     ekf = make_ekf(task, 0.5, np.eye(3) * 1.0, np.eye(3) * 0.1)
     ekf.reset(np.array(target(0.0)[0]) + 0.1)

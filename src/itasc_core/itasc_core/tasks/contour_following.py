@@ -491,11 +491,17 @@ class ContourPhases:
 
 def make_controller(task: ContourFollowingTask, solver=None, phase: str = APPROACH):
     """The controller of the paper's task: estimator from the config, gates, holds and phases."""
+    from itasc_core.control.solver import PrioritySolver
     from itasc_core.controller import Controller, Drift, Gate, Hold, make_ekf
 
     p = task.params
     e = p["ekf"]
     ekf = make_ekf(task, e["accel_noise"], np.diag(e["P0_pos"]), np.diag(e["P0_vel"]))
+    if solver is None:
+        wq = _per_joint(p.get("joint_weights", 1.0), task.scene.n, "joint_weights")
+        if not all(w > 0.0 for w in wq):
+            raise ValueError(f"joint_weights must be > 0 (W_q), got {p.get('joint_weights')!r}")
+        solver = PrioritySolver(task.scene.n, joint_weights=wq, qdot_max=task.scene.velocity_limit)
     phases = ContourPhases(task)
     ctl = Controller(
         task, ekf, solver,
