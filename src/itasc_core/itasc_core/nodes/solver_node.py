@@ -726,6 +726,7 @@ class SolverNode(Node):
         sol = res.solve if res is not None else None
         if sol is not None:
             vals.update(task_scale=sol.scale, feasible=sol.feasible, saturated_joints=int(np.sum(sol.saturated)),
+                        level_scale=np.round(np.asarray(sol.level_scale, dtype=float), 4).tolist(),
                         sigma_min=np.round(np.asarray(sol.sigma_min, dtype=float), 5).tolist(),
                         damping=np.round(np.asarray(sol.damping, dtype=float), 5).tolist(),
                         iterations=sol.iterations)
