@@ -117,8 +117,6 @@ def _closest_distances(bag: Path) -> tuple[np.ndarray, np.ndarray, float]:
 
 @pytest.mark.slow
 @pytest.mark.ros
-@pytest.mark.xfail(reason="issue 7 open: passes 2 of 3 runs since y7's bound keeps the flange (distance_frame) too; "
-                   "0.673-0.679 m before", strict=False)
 def test_no_person_closer_than_the_minimum_distance(fallback_run) -> None:
     tc, dc, _ = _closest_distances(fallback_run)
     late = tc > 3.0
