@@ -169,7 +169,10 @@ class Controller:
             idx = np.array([task.uncertainty.index(c) for c in drift.coordinates], dtype=int)
             keep = std > 0
             if keep.any():
-                self._drift = (task.scene.frame_id(drift.frame), idx[keep], std[keep] ** 2)
+                # the frame turns with its parent joint: that joint's placement, which the loops' own
+                # kinematics computes every step (the scene's frame poses would cost a second pass)
+                joint = task.scene.model.frames[task.scene.frame_id(drift.frame)].parentJoint
+                self._drift = (joint, idx[keep], std[keep] ** 2)
         self._drift_R: np.ndarray | None = None
 
     # ------------------------------------------------------------------ phases
@@ -273,10 +276,10 @@ class Controller:
 
     def _diffuse(self) -> None:
         """The drift's variance for the angle its frame turned since the last step."""
-        fid, idx, var = self._drift
-        R = self.task.scene.pose(fid)[:3, :3]
+        joint, idx, var = self._drift
+        R = self.task.engine.data.oMi[joint].rotation
         if self._drift_R is not None:
-            c = 0.5 * (float(np.einsum("ij,ij->", self._drift_R, R)) - 1.0)  # cos of the angle of R_prev^T R
+            c = 0.5 * (float(np.vdot(self._drift_R, R)) - 1.0)  # cos of the angle of R_prev^T R
             angle = math.acos(min(1.0, max(-1.0, c)))
             if angle > 0.0:
                 self.ekf.diffuse(idx, var * angle)
