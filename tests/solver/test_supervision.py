@@ -101,3 +101,20 @@ def test_force_direction_without_the_friction_turn() -> None:
         assert z2 == pytest.approx(theta, abs=1e-12)
         assert z1 == pytest.approx(fn * math.hypot(1.0, mu))
         assert force_measurements(probe)[1] == pytest.approx(theta + math.atan(mu), abs=1e-12)  # uncorrected
+
+
+def test_camera_pointing_drops_a_level_while_the_primaries_do_not_fit_and_comes_back() -> None:
+    from itasc_core.supervision import CameraPriority
+
+    c = CameraPriority(hold=1.0)
+    assert c.update(0.0, 1.0, [1.0, 1.0], True) is None and not c.demoted  # everything fits
+    assert c.update(0.1, 0.6, [0.6, 1.0], False) is None  # no person tracked: nothing to demote
+    assert c.update(0.2, 0.6, [0.6, 1.0], True) is True and c.demoted
+    assert c.update(0.3, 0.4, [0.4, 0.0, 0.0], True) is None  # stays down while it does not fit
+    # back only once met in full one level down for the whole hold time
+    assert c.update(1.0, 1.0, [1.0, 1.0, 1.0], True) is None
+    assert c.update(1.5, 1.0, [1.0, 0.8, 0.0], True) is None  # cut again: the hold starts over
+    assert c.update(1.6, 1.0, [1.0, 1.0, 1.0], True) is None
+    assert c.update(2.5, 1.0, [1.0, 1.0, 1.0], True) is None
+    assert c.update(2.6, 1.0, [1.0, 1.0, 1.0], True) is False and not c.demoted
+    assert c.update(2.7, 0.9, [0.9, 1.0], True) is True  # and down again at the next misfit

@@ -20,6 +20,10 @@ decides, per control step, what the task may do:
 * (no laser distance: loop d's coordinates held at 0, done by the
   controller's :class:`~itasc_core.controller.Hold`).
 
+:class:`CameraPriority` decides when camera pointing drops below the contact
+and the minimum distance (the primary level does not fit the joint box) and
+when it comes back.
+
 :func:`joint_velocity_bounds` turns the URDF's position limits into
 per-step velocity bounds so that position and velocity limits both hold.
 """
@@ -147,3 +151,39 @@ def limit_acceleration(qdot_cmd: np.ndarray, qdot_now: np.ndarray, acceleration_
     worst = float(np.max(np.abs(dq) / reach)) if dq.size else 0.0
     alpha = 1.0 if worst <= 1.0 else 1.0 / worst
     return qdot_now + alpha * dq, alpha
+
+
+class CameraPriority:
+    """Camera pointing (loop c) drops one priority level while the primary level cannot be met.
+
+    When the joint box cannot hold all ten primary constraints, the solver scales the whole level
+    down (its direction kept), the contact and the minimum distance included: a person beside or
+    behind robot 1 that camera 1 cannot reach froze the robots at 80 N. Camera pointing is the one
+    primary subtask that neither touches the workpiece nor keeps anyone safe, so from the next step it
+    gets what the contact and the distance leave (a level of its own above the posture rows) instead of
+    being switched off, and returns to the primary level once it has been met in full there for
+    ``hold`` s. While all ten fit, both arrangements give the same motion.
+    """
+
+    def __init__(self, hold: float = 1.0) -> None:
+        self.hold = float(hold)
+        self.demoted = False
+        self._met_since: float | None = None
+
+    def update(self, t: float, scale: float, level_scale: list[float], may_demote: bool) -> bool | None:
+        """After a step at time ``t`` whose top level was scaled by ``scale`` (each level's fraction in
+        ``level_scale``): True to demote the camera rows now, False to promote them back, None to keep
+        them where they are. ``may_demote``: a person is tracked and camera pointing weighs anything."""
+        if not self.demoted:
+            if scale < 1.0 and may_demote:
+                self.demoted, self._met_since = True, None
+                return True
+            return None
+        if not (scale >= 1.0 and len(level_scale) > 1 and level_scale[1] >= 1.0):
+            self._met_since = None
+        elif self._met_since is None:
+            self._met_since = t
+        elif t - self._met_since >= self.hold:
+            self.demoted, self._met_since = False, None
+            return False
+        return None

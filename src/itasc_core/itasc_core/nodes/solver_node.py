@@ -24,7 +24,7 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from itasc_core.cli import split_ros_args
 from itasc_core.controller import ExternalEstimate, Reading
-from itasc_core.supervision import joint_velocity_bounds, limit_acceleration
+from itasc_core.supervision import CameraPriority, joint_velocity_bounds, limit_acceleration
 
 USAGE = """solver [--help] [--ros-args ...]
 
@@ -139,7 +139,7 @@ class SolverNode(Node):
         self._prm = {n: g(n).value for n in (
             "use_vision", "vision_min_confidence", "probe_mass", "person_sigma_margin", "joint_limit_horizon",
             "joint_limit_margin", "stop_arc_length", "max_rejections", "recover_measurements", "retreat_speed",
-            "acceleration_box", "camera_demote_hold")}
+            "acceleration_box")}
         urdf = g("robot_description").value or ""
         if not urdf and g("urdf_path").value:
             with open(g("urdf_path").value, encoding="utf-8") as f:
@@ -210,8 +210,7 @@ class SolverNode(Node):
         self.t_contact: float | None = None
         self.person_lost = False
         self.no_person = True  # until the tracker's first estimate: loops b and c off
-        self._camera_demoted = False
-        self._camera_met_since: float | None = None
+        self._camera = CameraPriority(float(g("camera_demote_hold").value))
         self._apply_weights()
         self.contour_hold = False
         self._retreat = False
@@ -430,6 +429,8 @@ class SolverNode(Node):
             name, value = prm.name, prm.value
             if name in self._prm:
                 self._prm[name] = value
+            if name == "camera_demote_hold":
+                self._camera.hold = float(value)
             kind, _, key = name.partition(".")
             if kind not in ("weights", "gains", "desired") or not key:
                 continue
@@ -534,41 +535,22 @@ class SolverNode(Node):
         self.step_stamps.append(time.monotonic())
 
     def _camera_priority(self, res, t: float) -> None:
-        """Camera pointing (loop c) drops one priority level while the primary level cannot be met.
-
-        When the joint box cannot hold all ten primary constraints, the solver scales the whole level
-        down (its direction kept), the contact and the minimum distance included: a person beside or
-        behind robot 1 that camera 1 cannot reach froze the robots at 80 N. Camera pointing is the one
-        primary subtask that neither touches the workpiece nor keeps anyone safe, so from the next step it
-        gets what the contact and the distance leave (a level of its own above the posture rows) instead
-        of being switched off, and returns to the primary level once it has been met in full there for
-        ``camera_demote_hold`` s. While all ten fit, both arrangements give the same motion.
-        """
+        """Camera pointing one level down while the primary level does not fit (:class:`CameraPriority`)."""
         sol = res.solve
         if sol is None:
             return
-        if not self._camera_demoted:
-            if sol.scale < 1.0 and not (self.person_lost or self.no_person) and self._camera_weighted():
-                self._set_camera_level(self._cf.CAMERA_DEMOTED_LEVEL)
-                self._warn("camera_demoted", f"primary level scaled to {sol.scale:.2f}: camera pointing "
-                           "below the contact and the minimum distance until it fits again")
+        may = not (self.person_lost or self.no_person) and any(
+            self.task.constraint(n).weight > 0.0 for n in self._cf.CAMERA_ROWS)
+        change = self._camera.update(t, sol.scale, sol.level_scale, may)
+        if change is None:
             return
-        met = sol.scale >= 1.0 and len(sol.level_scale) > 1 and sol.level_scale[1] >= 1.0
-        if not met:
-            self._camera_met_since = None
-        elif self._camera_met_since is None:
-            self._camera_met_since = t
-        elif t - self._camera_met_since >= float(self._prm["camera_demote_hold"]):
-            self._set_camera_level(0)
-
-    def _camera_weighted(self) -> bool:
-        return any(self.task.constraint(n).weight > 0.0 for n in self._cf.CAMERA_ROWS)
-
-    def _set_camera_level(self, level: int) -> None:
+        level = self._cf.CAMERA_DEMOTED_LEVEL if change else 0
         for name in self._cf.CAMERA_ROWS:
             self.task.set_level(name, level)
-        self._camera_demoted, self._camera_met_since = level != 0, None
         self.ctl.solver.reset()
+        if change:
+            self._warn("camera_demoted", f"primary level scaled to {sol.scale:.2f}: camera pointing below the "
+                       "contact and the minimum distance until it fits again")
 
     def _recover_rejected(self, accepted: dict[str, bool]) -> None:
         """Re-open the covariance of coordinates whose sensor the gate keeps rejecting."""
@@ -721,7 +703,7 @@ class SolverNode(Node):
             "active_constraints": ",".join(c.name for c in self.task.constraints if c.weight > 0),
             "active_inequalities": ",".join(active_ineq), "switched_off": ",".join(res.switched_off) if res else "",
             "arc_length_m": self.task.contour.s_total, "faults": "; ".join(self.faults),
-            "acceleration_fraction": round(self._accel_fraction, 4), "camera_demoted": self._camera_demoted,
+            "acceleration_fraction": round(self._accel_fraction, 4), "camera_demoted": self._camera.demoted,
         }
         sol = res.solve if res is not None else None
         if sol is not None:
