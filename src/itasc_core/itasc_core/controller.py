@@ -277,12 +277,11 @@ class Controller:
     def _diffuse(self) -> None:
         """The drift's variance for the angle its frame turned since the last step."""
         joint, idx, var = self._drift
-        R = self.task.engine.data.oMi[joint].rotation
+        R = self.task.engine.data.oMi[joint].rotation  # a view of the placement: copied for the next step
         if self._drift_R is not None:
             c = 0.5 * (float(np.vdot(self._drift_R, R)) - 1.0)  # cos of the angle of R_prev^T R
-            angle = math.acos(min(1.0, max(-1.0, c)))
-            if angle > 0.0:
-                self.ekf.diffuse(idx, var * angle)
+            if c < 1.0:
+                self.ekf.diffuse(idx, var * math.acos(max(-1.0, c)))
         self._drift_R = R.copy()
 
     def _correct(self, readings: Sequence[Reading]) -> dict[str, bool]:

@@ -509,7 +509,9 @@ class UncertaintyEKF:
     def diffuse(self, idx: np.ndarray, variance: np.ndarray) -> None:
         """Add ``variance`` to the position variances of coordinates ``idx`` (a random-walk step that
         is not a function of time, e.g. of how far the frame the coordinates live in has turned)."""
-        self.P[idx, idx] += variance
+        P = self.P
+        for i, v in zip(idx.tolist(), variance.tolist(), strict=True):  # a few scalars: cheaper than fancy indexing
+            P[i, i] += v
         if self._any_held:
             self._apply_hold()
 
