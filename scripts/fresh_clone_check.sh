@@ -6,6 +6,8 @@
 # the end unless KEEP=1. Prints the set-up time in seconds. Only committed
 # files are in the clone: commit first.
 set -euo pipefail
+# a new machine has none of this shell's project settings (scripts/env.sh exports the config folder)
+unset ITASC_CONFIG_DIR
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 dir=""
 if [ $# -gt 0 ] && [ "$1" != "--" ]; then dir="$1"; shift; fi
