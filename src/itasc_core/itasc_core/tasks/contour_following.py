@@ -498,9 +498,8 @@ def make_controller(task: ContourFollowingTask, solver=None, phase: str = APPROA
     e = p["ekf"]
     ekf = make_ekf(task, e["accel_noise"], np.diag(e["P0_pos"]), np.diag(e["P0_vel"]))
     if solver is None:
+        # one per joint (named in the error); the solver refuses weights that are not > 0
         wq = _per_joint(p.get("joint_weights", 1.0), task.scene.n, "joint_weights")
-        if not all(w > 0.0 for w in wq):
-            raise ValueError(f"joint_weights must be > 0 (W_q), got {p.get('joint_weights')!r}")
         solver = PrioritySolver(task.scene.n, joint_weights=wq, qdot_max=task.scene.velocity_limit)
     phases = ContourPhases(task)
     ctl = Controller(
