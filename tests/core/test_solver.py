@@ -367,6 +367,20 @@ def test_joint_limits_respected_with_primaries_preserved_when_feasible() -> None
     assert checked > 20 and cut > 0
 
 
+def test_a_box_that_excludes_rest_brakes_what_it_cannot_fit() -> None:
+    """An acceleration box around a moving joint excludes rest: beyond the box, the joint the top
+    level leaves free is held at the edge towards rest, not towards the lower level's demand. That
+    is the reserve a velocity-resolved law keeps for the top level (the module docstring has what
+    starting from the demand did to experiment 1); inside the box the demand is met exactly."""
+    solver = PrioritySolver(2, qdot_min=np.array([0.9, -1.0]), qdot_max=np.array([1.1, 1.0]))
+    top = Level.equality(np.array([[1.0, 1.0]]), np.array([0.5]))
+    for demand, joint0 in ((1.05, 1.05), (1.5, 0.9)):  # level 1 asks joint 0 for `demand` rad/s
+        res = solver.solve([top, Level.equality(np.array([[1.0, 0.0]]), np.array([demand]))])
+        np.testing.assert_allclose(res.qdot.sum(), 0.5, atol=1e-12)  # the top level met either way
+        np.testing.assert_allclose(res.qdot[0], joint0, atol=1e-9)
+        assert res.feasible and res.saturated[0] == (demand > 1.1)
+
+
 def test_primaries_met_whenever_the_box_allows_them() -> None:
     """Three levels with inequalities under tight limits: whenever a linear program finds the
     top level feasible within the box, the solver meets it exactly (greedy saturation alone
