@@ -13,6 +13,14 @@ frame tasks (probe, workpiece) and a posture task through its QP backend.
 The two are timed in alternating blocks of steps (``--blocks``, each side keeping
 its state), so that other processes on a shared machine load both alike.
 
+A third run steps the same task as the solver node does with its defaults: the joint box
+(``config/solver.yaml``: ``acceleration_limits``, the joint-limit horizon) holds what the
+drives reach in one period around the last command, and camera pointing drops one level
+while the primary level does not fit it (:class:`~itasc_core.supervision.CameraPriority`).
+That box binds at almost every step of the task (97 % of experiment 1's solves), and the
+solver then saturates joints level by level (SNS), several hierarchy solves per step: the
+figure a cell running the node sees. The Pink comparison is the unboxed run's.
+
 Run: ``.venv/bin/python benchmarks/solver.py [--steps N] [--blocks B]``. For figures on
 this machine, ``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE`` may be put in
 front (see /work/.library/env/README.md); tests never change them.
@@ -36,12 +44,19 @@ def _stats(samples: list[float]) -> tuple[float, float]:
 class ItascRun:
     """The paper's task in the controller, stepped like the solver node at 250 Hz (state kept between blocks)."""
 
-    def __init__(self, dt: float = 0.004) -> None:
+    def __init__(self, dt: float = 0.004, acceleration_box: bool = False) -> None:
         from itasc_core.controller import ExternalEstimate
         from itasc_core.description import cell
         from itasc_core.tasks import contour_following as cf
 
         self.dt = dt
+        self.box = _node_box() if acceleration_box else None
+        self.saturated_steps = 0
+        if acceleration_box:
+            from itasc_core.supervision import CameraPriority
+
+            self.camera = CameraPriority()  # with the box, camera pointing drops a level as in the node
+        self._cf = cf
         self.task = cf.build()
         self.ctl = cf.make_controller(self.task, phase=cf.CONTOUR)
         self.task.contour.set_curvature(5.0)
@@ -72,6 +87,8 @@ class ItascRun:
             if k % 25 == 0:
                 readings.append(Reading("z3", rng.normal(0, 0.02)))
             externals = [self.person] if k % 10 == 0 else []
+            if self.box is not None:
+                self._set_box()
             t0 = time.perf_counter()
             res = ctl.step(self.t, self.q, readings, externals)
             t1 = time.perf_counter()
@@ -80,12 +97,46 @@ class ItascRun:
             t2 = time.perf_counter()
             ctl.solver.solve(levels)
             self.solve_times.append(time.perf_counter() - t2)
-            self.q = self.q + dt * res.qdot
+            qdot = res.qdot
+            if self.box is not None:
+                # what the node sends: the solver's answer inside its box (float excess only)
+                qdot = self.qdot = np.clip(qdot, ctl.solver.qdot_min, ctl.solver.qdot_max)
+                self.saturated_steps += bool(res.solve.saturated.any()) or min(res.solve.level_scale) < 1.0
+                change = self.camera.update(self.t, res.solve.scale, res.solve.level_scale, True)
+                if change is not None:
+                    self._cf.set_camera_level(task, change)
+                    ctl.solver.reset()
+            self.q = self.q + dt * qdot
+
+    def _set_box(self) -> None:
+        """The solver node's joint box (solver_node: joint limits, then one period's reach around the command)."""
+        from itasc_core.supervision import joint_velocity_bounds
+
+        scene, solver = self.task.scene, self.ctl.solver
+        lo, hi = joint_velocity_bounds(self.q, scene.lower, scene.upper, scene.velocity_limit,
+                                       self.box["joint_limit_horizon"], self.box["joint_limit_margin"])
+        reach = self.box["acceleration_limits"] * self.dt
+        now = getattr(self, "qdot", np.zeros(scene.n))
+        solver.qdot_min = np.clip(lo, now - reach, now + reach)
+        solver.qdot_max = np.clip(hi, now - reach, now + reach)
 
     def stats(self) -> dict:
         med, p99 = _stats(self.step_times)
         smed, sp99 = _stats(self.solve_times)
-        return {"median_us": med, "p99_us": p99, "solve_median_us": smed, "solve_p99_us": sp99}
+        return {"median_us": med, "p99_us": p99, "solve_median_us": smed, "solve_p99_us": sp99,
+                "saturated_share": self.saturated_steps / max(len(self.step_times), 1)}
+
+
+def _node_box() -> dict:
+    """The solver node's box parameters from ``config/solver.yaml``."""
+    import yaml
+
+    from itasc_core.description import cell
+
+    prm = yaml.safe_load((cell.find_config_dir() / "solver.yaml").read_text())["solver"]["ros__parameters"]
+    return {"acceleration_limits": np.asarray(prm["acceleration_limits"], dtype=float),
+            "joint_limit_horizon": float(prm["joint_limit_horizon"]),
+            "joint_limit_margin": float(prm["joint_limit_margin"])}
 
 
 def bench_itasc(steps: int, dt: float = 0.004) -> dict:
@@ -200,13 +251,14 @@ def main() -> None:
     args = parser.parse_args()
     # alternating blocks: whatever else the machine runs weighs on both alike (on a shared machine the
     # load changes over a run of seconds); each keeps its state from block to block
-    itasc, pink = ItascRun(), PinkRun()
+    itasc, pink, boxed = ItascRun(), PinkRun(), ItascRun(acceleration_box=True)
     blocks = max(1, args.blocks)
     for b in range(blocks):
         n = args.steps // blocks + (1 if b < args.steps % blocks else 0)
         itasc.run(n)
         pink.run(n)
-    it, pk = itasc.stats(), pink.stats()
+        boxed.run(n)
+    it, pk, bx = itasc.stats(), pink.stats(), boxed.stats()
     parts = breakdown(min(args.steps, 1000))
     print(f"iTASC full step (paper's task, 4 loops, 22 constraints, EKF): median {it['median_us']:.0f} us, "
           f"p99 {it['p99_us']:.0f} us")
@@ -215,12 +267,17 @@ def main() -> None:
     print("  its parts, median per call x calls per step (a separate run with timers):")
     for label, us in parts.items():
         print(f"    {label:38s} {us:7.1f} us")
+    print(f"iTASC step with the solver node's acceleration box: median {bx['median_us']:.0f} us, "
+          f"p99 {bx['p99_us']:.0f} us; the box binds at {100 * bx['saturated_share']:.0f} % of the steps "
+          f"(solve: median {bx['solve_median_us']:.0f} us)")
     print(f"Pink (12 DOF, 2 frame tasks + posture, {pk['qp_solver']}): median {pk['median_us']:.0f} us, "
           f"p99 {pk['p99_us']:.0f} us")
     print(json.dumps({"itasc_step_us": round(it["median_us"], 1), "pink_step_us": round(pk["median_us"], 1),
                       "ratio": round(it["median_us"] / pk["median_us"], 3),
                       "itasc_p99_us": round(it["p99_us"], 1), "pink_p99_us": round(pk["p99_us"], 1),
-                      "solve_us": round(it["solve_median_us"], 1)}))
+                      "solve_us": round(it["solve_median_us"], 1),
+                      "itasc_box_step_us": round(bx["median_us"], 1), "itasc_box_p99_us": round(bx["p99_us"], 1),
+                      "box_binds_share": round(bx["saturated_share"], 3)}))
 
 
 if __name__ == "__main__":

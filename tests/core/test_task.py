@@ -140,8 +140,7 @@ def test_camera_pointing_demoted_keeps_the_contact_exact_when_the_box_is_too_sma
     together = solver.solve(levels, -box, box)
     assert together.scale < 0.9  # the contact rows were scaled with the camera's
     try:
-        for name in cf.CAMERA_ROWS:
-            paper.set_level(name, cf.CAMERA_DEMOTED_LEVEL)
+        cf.set_camera_level(paper, True)
         demoted = paper.levels(0.0)
         assert [lv.A.shape[0] for lv in demoted] == [7, 3, 12]
         assert [c.name for c in paper._members[0]] == contact
@@ -153,8 +152,7 @@ def test_camera_pointing_demoted_keeps_the_contact_exact_when_the_box_is_too_sma
         assert np.allclose(top.A[eq] @ res.qdot, top.lower[eq], atol=1e-9)
         assert np.all(np.abs(res.qdot) <= box + 1e-12)
     finally:
-        for name in cf.CAMERA_ROWS:
-            paper.set_level(name, 0)
+        cf.set_camera_level(paper, False)
     # back in one level: the same motion as before the demotion
     solver.reset()
     assert np.allclose(solver.solve(paper.levels(0.0), -box, box).qdot, together.qdot, atol=1e-12)

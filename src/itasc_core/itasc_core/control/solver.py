@@ -66,9 +66,11 @@ somewhat worse than the optimum that the DAQP backend finds.
 The saturation passes start from rest: what the box cannot fit brakes. Under an
 acceleration box around a moving arm (which excludes rest) a joint the top level
 leaves free is held at the box's edge towards rest, so the levels below lose
-part of their motion every period the box binds (camera pointing in experiment
-1 gets 0.1-1.0 of it). That braking is the reserve a velocity-resolved law keeps
-for the top level. Measured in experiment 1 (60 s; from rest: force error
+part of their motion every period the box binds: a lower level keeps a joint
+moving at little more than one period's reach (``a dt``: 0.016 rad/s for robot
+1's first joints at 250 Hz), and camera pointing in experiment 1 gets 0.1-1.0
+of what it asks. That braking is the reserve a velocity-resolved law keeps for
+the top level. Measured in experiment 1 (60 s; from rest: force error
 0.52 N RMS, camera 1 head offset 1.38 m): starting from the free solution
 clipped into the box gives the lower levels their whole motion (and a result
 continuous across the box's edge), but the robots moved about ten times faster
@@ -76,6 +78,10 @@ and lost the contact again and again (force error 10.6-12.6 N, camera
 1.29-1.58 m in three runs; 11.2 N and 1.71 m when falling back to rest whenever
 the top level had to be scaled); starting from the present velocity ran away (166 N),
 and from it decayed by 5 % per period lost the contact (17 N, camera 1.64 m).
+The DAQP backend, whose lexicographic QP serves each level within the box and
+breaks ties towards rest, did the same (5.4 N, camera 1.60 m). The box binds at
+almost every step (97 % of the solves), so SNS costs what the node's step
+costs: ``benchmarks/solver.py`` prints it beside the unboxed step.
 
 Cost: one hierarchy solve is one SVD per level (two when an active inequality
 conflicts with its level's equalities). Whether an active inequality can be

@@ -544,9 +544,7 @@ class SolverNode(Node):
         change = self._camera.update(t, sol.scale, sol.level_scale, may)
         if change is None:
             return
-        level = self._cf.CAMERA_DEMOTED_LEVEL if change else 0
-        for name in self._cf.CAMERA_ROWS:
-            self.task.set_level(name, level)
+        self._cf.set_camera_level(self.task, change)
         self.ctl.solver.reset()
         if change:
             self._warn("camera_demoted", f"primary level scaled to {sol.scale:.2f}: camera pointing below the "

@@ -489,6 +489,15 @@ class ContourPhases:
         return [r for r in readings if r.name not in ("z1", "z2", "z3")]
 
 
+def set_camera_level(task: Task, demoted: bool) -> None:
+    """Camera pointing's rows (y8-y10) one level below the contact and the distance, or back among them
+    (the decision is :class:`itasc_core.supervision.CameraPriority`'s). The caller resets its solver's
+    active set: the levels' shapes change."""
+    level = CAMERA_DEMOTED_LEVEL if demoted else 0
+    for name in CAMERA_ROWS:
+        task.set_level(name, level)
+
+
 def make_controller(task: ContourFollowingTask, solver=None, phase: str = APPROACH):
     """The controller of the paper's task: estimator from the config, gates, holds and phases."""
     from itasc_core.control.solver import PrioritySolver
