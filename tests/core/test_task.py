@@ -184,6 +184,29 @@ def test_plane_coordinates_diffuse_as_robot_1_turns_not_as_robot_2_moves():
         Controller(task, cf.make_controller(task).ekf, drift=Drift("workpiece", ["h_u"], [-1.0]))
 
 
+def test_a_box_that_cannot_even_hold_the_contact_falls_back_to_the_joint_limits():
+    """Controller.fallback_limits: when no velocity in the solver's box keeps the top level's rows, not
+    even still (the drives' one-period reach around a velocity a late step did not foresee), the box's
+    answer is a corner that moves the probe against the workpiece at random; the step then solves the
+    top level alone within the wider limits (the node blends that in at the drives' acceleration)."""
+    task = cf.build()
+    _person_at(task, [1.5, -2.5])
+    ctl = cf.make_controller(task, phase=cf.CONTOUR)
+    q = cell.nominal_posture()
+    ctl.step(0.0, q)
+    v = task.scene.velocity_limit
+    ctl.solver.qdot_min, ctl.solver.qdot_max = np.full(12, 0.3 - 1e-4), np.full(12, 0.3 + 1e-4)
+    boxed = ctl.step(0.004, q)
+    assert boxed.solve.scale == 0.0 and boxed.solve.residual[0] > 1e-3 and not boxed.box_fallback
+    ctl.fallback_limits = (-v, v)
+    res = ctl.step(0.008, q)
+    assert res.box_fallback and res.solve.scale == 1.0 and res.solve.residual[0] < 1e-8
+    assert len(res.solve.residual) == 1  # the top level alone: nothing the box held back from the others
+    assert np.all(np.abs(res.qdot) <= v + 1e-12)
+    ctl.solver.qdot_min, ctl.solver.qdot_max = -v, v  # a box that holds the task: no fallback
+    assert not ctl.step(0.012, q).box_fallback
+
+
 def test_joint_weights_give_the_contour_motion_to_robot_2():
     """joint_weights (W_q): robot 1, holding the workpiece and camera 1, costs more to move."""
     task = cf.build()

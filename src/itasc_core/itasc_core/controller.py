@@ -79,6 +79,8 @@ class StepResult:
     switched_off: list[str] = field(default_factory=list)
     solve: SolveResult | None = None
     fault: str = ""
+    #: the solver's box left the top level nothing, not even holding still: solved within ``fallback_limits``
+    box_fallback: bool = False
 
 
 class PhaseLogic(Protocol):
@@ -143,6 +145,9 @@ class Controller:
         self.angular = set(angular)
         self.phases = phases
         self.phase = phase
+        #: wider joint velocity limits (lower, upper) for a step whose box (the solver's limits, e.g. what the
+        #: drives reach in one period) leaves the top level unmet even at scale 0; None: no fallback
+        self.fallback_limits: tuple[np.ndarray, np.ndarray] | None = None
         self.t: float | None = None
         self.last_seen: dict[str, float] = {}
         self._rows = {m.name: self.measurements.rows([m.name]) for m in self.measurements.measurements}
@@ -261,8 +266,17 @@ class Controller:
                 off.extend(g.constraints)
         if off:
             self._switch_off(levels, set(off))
+        fallback = False
         try:
             sol = self.solver.solve(levels)
+            if self.fallback_limits is not None and self._top_unmet(sol):
+                # within the box no velocity even keeps the top level's rows still: its answer would be a
+                # corner of the box that moves the robots at random w.r.t. them (a late step, the drives
+                # somewhere the box did not foresee). The top level alone within the wider limits instead
+                # (the levels below would add their whole demand, which the box had been holding back); the
+                # caller moves the drives towards it as fast as they go
+                sol = self.solver.solve(levels[:1], *self.fallback_limits)
+                fallback = True
         except (np.linalg.LinAlgError, ValueError) as e:
             return self.stopped_result(q, f"solver: {e}")
         qdot = sol.qdot
@@ -272,7 +286,14 @@ class Controller:
             fault = "solver returned non-finite velocities"
         return StepResult(qdot, task.y.copy(), task.desired(t), ekf.chi_u, ekf.chidot_u, self.phase,
                           active=sol.active, accepted=accepted, switched_off=sorted(set(off)), solve=sol,
-                          fault=fault)
+                          fault=fault, box_fallback=fallback)
+
+    @staticmethod
+    def _top_unmet(sol: SolveResult) -> bool:
+        """The top level scaled to 0 and still not met: not even holding its rows still fits the box."""
+        if sol.scale > 0.0 or not sol.residual:
+            return False
+        return sol.residual[0] > 1e-6
 
     def _diffuse(self) -> None:
         """The drift's variance for the angle its frame turned since the last step."""

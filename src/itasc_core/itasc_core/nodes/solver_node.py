@@ -204,6 +204,7 @@ class SolverNode(Node):
         self.ft_bias = np.zeros(3)
         self._last_command = np.zeros(scene.n)
         self._accel_fraction = 1.0
+        self._box_fallbacks = 0  # steps solved without the acceleration box (see _step)
         self._tare_pending = bool(g("tare_on_start").value) and self.ctl.phase == cf.APPROACH
         self._last_force_ft: np.ndarray | None = None
         self.contact = False
@@ -496,8 +497,12 @@ class SolverNode(Node):
             reach = self.accel * self.period
             self.ctl.solver.qdot_min = np.clip(lo, qdot_now - reach, qdot_now + reach)
             self.ctl.solver.qdot_max = np.clip(hi, qdot_now - reach, qdot_now + reach)
+            # where that box leaves the top level nothing (a late step: the drives are not where the box
+            # assumed), the task within the joint limits, blended in below
+            self.ctl.fallback_limits = (lo, hi)
         else:
             self.ctl.solver.qdot_min, self.ctl.solver.qdot_max = lo, hi
+            self.ctl.fallback_limits = None
         if self._person_switched and externals:
             self._person_switched = False
             self._reclose_person(externals[-1])
@@ -524,7 +529,13 @@ class SolverNode(Node):
         if res.phase == self._cf.CONTOUR and self.task.contour.s_total >= stop_at:
             self.ctl.set_phase("stop")
             self.get_logger().info(f"end of the contour ({self.task.contour.s_total:.3f} m): stopping")
-        qdot = np.clip(res.qdot, self.ctl.solver.qdot_min, self.ctl.solver.qdot_max)  # float excess only
+        if res.box_fallback:
+            self._box_fallbacks += 1
+            self._warn("box_fallback", "the acceleration box left the contact no velocity, not even holding still: "
+                       "the task solved within the joint limits and blended in (is the node keeping its rate?)")
+            qdot = np.clip(res.qdot, lo, hi)
+        else:
+            qdot = np.clip(res.qdot, self.ctl.solver.qdot_min, self.ctl.solver.qdot_max)  # float excess only
         qdot, self._accel_fraction = limit_acceleration(qdot, qdot_now, self.accel, self.period)
         qdot = np.clip(qdot, lo, hi)  # the URDF's position and velocity limits win over a smooth blend
         self._publish_commands(qdot)
@@ -701,7 +712,8 @@ class SolverNode(Node):
             "active_constraints": ",".join(c.name for c in self.task.constraints if c.weight > 0),
             "active_inequalities": ",".join(active_ineq), "switched_off": ",".join(res.switched_off) if res else "",
             "arc_length_m": self.task.contour.s_total, "faults": "; ".join(self.faults),
-            "acceleration_fraction": round(self._accel_fraction, 4), "camera_demoted": self._camera.demoted,
+            "acceleration_fraction": round(self._accel_fraction, 4), "box_fallbacks": self._box_fallbacks,
+            "camera_demoted": self._camera.demoted,
         }
         sol = res.solve if res is not None else None
         if sol is not None:
