@@ -498,7 +498,7 @@ class SolverNode(Node):
             self.ctl.solver.qdot_min = np.clip(lo, qdot_now - reach, qdot_now + reach)
             self.ctl.solver.qdot_max = np.clip(hi, qdot_now - reach, qdot_now + reach)
             # where that box leaves the top level nothing (a late step: the drives are not where the box
-            # assumed), the task within the joint limits, blended in below
+            # assumed), its top level alone within the joint limits, blended in below
             self.ctl.fallback_limits = (lo, hi)
         else:
             self.ctl.solver.qdot_min, self.ctl.solver.qdot_max = lo, hi
@@ -532,7 +532,8 @@ class SolverNode(Node):
         if res.box_fallback:
             self._box_fallbacks += 1
             self._warn("box_fallback", "the acceleration box left the contact no velocity, not even holding still: "
-                       "the task solved within the joint limits and blended in (is the node keeping its rate?)")
+                       "the top level alone solved within the joint limits and blended in (is the node keeping "
+                       "its rate?)")
             qdot = np.clip(res.qdot, lo, hi)
         else:
             qdot = np.clip(res.qdot, self.ctl.solver.qdot_min, self.ctl.solver.qdot_max)  # float excess only
