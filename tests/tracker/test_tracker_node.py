@@ -25,6 +25,14 @@ def _stamp(t: float):
 def _to_float(stamp) -> float:
     return stamp.sec + 1e-9 * stamp.nanosec
 
+# /scan carried reliably with a history for the whole run (ROS 2's standard QoS overrides on the tracker's
+# subscription): a dropped scan changes the background model and so everything after it. Seen once in a
+# fresh clone with a best-effort /scan (depth 5): the closest person before t = 3.9 s was not the near
+# walker (the tracker's first scans, first imports included, can take longer than the pacing; the replay
+# tests saw single scans lost the same way).
+SCAN_QOS = {"reliability": "reliable", "history": "keep_last", "depth": 400}
+
+
 def test_node_tracks_a_walker_and_survives_bad_scans(launch):
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -51,6 +59,7 @@ def test_node_tracks_a_walker_and_survives_bad_scans(launch):
             str(CONFIG / "tracker.yaml"),
             "-p",
             "scanner_pose:=[0.0, 0.0, 0.3, 0.0]",
+            *[a for k, v in SCAN_QOS.items() for a in ("-p", f"qos_overrides./scan.subscription.{k}:={v}")],
         ],
         name="people_tracker",
     )
@@ -62,8 +71,9 @@ def test_node_tracks_a_walker_and_survives_bad_scans(launch):
     node.create_subscription(Odometry, "/people/closest", got["closest"].append, reliable)
     node.create_subscription(MarkerArray, "/people/markers", got["markers"].append, reliable)
     node.create_subscription(DiagnosticArray, "/diagnostics", got["diag"].append, reliable)
-    sensor = QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
-    pub = node.create_publisher(LaserScan, "/scan", sensor)
+    lossless = QoSProfile(depth=SCAN_QOS["depth"], history=HistoryPolicy.KEEP_LAST,
+                          reliability=ReliabilityPolicy.RELIABLE)
+    pub = node.create_publisher(LaserScan, "/scan", lossless)
     pub_ref = node.create_publisher(PointStamped, "/people/reference_point", reliable)
     ex = SingleThreadedExecutor()
     ex.add_node(node)
@@ -112,7 +122,7 @@ def test_node_tracks_a_walker_and_survives_bad_scans(launch):
                 ref.header.frame_id = "world"
                 ref.point.x, ref.point.y = 6.0, 0.0
                 pub_ref.publish(ref)
-            # the tracker keeps up with far more than this; pacing keeps best-effort delivery lossless
+            # the tracker keeps up with far more than this; the pacing keeps the reliable history short
 
             time.sleep(0.01)
         wait_for(lambda: any(m.action == 2 for ma in got["markers"] for m in ma.markers), 20.0,
