@@ -110,15 +110,13 @@ class ItascRun:
 
     def _set_box(self) -> None:
         """The solver node's joint box (solver_node: joint limits, then one period's reach around the command)."""
-        from itasc_core.supervision import joint_velocity_bounds
+        from itasc_core.supervision import acceleration_box, joint_velocity_bounds
 
         scene, solver = self.task.scene, self.ctl.solver
         lo, hi = joint_velocity_bounds(self.q, scene.lower, scene.upper, scene.velocity_limit,
                                        self.box["joint_limit_horizon"], self.box["joint_limit_margin"])
-        reach = self.box["acceleration_limits"] * self.dt
         now = getattr(self, "qdot", np.zeros(scene.n))
-        solver.qdot_min = np.clip(lo, now - reach, now + reach)
-        solver.qdot_max = np.clip(hi, now - reach, now + reach)
+        solver.qdot_min, solver.qdot_max = acceleration_box(lo, hi, now, self.box["acceleration_limits"], self.dt)
 
     def stats(self) -> dict:
         med, p99 = _stats(self.step_times)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from itasc_core.supervision import Supervisor, SupervisorConfig, joint_velocity_bounds
+from itasc_core.supervision import Supervisor, SupervisorConfig, acceleration_box, joint_velocity_bounds
 
 
 def _sup() -> Supervisor:
@@ -69,6 +69,16 @@ def test_acceleration_limit_blends_all_joints_by_one_fraction() -> None:
     assert np.all(np.abs(out - now) <= 0.04 + 1e-12)
     same, alpha = limit_acceleration(now + 0.01, now, np.array([10.0, 10.0, 10.0]), 0.004)
     assert alpha == 1.0
+
+
+def test_acceleration_box_is_one_period_of_reach_within_the_joint_bounds() -> None:
+    lo, hi = np.array([-1.0, -1.0, 0.0]), np.array([1.0, 1.0, 0.0])  # joint 2 must stop (a position limit)
+    now = np.array([0.5, -0.99, 0.3])
+    blo, bhi = acceleration_box(lo, hi, now, np.array([10.0, 10.0, 10.0]), 0.004)  # 0.04 rad/s per period
+    np.testing.assert_allclose(blo, [0.46, -1.0, 0.26])
+    # joint 2 cannot stop within one period: it brakes as hard as its drive can
+    np.testing.assert_allclose(bhi, [0.54, -0.95, 0.26])
+    assert np.all(blo <= bhi)
 
 
 def test_loops_b_and_c_wait_for_the_first_person_estimate() -> None:

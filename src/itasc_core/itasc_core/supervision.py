@@ -124,15 +124,25 @@ def joint_velocity_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, v
 
     A joint may move towards its limit only as fast as it can still stop
     there within ``horizon`` seconds (the command is applied for about one
-    control period); never faster than its URDF velocity limit. (The drives'
-    acceleration limits are met by :func:`limit_acceleration`, not by a box:
-    a box around the present velocity made the task infeasible.)
+    control period); never faster than its URDF velocity limit. The drives'
+    acceleration limits: :func:`acceleration_box` and :func:`limit_acceleration`.
     """
     q = np.asarray(q, dtype=float)
     v = np.asarray(velocity_limit, dtype=float)
     lo = np.clip((lower + margin - q) / horizon, -v, 0.0)  # 0 once at (or past) the lower margin
     hi = np.clip((upper - margin - q) / horizon, 0.0, v)
     return lo, hi
+
+
+def acceleration_box(lo: np.ndarray, hi: np.ndarray, qdot_now: np.ndarray, acceleration_limit: np.ndarray,
+                     period: float) -> tuple[np.ndarray, np.ndarray]:
+    """The bounds ``lo``/``hi`` narrowed to what the drives reach from ``qdot_now`` within one ``period``.
+
+    Given to the solver, the task is scaled to what the drives can do (its direction kept) instead of
+    :func:`limit_acceleration` blending in a motion that no longer solves it.
+    """
+    reach = np.asarray(acceleration_limit, dtype=float) * period
+    return np.clip(lo, qdot_now - reach, qdot_now + reach), np.clip(hi, qdot_now - reach, qdot_now + reach)
 
 
 def limit_acceleration(qdot_cmd: np.ndarray, qdot_now: np.ndarray, acceleration_limit: np.ndarray,

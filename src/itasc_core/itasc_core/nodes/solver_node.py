@@ -24,7 +24,7 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from itasc_core.cli import split_ros_args
 from itasc_core.controller import ExternalEstimate, Reading
-from itasc_core.supervision import CameraPriority, joint_velocity_bounds, limit_acceleration
+from itasc_core.supervision import CameraPriority, acceleration_box, joint_velocity_bounds, limit_acceleration
 
 USAGE = """solver [--help] [--ros-args ...]
 
@@ -492,11 +492,8 @@ class SolverNode(Node):
             float(self._prm["joint_limit_margin"]))
         qdot_now = self.qdot if self.qdot is not None else self._last_command
         if self._prm["acceleration_box"]:
-            # what the drives can reach within one period: the solver then scales the task to fit (its
-            # direction kept) instead of the blend below realising a motion that no longer solves it
-            reach = self.accel * self.period
-            self.ctl.solver.qdot_min = np.clip(lo, qdot_now - reach, qdot_now + reach)
-            self.ctl.solver.qdot_max = np.clip(hi, qdot_now - reach, qdot_now + reach)
+            self.ctl.solver.qdot_min, self.ctl.solver.qdot_max = acceleration_box(lo, hi, qdot_now, self.accel,
+                                                                                  self.period)
             # where that box leaves the top level nothing (a late step: the drives are not where the box
             # assumed), its top level alone within the joint limits, blended in below
             self.ctl.fallback_limits = (lo, hi)
