@@ -99,8 +99,8 @@ class ItascRun:
             self.solve_times.append(time.perf_counter() - t2)
             qdot = res.qdot
             if self.box is not None:
-                # what the node sends: the solver's answer inside its box (float excess only)
-                qdot = self.qdot = np.clip(qdot, ctl.solver.qdot_min, ctl.solver.qdot_max)
+                # what the node sends: the answer inside the limits it was solved within (float excess only)
+                qdot = self.qdot = np.clip(qdot, *ctl.limits_of(res))
                 self.saturated_steps += bool(res.solve.saturated.any()) or min(res.solve.level_scale) < 1.0
                 change = self.camera.update(self.t, res.solve.scale, res.solve.level_scale, True)
                 if change is not None:
@@ -109,14 +109,15 @@ class ItascRun:
             self.q = self.q + dt * qdot
 
     def _set_box(self) -> None:
-        """The solver node's joint box (solver_node: joint limits, then one period's reach around the command)."""
+        """The solver node's joint limits (the joint limits, one period's reach around the command within them,
+        the fallback to the joint limits where that box cannot hold the contact)."""
         from itasc_core.supervision import acceleration_box, joint_velocity_bounds
 
-        scene, solver = self.task.scene, self.ctl.solver
+        scene = self.task.scene
         lo, hi = joint_velocity_bounds(self.q, scene.lower, scene.upper, scene.velocity_limit,
                                        self.box["joint_limit_horizon"], self.box["joint_limit_margin"])
         now = getattr(self, "qdot", np.zeros(scene.n))
-        solver.qdot_min, solver.qdot_max = acceleration_box(lo, hi, now, self.box["acceleration_limits"], self.dt)
+        self.ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, now, self.box["acceleration_limits"], self.dt))
 
     def stats(self) -> dict:
         med, p99 = _stats(self.step_times)

@@ -195,16 +195,20 @@ def test_a_box_that_cannot_even_hold_the_contact_falls_back_to_the_joint_limits(
     q = cell.nominal_posture()
     ctl.step(0.0, q)
     v = task.scene.velocity_limit
-    ctl.solver.qdot_min, ctl.solver.qdot_max = np.full(12, 0.3 - 1e-4), np.full(12, 0.3 + 1e-4)
+    box = (np.full(12, 0.3 - 1e-4), np.full(12, 0.3 + 1e-4))
+    ctl.solver.qdot_min, ctl.solver.qdot_max = box  # the box alone, no fallback
     boxed = ctl.step(0.004, q)
     assert boxed.solve.scale == 0.0 and boxed.solve.residual[0] > 1e-3 and not boxed.box_fallback
-    ctl.fallback_limits = (-v, v)
+    ctl.set_joint_limits(-v, v, box)
     res = ctl.step(0.008, q)
     assert res.box_fallback and res.solve.scale == 1.0 and res.solve.residual[0] < 1e-8
     assert len(res.solve.residual) == 1  # the top level alone: nothing the box held back from the others
     assert np.all(np.abs(res.qdot) <= v + 1e-12)
-    ctl.solver.qdot_min, ctl.solver.qdot_max = -v, v  # a box that holds the task: no fallback
-    assert not ctl.step(0.012, q).box_fallback
+    low, high = ctl.limits_of(res)  # what the node clips the answer to: the fallback's limits
+    assert np.array_equal(low, -v) and np.array_equal(high, v)
+    ctl.set_joint_limits(-v, v, box=(-0.5 * v, 0.5 * v))  # a box that holds the task: no fallback
+    ok = ctl.step(0.012, q)
+    assert not ok.box_fallback and np.array_equal(ctl.limits_of(ok)[1], 0.5 * v)
 
 
 def test_joint_weights_give_the_contour_motion_to_robot_2():

@@ -288,6 +288,22 @@ class Controller:
                           active=sol.active, accepted=accepted, switched_off=sorted(set(off)), solve=sol,
                           fault=fault, box_fallback=fallback)
 
+    def set_joint_limits(self, lower: np.ndarray, upper: np.ndarray,
+                         box: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+        """Joint velocity limits for the next step: the solver works within ``box`` when one is given
+        (e.g. :func:`itasc_core.supervision.acceleration_box`) and falls back to ``lower``/``upper`` where
+        that box leaves the top level nothing; without ``box`` it works within ``lower``/``upper``."""
+        if box is None:
+            self.solver.qdot_min, self.solver.qdot_max = lower, upper
+            self.fallback_limits = None
+        else:
+            self.solver.qdot_min, self.solver.qdot_max = box
+            self.fallback_limits = (lower, upper)
+
+    def limits_of(self, res: StepResult) -> tuple[np.ndarray, np.ndarray]:
+        """The limits ``res`` was solved within (the fallback's or the solver's)."""
+        return self.fallback_limits if res.box_fallback else (self.solver.qdot_min, self.solver.qdot_max)
+
     @staticmethod
     def _top_unmet(sol: SolveResult) -> bool:
         """The top level scaled to 0 and still not met: not even holding its rows still fits the box."""

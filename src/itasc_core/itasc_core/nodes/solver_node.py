@@ -491,15 +491,10 @@ class SolverNode(Node):
             float(self._prm["joint_limit_horizon"]),
             float(self._prm["joint_limit_margin"]))
         qdot_now = self.qdot if self.qdot is not None else self._last_command
-        if self._prm["acceleration_box"]:
-            self.ctl.solver.qdot_min, self.ctl.solver.qdot_max = acceleration_box(lo, hi, qdot_now, self.accel,
-                                                                                  self.period)
-            # where that box leaves the top level nothing (a late step: the drives are not where the box
-            # assumed), its top level alone within the joint limits, blended in below
-            self.ctl.fallback_limits = (lo, hi)
-        else:
-            self.ctl.solver.qdot_min, self.ctl.solver.qdot_max = lo, hi
-            self.ctl.fallback_limits = None
+        # where the acceleration box leaves the top level nothing (a late step: the drives are not where the
+        # box assumed), the top level alone within the joint limits, blended in below
+        self.ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, qdot_now, self.accel, self.period)
+                                  if self._prm["acceleration_box"] else None)
         if self._person_switched and externals:
             self._person_switched = False
             self._reclose_person(externals[-1])
@@ -531,9 +526,7 @@ class SolverNode(Node):
             self._warn("box_fallback", "the acceleration box left the contact no velocity, not even holding still: "
                        "the top level alone solved within the joint limits and blended in (is the node keeping "
                        "its rate?)")
-            qdot = np.clip(res.qdot, lo, hi)
-        else:
-            qdot = np.clip(res.qdot, self.ctl.solver.qdot_min, self.ctl.solver.qdot_max)  # float excess only
+        qdot = np.clip(res.qdot, *self.ctl.limits_of(res))  # float excess only
         qdot, self._accel_fraction = limit_acceleration(qdot, qdot_now, self.accel, self.period)
         qdot = np.clip(qdot, lo, hi)  # the URDF's position and velocity limits win over a smooth blend
         self._publish_commands(qdot)
