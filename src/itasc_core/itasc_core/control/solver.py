@@ -79,7 +79,14 @@ and lost the contact again and again (force error 10.6-12.6 N, camera
 the top level had to be scaled); starting from the present velocity ran away (166 N),
 and from it decayed by 5 % per period lost the contact (17 N, camera 1.64 m).
 The DAQP backend, whose lexicographic QP serves each level within the box and
-breaks ties towards rest, did the same (5.4 N, camera 1.60 m). The box binds at
+breaks ties towards rest, did the same (5.4 N, camera 1.60 m). So did saturating
+each level below the top on its own (Flacco, De Luca & Khatib 2015, Alg. 3: a
+joint the levels above held at the box's edge is free again for a lower level,
+which moves it within their null space): force error 19.8 N and the probe off
+the plane (depth error 106 mm), camera 1.57 m; with the posture level keeping
+the saturations 9.7 N and 1.83 m; and even in a cell whose robots' relative pose
+is known exactly, with three times the camera's rate bounds, 6.8 N for 1.05 m
+(robot 2 at up to 1.7 rad/s to follow robot 1, the box's fallback acting). The box binds at
 almost every step (97 % of the solves), so SNS costs what the node's step
 costs: ``benchmarks/solver.py`` prints it beside the unboxed step.
 
