@@ -110,3 +110,25 @@ def test_contour_figures_start_where_the_evaluation_starts() -> None:
     assert late["curvature_rms_error_pct"] == pytest.approx(clean["curvature_rms_error_pct"], abs=0.1)
     assert whole["curvature_rms_error_pct"] > 10 * late["curvature_rms_error_pct"]
     assert late["contour_offset"]["x_mm"] == pytest.approx(-3.0, abs=0.05)
+
+
+def test_curvature_at_the_contact_point_against_the_true_contours_there() -> None:
+    """camera 2's curvature at the contact point is judged against the true contour's curvature where the
+    probe truly is at that instant; estimates below the solver's confidence threshold and those before
+    the evaluation starts are left out."""
+    from itasc_core.analysis.report import Series, _contact_curvature_metrics
+
+    curve = Polyline(_ellipse())
+    t = np.linspace(100.0, 110.0, 1001)
+    arc = np.linspace(0.1, 0.6, 1001)  # where the probe truly is
+    s_true, k_true = path_curvature(curve.points)
+    s = Series()
+    for ti in t[::10]:
+        k = np.interp(np.interp(ti, t, arc), s_true, np.nan_to_num(k_true))
+        s.tangent_t += [ti, ti]
+        s.tangent_curvature += [1.1 * k if ti >= 102.0 else 50.0, 80.0]  # 10 % off; junk before 102 s ...
+        s.tangent_confidence += [0.9, 0.1]  # ... and at low confidence
+    m = _contact_curvature_metrics(s, curve, t, arc, 102.0)
+    assert m["contact_curvature_rms_error_pct"] == pytest.approx(10.0, abs=0.2)
+    assert m["contact_curvature_samples"] == 81
+    assert _contact_curvature_metrics(Series(), curve, t, arc, 102.0) == {}

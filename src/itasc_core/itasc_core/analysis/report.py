@@ -34,7 +34,7 @@ GT_CONTOUR = "/sim/ground_truth/contour"
 GT_PEOPLE = "/sim/ground_truth/people"
 TOPICS = [
     "/tf", "/tf_static", GT_CONTOUR, GT_PEOPLE, "/itasc/outputs", "/itasc/desired",
-    "/itasc/contour_estimate", "/people/poses", "/ft_sensor/wrench", "/clock",
+    "/itasc/contour_estimate", "/people/poses", "/ft_sensor/wrench", "/clock", "/contour/tangent",
 ]
 # o2a = probe frame turned by pi about its y axis: x along the contour, z out of the front plane
 R_PROBE_TO_O2A = Rotation.from_euler("y", np.pi).as_matrix()
@@ -60,6 +60,9 @@ class Series:
     labels: list[str] = field(default_factory=list)
     contour_true: np.ndarray | None = None
     contour_est: np.ndarray | None = None
+    tangent_t: list[float] = field(default_factory=list)  # camera 2's estimate at the contact point:
+    tangent_curvature: list[float] = field(default_factory=list)  # curvature [1/m] ...
+    tangent_confidence: list[float] = field(default_factory=list)  # ... and its confidence
     clock_log: list[float] = field(default_factory=list)  # receive time of each /clock ...
     clock_sim: list[float] = field(default_factory=list)  # ... and the sim time it carried
 
@@ -100,6 +103,10 @@ def gather(bag: Path) -> Series:
             target_t, target = (s.out_t, s.outputs) if m.topic == "/itasc/outputs" else (s.des_t, s.desired)
             target_t.append(m.log_time)
             target.append(np.asarray(m.msg.data, dtype=float))
+        elif m.topic == "/contour/tangent":
+            s.tangent_t.append(m.stamp)
+            s.tangent_curvature.append(m.msg.vector.y)
+            s.tangent_confidence.append(m.msg.vector.z)
         elif m.topic == "/itasc/contour_estimate":
             s.contour_est = np.array([[p.pose.position.x, p.pose.position.y] for p in m.msg.poses]).reshape(-1, 2)
     return s
@@ -148,7 +155,35 @@ def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0, sp
         m["speed_within_5pct"] = bool(abs(m["speed_mean_mps"] - speed) <= 0.05 * speed)
     m.update(_people_metrics(s, t))
     m.update(_contour_metrics(s, curve, _arc_at(s, t_contact + settle)))
+    m.update(_contact_curvature_metrics(s, curve, t, arc, t_contact + settle))
     return m
+
+
+def _contact_curvature_metrics(s: Series, curve: Polyline, t: np.ndarray, arc: np.ndarray, t_from: float,
+                               min_confidence: float = 0.3) -> dict[str, Any]:
+    """The curvature estimated at the contact point (camera 2's, which the solver feeds forward when its
+    confidence reaches the solver's default ``vision_min_confidence``) against the true contour's at the
+    true contact point of the same instant. ``curvature_rms_error_pct`` differentiates the estimated
+    contour's shape instead, where every millimetre the contour estimate moves shows."""
+    samples = _contact_curvature(s, curve, t, arc, t_from, min_confidence)
+    if samples is None or len(samples[0]) < 10:
+        return {}
+    _, k, k_ref = samples
+    return {"contact_curvature_rms_error_pct": 100 * rms(k - k_ref) / max(rms(k_ref), 1e-9),
+            "contact_curvature_samples": len(k)}
+
+
+def _contact_curvature(s: Series, curve: Polyline, t: np.ndarray, arc: np.ndarray, t_from: float = -np.inf,
+                       min_confidence: float = 0.3) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """(true arc length, estimated curvature, true curvature) of each confident camera 2 estimate from
+    ``t_from`` on; ``arc`` is the true contact point's arc length at the times ``t``."""
+    if not s.tangent_t or not len(t):
+        return None
+    tt, k, c = (np.asarray(v, dtype=float) for v in (s.tangent_t, s.tangent_curvature, s.tangent_confidence))
+    use = (tt >= t_from) & (c >= min_confidence) & np.isfinite(k)
+    i = np.clip(np.searchsorted(t, tt[use]), 0, len(t) - 1)
+    s_true, k_true = path_curvature(curve.points)
+    return arc[i], k[use], np.interp(arc[i], s_true, np.nan_to_num(k_true), period=curve.length)
 
 
 def _arc_at(s: Series, t_eval: float) -> float:
@@ -261,7 +296,11 @@ def write_report(bag: Path, out: Path, experiment: str, stiffness: float = 5000.
         st, kt = path_curvature(curve.points)
         fig, ax = plt.subplots(figsize=(8, 4))
         ax.plot(st, kt, "k-", label="true")
-        ax.plot(se, ke, "r-", label="estimated")
+        ax.plot(se, ke, "r-", label="estimated contour's shape")
+        if s.t:
+            contact = _contact_curvature(s, curve, np.asarray(s.t), curve.closest(np.asarray(s.tip_wp)[:, :2])[0])
+            if contact is not None and len(contact[0]):
+                ax.plot(contact[0], contact[1], "b.", ms=1.5, label="estimated at the contact point (camera 2)")
         ax.set(xlabel="arc length s [m]", ylabel="curvature [1/m]", title=f"Fig. 6b: curvature ({experiment})")
         ax.legend()
         fig.savefig(out / "fig6b_curvature.png", dpi=120, bbox_inches="tight")
