@@ -53,12 +53,14 @@ class ItascRun:
         self.box = _node_box() if acceleration_box else None
         self.saturated_steps = 0
         if acceleration_box:
-            from itasc_core.supervision import CameraPriority
+            from itasc_core.supervision import CameraPriority, drive_command
 
+            self._drive_command = drive_command
             self.camera = CameraPriority()  # with the box, camera pointing drops a level as in the node
         self._cf = cf
         self.task = cf.build()
         self.ctl = cf.make_controller(self.task, phase=cf.CONTOUR)
+        self.qdot = np.zeros(self.task.scene.n)  # the last command (the node's box is around it)
         self.task.contour.set_curvature(5.0)
         self.q = cell.nominal_posture()
         self.rng = np.random.default_rng(0)
@@ -99,13 +101,12 @@ class ItascRun:
             self.solve_times.append(time.perf_counter() - t2)
             qdot = res.qdot
             if self.box is not None:
-                # what the node sends: the answer inside the limits it was solved within (float excess only)
-                qdot = self.qdot = np.clip(qdot, *ctl.limits_of(res))
+                # what the node sends; the next step's box is around it
+                qdot, _ = self._drive_command(qdot, ctl.limits_of(res), self.qdot, self.box["acceleration_limits"],
+                                              dt, *self._bounds)
+                self.qdot = qdot
                 self.saturated_steps += bool(res.solve.saturated.any()) or min(res.solve.level_scale) < 1.0
-                change = self.camera.update(self.t, res.solve.scale, res.solve.level_scale, True)
-                if change is not None:
-                    self._cf.set_camera_level(task, change)
-                    ctl.solver.reset()
+                self._cf.apply_camera_priority(self.camera, task, ctl.solver, self.t, res.solve)
             self.q = self.q + dt * qdot
 
     def _set_box(self) -> None:
@@ -114,10 +115,10 @@ class ItascRun:
         from itasc_core.supervision import acceleration_box, joint_velocity_bounds
 
         scene = self.task.scene
-        lo, hi = joint_velocity_bounds(self.q, scene.lower, scene.upper, scene.velocity_limit,
-                                       self.box["joint_limit_horizon"], self.box["joint_limit_margin"])
-        now = getattr(self, "qdot", np.zeros(scene.n))
-        self.ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, now, self.box["acceleration_limits"], self.dt))
+        lo, hi = self._bounds = joint_velocity_bounds(self.q, scene.lower, scene.upper, scene.velocity_limit,
+                                                      self.box["joint_limit_horizon"], self.box["joint_limit_margin"])
+        self.ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, self.qdot, self.box["acceleration_limits"],
+                                                           self.dt))
 
     def stats(self) -> dict:
         med, p99 = _stats(self.step_times)

@@ -128,3 +128,19 @@ def test_camera_pointing_drops_a_level_while_the_primaries_do_not_fit_and_comes_
     assert c.update(2.5, 1.0, [1.0, 1.0, 1.0], True) is None
     assert c.update(2.6, 1.0, [1.0, 1.0, 1.0], True) is False and not c.demoted
     assert c.update(2.7, 0.9, [0.9, 1.0], True) is True  # and down again at the next misfit
+
+
+def test_drive_command_clips_to_the_solved_limits_blends_and_keeps_the_joint_limits() -> None:
+    from itasc_core.supervision import drive_command
+
+    now = np.zeros(3)
+    accel, period = np.full(3, 10.0), 0.01  # the drives change by at most 0.1 rad/s per period
+    lo, hi = np.full(3, -0.05), np.full(3, 1.0)
+    solved = (np.full(3, -1.0), np.full(3, 0.08))
+    cmd, fraction = drive_command(np.array([0.08 + 1e-12, 0.04, -0.09]), solved, now, accel, period, lo, hi)
+    # clipped to what it was solved within, reachable in one period (fraction 1), then the joint limit wins
+    np.testing.assert_allclose(cmd, [0.08, 0.04, -0.05])
+    assert fraction == 1.0
+    cmd, fraction = drive_command(np.array([0.0, 0.0, 0.4]), (np.full(3, -1.0), np.full(3, 1.0)), now, accel,
+                                  period, np.full(3, -1.0), hi)
+    assert fraction == pytest.approx(0.25) and cmd[2] == pytest.approx(0.1)  # the blend towards it

@@ -145,6 +145,17 @@ def acceleration_box(lo: np.ndarray, hi: np.ndarray, qdot_now: np.ndarray, accel
     return np.clip(lo, qdot_now - reach, qdot_now + reach), np.clip(hi, qdot_now - reach, qdot_now + reach)
 
 
+def drive_command(qdot: np.ndarray, solved_within: tuple[np.ndarray, np.ndarray], qdot_now: np.ndarray,
+                  acceleration_limit: np.ndarray, period: float, lo: np.ndarray, hi: np.ndarray
+                  ) -> tuple[np.ndarray, float]:
+    """The velocity command from a solve: clipped to the limits it was solved within (float excess only),
+    moved from ``qdot_now`` as fast as the drives allow (:func:`limit_acceleration`), and within the
+    joint limits ``lo``/``hi`` (:func:`joint_velocity_bounds`), which win over a smooth blend.
+    Returns the command and the blend's fraction."""
+    cmd, fraction = limit_acceleration(np.clip(qdot, *solved_within), qdot_now, acceleration_limit, period)
+    return np.clip(cmd, lo, hi), fraction
+
+
 def limit_acceleration(qdot_cmd: np.ndarray, qdot_now: np.ndarray, acceleration_limit: np.ndarray,
                        period: float) -> tuple[np.ndarray, float]:
     """Move from ``qdot_now`` towards ``qdot_cmd`` by the largest common fraction the drives allow.

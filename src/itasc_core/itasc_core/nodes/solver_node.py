@@ -24,7 +24,7 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from itasc_core.cli import split_ros_args
 from itasc_core.controller import ExternalEstimate, Reading
-from itasc_core.supervision import CameraPriority, acceleration_box, joint_velocity_bounds, limit_acceleration
+from itasc_core.supervision import CameraPriority, acceleration_box, drive_command, joint_velocity_bounds
 
 USAGE = """solver [--help] [--ros-args ...]
 
@@ -526,9 +526,8 @@ class SolverNode(Node):
             self._warn("box_fallback", "the acceleration box left the contact no velocity, not even holding still: "
                        "the top level alone solved within the joint limits and blended in (is the node keeping "
                        "its rate?)")
-        qdot = np.clip(res.qdot, *self.ctl.limits_of(res))  # float excess only
-        qdot, self._accel_fraction = limit_acceleration(qdot, qdot_now, self.accel, self.period)
-        qdot = np.clip(qdot, lo, hi)  # the URDF's position and velocity limits win over a smooth blend
+        qdot, self._accel_fraction = drive_command(res.qdot, self.ctl.limits_of(res), qdot_now, self.accel,
+                                                   self.period, lo, hi)
         self._publish_commands(qdot)
         self._last_command = qdot
         self._publish_step(res, t)
@@ -543,11 +542,7 @@ class SolverNode(Node):
             return
         may = not (self.person_lost or self.no_person) and any(
             self.task.constraint(n).weight > 0.0 for n in self._cf.CAMERA_ROWS)
-        change = self._camera.update(t, sol.scale, sol.level_scale, may)
-        if change is None:
-            return
-        self._cf.set_camera_level(self.task, change)
-        self.ctl.solver.reset()
+        change = self._cf.apply_camera_priority(self._camera, self.task, self.ctl.solver, t, sol, may)
         if change:
             self._warn("camera_demoted", f"primary level scaled to {sol.scale:.2f}: camera pointing below the "
                        "contact and the minimum distance until it fits again")

@@ -71,6 +71,7 @@ from itasc_core.model.constraints import Constraint, Output
 from itasc_core.model.loop import Attachment, Loop
 from itasc_core.model.robots import RobotScene
 from itasc_core.model.task import Task
+from itasc_core.supervision import CameraPriority
 
 UNCERTAINTY = ["y_u", "theta_u", "x_p", "y_p", "h_u", "alpha_u", "beta_u"]
 PLANE = ["h_u", "alpha_u", "beta_u"]
@@ -496,6 +497,17 @@ def set_camera_level(task: Task, demoted: bool) -> None:
     level = CAMERA_DEMOTED_LEVEL if demoted else 0
     for name in CAMERA_ROWS:
         task.set_level(name, level)
+
+
+def apply_camera_priority(camera: CameraPriority, task: Task, solver, t: float, solve, may: bool = True
+                          ) -> bool | None:
+    """One step of ``camera``'s policy on the last solve (``SolveResult``): when it decides, the camera rows
+    change level and ``solver``'s active set is reset. Returns the decision (True: demoted) or None."""
+    change = camera.update(t, solve.scale, solve.level_scale, may)
+    if change is not None:
+        set_camera_level(task, change)
+        solver.reset()
+    return change
 
 
 def make_controller(task: ContourFollowingTask, solver=None, phase: str = APPROACH):
