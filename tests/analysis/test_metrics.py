@@ -5,7 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from itasc_core.analysis.metrics import Polyline, path_curvature, rigid_align_2d, unwrap_arc, window_speeds
+from itasc_core.analysis.metrics import (
+    Polyline,
+    path_curvature,
+    rigid_align_2d,
+    slewed_axis_offsets,
+    time_since_change,
+    unwrap_arc,
+    window_speeds,
+)
 
 
 def _ellipse(n: int = 2000, a: float = 0.3, b: float = 0.2) -> np.ndarray:
@@ -132,3 +140,63 @@ def test_curvature_at_the_contact_point_against_the_true_contours_there() -> Non
     assert m["contact_curvature_rms_error_pct"] == pytest.approx(10.0, abs=0.2)
     assert m["contact_curvature_samples"] == 81
     assert _contact_curvature_metrics(Series(), curve, t, arc, 102.0) == {}
+
+
+def test_an_ideal_camera_turns_to_a_new_target_at_its_slew_rate() -> None:
+    # the target 2 m away jumps by 90 deg at t = 1 s; a camera turning 1 rad/s needs pi/2 s to arrive
+    t = np.arange(0.0, 4.0, 0.01)
+    eye = np.zeros((len(t), 3))
+    target = np.where((t < 1.0)[:, None], [2.0, 0.0, 0.0], [0.0, 2.0, 0.0])
+    off = slewed_axis_offsets(t, eye, target, omega=1.0)
+    assert np.all(off[t < 1.0] == 0.0)
+    for tk in (1.2, 1.5, 2.0, 2.5):
+        k = int(np.argmin(np.abs(t - tk)))
+        assert off[k] == pytest.approx(2.0 * np.sin(np.pi / 2 - (t[k] - 0.99)), abs=1e-9)
+    assert np.all(off[t > 1.0 + np.pi / 2 + 0.02] < 1e-9)
+    # fast enough, it is on the target at the next sample; a target moving slower than it is followed
+    assert slewed_axis_offsets(t, eye, target, omega=1e3).max() == pytest.approx(0.0, abs=1e-9)
+    walk = np.column_stack([2.0 * np.cos(0.3 * t), 2.0 * np.sin(0.3 * t), np.zeros(len(t))])
+    assert slewed_axis_offsets(t, eye, walk, omega=0.5).max() < 1e-9
+    # straight behind: it turns either way round, never stuck
+    t = np.arange(0.0, 5.0, 0.01)
+    back = np.where((t < 1.0)[:, None], [2.0, 0.0, 0.0], [-2.0, 0.0, 0.0])
+    off = slewed_axis_offsets(t, np.zeros((len(t), 3)), back, omega=1.0)
+    assert off[int(np.argmin(np.abs(t - 2.5)))] > 1.9 and off[-1] < 1e-9
+
+
+def test_time_since_the_closest_person_changed() -> None:
+    t = np.array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0])
+    since = time_since_change(t, np.array([1, 1, 2, 2, 2, 1]))
+    assert since.tolist() == [0.0, 1.0, 0.0, 1.0, 2.0, 0.0]
+
+
+def test_camera_figures_from_the_evaluation_start_and_apart_from_changes_of_the_closest_person() -> None:
+    """Camera 1 looks along world x from the origin. Person A stands 2 m ahead on its axis; person B walks
+    past closer from t = 104 s to 106 s, so the closest person changes twice. The camera figure counts from
+    the evaluation start (102 s) on, the settled one only 3 s after a change, the ideal cameras turn to B
+    and back at their rate; the minimum distance counts the whole run (B passes at 1.0 m)."""
+    from itasc_core.analysis.report import Series, _people_metrics
+
+    t = np.round(np.arange(100.0, 112.0, 0.04), 6)
+    cam = np.eye(4)
+    cam[:3, :3] = [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]  # optical z along world x
+    s = Series()
+    s.flange_xy = [np.zeros(2)] * len(t)
+    s.T_cam1 = [cam] * len(t)
+    for ti in t:
+        a = [2.0, 0.0, 0.0]
+        b = [1.0, 1.0, 0.0] if 104.0 <= ti < 106.0 else [1.0, 3.0, 0.0]
+        s.people_t.append(float(ti))
+        s.people.append(np.array([a, b]) if ti >= 101.0 else np.array([[0.3, 0.0, 0.0], b]))  # junk early
+    m = _people_metrics(s, t, 102.0)
+    ev = t >= 102.0
+    on_b = (t >= 104.0) & (t < 106.0)
+    assert m["min_person_distance_m"] == pytest.approx(0.3)  # the whole run: before the evaluation too
+    # B is 1 m off camera 1's axis while it is the closest, A is on it
+    assert m["camera1_head_offset_rms_m"] == pytest.approx(np.sqrt(on_b.sum() / ev.sum()), rel=1e-6)
+    settled = ((t >= 103.0) & (t < 104.0)) | (t >= 109.0)  # 3 s after each change (and the run's start)
+    assert m["camera1_settled_share"] == pytest.approx(settled.sum() / ev.sum(), abs=1e-9)
+    assert m["camera1_head_offset_settled_rms_m"] == pytest.approx(0.0, abs=1e-9)
+    ideal = m["camera_ideal_head_offset_rms_m"]
+    assert list(ideal) == ["0.5_rad_s", "1_rad_s", "2_rad_s", "5_rad_s"]
+    assert ideal["5_rad_s"] < ideal["2_rad_s"] < ideal["1_rad_s"] < ideal["0.5_rad_s"] < m["camera1_head_offset_rms_m"]

@@ -82,6 +82,51 @@ def window_speeds(t: np.ndarray, s: np.ndarray, window: float = 1.0) -> np.ndarr
     return np.diff(si) / window
 
 
+def slewed_axis_offsets(t: np.ndarray, eye: np.ndarray, target: np.ndarray, omega: float) -> np.ndarray:
+    """Distance of each ``target`` (N, 3) from the optical axis of an ideal camera at ``eye`` (N, 3) whose
+    axis turns straight towards the target at up to ``omega`` rad/s, starting on the first one.
+
+    A camera without lag or acceleration limit, only a slew rate: what following the closest person costs
+    in a scenario whatever the robot (issue 7 item 5, camera 1). When the closest person changes, the axis
+    needs the angle between them over ``omega`` to arrive; meanwhile the head is off it by its distance
+    times the sine of the angle still to turn (measured like ``hypot(x_c, y_c)`` in the camera's frame).
+    """
+    t = np.asarray(t, dtype=float)
+    ray = np.asarray(target, dtype=float) - np.asarray(eye, dtype=float)
+    dist = np.linalg.norm(ray, axis=1)
+    u = ray / np.maximum(dist, 1e-12)[:, None]
+    out = np.zeros(len(t))
+    if not len(t):
+        return out
+    axis = u[0].copy()
+    for k in range(1, len(t)):
+        angle = float(np.arccos(np.clip(axis @ u[k], -1.0, 1.0)))
+        step = omega * (t[k] - t[k - 1])
+        if angle <= step:
+            axis = u[k].copy()
+        else:
+            w = u[k] - (axis @ u[k]) * axis
+            n = float(np.linalg.norm(w))
+            if n < 1e-12:  # straight behind: any way round
+                w = np.cross(axis, [0.0, 0.0, 1.0] if abs(axis[2]) < 0.9 else [1.0, 0.0, 0.0])
+                n = float(np.linalg.norm(w))
+            axis = np.cos(step) * axis + np.sin(step) * (w / n)
+        out[k] = float(np.linalg.norm(ray[k] - (ray[k] @ axis) * axis))  # as hypot(x_c, y_c) in its frame
+    return out
+
+
+def time_since_change(t: np.ndarray, label: np.ndarray) -> np.ndarray:
+    """At each sample, the time since ``label`` (e.g. which person is the closest) last changed; since the
+    first sample where it never did."""
+    t = np.asarray(t, dtype=float)
+    label = np.asarray(label)
+    if not len(t):
+        return np.zeros(0)
+    change = np.concatenate([[True], label[1:] != label[:-1]])
+    since = t[np.maximum.accumulate(np.where(change, np.arange(len(t)), 0))]
+    return t - since
+
+
 def rigid_align_2d(src: np.ndarray, curve: Polyline, iterations: int = 50) -> tuple[np.ndarray, np.ndarray, float]:
     """Rigid transform (R 2x2, t 2) that best lays ``src`` points onto ``curve``.
 

@@ -24,6 +24,8 @@ from itasc_core.analysis.metrics import (
     path_curvature,
     rigid_align_2d,
     rms,
+    slewed_axis_offsets,
+    time_since_change,
     unwrap_arc,
     window_speeds,
 )
@@ -153,7 +155,7 @@ def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0, sp
         m["speed_1s_min_mps"] = float(np.min(np.abs(speeds)))
         m["speed_1s_max_mps"] = float(np.max(np.abs(speeds)))
         m["speed_within_5pct"] = bool(abs(m["speed_mean_mps"] - speed) <= 0.05 * speed)
-    m.update(_people_metrics(s, t))
+    m.update(_people_metrics(s, t, t_contact + settle))
     m.update(_contour_metrics(s, curve, _arc_at(s, t_contact + settle)))
     m.update(_contact_curvature_metrics(s, curve, t, arc, t_contact + settle))
     return m
@@ -223,22 +225,47 @@ def true_penetration(curve: Polyline, tip: np.ndarray, radius: float, axis: np.n
     return np.where(tip[:, 2] < 0, np.maximum(0.0, radius - signed), 0.0)
 
 
-def _people_metrics(s: Series, t: np.ndarray) -> dict[str, Any]:
+# camera 1's figure apart from the closest person's changes: from this long after the last one
+CAMERA_SETTLED_S = 3.0
+# slew rates of the ideal camera (metrics.slewed_axis_offsets) whose head offset the report gives beside camera 1's
+CAMERA_IDEAL_SLEW = (0.5, 1.0, 2.0, 5.0)
+
+
+def _people_metrics(s: Series, t: np.ndarray, t_from: float = -np.inf) -> dict[str, Any]:
+    """The minimum horizontal distance from robot 1's flange to anyone over the whole run, and from ``t_from``
+    on camera 1's offset from the closest person's head: all of it, the part at least ``CAMERA_SETTLED_S``
+    after the closest person changed, and what an ideal camera at camera 1's place, turning at the
+    ``CAMERA_IDEAL_SLEW`` rates, would get (the scenario's own cost: each change of the closest person)."""
     if not s.people:
         return {}
     flange = np.asarray(s.flange_xy)
     min_d = np.inf
-    cam_err = []
+    rows = []  # time, which head (index, count), its offset in camera 1, camera 1's position, the head
     for tp, heads in zip(s.people_t, s.people, strict=True):
         if heads.size == 0:
             continue
         i = min(int(np.searchsorted(t, tp)), len(t) - 1)
         d = np.linalg.norm(heads[:, :2] - flange[i], axis=1)
         min_d = min(min_d, float(d.min()))
-        closest = heads[int(np.argmin(d))]
-        p_cam = np.linalg.solve(s.T_cam1[i], np.append(closest, 1.0))[:3]
-        cam_err.append(np.hypot(p_cam[0], p_cam[1]))
-    return {"min_person_distance_m": min_d, "camera1_head_offset_rms_m": rms(np.asarray(cam_err))}
+        k = int(np.argmin(d))
+        p_cam = np.linalg.solve(s.T_cam1[i], np.append(heads[k], 1.0))[:3]
+        rows.append((tp, k + 1000 * len(heads), np.hypot(p_cam[0], p_cam[1]), s.T_cam1[i][:3, 3], heads[k]))
+    m: dict[str, Any] = {"min_person_distance_m": min_d}
+    tc = np.array([r[0] for r in rows])
+    since = time_since_change(tc, np.array([r[1] for r in rows]))  # over the whole run: changes before t_from
+    ev = tc >= t_from
+    if not ev.any():
+        return m
+    rows = [r for r, e in zip(rows, ev, strict=True) if e]
+    tc, settled = tc[ev], since[ev] >= CAMERA_SETTLED_S
+    offset = np.array([r[2] for r in rows])
+    eye, head = np.array([r[3] for r in rows]), np.array([r[4] for r in rows])
+    m["camera1_head_offset_rms_m"] = rms(offset)
+    m["camera1_head_offset_settled_rms_m"] = rms(offset[settled])
+    m["camera1_settled_share"] = float(settled.mean())
+    m["camera_ideal_head_offset_rms_m"] = {f"{w:g}_rad_s": rms(slewed_axis_offsets(tc, eye, head, w))
+                                           for w in CAMERA_IDEAL_SLEW}
+    return m
 
 
 def _contour_metrics(s: Series, curve: Polyline, from_arc: float = 0.0) -> dict[str, Any]:
