@@ -116,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
             code = 1
         last_print = 0.0
         while code == 0 and stop["reason"] is None:
-            monitor.spin_once(0.05)
+            monitor.poll(0.1)
             dead = group.dead()
             if dead:
                 for c in dead:

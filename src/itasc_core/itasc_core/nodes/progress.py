@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Sequence
 
 import rclpy
@@ -11,7 +12,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray
 
-SENSOR_QOS = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
+# the latest message of each stream is all a line a second needs (see ProgressMonitor.poll)
+SENSOR_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT)
+LATEST = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 
 
 class ProgressMonitor:
@@ -30,8 +33,8 @@ class ProgressMonitor:
         self._s_index: int | None = None
         self.node.create_subscription(Clock, "/clock", self._on_clock, SENSOR_QOS)
         self.node.create_subscription(WrenchStamped, "/ft_sensor/wrench", self._on_wrench, SENSOR_QOS)
-        self.node.create_subscription(PoseArray, "/people/poses", self._on_people, 10)
-        self.node.create_subscription(Float64MultiArray, "/itasc/outputs", self._on_outputs, 10)
+        self.node.create_subscription(PoseArray, "/people/poses", self._on_people, LATEST)
+        self.node.create_subscription(Float64MultiArray, "/itasc/outputs", self._on_outputs, LATEST)
 
     def _on_clock(self, msg: Clock) -> None:
         self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
@@ -58,6 +61,16 @@ class ProgressMonitor:
 
     def spin_once(self, timeout: float) -> None:
         rclpy.spin_once(self.node, timeout_sec=timeout)
+
+    def poll(self, period: float) -> None:
+        """Sleep ``period`` s, then take what is there: the latest message of each stream.
+
+        Taking every message of its three 250 Hz streams as it came cost the launcher a sixth of a core
+        (measured with top in a real-time run on 2 cores), taken from the nodes whose timing is tested.
+        """
+        time.sleep(period)
+        for _ in range(8):  # four streams, one message each at most; the rest is spare
+            rclpy.spin_once(self.node, timeout_sec=0.0)
 
     def status_line(self) -> str:
         def fmt(v: float | int | None, f: str) -> str:
