@@ -19,7 +19,11 @@ def test_stale_joint_states_zero_the_commands() -> None:
     s.joint_state(1.000)
     s.ft(1.000, 0.0)
     assert not s.decide(1.0119).zero_commands  # within 3 periods
-    assert s.decide(1.0121).zero_commands
+    s.joint_state(27.404)
+    assert not s.decide(27.416).zero_commands  # exactly 3 periods old (27.416 - 27.404 > 0.012 in floats)
+    s.joint_state(1.000)
+    d = s.decide(1.0121)
+    assert d.zero_commands and "joint states stale (12 ms old, limit 12 ms)" in d.faults[0]
 
 
 def test_contour_holds_without_ft_or_above_the_force_limit() -> None:

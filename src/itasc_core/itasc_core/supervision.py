@@ -93,9 +93,13 @@ class Supervisor:
         c = self.config
         d = Decision()
         js_age = math.inf if self.last_joint_state is None else now - self.last_joint_state
-        if js_age > c.joint_state_periods * c.control_period:
+        # 1 us of slack: a state exactly three periods old (the clock's message taken before the state's) is
+        # not older than three periods, though the subtraction of two stamps may say 0.012000000000000455
+        if js_age > c.joint_state_periods * c.control_period + 1e-6:
             d.zero_commands = True
-            stale = "joint states stale" if self.last_joint_state is not None else "no joint states yet"
+            stale = (f"joint states stale ({1e3 * js_age:.0f} ms old, limit "
+                     f"{1e3 * c.joint_state_periods * c.control_period:.0f} ms): commands zero"
+                     if self.last_joint_state is not None else "no joint states yet")
             d.fault("joint_states", stale)
         ft_age = math.inf if self.last_ft is None else now - self.last_ft
         if ft_age > c.ft_timeout:

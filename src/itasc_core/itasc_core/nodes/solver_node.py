@@ -247,7 +247,10 @@ class SolverNode(Node):
         self._msgs = {"Bool": Bool, "PointStamped": PointStamped, "Path": Path, "DiagnosticArray": DiagnosticArray}
         self._pub_contact.publish(Bool(data=False))
 
-        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 100,
+        # the step uses the latest joint state only: a queue would hand it the oldest of a burst (a sim that
+        # catches up after rendering a camera frame, a stalled network), older than the clock by the burst,
+        # and the watchdog would zero the commands for states that are there
+        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 1,
                                  qos_overriding_options=overridable)
         self.create_subscription(WrenchStamped, "/ft_sensor/wrench", self._on_wrench, sensor,
                                  qos_overriding_options=overridable)
