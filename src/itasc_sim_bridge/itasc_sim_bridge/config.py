@@ -25,6 +25,7 @@ DEFAULTS: dict[str, Any] = {
     "duration": 0.0,                  # sim seconds; 0: run until stopped
     "seed": 0,
     "lazy_cameras": True,             # render a camera only while someone subscribes to its image
+    "async_cameras": True,            # out of lockstep, render each camera in a process of its own
     "command_timeout": 0.1,           # sim seconds without a command before the arms brake to rest
     "joint_names": [""],              # [""]: the contract names robot1_joint_1..robot2_joint_6
     "command_topics": ["/joint_velocity_controller/commands"],

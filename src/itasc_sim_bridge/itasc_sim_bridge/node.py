@@ -160,6 +160,12 @@ class SimBridge:
             raise ValueError("rates.joint_states must be > 0: it is the control period")
         self.done = threading.Event()
         self.failed: BaseException | None = None
+        # out of lockstep each camera renders in a process of its own (render_worker: the physics keeps its pace)
+        self.renderers: dict[str, Any] = {}
+        if prm["async_cameras"] and not prm["lockstep"]:
+            from itasc_sim_bridge.render_worker import RenderWorker
+
+            self.renderers = {cam: RenderWorker(prm, cam) for cam in self.scene.cameras}
         self._publish_latched()
         people = self.scene.people.scenario.name if self.scene.people is not None else "none"
         self.log.info(
@@ -346,6 +352,7 @@ class SimBridge:
             for _ in range(per_control):
                 scene.step()
                 self._publish_due(scene.step_count)
+            self._publish_rendered()
             now = time.monotonic()
             busy += now - t_busy
             if now - stat_wall >= 1.0:
@@ -388,7 +395,10 @@ class SimBridge:
                 self.params["lazy_cameras"] and self.pub[f"{cam}/image"].get_subscription_count() == 0
                 and self.pub[f"{cam}/info"].get_subscription_count() == 0
             ):
-                self._publish_camera(cam, stamp)
+                if cam in self.renderers:
+                    self.renderers[cam].submit(k, self.scene.joints.q)
+                else:
+                    self._publish_image(cam, self.scene.render(cam), stamp)
         if self._due("tf", k) and self.tf_type is not None:
             self._send("tf", self.tf_type(transforms=[
                 self._transform(par, ch, stamp) for par, ch, fixed in self.scene.frames() if not fixed
@@ -443,10 +453,17 @@ class SimBridge:
         msg.header.frame_id = "laser_scanner"
         self._send("scan", msg)
 
-    def _publish_camera(self, cam: str, stamp: Any) -> None:
+    def _publish_rendered(self) -> None:
+        """Publish the frames the render processes finished, stamped with the time they show."""
+        for cam, worker in self.renderers.items():
+            done = worker.poll()
+            if done is not None:
+                step_count, img = done
+                self._publish_image(cam, img, self._stamp(step_count * self.scene.dt))
+
+    def _publish_image(self, cam: str, img: np.ndarray, stamp: Any) -> None:
         from sensor_msgs.msg import CameraInfo, Image
 
-        img = self.scene.render(cam)
         frame = f"{cam}_optical_frame"
         msg = Image(height=img.shape[0], width=img.shape[1], encoding="rgb8", is_bigendian=0,
                     step=img.shape[1] * 3)
@@ -502,6 +519,8 @@ class SimBridge:
             "contact": str(contact is not None),
             "penetration_m": f"{contact.penetration if contact is not None else 0.0:.6f}",
         }
+        for cam, worker in self.renderers.items():
+            kv[f"frames_dropped.{cam}"] = str(worker.dropped)  # due while the last was still rendering
         # publication rates over the last diagnostics period, in sim time
         t0, sent0 = self._sent_at_last_diag
         dt = self.scene.time - t0
@@ -515,6 +534,8 @@ class SimBridge:
         self._send("diagnostics", msg)
 
     def close(self) -> None:
+        for worker in self.renderers.values():
+            worker.close()
         self.scene.close()
         self.node.destroy_node()
 
@@ -557,18 +578,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         interrupted = interrupted or not rclpy.ok()
         bridge.done.set()
         sim.join(timeout=5.0)
-        if bridge.failed is not None and not interrupted:
-            bridge.log.error(f"simulation failed: {bridge.failed!r}")
-            code = 1
-        elif interrupted:
-            # the context is already shut down: /rosout is gone
-            print(f"[sim_bridge] stopped at sim time {bridge.scene.time:.3f} s (interrupted)", file=sys.stderr)
-        else:
-            bridge.log.info(f"stopped at sim time {bridge.scene.time:.3f} s")
-        # let the last messages (and latched topics) drain before the node goes
-        if not interrupted:
-            for _ in range(5):
-                executor.spin_once(timeout_sec=0.01)
+        try:
+            if bridge.failed is not None and not interrupted:
+                bridge.log.error(f"simulation failed: {bridge.failed!r}")
+                code = 1
+            elif interrupted:
+                # the context is already shut down: /rosout is gone
+                print(f"[sim_bridge] stopped at sim time {bridge.scene.time:.3f} s (interrupted)", file=sys.stderr)
+            else:
+                bridge.log.info(f"stopped at sim time {bridge.scene.time:.3f} s")
+            # let the last messages (and latched topics) drain before the node goes
+            if not interrupted:
+                for _ in range(5):
+                    executor.spin_once(timeout_sec=0.01)
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass  # Ctrl-C while finishing (a launcher stopping the run as its duration ends): nothing is lost
     finally:
         if bridge is not None:
             bridge.close()
