@@ -5,7 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from itasc_core.supervision import Supervisor, SupervisorConfig, acceleration_box, joint_velocity_bounds
+from itasc_core.supervision import (
+    Supervisor,
+    SupervisorConfig,
+    acceleration_box,
+    command_interval,
+    joint_velocity_bounds,
+)
 
 
 def _sup() -> Supervisor:
@@ -148,3 +154,16 @@ def test_drive_command_clips_to_the_solved_limits_blends_and_keeps_the_joint_lim
     cmd, fraction = drive_command(np.array([0.0, 0.0, 0.4]), (np.full(3, -1.0), np.full(3, 1.0)), now, accel,
                                   period, np.full(3, -1.0), hi)
     assert fraction == pytest.approx(0.25) and cmd[2] == pytest.approx(0.1)  # the blend towards it
+
+
+def test_the_command_stands_from_one_step_to_the_next_within_the_watchdogs_limit() -> None:
+    """The drives' reach is taken over the interval between steps: one period on time (and at the first
+    step), the real interval when the node is late, three periods at most (then the watchdog zeroes)."""
+    assert command_interval(10.0, None, 0.004) == 0.004
+    assert command_interval(10.004, 10.0, 0.004) == 0.004
+    assert command_interval(10.002, 10.0, 0.004) == 0.004  # early (a burst): never less than a period
+    assert command_interval(10.007, 10.0, 0.004) == pytest.approx(0.007)
+    assert command_interval(10.1, 10.0, 0.004) == pytest.approx(0.012)
+    lo, hi = acceleration_box(np.full(2, -2.0), np.full(2, 2.0), np.zeros(2), np.array([4.0, 8.0]),
+                              command_interval(10.007, 10.0, 0.004))
+    np.testing.assert_allclose(hi, [0.028, 0.056])

@@ -138,6 +138,21 @@ def joint_velocity_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, v
     return lo, hi
 
 
+def command_interval(t: float, t_last: float | None, period: float, max_periods: float = 3.0) -> float:
+    """How long the command of a step at ``t`` will stand for the drives, the previous step at ``t_last``:
+    the interval between them, never less than one ``period`` (a step on time, or the first), never more
+    than ``max_periods`` (the joint-state watchdog's limit: beyond it the commands are zero anyway).
+
+    A node behind its rate (a loaded machine: 150 steps a second instead of 250) that assumed one period
+    gave the drives' acceleration box 60 % of what they reach meanwhile: the box could not hold robot 1
+    retreating from a person and robot 2 following it, the top level fell back to itself and the probe
+    was left 0.2 m off the plate (real time, 2 cores; lockstep: always one period).
+    """
+    if t_last is None:
+        return period
+    return min(max(t - t_last, period), max_periods * period)
+
+
 def acceleration_box(lo: np.ndarray, hi: np.ndarray, qdot_now: np.ndarray, acceleration_limit: np.ndarray,
                      period: float) -> tuple[np.ndarray, np.ndarray]:
     """The bounds ``lo``/``hi`` narrowed to what the drives reach from ``qdot_now`` within one ``period``.

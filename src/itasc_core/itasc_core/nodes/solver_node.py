@@ -24,7 +24,13 @@ from rclpy.qos_overriding_options import QoSOverridingOptions
 
 from itasc_core.cli import split_ros_args
 from itasc_core.controller import ExternalEstimate, Reading
-from itasc_core.supervision import CameraPriority, acceleration_box, drive_command, joint_velocity_bounds
+from itasc_core.supervision import (
+    CameraPriority,
+    acceleration_box,
+    command_interval,
+    drive_command,
+    joint_velocity_bounds,
+)
 
 USAGE = """solver [--help] [--ros-args ...]
 
@@ -203,6 +209,7 @@ class SolverNode(Node):
                 raise SystemExit(f"solver: distance_frame {self._distance_frame!r} is not a model frame") from None
         self.ft_bias = np.zeros(3)
         self._last_command = np.zeros(scene.n)
+        self._last_step_t: float | None = None
         self._accel_fraction = 1.0
         self._box_fallbacks = 0  # steps solved without the acceleration box (see _step)
         self._tare_pending = bool(g("tare_on_start").value) and self.ctl.phase == cf.APPROACH
@@ -250,17 +257,21 @@ class SolverNode(Node):
         # the step uses the latest joint state only: a queue would hand it the oldest of a burst (a sim that
         # catches up after rendering a camera frame, a stalled network), older than the clock by the burst,
         # and the watchdog would zero the commands for states that are there
-        self.create_subscription(JointState, "/joint_states", self._on_joint_states, 1,
-                                 qos_overriding_options=overridable)
-        self.create_subscription(WrenchStamped, "/ft_sensor/wrench", self._on_wrench, sensor,
-                                 qos_overriding_options=overridable)
-        self.create_subscription(Range, "/laser_distance/range", self._on_range, sensor,
-                                 qos_overriding_options=overridable)
-        self.create_subscription(Odometry, "/people/closest", self._on_person, 10)
-        self.create_subscription(Vector3Stamped, "/contour/tangent", self._on_tangent, 10)
+        js = self.create_subscription(JointState, "/joint_states", self._on_joint_states, 1,
+                                      qos_overriding_options=overridable)
+        self._inputs = [
+            self.create_subscription(WrenchStamped, "/ft_sensor/wrench", self._on_wrench, sensor,
+                                     qos_overriding_options=overridable),
+            self.create_subscription(Range, "/laser_distance/range", self._on_range, sensor,
+                                     qos_overriding_options=overridable),
+            self.create_subscription(Odometry, "/people/closest", self._on_person, 10),
+            self.create_subscription(Vector3Stamped, "/contour/tangent", self._on_tangent, 10),
+        ]
         self.create_service(SetBool, "/itasc/enable", self._on_enable)
         self.create_service(Trigger, "/itasc/tare_ft", self._on_tare)
         self.step_on_js = bool(g("step_on_joint_states").value)
+        if not self.step_on_js:
+            self._inputs.append(js)  # stepping on a joint state is taking it
         if not self.step_on_js:
             self.create_timer(self.period, self._on_timer)
         self.create_timer(1.0, self._publish_slow)
@@ -308,6 +319,7 @@ class SolverNode(Node):
         self.q_stamp = self._stamp(msg.header)
         self.sup.joint_state(self.q_stamp)
         if self.step_on_js:
+            self._take_pending()
             self._step(self.q_stamp)
 
     # Sensor callbacks only check and queue; :meth:`_drain` turns the queue into readings at the step, in stamp
@@ -472,7 +484,21 @@ class SolverNode(Node):
 
     # ------------------------------------------------------------------ the control step
     def _on_timer(self) -> None:
+        self._take_pending()
         self._step(self._now())
+
+    def _take_pending(self) -> None:
+        """Run the callbacks of every message already waiting on the inputs.
+
+        rclpy's executor takes one message per subscription each time it wakes. A node behind its rate (a
+        loaded machine) took one F/T reading a step while 250 came each second: the queue aged until the
+        F/T timeout held the contour task ("F/T sensor silent" in real-time runs on 2 cores) and the
+        readings the EKF got were up to the queue's depth old. Here each step starts from all of them.
+        """
+        for sub in self._inputs:
+            with sub.handle:
+                while (taken := sub.handle.take_message(sub.msg_type, sub.raw)) is not None:
+                    sub.callback(taken[0])
 
     def _step(self, now: float) -> None:
         t0 = time.perf_counter()
@@ -494,9 +520,13 @@ class SolverNode(Node):
             float(self._prm["joint_limit_horizon"]),
             float(self._prm["joint_limit_margin"]))
         qdot_now = self.qdot if self.qdot is not None else self._last_command
+        # the drives reach around the present velocity for as long as this command will stand
+        t_now = self.q_stamp if self.step_on_js else now
+        reach = command_interval(t_now, self._last_step_t, self.period, self.sup.config.joint_state_periods)
+        self._last_step_t = t_now
         # where the acceleration box leaves the top level nothing (a late step: the drives are not where the
         # box assumed), the top level alone within the joint limits, blended in below
-        self.ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, qdot_now, self.accel, self.period)
+        self.ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, qdot_now, self.accel, reach)
                                   if self._prm["acceleration_box"] else None)
         if self._person_switched and externals:
             self._person_switched = False
@@ -530,7 +560,7 @@ class SolverNode(Node):
                        "the top level alone solved within the joint limits and blended in (is the node keeping "
                        "its rate?)")
         qdot, self._accel_fraction = drive_command(res.qdot, self.ctl.limits_of(res), qdot_now, self.accel,
-                                                   self.period, lo, hi)
+                                                   reach, lo, hi)
         self._publish_commands(qdot)
         self._last_command = qdot
         self._publish_step(res, t)
