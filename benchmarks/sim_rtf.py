@@ -6,7 +6,9 @@ Two figures:
      simulation itself costs, and how it splits over the sensors;
   2. the sim bridge node as a process at real_time_factor 0 (as fast as it
      can), measured from /clock in this process: the cost including message
-     conversion and DDS.
+     conversion and DDS; with the cameras rendered in the sim thread (as in
+     lockstep) and each in a process of its own (the default out of lockstep),
+     with the camera frames that arrive.
 A real-time factor above 1 means the cell can run in real time on this machine.
 
     .venv/bin/python benchmarks/sim_rtf.py [--seconds 10] [--skip-node]
@@ -61,25 +63,34 @@ def bench_scene(seconds: float) -> None:
         print(f"  {name:28s} {1e3 * c / seconds:8.1f} ms per sim second")
 
 
-def bench_node(seconds: float) -> None:
+def bench_node(seconds: float, async_cameras: bool) -> None:
     os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     import rclpy
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
     from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Image
 
     rclpy.init()
     node = Node("sim_rtf_benchmark")
     samples: list[tuple[float, float]] = []
+    frames: dict[str, list[float]] = defaultdict(list)  # sim stamps of the frames received
     node.create_subscription(
         Clock, "/clock", lambda m: samples.append((time.perf_counter(), m.clock.sec + 1e-9 * m.clock.nanosec)),
         QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT),
     )
+    for cam in ("camera1", "camera2"):
+        node.create_subscription(
+            Image, f"/{cam}/image_raw",
+            lambda m, cam=cam: frames[cam].append(m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec),
+            QoSProfile(depth=50, reliability=ReliabilityPolicy.BEST_EFFORT),
+        )
     exe = str(Path(sys.executable).parent / "itasc-sim-bridge")
     proc = subprocess.Popen(
         [exe, "--duration", str(seconds + 2.0), "--ros-args", "--params-file", str(ROOT / "config" / "sim.yaml"),
-         "-p", "real_time_factor:=0.0", "-p", "lazy_cameras:=false"],
+         "-p", "real_time_factor:=0.0", "-p", "lazy_cameras:=false",
+         "-p", f"async_cameras:={str(async_cameras).lower()}"],
         stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, start_new_session=True,
     )
     try:
@@ -94,12 +105,16 @@ def bench_node(seconds: float) -> None:
         rclpy.shutdown()
     # skip the first second of sim time: discovery and start-up
     steady = [(w, s) for w, s in samples if s >= 1.0]
+    mode = "each camera in a process of its own" if async_cameras else "cameras in the sim thread"
     if len(steady) < 2:
-        print("sim bridge node: not enough /clock messages received (is the node starting?)")
+        print(f"sim bridge node ({mode}): not enough /clock messages received (is the node starting?)")
         return
     (w0, s0), (w1, s1) = steady[0], steady[-1]
-    print(f"sim bridge node (real_time_factor 0, all sensors, default rates): "
-          f"{s1 - s0:.1f} s of sim time in {w1 - w0:.2f} s wall -> real-time factor {(s1 - s0) / (w1 - w0):.2f}")
+    rates = ", ".join(f"{cam} {sum(s0 <= t <= s1 for t in frames[cam]) / (s1 - s0):.1f}"
+                      for cam in ("camera1", "camera2"))
+    print(f"sim bridge node (real_time_factor 0, all sensors, default rates, {mode}): "
+          f"{s1 - s0:.1f} s of sim time in {w1 - w0:.2f} s wall -> real-time factor {(s1 - s0) / (w1 - w0):.2f}; "
+          f"camera frames per sim second: {rates} (10 asked; a frame due while the last renders is dropped)")
 
 
 def main() -> int:
@@ -110,7 +125,8 @@ def main() -> int:
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}")
     bench_scene(args.seconds)
     if not args.skip_node:
-        bench_node(args.seconds)
+        for async_cameras in (False, True):
+            bench_node(args.seconds, async_cameras)
     return 0
 
 
