@@ -148,7 +148,9 @@ def test_every_contract_topic_at_its_rate_in_sim_time(launch, graph):
         graph.listen("/tf_static", TFMessage, "latched")
     graph.listen("/robot_description", String, "latched")
     graph.listen("/sim/ground_truth/contour", PathMsg, "latched")
-    sim = launch(SIM + PARAMS, name="sim_rates")
+    # the cameras rendered in the sim thread: out of lockstep each would render in a process of its own and
+    # drop the frames that come due while it is busy, which on a loaded machine thins their sim-time rate
+    sim = launch(SIM + PARAMS + ["-p", "async_cameras:=false"], name="sim_rates")
     # best effort and volatile topics have no history for a late subscriber, and discovery takes a
     # moment: each topic counts from its first message here, over at least 3 s of sim time
     everything = {**sensor, **reliable}

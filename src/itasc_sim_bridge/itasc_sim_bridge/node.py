@@ -160,12 +160,10 @@ class SimBridge:
             raise ValueError("rates.joint_states must be > 0: it is the control period")
         self.done = threading.Event()
         self.failed: BaseException | None = None
-        # out of lockstep each camera renders in a process of its own (render_worker: the physics keeps its pace)
+        # out of lockstep each camera renders in a process of its own (render_worker: the physics keeps its
+        # pace), started when its first frame is due for a subscriber
+        self._async_cameras = bool(prm["async_cameras"]) and not prm["lockstep"]
         self.renderers: dict[str, Any] = {}
-        if prm["async_cameras"] and not prm["lockstep"]:
-            from itasc_sim_bridge.render_worker import RenderWorker
-
-            self.renderers = {cam: RenderWorker(prm, cam) for cam in self.scene.cameras}
         self._publish_latched()
         people = self.scene.people.scenario.name if self.scene.people is not None else "none"
         self.log.info(
@@ -395,7 +393,11 @@ class SimBridge:
                 self.params["lazy_cameras"] and self.pub[f"{cam}/image"].get_subscription_count() == 0
                 and self.pub[f"{cam}/info"].get_subscription_count() == 0
             ):
-                if cam in self.renderers:
+                if self._async_cameras:
+                    if cam not in self.renderers:
+                        from itasc_sim_bridge.render_worker import RenderWorker
+
+                        self.renderers[cam] = RenderWorker(self.params, cam)
                     self.renderers[cam].submit(k, self.scene.joints.q)
                 else:
                     self._publish_image(cam, self.scene.render(cam), stamp)

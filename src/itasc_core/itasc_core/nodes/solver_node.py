@@ -272,7 +272,6 @@ class SolverNode(Node):
         self.step_on_js = bool(g("step_on_joint_states").value)
         if not self.step_on_js:
             self._inputs.append(js)  # stepping on a joint state is taking it
-        if not self.step_on_js:
             self.create_timer(self.period, self._on_timer)
         self.create_timer(1.0, self._publish_slow)
         mode = "one step per /joint_states" if self.step_on_js else f"{1 / self.period:.0f} Hz"
