@@ -55,3 +55,16 @@ def test_a_bad_camera_is_reported() -> None:
             deadline = time.monotonic() + 60.0
             while not worker.ready and time.monotonic() < deadline:
                 time.sleep(0.05)
+
+
+def test_it_stops_promptly_with_a_frame_still_in_flight() -> None:
+    worker = RenderWorker({"camera.noise_std": 0.0}, "camera2")
+    deadline = time.monotonic() + 60.0
+    while not worker.ready:
+        assert time.monotonic() < deadline, "render process did not start"
+        time.sleep(0.05)
+    assert worker.submit(100, np.zeros(12))  # never polled: the frame waits in the pipe
+    time.sleep(0.5)
+    t0 = time.monotonic()
+    worker.close(timeout=5.0)
+    assert time.monotonic() - t0 < 3.0 and not worker.alive

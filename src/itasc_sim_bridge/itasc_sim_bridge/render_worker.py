@@ -75,6 +75,11 @@ class RenderWorker:
         self._start_deadline = time.monotonic() + start_timeout
 
     @property
+    def alive(self) -> bool:
+        """True while the child process runs."""
+        return self._proc.is_alive()
+
+    @property
     def ready(self) -> bool:
         """True once the child has built its scene; raises if it failed or did not start in time."""
         if not self._ready:
@@ -111,12 +116,18 @@ class RenderWorker:
         return self._conn.recv()
 
     def close(self, timeout: float = 5.0) -> None:
-        """Stop the child (and wait for it)."""
+        """Stop the child (and wait for it, taking a frame it may still be sending: a 230 kB frame does not
+        fit the pipe, and the child would block on it instead of reading the stop)."""
         try:
             self._conn.send(None)
-        except (OSError, ValueError):
-            pass
-        self._proc.join(timeout)
+            deadline = time.monotonic() + timeout
+            while self._proc.is_alive() and time.monotonic() < deadline:
+                if self._conn.poll(0.05):
+                    self._conn.recv()
+        except (OSError, EOFError, ValueError):
+            pass  # the child is gone already
+        except KeyboardInterrupt:
+            pass  # Ctrl-C again while stopping (a launcher stopping every child): do not wait
         if self._proc.is_alive():
             self._proc.terminate()
             self._proc.join(1.0)
