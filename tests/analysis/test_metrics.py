@@ -168,6 +168,10 @@ def test_time_since_the_closest_person_changed() -> None:
     t = np.array([0.0, 1.0, 2.0, 3.0, 4.0, 5.0])
     since = time_since_change(t, np.array([1, 1, 2, 2, 2, 1]))
     assert since.tolist() == [0.0, 1.0, 0.0, 1.0, 2.0, 0.0]
+    # rows: (which person, among how many): the same index among more people is another person
+    rows = [(0, 2), (0, 2), (0, 3), (1, 3), (1, 3), (1, 3)]
+    assert time_since_change(t, rows).tolist() == [0.0, 1.0, 0.0, 0.0, 1.0, 2.0]
+    assert time_since_change(np.zeros(0), []).size == 0
 
 
 def test_camera_figures_from_the_evaluation_start_and_apart_from_changes_of_the_closest_person() -> None:

@@ -115,14 +115,14 @@ def slewed_axis_offsets(t: np.ndarray, eye: np.ndarray, target: np.ndarray, omeg
     return out
 
 
-def time_since_change(t: np.ndarray, label: np.ndarray) -> np.ndarray:
-    """At each sample, the time since ``label`` (e.g. which person is the closest) last changed; since the
-    first sample where it never did."""
+def time_since_change(t: np.ndarray, label: np.ndarray | list) -> np.ndarray:
+    """At each sample, the time since ``label`` (e.g. which person is the closest; one value or a row per
+    sample) last changed; since the first sample where it never did."""
     t = np.asarray(t, dtype=float)
-    label = np.asarray(label)
     if not len(t):
         return np.zeros(0)
-    change = np.concatenate([[True], label[1:] != label[:-1]])
+    label = np.asarray(label).reshape(len(t), -1)
+    change = np.concatenate([[True], (label[1:] != label[:-1]).any(axis=1)])
     since = t[np.maximum.accumulate(np.where(change, np.arange(len(t)), 0))]
     return t - since
 

@@ -240,7 +240,7 @@ def _people_metrics(s: Series, t: np.ndarray, t_from: float = -np.inf) -> dict[s
         return {}
     flange = np.asarray(s.flange_xy)
     min_d = np.inf
-    rows = []  # time, which head (index, count), its offset in camera 1, camera 1's position, the head
+    rows = []  # time, which head (index among how many), its offset in camera 1, camera 1's position, the head
     for tp, heads in zip(s.people_t, s.people, strict=True):
         if heads.size == 0:
             continue
@@ -249,10 +249,10 @@ def _people_metrics(s: Series, t: np.ndarray, t_from: float = -np.inf) -> dict[s
         min_d = min(min_d, float(d.min()))
         k = int(np.argmin(d))
         p_cam = np.linalg.solve(s.T_cam1[i], np.append(heads[k], 1.0))[:3]
-        rows.append((tp, k + 1000 * len(heads), np.hypot(p_cam[0], p_cam[1]), s.T_cam1[i][:3, 3], heads[k]))
+        rows.append((tp, (k, len(heads)), np.hypot(p_cam[0], p_cam[1]), s.T_cam1[i][:3, 3], heads[k]))
     m: dict[str, Any] = {"min_person_distance_m": min_d}
     tc = np.array([r[0] for r in rows])
-    since = time_since_change(tc, np.array([r[1] for r in rows]))  # over the whole run: changes before t_from
+    since = time_since_change(tc, [r[1] for r in rows])  # over the whole run: changes before t_from count
     ev = tc >= t_from
     if not ev.any():
         return m
