@@ -7,6 +7,7 @@ import pytest
 
 from itasc_core.analysis.metrics import (
     Polyline,
+    heading_curvature,
     path_curvature,
     rigid_align_2d,
     slewed_axis_offsets,
@@ -36,6 +37,33 @@ def test_curvature_of_a_circle() -> None:
     th = np.linspace(0, 2 * np.pi, 1500)
     s, k = path_curvature(0.1 * np.column_stack([np.cos(th), np.sin(th)]), window=0.02)
     assert np.nanmedian(k) == pytest.approx(10.0, rel=1e-3)
+
+
+def test_curvature_of_a_circle_from_its_headings() -> None:
+    th = np.linspace(0, 2 * np.pi, 1500)
+    s, k = heading_curvature(0.1 * np.column_stack([np.cos(th), np.sin(th)]), th + np.pi / 2, window=0.02)
+    assert s[-1] == pytest.approx(0.2 * np.pi, rel=1e-5)
+    assert np.nanmedian(k) == pytest.approx(10.0, rel=1e-3)
+
+
+def test_tangent_curvature_of_an_estimate_whose_points_step_sideways() -> None:
+    """The solver's contour estimate carries its tangent; folding in a contour error moves its points
+    sideways without turning it. Steps of 0.5 mm out and back every 5 cm make the points' curvature err (the same
+    window of 2 cm sees each step as a kink), the tangent's does not."""
+    from itasc_core.analysis.report import Series, _contour_metrics
+
+    curve = Polyline(_ellipse())
+    th = np.linspace(0, np.pi, 1500)
+    est = np.column_stack([0.3 * np.cos(th), 0.2 * np.sin(th)])
+    tangent = np.column_stack([-0.3 * np.sin(th), 0.2 * np.cos(th)])
+    normal = np.column_stack([-tangent[:, 1], tangent[:, 0]]) / np.linalg.norm(tangent, axis=1)[:, None]
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(est, axis=0), axis=1))])
+    stepped = est + 5e-4 * (np.floor(arc / 0.05) % 2)[:, None] * normal
+    s = Series(contour_est=stepped, contour_heading=np.arctan2(tangent[:, 1], tangent[:, 0]))
+    m = _contour_metrics(s, curve)
+    assert m["curvature_rms_error_pct"] > 10.0
+    assert m["tangent_curvature_rms_error_pct"] < 1.0
+    assert "tangent_curvature_rms_error_pct" not in _contour_metrics(Series(contour_est=stepped), curve)
 
 
 def test_rigid_alignment_recovers_a_known_offset() -> None:

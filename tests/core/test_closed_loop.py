@@ -227,6 +227,12 @@ def test_estimated_contour_lies_on_the_true_contour(experiment1):
     assert after_contact[-1, 0] > 0.1  # more than 10 cm of contour travelled
     r = np.hypot(after_contact[:, 1] - true.centre[0], after_contact[:, 2] - true.centre[1])
     assert np.abs(r - CIRCLE_R).max() < 5e-4
+    # each point carries the estimated tangent: the circle's there (the direction the contour goes on)
+    radial = np.arctan2(after_contact[:, 2] - true.centre[1], after_contact[:, 1] - true.centre[0])
+    seg = np.diff(after_contact[:, 1:3], axis=0)
+    sense = np.sign(np.median(np.cross(after_contact[:-1, 1:3] - true.centre, seg)))
+    off = np.angle(np.exp(1j * (after_contact[:, 3] - radial - sense * np.pi / 2)))
+    assert np.abs(off).max() < 0.03
 
 
 def test_reported_arc_length_and_contour_in_the_workpiece_frame(experiment1):

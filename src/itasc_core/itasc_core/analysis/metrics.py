@@ -167,14 +167,29 @@ def path_curvature(points: np.ndarray, window: float = 0.02) -> tuple[np.ndarray
     seg = seg[keep]
     ds = np.linalg.norm(seg, axis=1)
     s_mid = np.concatenate([[0.0], np.cumsum(ds)])[:-1] + ds / 2
-    ang = np.unwrap(np.arctan2(seg[:, 1], seg[:, 0]))
+    return s_mid, windowed_slope(s_mid, np.arctan2(seg[:, 1], seg[:, 0]), window)
+
+
+def heading_curvature(points: np.ndarray, heading: np.ndarray, window: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """Arc length and curvature of a sampled 2D path whose tangent angle ``heading`` (rad) is given at each
+    point (an estimate that carries its tangent, like ``/itasc/contour_estimate``): ``d heading / ds`` over
+    the same moving ``window`` as :func:`path_curvature`, without differentiating the points twice."""
+    p = np.asarray(points, dtype=float)
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    return s, windowed_slope(s, np.asarray(heading, dtype=float), window)
+
+
+def windowed_slope(s: np.ndarray, angle: np.ndarray, window: float) -> np.ndarray:
+    """Least-squares slope of the (unwrapped) ``angle`` over arc length ``s`` within ``window`` around each
+    sample; NaN where the window holds fewer than three samples."""
+    ang = np.unwrap(angle)
     kappa = np.full(len(ang), np.nan)
     half = window / 2
-    lo = np.searchsorted(s_mid, s_mid - half)
-    hi = np.searchsorted(s_mid, s_mid + half)
+    lo = np.searchsorted(s, s - half)
+    hi = np.searchsorted(s, s + half)
     for i in range(len(ang)):
         a, b = lo[i], hi[i]
         if b - a >= 3:
-            x = s_mid[a:b] - s_mid[a:b].mean()
+            x = s[a:b] - s[a:b].mean()
             kappa[i] = float(np.dot(x, ang[a:b] - ang[a:b].mean()) / max(np.dot(x, x), 1e-30))
-    return s_mid, kappa
+    return kappa

@@ -21,6 +21,7 @@ from scipy.spatial.transform import Rotation
 from itasc_core.analysis.bag_reader import read_messages
 from itasc_core.analysis.metrics import (
     Polyline,
+    heading_curvature,
     path_curvature,
     rigid_align_2d,
     rms,
@@ -62,6 +63,7 @@ class Series:
     labels: list[str] = field(default_factory=list)
     contour_true: np.ndarray | None = None
     contour_est: np.ndarray | None = None
+    contour_heading: np.ndarray | None = None  # the estimate's tangent angle at each point (None: not in the bag)
     tangent_t: list[float] = field(default_factory=list)  # camera 2's estimate at the contact point:
     tangent_curvature: list[float] = field(default_factory=list)  # curvature [1/m] ...
     tangent_confidence: list[float] = field(default_factory=list)  # ... and its confidence
@@ -111,6 +113,9 @@ def gather(bag: Path) -> Series:
             s.tangent_confidence.append(m.msg.vector.z)
         elif m.topic == "/itasc/contour_estimate":
             s.contour_est = np.array([[p.pose.position.x, p.pose.position.y] for p in m.msg.poses]).reshape(-1, 2)
+            q = np.array([[p.pose.orientation.z, p.pose.orientation.w] for p in m.msg.poses]).reshape(-1, 2)
+            # bags from before the solver published the tangent hold identity orientations
+            s.contour_heading = 2 * np.arctan2(q[:, 0], q[:, 1]) if np.any(q[:, 0] != 0.0) else None
     return s
 
 
@@ -273,19 +278,28 @@ def _contour_metrics(s: Series, curve: Polyline, from_arc: float = 0.0) -> dict[
     figure, from 5 s after first contact (the first millimetres are laid while the probe settles)."""
     if s.contour_est is None:
         return {}
-    est = s.contour_est[_arc(s.contour_est) >= from_arc]
+    keep = _arc(s.contour_est) >= from_arc
+    est = s.contour_est[keep]
     if len(est) < 10:
         return {}
     R, tr, ang = rigid_align_2d(est, curve)
     aligned = est @ R.T + tr
     arc, dist, _ = curve.closest(aligned)
+    s_true, k_true = path_curvature(curve.points)
     out = {
         "contour_max_error_mm": 1e3 * float(dist.max()),
         "contour_rms_error_mm": 1e3 * rms(dist),
         "contour_offset": {"x_mm": 1e3 * float(tr[0]), "y_mm": 1e3 * float(tr[1]), "angle_deg": float(np.degrees(ang))},
     }
+    if s.contour_heading is not None:
+        # the estimate's own tangent (rotated like its points) differentiated once: the curvature of its shape
+        # without the sideways steps its points take when the contour error (y_u) is folded in
+        _, k_est = heading_curvature(aligned, s.contour_heading[keep] + ang)
+        k_ref = np.interp(arc, s_true, np.nan_to_num(k_true), period=curve.length)
+        ok = np.isfinite(k_est)
+        if ok.any():
+            out["tangent_curvature_rms_error_pct"] = 100 * rms(k_est[ok] - k_ref[ok]) / max(rms(k_ref[ok]), 1e-9)
     s_est, k_est = path_curvature(aligned)
-    s_true, k_true = path_curvature(curve.points)
     arc_mid, _, _ = curve.closest(np.column_stack([np.interp(s_est, _arc(aligned), aligned[:, 0]),
                                                    np.interp(s_est, _arc(aligned), aligned[:, 1])]))
     k_ref = np.interp(arc_mid, s_true, np.nan_to_num(k_true), period=curve.length)
@@ -318,12 +332,16 @@ def write_report(bag: Path, out: Path, experiment: str, stiffness: float = 5000.
     _plot_contours(plt, out)
     if s.contour_true is not None and s.contour_est is not None and len(s.contour_est) >= 10:
         curve = Polyline(s.contour_true)
-        R, tr, _ = rigid_align_2d(s.contour_est, curve)
-        se, ke = path_curvature(s.contour_est @ R.T + tr)
+        R, tr, ang = rigid_align_2d(s.contour_est, curve)
+        aligned = s.contour_est @ R.T + tr
+        se, ke = path_curvature(aligned)
         st, kt = path_curvature(curve.points)
         fig, ax = plt.subplots(figsize=(8, 4))
         ax.plot(st, kt, "k-", label="true")
-        ax.plot(se, ke, "r-", label="estimated contour's shape")
+        ax.plot(se, ke, "r-", lw=0.8, label="estimated contour's points")
+        if s.contour_heading is not None:
+            sh, kh = heading_curvature(aligned, s.contour_heading + ang)
+            ax.plot(sh, kh, "g-", label="estimated contour's tangent")
         if s.t:
             contact = _contact_curvature(s, curve, np.asarray(s.t), curve.closest(np.asarray(s.tip_wp)[:, :2])[0])
             if contact is not None and len(contact[0]):

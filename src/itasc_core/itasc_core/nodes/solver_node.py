@@ -705,11 +705,12 @@ class SolverNode(Node):
         path = self._msgs["Path"]()
         path.header.stamp = _to_stamp(now)
         path.header.frame_id = "workpiece"
-        for _, x, y in self.task.contour.path:
+        for _, x, y, angle in self.task.contour.path:
             ps = PoseStamped()
             ps.header = path.header
             ps.pose.position.x, ps.pose.position.y = x, y
-            ps.pose.orientation.w = 1.0
+            # x along the estimated tangent: a viewer draws the path's heading, the report its curvature
+            ps.pose.orientation.z, ps.pose.orientation.w = math.sin(angle / 2), math.cos(angle / 2)
             path.poses.append(ps)
         self._pub_contour.publish(path)
         st = DiagnosticStatus(name="itasc/solver", hardware_id="itasc")

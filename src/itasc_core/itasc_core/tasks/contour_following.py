@@ -124,8 +124,8 @@ class ContourModel:
     by the loop closure from ``sdot``) is folded into the stored pose with the
     current curvature, and so is the estimated contour error
     ``(y_u, theta_u)``, which the estimator then continues from 0. The
-    contact points form :attr:`path` (s, x, y in the estimated front plane; Fig. 6a;
-    :meth:`estimated_contour` gives them in the modelled workpiece frame). The
+    contact points form :attr:`path` (s, x, y in the estimated front plane and the tangent's angle
+    there; Fig. 6a; :meth:`estimated_contour` gives them in the modelled workpiece frame). The
     reported ``y2`` is the arc length travelled, :attr:`s_total`.
     """
 
@@ -133,7 +133,7 @@ class ContourModel:
     base: Fixed = field(default_factory=lambda: Fixed(mutable=True))
     arc: Arc = field(default_factory=lambda: Arc("s"))
     s_total: float = 0.0
-    path: list[tuple[float, float, float]] = field(default_factory=list)  # (s, x, y)
+    path: list[tuple[float, float, float, float]] = field(default_factory=list)  # (s, x, y, tangent angle)
     curvature: list[tuple[float, float]] = field(default_factory=list)  # (s, kappa)
     path_spacing: float = 0.001
     _iu: np.ndarray | None = None
@@ -147,7 +147,7 @@ class ContourModel:
     def _record(self) -> None:
         x, y = float(self.base.T[0, 3]), float(self.base.T[1, 3])
         if not self.path or math.hypot(x - self.path[-1][1], y - self.path[-1][2]) >= self.path_spacing:
-            self.path.append((self.s_total, x, y))
+            self.path.append((self.s_total, x, y, math.atan2(self.base.T[1, 0], self.base.T[0, 0])))
             self.curvature.append((self.s_total, self.arc.kappa))
 
     def estimated_contour(self, chi_u: np.ndarray) -> np.ndarray:
@@ -160,7 +160,7 @@ class ContourModel:
             return np.zeros((0, 3))
         u = dict(zip(UNCERTAINTY, chi_u, strict=True))
         U = ch.chain_pose(plane_uncertainty(), u)
-        pts = np.array([(x, y, 0.0) for _, x, y in self.path])
+        pts = np.array([(x, y, 0.0) for _, x, y, _ in self.path])
         return pts @ U[:3, :3].T + U[:3, 3]
 
     def initialise(self, scene: RobotScene, chi_u: np.ndarray, y: float | None = None, theta: float = 0.0,
