@@ -230,7 +230,8 @@ def test_estimated_contour_lies_on_the_true_contour(experiment1):
     # each point carries the estimated tangent: the circle's there (the direction the contour goes on)
     radial = np.arctan2(after_contact[:, 2] - true.centre[1], after_contact[:, 1] - true.centre[0])
     seg = np.diff(after_contact[:, 1:3], axis=0)
-    sense = np.sign(np.median(np.cross(after_contact[:-1, 1:3] - true.centre, seg)))
+    rel = after_contact[:-1, 1:3] - true.centre
+    sense = np.sign(np.median(rel[:, 0] * seg[:, 1] - rel[:, 1] * seg[:, 0]))  # counter-clockwise: +1
     off = np.angle(np.exp(1j * (after_contact[:, 3] - radial - sense * np.pi / 2)))
     assert np.abs(off).max() < 0.03
 
