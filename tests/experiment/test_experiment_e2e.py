@@ -54,6 +54,8 @@ def test_experiment1_runs_every_node_and_records_every_topic(experiment1_run) ->
     assert not missing, f"the bag lacks {missing}"
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["contact"], metrics  # the guarded approach reached the contour
+    # the recorded contour estimate carries its tangent (the report's curvature profile is taken from it)
+    assert "tangent_curvature_rms_error_pct" in metrics, metrics
     for png in ("fig8_outputs.png", "contact_force.png", "fig7_people.png"):
         assert (out / png).stat().st_size > 10_000
 
