@@ -174,9 +174,14 @@ def heading_curvature(points: np.ndarray, heading: np.ndarray, window: float = 0
     """Arc length and curvature of a sampled 2D path whose tangent angle ``heading`` (rad) is given at each
     point (an estimate that carries its tangent, like ``/itasc/contour_estimate``): ``d heading / ds`` over
     the same moving ``window`` as :func:`path_curvature`, without differentiating the points twice."""
-    p = np.asarray(points, dtype=float)
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
+    s = arc_length(points)
     return s, windowed_slope(s, np.asarray(heading, dtype=float), window)
+
+
+def arc_length(points: np.ndarray) -> np.ndarray:
+    """Arc length along a sampled path (N, d) at each of its points, from 0 at the first."""
+    p = np.asarray(points, dtype=float)
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
 
 
 def windowed_slope(s: np.ndarray, angle: np.ndarray, window: float) -> np.ndarray:

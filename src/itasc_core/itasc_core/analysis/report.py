@@ -21,6 +21,7 @@ from scipy.spatial.transform import Rotation
 from itasc_core.analysis.bag_reader import read_messages
 from itasc_core.analysis.metrics import (
     Polyline,
+    arc_length,
     heading_curvature,
     path_curvature,
     rigid_align_2d,
@@ -278,7 +279,7 @@ def _contour_metrics(s: Series, curve: Polyline, from_arc: float = 0.0) -> dict[
     figure, from 5 s after first contact (the first millimetres are laid while the probe settles)."""
     if s.contour_est is None:
         return {}
-    keep = _arc(s.contour_est) >= from_arc
+    keep = arc_length(s.contour_est) >= from_arc
     est = s.contour_est[keep]
     if len(est) < 10:
         return {}
@@ -300,17 +301,14 @@ def _contour_metrics(s: Series, curve: Polyline, from_arc: float = 0.0) -> dict[
         if ok.any():
             out["tangent_curvature_rms_error_pct"] = 100 * rms(k_est[ok] - k_ref[ok]) / max(rms(k_ref[ok]), 1e-9)
     s_est, k_est = path_curvature(aligned)
-    arc_mid, _, _ = curve.closest(np.column_stack([np.interp(s_est, _arc(aligned), aligned[:, 0]),
-                                                   np.interp(s_est, _arc(aligned), aligned[:, 1])]))
+    s_aligned = arc_length(aligned)
+    arc_mid, _, _ = curve.closest(np.column_stack([np.interp(s_est, s_aligned, aligned[:, 0]),
+                                                   np.interp(s_est, s_aligned, aligned[:, 1])]))
     k_ref = np.interp(arc_mid, s_true, np.nan_to_num(k_true), period=curve.length)
     ok = np.isfinite(k_est)
     if ok.any():
         out["curvature_rms_error_pct"] = 100 * rms(k_est[ok] - k_ref[ok]) / max(rms(k_ref[ok]), 1e-9)
     return out
-
-
-def _arc(p: np.ndarray) -> np.ndarray:
-    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(p, axis=0), axis=1))])
 
 
 def write_report(bag: Path, out: Path, experiment: str, stiffness: float = 5000.0) -> dict[str, Any]:
