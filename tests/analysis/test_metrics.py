@@ -232,3 +232,46 @@ def test_camera_figures_from_the_evaluation_start_and_apart_from_changes_of_the_
     ideal = m["camera_ideal_head_offset_rms_m"]
     assert list(ideal) == ["0.5_rad_s", "1_rad_s", "2_rad_s", "5_rad_s"]
     assert ideal["5_rad_s"] < ideal["2_rad_s"] < ideal["1_rad_s"] < ideal["0.5_rad_s"] < m["camera1_head_offset_rms_m"]
+
+
+def test_speed_counts_while_following_and_its_windows_within_5_percent() -> None:
+    """The speed is a figure of following: it ends where the solver's arc length y2 stopped growing (the
+    clean stop at the contour's end), and each 1 s window counts against the 5 % band, not only the mean."""
+    from itasc_core.analysis.report import Series, following_end, speed_metrics
+
+    t_out = np.linspace(100.0, 120.0, 2001)
+    s = Series(labels=["y1", "y2"], out_t=list(t_out - 100.0), clock_log=[0.0, 20.0], clock_sim=[100.0, 120.0])
+    s.outputs = [np.array([0.01, 0.01 * min(max(0.0, t - 102.0), 15.0)]) for t in t_out]
+    assert following_end(s) == pytest.approx(117.0, abs=0.02)
+    s.outputs = [np.array([0.01, 0.01 * max(0.0, t - 102.0)]) for t in t_out]
+    assert following_end(s) == np.inf  # the run ended while following
+    assert following_end(Series()) == np.inf
+
+    t = np.linspace(0.0, 10.0, 1001)
+    rate = np.where((t >= 4.0) & (t < 5.0), 0.009, 0.0101)  # one second 10 % slow, the rest 1 % fast
+    arc = np.concatenate([[0.0], np.cumsum(rate[:-1] * np.diff(t))])
+    m = speed_metrics(t, arc, 0.01)
+    assert m["speed_within_5pct"]  # the mean is within the band ...
+    assert m["speed_1s_within_5pct_share"] == pytest.approx(0.9)  # ... one window in ten is not
+    assert m["speed_1s_min_mps"] == pytest.approx(0.009, rel=1e-3)
+    assert speed_metrics(t[:1], arc[:1], 0.01) == {}
+
+
+def test_command_smoothness_finds_the_joint_whose_command_alternates() -> None:
+    """A command that reverses at 0.016 rad/s every 4 ms period is 4 rad/s^2 RMS; a steady ramp beside it
+    is its own acceleration. Counted from the evaluation's start, over the commands' median interval (their
+    receive times jitter)."""
+    from itasc_core.analysis.report import Series, command_metrics
+
+    n = 1001
+    log_t = np.arange(n) * 0.004 + np.random.default_rng(3).uniform(-0.001, 0.001, n)  # jittered receive times
+    k = np.arange(n)
+    cmds = [np.array([0.0001 * i, 0.016 * (i % 2), 0.0]) for i in k]
+    s = Series(command_t=list(log_t), commands=cmds, clock_log=[0.0, 4.0], clock_sim=[10.0, 14.0])
+    m = command_metrics(s)
+    assert m["command_acceleration_rms_joint_index"] == 1
+    assert m["command_acceleration_rms_rad_s2"] == pytest.approx(4.0, rel=0.01)
+    assert m["command_period_s"] == pytest.approx(0.004, rel=0.02)
+    s.commands = [np.array([0.0001 * i, 0.0, 0.0]) for i in k]
+    assert command_metrics(s, t_from=12.0)["command_acceleration_rms_rad_s2"] == pytest.approx(0.025, rel=0.01)
+    assert command_metrics(Series()) == {}

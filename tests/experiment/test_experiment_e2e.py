@@ -56,6 +56,9 @@ def test_experiment1_runs_every_node_and_records_every_topic(experiment1_run) ->
     assert metrics["contact"], metrics  # the guarded approach reached the contour
     # the recorded contour estimate carries its tangent (the report's curvature profile is taken from it)
     assert "tangent_curvature_rms_error_pct" in metrics, metrics
+    # the speed's 1 s windows and the commands' smoothness are measured from the recorded commands
+    assert 0.0 <= metrics["speed_1s_within_5pct_share"] <= 1.0, metrics
+    assert metrics["command_acceleration_rms_rad_s2"] > 0.0, metrics
     for png in ("fig8_outputs.png", "contact_force.png", "fig7_people.png"):
         assert (out / png).stat().st_size > 10_000
 

@@ -36,9 +36,10 @@ from itasc_core.description.cell import find_config_dir, load_cell_config
 
 GT_CONTOUR = "/sim/ground_truth/contour"
 GT_PEOPLE = "/sim/ground_truth/people"
+COMMANDS = "/joint_velocity_controller/commands"  # the contract's one 12-joint controller
 TOPICS = [
     "/tf", "/tf_static", GT_CONTOUR, GT_PEOPLE, "/itasc/outputs", "/itasc/desired",
-    "/itasc/contour_estimate", "/people/poses", "/ft_sensor/wrench", "/clock", "/contour/tangent",
+    "/itasc/contour_estimate", "/people/poses", "/ft_sensor/wrench", "/clock", "/contour/tangent", COMMANDS,
 ]
 # o2a = probe frame turned by pi about its y axis: x along the contour, z out of the front plane
 R_PROBE_TO_O2A = Rotation.from_euler("y", np.pi).as_matrix()
@@ -68,6 +69,8 @@ class Series:
     tangent_t: list[float] = field(default_factory=list)  # camera 2's estimate at the contact point:
     tangent_curvature: list[float] = field(default_factory=list)  # curvature [1/m] ...
     tangent_confidence: list[float] = field(default_factory=list)  # ... and its confidence
+    command_t: list[float] = field(default_factory=list)  # receive time of each joint velocity command ...
+    commands: list[np.ndarray] = field(default_factory=list)  # ... and its velocities [rad/s]
     clock_log: list[float] = field(default_factory=list)  # receive time of each /clock ...
     clock_sim: list[float] = field(default_factory=list)  # ... and the sim time it carried
 
@@ -108,6 +111,9 @@ def gather(bag: Path) -> Series:
             target_t, target = (s.out_t, s.outputs) if m.topic == "/itasc/outputs" else (s.des_t, s.desired)
             target_t.append(m.log_time)
             target.append(np.asarray(m.msg.data, dtype=float))
+        elif m.topic == COMMANDS:
+            s.command_t.append(m.log_time)
+            s.commands.append(np.asarray(m.msg.data, dtype=float))
         elif m.topic == "/contour/tangent":
             s.tangent_t.append(m.stamp)
             s.tangent_curvature.append(m.msg.vector.y)
@@ -154,17 +160,66 @@ def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0, sp
     angles = Rotation.from_matrix(R_rel[ev]).as_euler("ZXY")
     m["orientation_rms_deg"] = {k: float(np.degrees(rms(angles[:, i]))) for i, k in enumerate(("theta", "phi", "psi"))}
     s_cont = unwrap_arc(arc, curve.length)
-    speeds = window_speeds(t[ev], s_cont[ev])
     m["arc_length_m"] = float(abs(s_cont[ev][-1] - s_cont[ev][0]))
-    if speeds.size:
-        m["speed_mean_mps"] = float(abs(np.mean(speeds)))
-        m["speed_1s_min_mps"] = float(np.min(np.abs(speeds)))
-        m["speed_1s_max_mps"] = float(np.max(np.abs(speeds)))
-        m["speed_within_5pct"] = bool(abs(m["speed_mean_mps"] - speed) <= 0.05 * speed)
+    # the speed is a figure of following the contour: it ends where the probe stopped at the contour's end
+    t_end = following_end(s)
+    following = ev & (t <= t_end)
+    if np.isfinite(t_end):
+        m["following_until_s"] = float(t_end - t[0])
+    m.update(speed_metrics(t[following], s_cont[following], speed))
+    m.update(command_metrics(s, t_contact + settle))
     m.update(_people_metrics(s, t, t_contact + settle))
     m.update(_contour_metrics(s, curve, _arc_at(s, t_contact + settle)))
     m.update(_contact_curvature_metrics(s, curve, t, arc, t_contact + settle))
     return m
+
+
+def speed_metrics(t: np.ndarray, arc: np.ndarray, speed: float) -> dict[str, Any]:
+    """Speed along the contour from the arc length ``arc`` at times ``t``: the mean, and the 1 s windows'
+    least, greatest and share within 5 % of ``speed`` (issue 7 item 5: 0.01 m/s +-5 %)."""
+    speeds = np.abs(window_speeds(t, arc))
+    if not speeds.size:
+        return {}
+    mean = float(np.mean(speeds))
+    return {"speed_mean_mps": mean, "speed_1s_min_mps": float(np.min(speeds)),
+            "speed_1s_max_mps": float(np.max(speeds)), "speed_within_5pct": bool(abs(mean - speed) <= 0.05 * speed),
+            "speed_1s_within_5pct_share": float(np.mean(np.abs(speeds - speed) <= 0.05 * speed))}
+
+
+def command_metrics(s: Series, t_from: float = -np.inf) -> dict[str, Any]:
+    """How smooth the joint velocity commands are from ``t_from`` on: the RMS of each joint's change from
+    one command to the next over the commands' median interval in sim time (their receive times jitter
+    too much for each interval of its own), the largest over the joints and which joint that is. A
+    command that reverses at the drives' acceleration limit every period is as far from a smooth one as
+    the drives allow, and each drive's ramp to it leaves the joints' motion off the commanded one."""
+    if len(s.commands) < 3 or len({c.shape for c in s.commands}) != 1:
+        return {}
+    t = s.sim_time(s.command_t)
+    keep = t >= t_from
+    if np.count_nonzero(keep) < 3:
+        return {}
+    C, t = np.asarray(s.commands)[keep], t[keep]
+    period = float(np.median(np.diff(t)))
+    if period <= 0.0:
+        return {}
+    per_joint = np.sqrt(np.mean(np.diff(C, axis=0) ** 2, axis=0)) / period
+    j = int(np.argmax(per_joint))
+    return {"command_acceleration_rms_rad_s2": float(per_joint[j]), "command_acceleration_rms_joint_index": j,
+            "command_period_s": period}
+
+
+def following_end(s: Series, still: float = 1e-4, after: float = 1.0) -> float:
+    """Sim time from which the solver's arc length ``y2`` no longer grew (within ``still`` metres) when that
+    is at least ``after`` seconds before its last sample: the clean stop at the end of the contour (issue 7
+    item 2). ``inf`` for a run that ended while following. Only the end of the evaluation comes from the
+    solver's own output; the speed itself is measured along the true contour."""
+    if "y2" not in s.labels or len(s.outputs) < 2:
+        return np.inf
+    i2 = s.labels.index("y2")
+    arc = np.array([o[i2] for o in s.outputs])
+    t_out = s.sim_time(s.out_t)
+    k = int(np.argmax(arc >= arc[-1] - still))
+    return float(t_out[k]) if t_out[-1] - t_out[k] >= after else np.inf
 
 
 def _contact_curvature_metrics(s: Series, curve: Polyline, t: np.ndarray, arc: np.ndarray, t_from: float,
