@@ -14,8 +14,8 @@ The two are timed in alternating blocks of steps (``--blocks``, each side keepin
 its state), so that other processes on a shared machine load both alike.
 
 A third run steps the same task as the solver node does with its defaults: the joint box
-(``config/solver.yaml``: ``acceleration_limits``, the joint-limit horizon) holds what the
-drives reach in one period around the last command, and camera pointing drops one level
+(``config/solver.yaml``: ``acceleration_share`` of ``acceleration_limits``, the joint-limit horizon)
+holds what the commands may reach in one period around the last one, and camera pointing drops one level
 while the primary level does not fit it (:class:`~itasc_core.supervision.CameraPriority`).
 That box binds at almost every step of the task (97 % of experiment 1's solves), and the
 solver then saturates joints level by level (SNS), several hierarchy solves per step: the
@@ -134,7 +134,9 @@ def _node_box() -> dict:
     from itasc_core.description import cell
 
     prm = yaml.safe_load((cell.find_config_dir() / "solver.yaml").read_text())["solver"]["ros__parameters"]
-    return {"acceleration_limits": np.asarray(prm["acceleration_limits"], dtype=float),
+    # the node's box: the share of the drives' limits its commands use (solver_node: acceleration_share)
+    accel = np.asarray(prm["acceleration_limits"], dtype=float) * float(prm["acceleration_share"])
+    return {"acceleration_limits": accel,
             "joint_limit_horizon": float(prm["joint_limit_horizon"]),
             "joint_limit_margin": float(prm["joint_limit_margin"])}
 

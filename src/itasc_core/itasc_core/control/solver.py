@@ -68,9 +68,13 @@ acceleration box around a moving arm (which excludes rest) a joint the top level
 leaves free is held at the box's edge towards rest, so the levels below lose
 part of their motion every period the box binds: a lower level keeps a joint
 moving at little more than one period's reach (``a dt``: 0.016 rad/s for robot
-1's first joints at 250 Hz), and camera pointing in experiment 1 gets 0.1-1.0
-of what it asks. That braking is the reserve a velocity-resolved law keeps for
-the top level. Measured in experiment 1 (60 s; from rest: force error
+1's first joints at 250 Hz; the node's box is ``acceleration_share`` of it), and
+camera pointing in experiment 1 gets 0.1-1.0 of what it asks, the commands
+reversing from one period to the next. That braking is the reserve a
+velocity-resolved law keeps for the top level; centring the solve on the
+present velocity braked by half the reach instead (every joint no level asks
+for then slows down smoothly) ran robot 1 several times faster and lost the
+contact (force error 10-13 N RMS in 40 s of experiment 1). Measured in experiment 1 (60 s; from rest: force error
 0.52 N RMS, camera 1 head offset 1.38 m): starting from the free solution
 clipped into the box gives the lower levels their whole motion (and a result
 continuous across the box's edge), but the robots moved about ten times faster

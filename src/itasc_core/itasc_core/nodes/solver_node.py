@@ -110,6 +110,8 @@ class SolverNode(Node):
         p("joint_limit_horizon", 0.2)
         # rad/s^2 per joint in command order (the drives' limits; the URDF has none): commands stay reachable
         p("acceleration_limits", [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0])
+        # share of those limits the commands use from one step to the next (see config/solver.yaml)
+        p("acceleration_share", 0.7)
         # camera pointing drops below the contact and the minimum distance while the primary level does not
         # fit the joint box, and comes back once it has been met in full for camera_demote_hold s
         # (_camera_priority)
@@ -191,6 +193,11 @@ class SolverNode(Node):
         self.accel = np.asarray(g("acceleration_limits").value, dtype=float)
         if self.accel.shape != (scene.n,) or np.any(self.accel <= 0):
             raise SystemExit(f"solver: acceleration_limits needs {scene.n} positive values")
+        share = g("acceleration_share").value
+        if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0.0 < share <= 1.0:
+            raise SystemExit(f"solver: acceleration_share must be a number in (0, 1], got {share!r}")
+        # what the commands may change by per second: the box and the blend below (_step) both use it
+        self.accel = self.accel * float(share)
         self._person_id = ""
         self._person_margin = 0.0
         self._rejections: dict[str, int] = {}
