@@ -71,3 +71,27 @@ def test_experiment1_force_settles_near_30_newton(experiment1_run) -> None:
     # K x the true penetration (sim geometry, not the solver's estimate), from 5 s after first contact
     assert abs(metrics["contact_force_mean_N"] - 30.0) < 8.0, metrics
     assert metrics["contact_force_rms_error_N"] < 10.0, metrics
+
+
+@pytest.mark.slow
+@pytest.mark.ros
+def test_experiment1_commands_change_by_their_share_of_the_drives_reach(experiment1_run) -> None:
+    """In lockstep each command stands for one period, and it changes from the last by at most
+    acceleration_share of what the drives reach in that period (config/solver.yaml), so every drive reaches
+    it early in the period and the robots' relative motion is what the solver commanded."""
+    import numpy as np
+    import yaml
+
+    from itasc_core.analysis.bag_reader import read_messages
+    from itasc_core.description.cell import find_config_dir
+
+    out, _ = experiment1_run
+    prm = yaml.safe_load((find_config_dir() / "solver.yaml").read_text())["solver"]["ros__parameters"]
+    sim = yaml.safe_load((find_config_dir() / "sim.yaml").read_text())["sim_bridge"]["ros__parameters"]
+    period = 1.0 / float(sim["rates"]["joint_states"])
+    reach = float(prm["acceleration_share"]) * np.asarray(prm["acceleration_limits"]) * period
+    cmds = np.array([m.msg.data for m in read_messages(out / "bag", ["/joint_velocity_controller/commands"])])
+    assert len(cmds) > 1000
+    change = np.abs(np.diff(cmds, axis=0))
+    assert np.all(change <= reach * (1 + 1e-6) + 1e-12), (change / reach).max(axis=0)
+    assert (change / reach).max() > 0.9  # the box did bind: the figure is its share, not a looser one
