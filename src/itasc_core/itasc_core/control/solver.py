@@ -74,8 +74,9 @@ reversing from one period to the next. That braking is the reserve a
 velocity-resolved law keeps for the top level; centring the solve on the
 present velocity braked by half the reach instead (every joint no level asks
 for then slows down smoothly) ran robot 1 several times faster and lost the
-contact (force error 10-13 N RMS in 40 s of experiment 1). Measured in experiment 1 (60 s; from rest: force error
-0.52 N RMS, camera 1 head offset 1.38 m): starting from the free solution
+contact (force error 10-13 N RMS in 40 s of experiment 1). Measured in
+experiment 1 (60 s; from rest: force error 0.52 N RMS, camera 1 head offset
+1.38 m): starting from the free solution
 clipped into the box gives the lower levels their whole motion (and a result
 continuous across the box's edge), but the robots moved about ten times faster
 and lost the contact again and again (force error 10.6-12.6 N, camera
