@@ -38,7 +38,7 @@ solver:
     # new command at its own limit, so a change of a whole period's reach takes the whole period on some
     # joints and a moment on others: the robots' relative motion (the contact) is off what was commanded
     # until the slowest drive arrives. Experiment 1, 160 s lockstep, share 1 / 0.7 / 0.5: force error
-    # 0.85-0.95 / 0.44-0.47 / 0.31 N RMS, 1 s speed windows within 5 % 85 / 98-99 / 100 %, contour
+    # 0.85-0.95 / 0.41-0.47 / 0.31 N RMS, 1 s speed windows within 5 % 85 / 98-99 / 100 %, contour
     # 0.86-1.20 / 1.50-1.64 / 1.99-2.05 mm, camera 1 1.46 / 1.52 / 1.61 m (robot 1 turns slower, and in
     # other ways); experiment 2 (robot 1 still) the same at each.
     acceleration_share: 0.7
