@@ -327,6 +327,25 @@ def test_controller_survives_bad_input_and_stops_on_request():
     assert np.all(ctl.step(0.05, q).qdot == 0.0)
 
 
+def test_an_external_estimate_is_carried_from_its_stamp_to_the_step():
+    """The tracker's person is for its scan's time: a step 0.3 s later takes it 0.3 s along its velocity
+    (real time on a loaded machine delivered it up to a second late), with the position's variance grown by
+    the velocity's; never more than the horizon, never backwards, and as given without a stamp."""
+    from itasc_core.controller import ExternalEstimate
+
+    task = cf.build()
+    ctl = cf.make_controller(task)
+    q = cell.nominal_posture()
+    ix, iy = task.uncertainty.index("x_p"), task.uncertainty.index("y_p")
+    cv = np.diag([0.04, 0.04])
+    for stamp, moved in ((9.7, 0.3), (5.0, ctl.external_horizon), (10.2, 0.0), (None, 0.0)):
+        ext = ExternalEstimate(["x_p", "y_p"], np.array([1.0, -2.0]), np.array([0.5, 0.0]), np.diag([0.01, 0.01]),
+                               cv, stamp)
+        ctl.step(10.0, q, [], [ext])
+        np.testing.assert_allclose(ctl.ekf.chi_u[[ix, iy]], [1.0 + 0.5 * moved, -2.0], atol=1e-12)
+        np.testing.assert_allclose(ctl.ekf.P[ix, ix], 0.01 + 0.04 * moved**2, rtol=1e-9)
+
+
 def test_plane_coordinates_held_at_zero_without_laser_even_when_force_sees_them():
     task = cf.build()
     ctl = cf.make_controller(task, phase=cf.CONTOUR)

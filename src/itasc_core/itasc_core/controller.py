@@ -148,6 +148,10 @@ class Controller:
         #: wider joint velocity limits (lower, upper) for a step whose box (the solver's limits, e.g. what the
         #: drives reach in one period) leaves the top level unmet even at scale 0; None: no fallback
         self.fallback_limits: tuple[np.ndarray, np.ndarray] | None = None
+        #: an external estimate stamped before the step is carried to it along its own velocity, for at most
+        #: this long [s] (the tracker's person: its scan's time, which real time on a loaded machine leaves
+        #: tens of milliseconds to a second behind the step)
+        self.external_horizon = 1.0
         self.t: float | None = None
         self.last_seen: dict[str, float] = {}
         self._rows = {m.name: self.measurements.rows([m.name]) for m in self.measurements.measurements}
@@ -214,8 +218,9 @@ class Controller:
         ekf = self.ekf
         ekf.predict(dt)
         for ext in externals:
+            value, cov_pos = _carried_to(ext, t, self.external_horizon)
             try:
-                ekf.set_external(list(ext.coordinates), ext.value, ext.velocity, ext.cov_pos, ext.cov_vel)
+                ekf.set_external(list(ext.coordinates), value, ext.velocity, cov_pos, ext.cov_vel)
             except (ValueError, KeyError, IndexError):
                 continue
             for c in ext.coordinates:
@@ -383,6 +388,21 @@ class Controller:
                     # a copy: the task's own weights stay as configured
                     lv.weights = lv.weights.copy()
                     lv.weights[i] = 0.0
+
+
+
+def _carried_to(ext: ExternalEstimate, t: float, horizon: float) -> tuple[np.ndarray, np.ndarray | None]:
+    """``ext``'s value (and position covariance) at time ``t``: moved along its velocity from its stamp, for at
+    most ``horizon`` s (constant velocity, the tracker's own motion model); as given without a stamp, a
+    velocity or a lag."""
+    lag = 0.0 if ext.stamp is None or not math.isfinite(ext.stamp) else min(max(t - ext.stamp, 0.0), horizon)
+    if lag <= 0.0 or ext.velocity is None:
+        return ext.value, ext.cov_pos
+    value = np.asarray(ext.value, dtype=float) + lag * np.asarray(ext.velocity, dtype=float)
+    cov = ext.cov_pos
+    if cov is not None and ext.cov_vel is not None and np.shape(cov) == np.shape(ext.cov_vel):
+        cov = np.asarray(cov, dtype=float) + lag * lag * np.asarray(ext.cov_vel, dtype=float)
+    return value, cov
 
 
 def make_ekf(task: Task, accel_noise: Sequence[float] | float, P0_pos, P0_vel,

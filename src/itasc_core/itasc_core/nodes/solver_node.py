@@ -161,6 +161,8 @@ class SolverNode(Node):
         self.ctl = cf.make_controller(self.task, phase=g("start_phase").value)
         # the node supervises the person itself (predict, then fall back): no gate on z4
         self.ctl.gates = [gt for gt in self.ctl.gates if gt.measurement != "z4"]
+        # the tracker's person is for its scan's time: carried to the step for as long as a silent tracker's is
+        self.ctl.external_horizon = float(g("person_predict").value)
         self.params = self.task.params
         self.n = scene.n
         self.period = 1.0 / float(g("rate").value)
