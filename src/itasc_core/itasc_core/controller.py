@@ -390,7 +390,6 @@ class Controller:
                     lv.weights[i] = 0.0
 
 
-
 def _carried_to(ext: ExternalEstimate, t: float, horizon: float) -> tuple[np.ndarray, np.ndarray | None]:
     """``ext``'s value (and position covariance) at time ``t``: moved along its velocity from its stamp, for at
     most ``horizon`` s (constant velocity, the tracker's own motion model); as given without a stamp, a

@@ -74,8 +74,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 class SolverNode(Node):
-    def __init__(self) -> None:
-        super().__init__("solver")
+    def __init__(self, **node_kwargs) -> None:
+        super().__init__("solver", **node_kwargs)  # e.g. context=: a test's own rclpy context
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
         from nav_msgs.msg import Odometry, Path
@@ -95,23 +95,31 @@ class SolverNode(Node):
         sensor = QoSProfile(depth=100, reliability=ReliabilityPolicy.BEST_EFFORT)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        from rcl_interfaces.msg import ParameterDescriptor
+
         p = self.declare_parameter
+        # read once at start-up: a change while running would do nothing, so ROS refuses it (read_only)
+        fixed = ParameterDescriptor(read_only=True, description="read at start-up")
+
+        def ro(name, value):
+            return p(name, value, fixed)
+
         cell_cfg = cell.load_cell_config()
-        p("robot_description", "")
-        p("urdf_path", "")
-        p("joint_names", cell.joint_names(cell_cfg))
-        p("command_topics", [""])
-        p("rate", 250.0)
-        p("step_on_joint_states", False)
-        p("enabled", True)
-        p("start_phase", "approach")
+        ro("robot_description", "")
+        ro("urdf_path", "")
+        ro("joint_names", cell.joint_names(cell_cfg))
+        ro("command_topics", [""])
+        ro("rate", 250.0)
+        ro("step_on_joint_states", False)
+        ro("enabled", True)
+        ro("start_phase", "approach")
         p("stop_arc_length", 1.5)
         p("joint_limit_margin", 0.02)
         p("joint_limit_horizon", 0.2)
         # rad/s^2 per joint in command order (the drives' limits; the URDF has none): commands stay reachable
-        p("acceleration_limits", [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0])
+        ro("acceleration_limits", [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0])
         # share of those limits the commands use from one step to the next (see config/solver.yaml)
-        p("acceleration_share", 0.7)
+        ro("acceleration_share", 0.7)
         # camera pointing drops below the contact and the minimum distance while the primary level does not
         # fit the joint box, and comes back once it has been met in full for camera_demote_hold s
         # (_camera_priority)
@@ -124,23 +132,23 @@ class SolverNode(Node):
         # only sensors whose coordinates no other reading can correct (the laser: loop d's plane); the force
         # readings are rejected for good reasons around contact changes
         p("recover_measurements", ["z6"])
-        p("joint_state_timeout_periods", 3.0)
-        p("ft_timeout", 0.1)
-        p("force_limit", 120.0)
-        p("person_predict", 1.0)
-        p("person_speed", 1.5)
+        ro("joint_state_timeout_periods", 3.0)
+        ro("ft_timeout", 0.1)
+        ro("force_limit", 120.0)
+        ro("person_predict", 1.0)
+        ro("person_speed", 1.5)
         # the minimum distance is kept from the estimate plus this many standard deviations of it (at most 0.2 m):
         # the tracker sees legs, and its error must not eat into the safety distance
         p("person_sigma_margin", 2.0)
         # the frame whose horizontal distance to the person must stay >= the minimum distance too (robot 1's
         # flange): loop b constrains o1b (the workpiece frame, 0.12 m in front of it), so y7's bound grows by
         # what the person's direction needs (_o1b_bound). "" = o1b only
-        p("distance_frame", "robot1_tool0")
+        ro("distance_frame", "robot1_tool0")
         p("probe_mass", float(cell_cfg["probe"]["mass"]))
-        p("task_config", "")
+        ro("task_config", "")
         p("use_vision", True)  # false: /contour/tangent is ignored (a cell without camera 2)
         p("vision_min_confidence", 0.3)
-        p("tare_on_start", True)  # zero the F/T bias from the first readings, before any contact
+        ro("tare_on_start", True)  # zero the F/T bias from the first readings, before any contact
         g = self.get_parameter
 
         # values read in the control step, kept current by _on_parameters (get_parameter costs more per step)

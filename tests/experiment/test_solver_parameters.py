@@ -1,0 +1,33 @@
+"""The solver node's parameters while it runs: what it reads every step changes it, what it reads once at
+start-up is refused (ROS's read_only) instead of being accepted and doing nothing."""
+
+from __future__ import annotations
+
+import pytest
+
+
+@pytest.mark.ros
+def test_start_up_parameters_are_refused_while_running_and_task_values_taken() -> None:
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from itasc_core.nodes.solver_node import SolverNode
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = None
+    try:
+        node = SolverNode(context=context)
+        for name, value in (("rate", 100.0), ("acceleration_share", 0.5), ("joint_names", ["a"] * 12)):
+            result = node.set_parameters([Parameter(name, value=value)])[0]
+            assert not result.successful, name
+            assert node.get_parameter(name).value != value
+        ok = node.set_parameters([Parameter("weights.y8", value=0.5), Parameter("retreat_speed", value=0.01)])
+        assert all(r.successful for r in ok)
+        assert node.weights["y8"] == 0.5 and node._prm["retreat_speed"] == 0.01
+        bad = node.set_parameters([Parameter("weights.y8", value=-1.0)])[0]
+        assert not bad.successful and "y8" in bad.reason
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
