@@ -35,6 +35,13 @@ contour_following:
     y8: 0.3
     y9: 0.3
     y10: 0.5
+  # Inequalities: the deceleration [unit/s^2] the robots can keep the bound with. y7 >= 0.7 m is then
+  # approached no faster than sqrt(2 a (y7 - 0.7)) as well as K_p (y7 - 0.7): robot 1 starts to retreat
+  # from a person walking up while it can still reach the person's speed. With the linear feedback alone
+  # a person at 0.5 m/s asked robot 1 for K_p x 0.5 = 1 m/s^2 when the bound began to bind; robot 1,
+  # with robot 2 following it, reaches about 0.35 m/s^2 at the flange (experiment 1).
+  deceleration:
+    y7: 0.3
   # W_y diagonal. Experiment 2 sets y7..y10 (loops b and c) to 0.
   weights:
     y1: 1.0

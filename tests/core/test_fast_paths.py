@@ -13,6 +13,7 @@ and against the strict hierarchy written out with pseudo-inverses.
 from __future__ import annotations
 
 import itertools
+import math
 
 import numpy as np
 import pinocchio as pin
@@ -179,6 +180,10 @@ def _plain_levels(task, t: float, chidot_u: np.ndarray) -> list[tuple]:
             fb = 0.0 if c.kind == "vel" else c.gain * (y_d - task.y[i])
             if c.max_feedback is not None:
                 fb = min(max(fb, -c.max_feedback), c.max_feedback)
+            if c.deceleration is not None:  # the velocity damper: y7 in the config
+                gap = task.y[i] - y_d if c.kind == "ge" else y_d - task.y[i]
+                limit = math.sqrt(2.0 * c.deceleration * max(gap, 0.0))
+                fb = max(fb, -limit) if c.kind == "ge" else min(fb, limit)
             rhs = yd_d + fb - Bu[i]
             if c.max_rate is not None and c.kind not in ("ge", "le"):
                 rhs = min(max(rhs, -c.max_rate), c.max_rate)

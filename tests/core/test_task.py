@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -109,6 +111,46 @@ def test_inequality_takes_no_freedom_while_inactive_and_holds_when_active(paper)
     res = solver.solve(levels)
     assert res.active[0][row]
     assert levels[0].A[row] @ res.qdot >= levels[0].lower[row] - 1e-9
+
+
+def _closest_approach(constraint, acceleration: float, speed: float = 0.5, dt: float = 0.004) -> float:
+    """How far past its bound a ``>=`` distance goes: a person walks at a robot that keeps still unless
+    the constraint asks it to flee, and whose velocity changes by at most ``acceleration``."""
+    x_robot = v_robot = 0.0
+    x_person, v_person = 2.0, -speed
+    low = math.inf
+    for k in range(int(8.0 / dt)):
+        y = x_person - x_robot
+        low = min(low, y - constraint.desired)
+        # ydot = v_person - v_robot >= the velocity reference: the robot's velocity at most this
+        wanted = min(0.0, v_person - constraint.velocity_reference(k * dt, y))
+        v_robot += min(max(wanted - v_robot, -acceleration * dt), acceleration * dt)
+        x_robot += v_robot * dt
+        x_person += v_person * dt
+    return low
+
+
+def test_a_damped_inequality_is_kept_by_a_robot_that_reaches_only_its_deceleration():
+    """Constraint.deceleration (y7 in the config): the bound is approached no faster than
+    sqrt(2 a gap), so a robot that changes its speed by ``a`` keeps it; the linear feedback alone asks for
+    K_p times the person's speed when it starts to bind and the person gets 0.17 m past it."""
+    from itasc_core.model.constraints import Constraint
+
+    linear = Constraint("y7", "y7", "ge", 0.7, 2.0)
+    damped = Constraint("y7", "y7", "ge", 0.7, 2.0, deceleration=0.3)
+    assert _closest_approach(linear, 0.3) < -0.15
+    assert _closest_approach(damped, 0.3) > -0.002
+    assert _closest_approach(linear, 1.0) > -0.002  # a robot that reaches K_p x speed needs no damper
+    # far from the bound the damper binds, near it the linear feedback; a violated bound pushes back
+    assert damped.velocity_reference(0.0, 1.0) == pytest.approx(-math.sqrt(2 * 0.3 * 0.3))
+    assert damped.velocity_reference(0.0, 0.75) == pytest.approx(-2.0 * 0.05)
+    assert damped.velocity_reference(0.0, 0.6) == pytest.approx(0.2)
+    upper = Constraint("c", "c", "le", 1.0, 2.0, deceleration=0.5)  # <= mirrored
+    assert upper.velocity_reference(0.0, 0.0) == pytest.approx(1.0)
+    with pytest.raises(ValueError, match="deceleration"):
+        Constraint("y1", "y1", "eq", 0.0, 2.0, deceleration=0.3)
+    with pytest.raises(ValueError, match="deceleration"):
+        Constraint("y7", "y7", "ge", 0.7, 2.0, deceleration=0.0)
 
 
 def test_constraints_change_between_steps(paper):

@@ -21,6 +21,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numpy as np
+
 KINDS = ("eq", "ge", "le", "vel")
 
 
@@ -58,12 +60,20 @@ class Constraint:
     #: Camera pointing uses it: the camera lags a person walking past close by instead of panning the
     #: robot faster than the rest of the task can follow.
     max_rate: float | None = None
+    #: inequalities only: the deceleration [unit/s^2] the robots can hold the output's approach to its
+    #: bound with. The bound is then approached no faster than ``sqrt(2 a (y_hat - y_d))`` besides
+    #: ``K_p (y_hat - y_d)``, so keeping it never needs more than ``a`` (a velocity damper); None: the
+    #: linear feedback alone, which asks for ``K_p`` times the approach speed at once where it binds.
+    deceleration: float | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f"constraint {self.name}: kind must be one of {KINDS}, got {self.kind!r}")
         if self.weight < 0.0 or self.gain < 0.0:
             raise ValueError(f"constraint {self.name}: weight and gain must be >= 0")
+        if self.deceleration is not None and not (self.deceleration > 0.0 and self.kind in ("ge", "le")):
+            raise ValueError(f"constraint {self.name}: deceleration must be > 0 and on an inequality, got "
+                             f"{self.deceleration} on a {self.kind!r} constraint")
 
     def reference(self, t: float) -> tuple[float, float]:
         """``(y_d, ydot_d)`` at time ``t``. For ``"vel"`` a constant ``desired`` is the velocity."""
@@ -82,4 +92,18 @@ class Constraint:
         fb = self.gain * (y_d - y_hat)
         if self.max_feedback is not None:
             fb = min(max(fb, -self.max_feedback), self.max_feedback)
+        if self.deceleration is not None:
+            fb = float(damped_feedback(fb, y_hat - y_d if self.kind == "ge" else y_d - y_hat,
+                                       self.deceleration, self.kind == "ge"))
         return yd_d + fb
+
+
+def damped_feedback(fb, gap, deceleration, lower_bound: bool):
+    """An inequality's feedback with the approach to its bound limited to ``sqrt(2 a gap)``.
+
+    ``gap`` is the distance to the bound on the side the inequality allows (``y - y_d`` for ``>=``,
+    ``y_d - y`` for ``<=``; <= 0 when violated, where the linear feedback pushes back alone). Works on
+    floats and arrays alike.
+    """
+    limit = np.sqrt(2.0 * deceleration * np.maximum(gap, 0.0))
+    return np.maximum(fb, -limit) if lower_bound else np.minimum(fb, limit)

@@ -24,7 +24,7 @@ from numpy.lib.stride_tricks import as_strided
 from scipy.linalg import lapack
 
 from itasc_core.control.solver import Level
-from itasc_core.model.constraints import Constraint, Output
+from itasc_core.model.constraints import Constraint, Output, damped_feedback
 from itasc_core.model.loop import Loop, LoopModel, PinocchioLoops
 from itasc_core.model.robots import RobotScene
 from itasc_core.numeric import is_float_vector
@@ -181,6 +181,8 @@ class Task:
         rate = np.array([np.inf if c.max_rate is None or c.kind in ("ge", "le") else c.max_rate for c in ordered])
         weights = np.array([c.weight for c in ordered], dtype=float)
         ge, le = kinds == "ge", kinds == "le"
+        damped = [(i, c.deceleration, c.kind == "ge") for i, c in enumerate(ordered) if c.deceleration is not None]
+        damper = None if not damped else tuple(np.array(v) for v in zip(*damped, strict=True))
         self._arrays = []
         bounds = []
         start = 0
@@ -200,7 +202,7 @@ class Task:
                       (-clip, clip) if clipped else None, (-rate, rate) if rate_bounded else None,
                       le.nonzero()[0] if le.any() else None, ge.nonzero()[0] if ge.any() else None,
                       [(i, c) for i, c in enumerate(ordered) if callable(c.desired)],
-                      gain, y_d, yd_d, bounds, [f"level {lv}" for lv in self._levels_of])
+                      gain, y_d, yd_d, bounds, [f"level {lv}" for lv in self._levels_of], damper)
 
     def constraint(self, name: str) -> Constraint:
         try:
@@ -382,16 +384,21 @@ class Task:
         """The solver's priority levels, highest first: rows of ``A`` with bounds
         ``ydot_d + K_p (y_d - y_hat) - B chidot_u`` (eqs. (20), (21)), the feedback within each
         constraint's ``max_feedback`` and the whole within its ``max_rate``."""
-        rows, clip, rate, le, ge, traj, gain, y_d, yd_d, bounds, names = self._plan
+        rows, clip, rate, le, ge, traj, gain, y_d, yd_d, bounds, names, damper = self._plan
         # all levels' rows at once (the same elementwise arithmetic as level by level)
         if traj:
             y_d, yd_d = y_d.copy(), yd_d.copy()
             for i, c in traj:
                 y_d[i], yd_d[i] = c.reference(t)
-        fb = gain * (y_d - self.y[rows])
+        y = self.y[rows]
+        fb = gain * (y_d - y)
         if clip is not None:  # the same as np.clip(fb, -clip, clip), without its overhead
             np.maximum(fb, clip[0], out=fb)
             np.minimum(fb, clip[1], out=fb)
+        if damper is not None:  # inequalities approached no faster than they can still be kept
+            i, a, lower_bound = damper
+            gap = np.where(lower_bound, y[i] - y_d[i], y_d[i] - y[i])
+            fb[i] = np.where(lower_bound, damped_feedback(fb[i], gap, a, True), damped_feedback(fb[i], gap, a, False))
         rhs = yd_d + fb
         if chidot_u is not None:
             Bu = self.B[rows] @ chidot_u

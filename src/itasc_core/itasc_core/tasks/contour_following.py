@@ -337,8 +337,11 @@ def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | No
     # bounds feedback and the person's motion together, so a person walking past close to camera 1 does
     # not have robot 1 pan, and turn the workpiece under the probe, faster than robot 2 can follow
     clip, rate = cfg.get("max_feedback") or {}, cfg.get("max_rate") or {}
+    # the minimum distance approached no faster than robot 1 can still retreat from it (Constraint.deceleration)
+    decel = cfg.get("deceleration") or {}
     constraints = [Constraint(n, n, kinds.get(n, "eq"), desired.get(n, 0.0), float(g.get(n, 0.0)),
-                              float(w[n]), 0, clip.get(n), rate.get(n)) for n in PRIMARY]
+                              float(w[n]), 0, clip.get(n), rate.get(n),
+                              None if decel.get(n) is None else float(decel[n])) for n in PRIMARY]
     nominal = cell.nominal_posture(cell_cfg)
     secondary = _per_joint(w["secondary"], scene.n, "weights.secondary")
     for i, jn in enumerate(scene.joint_names):
