@@ -8,6 +8,9 @@ sim_bridge:
   ros__parameters:
     physics_rate: 1000.0        # joint integration steps per sim second
     real_time_factor: 1.0       # sim seconds per wall second; 0 = as fast as possible
+    # wall seconds the sim may fall behind that pace and catch up; further behind (a loaded machine) it runs
+    # on slower than real time instead of sprinting through control periods with stale commands
+    max_lag: 0.02
     lockstep: false             # true: after each /joint_states wait for the next command
     lockstep_timeout: 1.0       # wall seconds to wait for it before stepping on
     # hold sim time 0 until /joint_states, /ft_sensor/wrench and /laser_distance/range each have this

@@ -8,7 +8,7 @@ import pytest
 
 from itasc_core.description.cell import joint_names, load_cell_config
 from itasc_sim_bridge.config import DEFAULTS, config_file, flatten, load_sim_config, merge
-from itasc_sim_bridge.node import command_layout, parse_own_args, period_steps, split_cli
+from itasc_sim_bridge.node import command_layout, parse_own_args, period_steps, real_time_pace, split_cli
 
 CONFIG = Path(__file__).resolve().parents[2] / "config"
 CONTRACT = joint_names(load_cell_config())
@@ -74,3 +74,25 @@ def test_cli_splits_ros_arguments_and_parses_duration():
     for bad in (["--duration", "x"], ["--duration", "-1"], ["--frobnicate"]):
         with pytest.raises(SystemExit):
             parse_own_args(bad)
+
+
+def test_real_time_pace_sleeps_ahead_catches_up_a_little_and_gives_a_larger_lag_up():
+    """real_time_pace: ahead of the pace the loop sleeps; behind by up to max_lag it runs on to catch up;
+    further behind it runs on from now (slower than real time) instead of sprinting through control
+    periods whose commands wait for the executor."""
+    # 1 s of sim time at rtf 1 from (10, 0): due at wall 11
+    assert real_time_pace(10.0, 0.0, 1.0, 1.0, 10.9, 0.02) == pytest.approx((0.1, 10.0, 0.0))
+    assert real_time_pace(10.0, 0.0, 1.0, 0.5, 10.9, 0.02) == pytest.approx((1.1, 10.0, 0.0))  # half speed
+    assert real_time_pace(10.0, 0.0, 1.0, 1.0, 11.015, 0.02) == (0.0, 10.0, 0.0)  # within the lag: catch up
+    assert real_time_pace(10.0, 0.0, 1.0, 1.0, 11.3, 0.02) == (0.0, 11.3, 1.0)  # behind: a new reference
+    assert real_time_pace(10.0, 0.0, 1.0, 1.0, 11.3, 0.5) == (0.0, 10.0, 0.0)  # the old 0.5 s sprint
+    # a loop whose periods take 1.5 of their real time never gets more than max_lag behind
+    wall0, sim0, wall, sim = 0.0, 0.0, 0.0, 0.0
+    worst = 0.0
+    for _ in range(1000):
+        sim += 0.004
+        wall += 0.006
+        wait, wall0, sim0 = real_time_pace(wall0, sim0, sim, 1.0, wall, 0.02)
+        wall += wait
+        worst = max(worst, wall - (wall0 + (sim - sim0)))
+    assert worst <= 0.02 + 0.006

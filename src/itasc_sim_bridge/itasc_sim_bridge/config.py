@@ -18,6 +18,7 @@ import yaml
 DEFAULTS: dict[str, Any] = {
     "physics_rate": 1000.0,
     "real_time_factor": 1.0,          # 0: as fast as possible
+    "max_lag": 0.02,                  # wall seconds behind real time before the sim stops catching up
     "lockstep": False,                # each control period waits for the next command
     "lockstep_timeout": 1.0,          # wall seconds to wait for it
     "wait_for_subscribers": 0,        # before the first step: this many matched subscribers on each controller input

@@ -32,7 +32,7 @@ options:
   --duration S   stop after S seconds of sim time (overrides the `duration` parameter; 0 = run until Ctrl-C)
   -h, --help     print this help and exit
 
-Parameters (see config/sim.yaml): real_time_factor (1.0; 0 = as fast as possible),
+Parameters (see config/sim.yaml): real_time_factor (1.0; 0 = as fast as possible), max_lag,
 lockstep, lockstep_timeout, wait_for_subscribers, wait_for_subscribers_timeout, seed,
 joint_names, command_topics, rates.*, ft.*, laser_distance.*, scan.*, camera.*,
 calibration.robot2_base, calibration.workpiece, people_scenario, workpiece_config, environment_config.
@@ -158,6 +158,8 @@ class SimBridge:
         self.periods = {key[6:]: period_steps(float(prm[key]), pr, key) for key in prm if key.startswith("rates.")}
         if self.periods["joint_states"] == 0:
             raise ValueError("rates.joint_states must be > 0: it is the control period")
+        if not float(prm["max_lag"]) >= 0.0:
+            raise ValueError(f"max_lag must be >= 0 (wall seconds behind real time), got {prm['max_lag']}")
         self.done = threading.Event()
         self.failed: BaseException | None = None
         # out of lockstep each camera renders in a process of its own (render_worker: the physics keeps its
@@ -338,6 +340,7 @@ class SimBridge:
         scene = self.scene
         per_control = self.periods["joint_states"]
         rtf = float(prm["real_time_factor"])
+        max_lag = float(prm["max_lag"])
         duration = float(prm["duration"])
         self._publish_due(0)
         wall0, sim0 = time.monotonic(), scene.time
@@ -360,12 +363,9 @@ class SimBridge:
             if duration > 0.0 and scene.time >= duration - 1e-9:
                 break
             if rtf > 0.0:
-                ahead = wall0 + (scene.time - sim0) / rtf - time.monotonic()
-                if ahead > 0.0:
-                    time.sleep(ahead)
-                elif ahead < -0.5:
-                    # far behind (a loaded machine): run on at best speed, do not sprint to catch up
-                    wall0, sim0 = time.monotonic(), scene.time
+                wait, wall0, sim0 = real_time_pace(wall0, sim0, scene.time, rtf, time.monotonic(), max_lag)
+                if wait > 0.0:
+                    time.sleep(wait)
 
     def _send(self, key: str, msg: Any) -> None:
         self.pub[key].publish(msg)
@@ -540,6 +540,26 @@ class SimBridge:
             worker.close()
         self.scene.close()
         self.node.destroy_node()
+
+
+def real_time_pace(wall0: float, sim0: float, sim_time: float, rtf: float, now: float, max_lag: float
+                   ) -> tuple[float, float, float]:
+    """How long the sim loop sleeps to keep ``rtf`` (sim seconds per wall second from ``(wall0, sim0)``),
+    and the reference it keeps: behind by more than ``max_lag`` wall seconds it gives the lag up and runs on
+    from ``now`` (returns 0 and the new reference) instead of sprinting to catch up.
+
+    A sprint steps the physics several periods per control period of wall time while the commands wait
+    for the executor: on a loaded 2-core machine the sim applied a command in 25 % of its control periods,
+    with gaps of 40-130 ms of sim time (0.5 s allowed before), and the drives' watchdog (0.1 s) braked the
+    arms while a person walked up to robot 1. A real cell's time does not sprint; running slower than real
+    time keeps each command's interval as the controller meant it.
+    """
+    ahead = wall0 + (sim_time - sim0) / rtf - now
+    if ahead > 0.0:
+        return ahead, wall0, sim0
+    if ahead < -max_lag:
+        return 0.0, now, sim_time
+    return 0.0, wall0, sim0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
