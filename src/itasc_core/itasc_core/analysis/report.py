@@ -367,13 +367,14 @@ def _contour_metrics(s: Series, curve: Polyline, from_arc: float = 0.0) -> dict[
 
 
 def write_report(bag: Path, out: Path, experiment: str, stiffness: float = 5000.0) -> dict[str, Any]:
-    """Read the bag, write ``metrics.json`` and the PNG figures into ``out``."""
+    """Read the bag, write ``metrics.json`` and the PNG figures into ``out`` (made if missing)."""
     import matplotlib
 
     matplotlib.use("Agg")  # plots must not need a screen
     import matplotlib.pyplot as plt
 
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     s = gather(bag)
     radius = float(load_cell_config()["probe"]["radius"])
     thickness = _workpiece_thickness()
