@@ -254,63 +254,6 @@ def test_a_box_that_cannot_even_hold_the_contact_falls_back_to_the_joint_limits(
     assert not ok.box_fallback and np.array_equal(ctl.limits_of(ok)[1], 0.5 * v)
 
 
-def _person_walking_up(task, distance: float, speed: float):
-    """A person ``distance`` from o1b (the workpiece frame) in +x, walking at it at ``speed``: the
-    tracker's estimates as a function of time, and the controller primed with them."""
-    from itasc_core.controller import ExternalEstimate
-
-    q = cell.nominal_posture()
-    chi_u = _person_at(task, [10.0, 0.0])
-    task.scene.update(q)
-    start = task.scene.pose("workpiece")[:2, 3] + np.array([distance, 0.0])
-    chi_u[2:4] = start
-    task.initialise(q, chi_u)
-
-    def seen(t: float) -> list:
-        return [ExternalEstimate(["x_p", "y_p"], start - np.array([speed * t, 0.0]), np.array([-speed, 0.0]),
-                                 np.eye(2) * 1e-4, np.eye(2) * 1e-4, stamp=t)]
-    return q, seen
-
-
-def test_a_box_that_cannot_meet_the_retreat_moves_the_top_level_from_the_drives_velocity():
-    """Controller._solve_unmet_top: a person walking up asks robot 1 at once for more than the drives
-    reach in a period, and the box cannot hold the top level still either (the arms already move). With
-    the box's centre known, the top level's rows move from the drives' velocity towards their targets by
-    one factor within the box, instead of the joint limits' answer blended in at the pace of the joint
-    furthest from it."""
-    task = cf.build()
-    q, seen = _person_walking_up(task, 0.85, 1.2)
-    ctl = cf.make_controller(task, phase=cf.CONTOUR)
-    ctl.step(0.0, q, [], seen(0.0))
-    v = task.scene.velocity_limit
-    rng = np.random.default_rng(7)
-    centre = rng.normal(0.0, 0.05, 12)  # moving, and not along the task
-    reach = np.full(12, 0.004)
-    box = (centre - reach, centre + reach)
-    ctl.set_joint_limits(-v, v, box, centre=centre)
-    res = ctl.step(0.004, q, [], seen(0.004))
-    top = task.levels(0.004, ctl.ekf.x[task.nu:])[0]
-    assert res.box_recovery and not res.box_fallback
-    assert 0.0 < res.solve.scale < 0.5
-    assert np.all(res.qdot >= box[0] - 1e-12) and np.all(res.qdot <= box[1] + 1e-12)
-    lo, hi = ctl.limits_of(res)  # the node clips to the box: nothing to blend
-    assert np.array_equal(lo, box[0]) and np.array_equal(hi, box[1])
-    # the rows, the retreat (y7, whose bound is far out of reach) too, moved towards their targets
-    now, got = top.A @ centre, top.A @ res.qdot
-    target = np.where(np.isfinite(top.lower), top.lower, top.upper)
-    i7 = [c.name for c in task.constraints if c.level == 0].index("y7")
-    assert target[i7] - now[i7] > 10 * (got[i7] - now[i7]) > 0.0
-    moved = (got - now) @ (target - now)
-    assert moved > 0.5 * np.linalg.norm(got - now) * np.linalg.norm(target - now)  # in the task's direction
-    # without the box's centre: the joint limits' answer (the node blends it in)
-    ctl.set_joint_limits(-v, v, box)
-    old = ctl.step(0.008, q, [], seen(0.008))
-    assert old.box_fallback and not old.box_recovery
-    # a centre outside the box (the joint limits clipped it): the same fallback
-    ctl.set_joint_limits(-v, v, box, centre=centre + 2 * reach)
-    assert ctl.step(0.012, q, [], seen(0.012)).box_fallback
-
-
 def test_joint_weights_give_the_contour_motion_to_robot_2():
     """joint_weights (W_q): robot 1, holding the workpiece and camera 1, costs more to move."""
     task = cf.build()

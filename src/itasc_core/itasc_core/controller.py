@@ -29,12 +29,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
 
-from itasc_core.control.solver import Level, PrioritySolver, SolveResult
+from itasc_core.control.solver import PrioritySolver, SolveResult
 from itasc_core.estimation.ekf import UncertaintyEKF
 from itasc_core.estimation.measurements import MeasurementModel
 from itasc_core.model.task import Task
@@ -81,9 +81,6 @@ class StepResult:
     fault: str = ""
     #: the solver's box left the top level nothing, not even holding still: solved within ``fallback_limits``
     box_fallback: bool = False
-    #: the solver's box left the top level nothing: its rows moved from the drives' present velocity
-    #: towards its targets as far as the box allows instead (:meth:`Controller._solve_unmet_top`)
-    box_recovery: bool = False
 
 
 class PhaseLogic(Protocol):
@@ -141,8 +138,6 @@ class Controller:
         if list(ekf.names) != list(task.uncertainty):
             raise ValueError(f"the estimator's coordinates {ekf.names} differ from the task's {task.uncertainty}")
         self.solver = solver or PrioritySolver(task.scene.n, qdot_max=task.scene.velocity_limit)
-        self._scaling_solver: PrioritySolver | None = None  # see _solve_unmet_top
-        self._box_centre: np.ndarray | None = None
         self.measurements = MeasurementModel(task)
         self.gates = list(gates)
         self.holds = list(holds)
@@ -276,19 +271,17 @@ class Controller:
                 off.extend(g.constraints)
         if off:
             self._switch_off(levels, set(off))
-        fallback = recovery = False
+        fallback = False
         try:
             sol = self.solver.solve(levels)
-            if self.fallback_limits is not None and self._top_unmet(sol, levels[0]):
-                sol, recovery = self._solve_unmet_top(levels[0], sol)
-                if not recovery:
-                    # within the box no velocity even keeps the top level's rows still: its answer would be a
-                    # corner of the box that moves the robots at random w.r.t. them (a late step, the drives
-                    # somewhere the box did not foresee). The top level alone within the wider limits
-                    # instead (the levels below would add their whole demand, which the box had been holding
-                    # back); the caller moves the drives towards it as fast as they go
-                    sol = self.solver.solve(levels[:1], *self.fallback_limits)
-                    fallback = True
+            if self.fallback_limits is not None and self._top_unmet(sol):
+                # within the box no velocity even keeps the top level's rows still: its answer would be a
+                # corner of the box that moves the robots at random w.r.t. them (a late step, the drives
+                # somewhere the box did not foresee). The top level alone within the wider limits instead
+                # (the levels below would add their whole demand, which the box had been holding back); the
+                # caller moves the drives towards it as fast as they go
+                sol = self.solver.solve(levels[:1], *self.fallback_limits)
+                fallback = True
         except (np.linalg.LinAlgError, ValueError) as e:
             return self.stopped_result(q, f"solver: {e}")
         qdot = sol.qdot
@@ -298,17 +291,13 @@ class Controller:
             fault = "solver returned non-finite velocities"
         return StepResult(qdot, task.y.copy(), task.desired(t), ekf.chi_u, ekf.chidot_u, self.phase,
                           active=sol.active, accepted=accepted, switched_off=sorted(set(off)), solve=sol,
-                          fault=fault, box_fallback=fallback, box_recovery=recovery)
+                          fault=fault, box_fallback=fallback)
 
     def set_joint_limits(self, lower: np.ndarray, upper: np.ndarray,
-                         box: tuple[np.ndarray, np.ndarray] | None = None,
-                         centre: np.ndarray | None = None) -> None:
+                         box: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         """Joint velocity limits for the next step: the solver works within ``box`` when one is given
-        (e.g. :func:`itasc_core.supervision.acceleration_box` around the drives' velocity ``centre``).
-        Where that box leaves the top level nothing, the top level moves from ``centre`` as far as the box
-        allows (:meth:`_solve_unmet_top`), or, without a centre inside the box, is solved alone within
-        ``lower``/``upper``; without ``box`` the solver works within ``lower``/``upper``."""
-        self._box_centre = None if box is None or centre is None else np.asarray(centre, dtype=float)
+        (e.g. :func:`itasc_core.supervision.acceleration_box`) and falls back to ``lower``/``upper`` where
+        that box leaves the top level nothing; without ``box`` it works within ``lower``/``upper``."""
         if box is None:
             self.solver.qdot_min, self.solver.qdot_max = lower, upper
             self.fallback_limits = None
@@ -320,60 +309,12 @@ class Controller:
         """The limits ``res`` was solved within (the fallback's or the solver's)."""
         return self.fallback_limits if res.box_fallback else (self.solver.qdot_min, self.solver.qdot_max)
 
-    def _solve_unmet_top(self, top: Level, sol: SolveResult) -> tuple[SolveResult, bool]:
-        """The top level within the box when the box cannot meet it, not even holding its rows still:
-        its rows' velocity moved from the drives' present one towards its targets by the largest factor
-        the box allows. Returns the solve and whether it was made (the box holds its centre).
-
-        An active inequality is a hard row of its level and is never scaled, and the level's equality
-        targets scale towards rest, so a bound that jumps beyond what the drives reach in a period (a
-        person walking up: the minimum distance asks robot 1 at once for the person's speed,
-        ``-B chidot_u``), or rest itself beyond that reach while the arms move fast, left the box no
-        answer. The fallback to the joint limits then took a motion the drives could only blend in at the
-        pace of the joint furthest from it: robot 1's first joint accelerated at 0.3 of its 2.8 rad/s^2
-        while the person closed in (2-5 % of the blend per period; experiment 1 in real time on 2 cores:
-        the flange 0.65 m from the person).
-
-        Here the level is solved for the change ``delta`` from the box's centre ``qdot_now`` (the drives'
-        velocity): ``A delta = s (b - A qdot_now)``, each inequality the solve held or ``qdot_now`` breaks
-        an equality at its bound, the box shifted by ``qdot_now`` so that it holds ``delta = 0``, and the
-        solver's SNS scaling finds the largest ``s``. The retreat and the contact's relative motion then
-        change together, in the task's direction, as fast as the drives allow; joints the level does not
-        need keep their velocity for this period (the next regular solve brakes them).
-        """
-        centre = self._box_centre
-        lo, hi = self.solver.qdot_min, self.solver.qdot_max
-        if centre is None or lo is None or np.any(centre < lo) or np.any(centre > hi):
-            return sol, False
-        now = top.A @ centre
-        lower, upper = top.lower - now, top.upper - now
-        # the inequalities the solve held, and those the present velocity breaks: scaled from here
-        scaled = (lower > 0.0) | (upper < 0.0)
-        if sol.active:
-            scaled |= sol.active[0]
-        scaled &= lower != upper
-        bound = np.where(np.isfinite(lower), lower, upper)
-        lower[scaled] = upper[scaled] = bound[scaled]
-        if self._scaling_solver is None:
-            self._scaling_solver = self.solver.twin()
-        shifted = Level(top.A, lower, upper, top.weights, name=top.name)
-        delta = self._scaling_solver.solve([shifted], lo - centre, hi - centre)
-        if not np.isfinite(delta.qdot).all() or self._top_unmet(delta, shifted):
-            return sol, False
-        return replace(delta, qdot=centre + delta.qdot), True
-
     @staticmethod
-    def _top_unmet(sol: SolveResult, top: Level) -> bool:
-        """The top level scaled to 0 and still not met (not even holding its rows still fits the box), or
-        one of its inequalities broken (a hard row the box could not hold: the solver then still reports
-        its equalities unscaled, 0.35 m/s off in a test with a person walking up at 1.2 m/s)."""
-        if sol.scale == 0.0 and sol.residual and sol.residual[0] > 1e-6:
-            return True
-        ineq = (top.lower != top.upper) & (top.weights > 0.0)
-        if not ineq.any():
+    def _top_unmet(sol: SolveResult) -> bool:
+        """The top level scaled to 0 and still not met: not even holding its rows still fits the box."""
+        if sol.scale > 0.0 or not sol.residual:
             return False
-        val = top.A[ineq] @ sol.qdot
-        return bool(np.any(val < top.lower[ineq] - 1e-4) or np.any(val > top.upper[ineq] + 1e-4))
+        return sol.residual[0] > 1e-6
 
     def _diffuse(self) -> None:
         """The drift's variance for the angle its frame turned since the last step."""

@@ -229,7 +229,6 @@ class SolverNode(Node):
         self._last_step_t: float | None = None
         self._accel_fraction = 1.0
         self._box_fallbacks = 0  # steps solved without the acceleration box (see _step)
-        self._box_recoveries = 0  # steps whose primary level moved from the drives' velocity within it
         self._tare_pending = bool(g("tare_on_start").value) and self.ctl.phase == cf.APPROACH
         self._last_force_ft: np.ndarray | None = None
         self.contact = False
@@ -541,11 +540,10 @@ class SolverNode(Node):
         t_now = self.q_stamp if self.step_on_js else now
         reach = command_interval(t_now, self._last_step_t, self.period, self.sup.config.joint_state_periods)
         self._last_step_t = t_now
-        # where the acceleration box leaves the top level nothing (a bound out of the drives' reach, a late
-        # step), the top level moves from qdot_now as far as the box allows, or (qdot_now outside the joint
-        # limits' box) alone within the joint limits, blended in below
+        # where the acceleration box leaves the top level nothing (a late step: the drives are not where the
+        # box assumed), the top level alone within the joint limits, blended in below
         self.ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, qdot_now, self.accel, reach)
-                                  if self._prm["acceleration_box"] else None, centre=qdot_now)
+                                  if self._prm["acceleration_box"] else None)
         if self._person_switched and externals:
             self._person_switched = False
             self._reclose_person(externals[-1])
@@ -572,10 +570,6 @@ class SolverNode(Node):
         if res.phase == self._cf.CONTOUR and self.task.contour.s_total >= stop_at:
             self.ctl.set_phase("stop")
             self.get_logger().info(f"end of the contour ({self.task.contour.s_total:.3f} m): stopping")
-        if res.box_recovery:
-            self._box_recoveries += 1
-            self._warn("box_recovery", f"the acceleration box could not meet the primary level: it moves from "
-                       f"the drives' velocity towards it at {res.solve.scale:.2f} of the way this period")
         if res.box_fallback:
             self._box_fallbacks += 1
             self._warn("box_fallback", "the acceleration box left the contact no velocity, not even holding still: "
@@ -755,7 +749,6 @@ class SolverNode(Node):
             "active_inequalities": ",".join(active_ineq), "switched_off": ",".join(res.switched_off) if res else "",
             "arc_length_m": self.task.contour.s_total, "faults": "; ".join(self.faults),
             "acceleration_fraction": round(self._accel_fraction, 4), "box_fallbacks": self._box_fallbacks,
-            "box_recoveries": self._box_recoveries,
             "camera_demoted": self._camera.demoted,
         }
         sol = res.solve if res is not None else None
