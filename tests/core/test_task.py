@@ -230,8 +230,7 @@ def test_a_box_that_cannot_even_hold_the_contact_falls_back_to_the_joint_limits(
     """Controller.fallback_limits: when no velocity in the solver's box keeps the top level's rows, not
     even still (the drives' one-period reach around a velocity a late step did not foresee), the box's
     answer is a corner that moves the probe against the workpiece at random; the step then solves the
-    top level alone within the wider limits (the node blends that in at the drives' acceleration). This is
-    the path without the box's centre (the drives' velocity); with it, see the test of the retreat below."""
+    top level alone within the wider limits (the node blends that in at the drives' acceleration)."""
     task = cf.build()
     _person_at(task, [1.5, -2.5])
     ctl = cf.make_controller(task, phase=cf.CONTOUR)

@@ -93,17 +93,17 @@ class Constraint:
         if self.max_feedback is not None:
             fb = min(max(fb, -self.max_feedback), self.max_feedback)
         if self.deceleration is not None:
-            fb = float(damped_feedback(fb, y_hat - y_d if self.kind == "ge" else y_d - y_hat,
-                                       self.deceleration, self.kind == "ge"))
+            sign = 1.0 if self.kind == "ge" else -1.0
+            fb = float(damped_feedback(fb, sign * (y_hat - y_d), self.deceleration, sign))
         return yd_d + fb
 
 
-def damped_feedback(fb, gap, deceleration, lower_bound: bool):
+def damped_feedback(fb, gap, deceleration, sign):
     """An inequality's feedback with the approach to its bound limited to ``sqrt(2 a gap)``.
 
-    ``gap`` is the distance to the bound on the side the inequality allows (``y - y_d`` for ``>=``,
-    ``y_d - y`` for ``<=``; <= 0 when violated, where the linear feedback pushes back alone). Works on
+    ``sign`` is +1 for ``>=``, -1 for ``<=``; ``gap = sign (y - y_d)`` is the distance to the bound on the
+    side the inequality allows (<= 0 when violated, where the linear feedback pushes back alone). Works on
     floats and arrays alike.
     """
     limit = np.sqrt(2.0 * deceleration * np.maximum(gap, 0.0))
-    return np.maximum(fb, -limit) if lower_bound else np.minimum(fb, limit)
+    return sign * np.maximum(sign * fb, -limit)

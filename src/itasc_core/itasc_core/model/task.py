@@ -181,7 +181,8 @@ class Task:
         rate = np.array([np.inf if c.max_rate is None or c.kind in ("ge", "le") else c.max_rate for c in ordered])
         weights = np.array([c.weight for c in ordered], dtype=float)
         ge, le = kinds == "ge", kinds == "le"
-        damped = [(i, c.deceleration, c.kind == "ge") for i, c in enumerate(ordered) if c.deceleration is not None]
+        damped = [(i, c.deceleration, 1.0 if c.kind == "ge" else -1.0) for i, c in enumerate(ordered)
+                  if c.deceleration is not None]
         damper = None if not damped else tuple(np.array(v) for v in zip(*damped, strict=True))
         self._arrays = []
         bounds = []
@@ -396,9 +397,8 @@ class Task:
             np.maximum(fb, clip[0], out=fb)
             np.minimum(fb, clip[1], out=fb)
         if damper is not None:  # inequalities approached no faster than they can still be kept
-            i, a, lower_bound = damper
-            gap = np.where(lower_bound, y[i] - y_d[i], y_d[i] - y[i])
-            fb[i] = np.where(lower_bound, damped_feedback(fb[i], gap, a, True), damped_feedback(fb[i], gap, a, False))
+            i, a, sign = damper
+            fb[i] = damped_feedback(fb[i], sign * (y[i] - y_d[i]), a, sign)
         rhs = yd_d + fb
         if chidot_u is not None:
             Bu = self.B[rows] @ chidot_u
