@@ -134,8 +134,10 @@ def _node_box() -> dict:
     from itasc_core.description import cell
 
     prm = yaml.safe_load((cell.find_config_dir() / "solver.yaml").read_text())["solver"]["ros__parameters"]
+    from itasc_core.supervision import commanded_acceleration
+
     # the node's box: the share of the drives' limits its commands use (solver_node: acceleration_share)
-    accel = np.asarray(prm["acceleration_limits"], dtype=float) * float(prm["acceleration_share"])
+    accel = commanded_acceleration(prm["acceleration_limits"], prm["acceleration_share"], 12)
     return {"acceleration_limits": accel,
             "joint_limit_horizon": float(prm["joint_limit_horizon"]),
             "joint_limit_margin": float(prm["joint_limit_margin"])}

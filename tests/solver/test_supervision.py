@@ -10,6 +10,7 @@ from itasc_core.supervision import (
     SupervisorConfig,
     acceleration_box,
     command_interval,
+    commanded_acceleration,
     joint_velocity_bounds,
 )
 
@@ -167,3 +168,16 @@ def test_the_command_stands_from_one_step_to_the_next_within_the_watchdogs_limit
     lo, hi = acceleration_box(np.full(2, -2.0), np.full(2, 2.0), np.zeros(2), np.array([4.0, 8.0]),
                               command_interval(10.007, 10.0, 0.004))
     np.testing.assert_allclose(hi, [0.028, 0.056])
+
+
+def test_commanded_acceleration_is_the_share_of_the_drives_limits_and_refuses_bad_values():
+    """The solver node's and the benchmark's box: acceleration_share of acceleration_limits."""
+    limits = [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0]
+    np.testing.assert_allclose(commanded_acceleration(limits, 0.7, 12), 0.7 * np.asarray(limits))
+    np.testing.assert_allclose(commanded_acceleration(limits, 1, 12), limits)
+    for bad_limits in (limits[:6], [0.0] + limits[1:], [float("nan")] + limits[1:]):
+        with pytest.raises(ValueError, match="acceleration_limits"):
+            commanded_acceleration(bad_limits, 0.7, 12)
+    for bad_share in (0.0, 1.5, -0.1, True, "0.7", float("nan")):
+        with pytest.raises(ValueError, match="acceleration_share"):
+            commanded_acceleration(limits, bad_share, 12)

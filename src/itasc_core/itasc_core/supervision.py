@@ -153,6 +153,20 @@ def command_interval(t: float, t_last: float | None, period: float, max_periods:
     return min(max(t - t_last, period), max_periods * period)
 
 
+def commanded_acceleration(limits, share, n: int) -> np.ndarray:
+    """What the commands may change by per second: ``share`` (in (0, 1]) of the drives' acceleration
+    ``limits`` (``n`` positive values, rad/s^2). Each drive ramps to a new command at its own limit, so a
+    change of a whole period's reach arrives late on some joints and at once on others, and the robots'
+    relative motion is off what was commanded meanwhile (config/solver.yaml ``acceleration_share``).
+    Raises ValueError saying which value to fix."""
+    accel = np.asarray(limits, dtype=float)
+    if accel.shape != (n,) or not np.all(accel > 0):
+        raise ValueError(f"acceleration_limits needs {n} positive values, got {list(np.ravel(accel))}")
+    if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0.0 < share <= 1.0:
+        raise ValueError(f"acceleration_share must be a number in (0, 1], got {share!r}")
+    return accel * float(share)
+
+
 def acceleration_box(lo: np.ndarray, hi: np.ndarray, qdot_now: np.ndarray, acceleration_limit: np.ndarray,
                      period: float) -> tuple[np.ndarray, np.ndarray]:
     """The bounds ``lo``/``hi`` narrowed to what the drives reach from ``qdot_now`` within one ``period``.

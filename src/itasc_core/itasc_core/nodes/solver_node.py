@@ -28,6 +28,7 @@ from itasc_core.supervision import (
     CameraPriority,
     acceleration_box,
     command_interval,
+    commanded_acceleration,
     drive_command,
     joint_velocity_bounds,
 )
@@ -200,14 +201,12 @@ class SolverNode(Node):
         self.enabled = bool(g("enabled").value)
         self.q: np.ndarray | None = None
         self.qdot: np.ndarray | None = None
-        self.accel = np.asarray(g("acceleration_limits").value, dtype=float)
-        if self.accel.shape != (scene.n,) or np.any(self.accel <= 0):
-            raise SystemExit(f"solver: acceleration_limits needs {scene.n} positive values")
-        share = g("acceleration_share").value
-        if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0.0 < share <= 1.0:
-            raise SystemExit(f"solver: acceleration_share must be a number in (0, 1], got {share!r}")
         # what the commands may change by per second: the box and the blend below (_step) both use it
-        self.accel = self.accel * float(share)
+        try:
+            self.accel = commanded_acceleration(g("acceleration_limits").value, g("acceleration_share").value,
+                                                scene.n)
+        except ValueError as e:
+            raise SystemExit(f"solver: {e}") from None
         self._person_id = ""
         self._person_margin = 0.0
         self._rejections: dict[str, int] = {}
