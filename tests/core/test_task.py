@@ -226,31 +226,81 @@ def test_plane_coordinates_diffuse_as_robot_1_turns_not_as_robot_2_moves():
         Controller(task, cf.make_controller(task).ekf, drift=Drift("workpiece", ["h_u"], [-1.0]))
 
 
-def test_a_box_that_cannot_even_hold_the_contact_falls_back_to_the_joint_limits():
-    """Controller.fallback_limits: when no velocity in the solver's box keeps the top level's rows, not
-    even still (the drives' one-period reach around a velocity a late step did not foresee), the box's
-    answer is a corner that moves the probe against the workpiece at random; the step then solves the
-    top level alone within the wider limits (the node blends that in at the drives' acceleration)."""
-    task = cf.build()
-    _person_at(task, [1.5, -2.5])
-    ctl = cf.make_controller(task, phase=cf.CONTOUR)
+def _person_walking_up(task, distance: float, speed: float):
+    """A person ``distance`` from o1b (the workpiece frame) in +x, walking at it at ``speed``: the
+    tracker's estimates as a function of time, and the controller primed with them."""
+    from itasc_core.controller import ExternalEstimate
+
     q = cell.nominal_posture()
-    ctl.step(0.0, q)
+    chi_u = _person_at(task, [10.0, 0.0])
+    task.scene.update(q)
+    start = task.scene.pose("workpiece")[:2, 3] + np.array([distance, 0.0])
+    chi_u[2:4] = start
+    task.initialise(q, chi_u)
+
+    def seen(t: float) -> list:
+        return [ExternalEstimate(["x_p", "y_p"], start - np.array([speed * t, 0.0]), np.array([-speed, 0.0]),
+                                 np.eye(2) * 1e-4, np.eye(2) * 1e-4, stamp=t)]
+    return q, seen
+
+
+def _weighted_residual(level, qdot: np.ndarray) -> float:
+    """sum w (a qdot - target)^2 over a level's rows, an inequality counting only where it is broken."""
+    y = level.A @ qdot
+    breach = np.maximum(level.lower - y, 0.0) + np.maximum(y - level.upper, 0.0)
+    return float(level.weights @ breach**2)
+
+
+def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the_box():
+    """Controller._least_squares_in_box: a person walking up asks robot 1 at once for more than the drives
+    reach in a period, and the arms already move, so that no velocity in the box (what the drives reach in
+    one period) meets the top level, not even holding its rows still. The step is then the levels'
+    least squares within the box, not the joint limits' answer the node would blend in at the pace of the
+    joint furthest from it: within the box, the top level as close to its targets as any velocity there
+    (scipy's bounded least squares on the same rows), and robot 1's joint moving against the task slowing
+    down as far as the box allows."""
+    from scipy.optimize import lsq_linear
+
+    task = cf.build()
+    q, seen = _person_walking_up(task, 0.85, 1.2)
+    ctl = cf.make_controller(task, phase=cf.CONTOUR)
+    ctl.step(0.0, q, [], seen(0.0))
     v = task.scene.velocity_limit
-    box = (np.full(12, 0.3 - 1e-4), np.full(12, 0.3 + 1e-4))
-    ctl.solver.qdot_min, ctl.solver.qdot_max = box  # the box alone, no fallback
-    boxed = ctl.step(0.004, q)
-    assert boxed.solve.scale == 0.0 and boxed.solve.residual[0] > 1e-3 and not boxed.box_fallback
+    rng = np.random.default_rng(7)
+    centre = rng.normal(0.0, 0.05, 12)  # moving, and not along the task
+    centre[0] = -0.3  # robot 1's first joint turning the flange past the person's line
+    reach = np.full(12, 0.004)
+    box = (centre - reach, centre + reach)
+    ctl.solver.qdot_min, ctl.solver.qdot_max = box  # the box alone: the regular solve has no answer
+    assert ctl._top_unmet(ctl.step(0.004, q, [], seen(0.004)).solve)
     ctl.set_joint_limits(-v, v, box)
-    res = ctl.step(0.008, q)
-    assert res.box_fallback and res.solve.scale == 1.0 and res.solve.residual[0] < 1e-8
-    assert len(res.solve.residual) == 1  # the top level alone: nothing the box held back from the others
-    assert np.all(np.abs(res.qdot) <= v + 1e-12)
-    low, high = ctl.limits_of(res)  # what the node clips the answer to: the fallback's limits
-    assert np.array_equal(low, -v) and np.array_equal(high, v)
-    ctl.set_joint_limits(-v, v, box=(-0.5 * v, 0.5 * v))  # a box that holds the task: no fallback
-    ok = ctl.step(0.012, q)
-    assert not ok.box_fallback and np.array_equal(ctl.limits_of(ok)[1], 0.5 * v)
+    res = ctl.step(0.008, q, [], seen(0.008))
+    assert res.box_recovery and not res.box_fallback
+    assert np.all(res.qdot >= box[0] - 1e-9) and np.all(res.qdot <= box[1] + 1e-9)
+    lo, hi = ctl.limits_of(res)  # the node clips to the box: nothing to blend
+    assert np.array_equal(lo, box[0]) and np.array_equal(hi, box[1])
+    top = task.levels(0.008, ctl.ekf.x[task.nu:])[0]
+    i7 = [c.name for c in task.constraints if c.level == 0].index("y7")
+    assert top.A[i7] @ res.qdot > top.A[i7] @ centre  # the retreat started
+    # the top level's equalities and the retreat (y7 >= its bound) as rows of one bounded least squares
+    rows = (top.lower == top.upper) & (top.weights > 0)
+    rows[i7] = True
+    target = np.where(np.isfinite(top.lower), top.lower, top.upper)
+    sw = np.sqrt(top.weights[rows])
+    best = lsq_linear(sw[:, None] * top.A[rows], sw * target[rows], bounds=box, tol=1e-12)
+    assert top.A[i7] @ best.x < target[i7]  # the bound out of reach: its row is one of the least squares
+    assert _weighted_residual(top, res.qdot) <= _weighted_residual(top, best.x) * (1 + 1e-3) + 1e-12
+    assert _weighted_residual(top, res.qdot) < _weighted_residual(top, centre) - 1e-3  # towards the targets
+    assert abs(res.qdot[0]) < abs(centre[0])  # slowing down within the box
+    # the least squares failing (no answer from the QP): the top level alone within the joint limits
+    ctl._box_solver.solve = lambda *a, **k: type(res.solve)(**{**res.solve.__dict__, "feasible": False})
+    old = ctl.step(0.012, q, [], seen(0.012))
+    assert old.box_fallback and not old.box_recovery and len(old.solve.residual) == 1
+    assert np.all(np.abs(old.qdot) <= v + 1e-12)
+    assert np.array_equal(ctl.limits_of(old)[1], v)
+    ctl.set_joint_limits(-v, v, box=(-0.5 * v, 0.5 * v))  # a box that holds the task: neither
+    ok = ctl.step(0.016, q, [], seen(0.016))
+    assert not ok.box_fallback and not ok.box_recovery and np.array_equal(ctl.limits_of(ok)[1], 0.5 * v)
 
 
 def test_joint_weights_give_the_contour_motion_to_robot_2():

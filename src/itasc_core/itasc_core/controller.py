@@ -34,7 +34,7 @@ from typing import Protocol
 
 import numpy as np
 
-from itasc_core.control.solver import PrioritySolver, SolveResult
+from itasc_core.control.solver import Level, PrioritySolver, SolveResult
 from itasc_core.estimation.ekf import UncertaintyEKF
 from itasc_core.estimation.measurements import MeasurementModel
 from itasc_core.model.task import Task
@@ -79,8 +79,12 @@ class StepResult:
     switched_off: list[str] = field(default_factory=list)
     solve: SolveResult | None = None
     fault: str = ""
-    #: the solver's box left the top level nothing, not even holding still: solved within ``fallback_limits``
+    #: the box left the top level nothing and its least squares within the box failed: the top level alone
+    #: solved within ``fallback_limits``
     box_fallback: bool = False
+    #: the solver's box left the top level nothing, not even holding still: the hierarchy in the least-squares
+    #: sense within the box instead (:meth:`Controller._least_squares_in_box`)
+    box_recovery: bool = False
 
 
 class PhaseLogic(Protocol):
@@ -138,6 +142,7 @@ class Controller:
         if list(ekf.names) != list(task.uncertainty):
             raise ValueError(f"the estimator's coordinates {ekf.names} differ from the task's {task.uncertainty}")
         self.solver = solver or PrioritySolver(task.scene.n, qdot_max=task.scene.velocity_limit)
+        self._box_solver: PrioritySolver | None = None  # see _least_squares_in_box
         self.measurements = MeasurementModel(task)
         self.gates = list(gates)
         self.holds = list(holds)
@@ -146,7 +151,8 @@ class Controller:
         self.phases = phases
         self.phase = phase
         #: wider joint velocity limits (lower, upper) for a step whose box (the solver's limits, e.g. what the
-        #: drives reach in one period) leaves the top level unmet even at scale 0; None: no fallback
+        #: drives reach in one period) leaves the top level unmet even at scale 0 and whose least squares
+        #: within that box fails (:meth:`_least_squares_in_box`); None: neither
         self.fallback_limits: tuple[np.ndarray, np.ndarray] | None = None
         #: an external estimate stamped before the step is carried to it along its own velocity, for at most
         #: this long [s] (the tracker's person: its scan's time, which real time on a loaded machine leaves
@@ -271,17 +277,19 @@ class Controller:
                 off.extend(g.constraints)
         if off:
             self._switch_off(levels, set(off))
-        fallback = False
+        fallback = recovery = False
         try:
             sol = self.solver.solve(levels)
             if self.fallback_limits is not None and self._top_unmet(sol):
-                # within the box no velocity even keeps the top level's rows still: its answer would be a
-                # corner of the box that moves the robots at random w.r.t. them (a late step, the drives
-                # somewhere the box did not foresee). The top level alone within the wider limits instead
-                # (the levels below would add their whole demand, which the box had been holding back); the
-                # caller moves the drives towards it as fast as they go
-                sol = self.solver.solve(levels[:1], *self.fallback_limits)
-                fallback = True
+                within = self._least_squares_in_box(levels)
+                if within is not None:
+                    sol, recovery = within, True
+                else:
+                    # the top level alone within the wider limits (the levels below would add their whole
+                    # demand, which the box had been holding back); the caller moves the drives towards it
+                    # as fast as they go
+                    sol = self.solver.solve(levels[:1], *self.fallback_limits)
+                    fallback = True
         except (np.linalg.LinAlgError, ValueError) as e:
             return self.stopped_result(q, f"solver: {e}")
         qdot = sol.qdot
@@ -291,7 +299,7 @@ class Controller:
             fault = "solver returned non-finite velocities"
         return StepResult(qdot, task.y.copy(), task.desired(t), ekf.chi_u, ekf.chidot_u, self.phase,
                           active=sol.active, accepted=accepted, switched_off=sorted(set(off)), solve=sol,
-                          fault=fault, box_fallback=fallback)
+                          fault=fault, box_fallback=fallback, box_recovery=recovery)
 
     def set_joint_limits(self, lower: np.ndarray, upper: np.ndarray,
                          box: tuple[np.ndarray, np.ndarray] | None = None) -> None:
@@ -308,6 +316,25 @@ class Controller:
     def limits_of(self, res: StepResult) -> tuple[np.ndarray, np.ndarray]:
         """The limits ``res`` was solved within (the fallback's or the solver's)."""
         return self.fallback_limits if res.box_fallback else (self.solver.qdot_min, self.solver.qdot_max)
+
+    def _least_squares_in_box(self, levels: Sequence[Level]) -> SolveResult | None:
+        """The levels in the least-squares sense within the solver's box, for a step where that box cannot
+        meet the top level, not even with its targets scaled to rest; None if that solve fails.
+
+        The scaling keeps the top level's direction and brings its targets towards rest, but under an
+        acceleration box around moving arms rest may be out of reach: a bound that jumps beyond what the
+        drives reach in a period (a person walking up, the closest person changing) or arms moving fast.
+        Each level then gets the velocity within the box closest to its targets (weighted, without giving
+        up any of a higher level's), its inequalities' breach as small as the box allows, and what no level
+        asks for slows down as far as the box allows (the hierarchical QP breaks ties towards rest). The
+        commands stay within what the drives reach, so the robots' relative motion is the solve's; the
+        fallback to the joint limits took a motion the drives could only blend in at the pace of the joint
+        furthest from it, the contact's relative motion lost meanwhile (experiment 1: 117-278 N).
+        """
+        if self._box_solver is None:
+            self._box_solver = self.solver.twin("daqp")
+        res = self._box_solver.solve(levels, self.solver.qdot_min, self.solver.qdot_max)
+        return res if res.feasible and np.isfinite(res.qdot).all() else None
 
     @staticmethod
     def _top_unmet(sol: SolveResult) -> bool:

@@ -446,6 +446,14 @@ class PrioritySolver:
         """Forget the active set (e.g. after the task changed)."""
         self._signature = None
 
+    def twin(self, backend: str | None = None) -> PrioritySolver:
+        """A solver of the same configuration (joint weights, limits, damping; the backend unless given)
+        with an active set and caches of its own, for solves that must not disturb this one's warm start."""
+        return PrioritySolver(self.n, self.joint_weights, self.qdot_max, self.qdot_min, eps=self.eps,
+                              lambda_max=self.lambda_max, hysteresis=self.hysteresis,
+                              backend=backend or self.backend, max_iterations=self.max_iterations,
+                              rank_tol=self.rank_tol)
+
     # ------------------------------------------------------------------ public API
     def solve(self, levels: Sequence[Level], qdot_min: np.ndarray | float | None = None,
               qdot_max: np.ndarray | float | None = None) -> SolveResult:

@@ -228,6 +228,7 @@ class SolverNode(Node):
         self._last_step_t: float | None = None
         self._accel_fraction = 1.0
         self._box_fallbacks = 0  # steps solved without the acceleration box (see _step)
+        self._box_recoveries = 0  # steps solved in the least-squares sense within it (see _step)
         self._tare_pending = bool(g("tare_on_start").value) and self.ctl.phase == cf.APPROACH
         self._last_force_ft: np.ndarray | None = None
         self.contact = False
@@ -569,11 +570,13 @@ class SolverNode(Node):
         if res.phase == self._cf.CONTOUR and self.task.contour.s_total >= stop_at:
             self.ctl.set_phase("stop")
             self.get_logger().info(f"end of the contour ({self.task.contour.s_total:.3f} m): stopping")
+        if res.box_recovery:  # a person walking up, a late step: counted, not worth a warning
+            self._box_recoveries += 1
         if res.box_fallback:
             self._box_fallbacks += 1
-            self._warn("box_fallback", "the acceleration box left the contact no velocity, not even holding still: "
-                       "the top level alone solved within the joint limits and blended in (is the node keeping "
-                       "its rate?)")
+            self._warn("box_fallback", "the acceleration box left the contact no velocity, not even holding still, "
+                       "and its least squares within the box failed: the top level alone solved within the joint "
+                       "limits and blended in")
         qdot, self._accel_fraction = drive_command(res.qdot, self.ctl.limits_of(res), qdot_now, self.accel,
                                                    reach, lo, hi)
         self._publish_commands(qdot)
@@ -748,6 +751,7 @@ class SolverNode(Node):
             "active_inequalities": ",".join(active_ineq), "switched_off": ",".join(res.switched_off) if res else "",
             "arc_length_m": self.task.contour.s_total, "faults": "; ".join(self.faults),
             "acceleration_fraction": round(self._accel_fraction, 4), "box_fallbacks": self._box_fallbacks,
+            "box_recoveries": self._box_recoveries,
             "camera_demoted": self._camera.demoted,
         }
         sol = res.solve if res is not None else None
