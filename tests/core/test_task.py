@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -293,7 +294,7 @@ def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the
     assert _weighted_residual(top, res.qdot) < _weighted_residual(top, centre) - 1e-3  # towards the targets
     assert abs(res.qdot[0]) < abs(centre[0])  # slowing down within the box
     # the least squares failing (no answer from the QP): the top level alone within the joint limits
-    ctl._box_solver.solve = lambda *a, **k: type(res.solve)(**{**res.solve.__dict__, "feasible": False})
+    ctl._box_solver.solve = lambda *a, **k: dataclasses.replace(res.solve, feasible=False)
     old = ctl.step(0.012, q, [], seen(0.012))
     assert old.box_fallback and not old.box_recovery and len(old.solve.residual) == 1
     assert np.all(np.abs(old.qdot) <= v + 1e-12)
