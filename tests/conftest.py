@@ -14,7 +14,7 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 
 import pytest
@@ -99,11 +99,18 @@ def launch(ros_env: dict[str, str], tmp_path: Path) -> Iterator:
         p.stop()
 
 
-def wait_for(predicate, timeout: float, period: float = 0.05, what: str = "condition") -> None:
-    """Poll ``predicate`` until true or fail the test after ``timeout`` seconds (wall clock)."""
+def wait_for(predicate, timeout: float, period: float = 0.05, what: str = "condition",
+             needs: Iterable[NodeProcess] = ()) -> None:
+    """Poll ``predicate`` until true or fail the test after ``timeout`` seconds (wall clock), or as soon as
+    one of the processes it ``needs`` has exited (with its log's tail): a lockstep sim whose solver died
+    waits for a command that never comes, and the test would only learn of it at the timeout."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         if predicate():
             return
+        for p in needs:
+            if not p.alive():
+                raise AssertionError(f"{p.log_path.name} exited (code {p.proc.returncode}) while waiting for "
+                                     f"{what}:\n{p.log()[-3000:]}")
         time.sleep(period)
     raise AssertionError(f"timed out after {timeout:.1f} s waiting for {what}")

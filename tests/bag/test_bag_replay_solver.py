@@ -62,7 +62,7 @@ def test_solver_replay_equals_live(launch, tmp_path: Path) -> None:
                   "-p", "wait_for_subscribers:=2",
                   "-p", "people_scenario:=none", "-p", "rates.camera1:=0.0", "-p", "rates.camera2:=0.0",
                   "-p", "rates.scan:=0.0"], name="sim")
-    wait_for(lambda: not sim.alive(), timeout=600, what="the sim to finish its 6 s")
+    wait_for(lambda: not sim.alive(), timeout=600, what="the sim to finish its 6 s", needs=(solver,))
     time.sleep(1.0)
     assert rec.stop() == 0, rec.log()
     solver.stop()

@@ -36,7 +36,7 @@ def test_solver_runs_a_foreign_cell_from_parameters_only(launch, tmp_path: Path)
                   str(CONFIG / "sim.yaml"), *CELL, "-p", "lockstep:=true", "-p", "real_time_factor:=0.0",
                   "-p", "wait_for_subscribers:=2", "-p", "people_scenario:=none", "-p", "rates.camera1:=0.0",
                   "-p", "rates.camera2:=0.0", "-p", "rates.scan:=0.0"], name="sim")
-    wait_for(lambda: not sim.alive(), timeout=600, what=f"the sim to finish its 12 s\n{sim.log()[-2000:]}")
+    wait_for(lambda: not sim.alive(), timeout=600, what="the sim to finish its 12 s", needs=(solver,))
     assert sim.proc.returncode == 0, sim.log()[-2000:]
     assert solver.alive(), solver.log()[-2000:]
     time.sleep(1.0)  # the last commands reach the recorder

@@ -89,12 +89,12 @@ def _run(launch, tmp_path: Path):
                   "-p", "rates.camera1:=0.0", "-p", "rates.camera2:=0.0"], name="sim")
     close_clock, sim_time = _sim_time_reader()
     try:
-        wait_for(lambda: sim_time() > 10.0, timeout=600, what="sim time 10 s")
+        wait_for(lambda: sim_time() > 10.0, timeout=600, what="sim time 10 s", needs=(solver, sim))
         tracker.proc.send_signal(signal.SIGKILL)
         tracker.proc.wait()
-        wait_for(lambda: sim_time() > 20.0, timeout=600, what="sim time 20 s")
+        wait_for(lambda: sim_time() > 20.0, timeout=600, what="sim time 20 s", needs=(solver, sim))
         launch(tracker_cmd, name="tracker_again")
-        wait_for(lambda: not sim.alive(), timeout=900, what="the sim to finish its 36 s")
+        wait_for(lambda: not sim.alive(), timeout=900, what="the sim to finish its 36 s", needs=(solver,))
         assert solver.alive(), solver.log()[-3000:]
     finally:
         close_clock()
