@@ -19,7 +19,7 @@ def test_waiting_on_a_process_that_exits_fails_at_once_with_its_log(launch) -> N
         wait_for(lambda: False, timeout=60, what="the impossible", needs=(waiting, dying))
     assert time.monotonic() - start < 10
     assert waiting.alive()
-    # without needs, or with the needed ones alive, only the timeout ends the wait
+    # with the needed processes alive only the timeout ends the wait
     with pytest.raises(AssertionError, match="timed out after 0.3 s waiting for the impossible"):
         wait_for(lambda: False, timeout=0.3, what="the impossible", needs=(waiting,))
     wait_for(lambda: True, timeout=0.3, needs=(dying,))  # met at once: a dead process does not matter

@@ -154,7 +154,7 @@ def test_tfmessage_round_trips_between_processes(launch, ros_env: dict[str, str]
     from tf2_msgs.msg import TFMessage
 
     child = launch([sys.executable, "-c", ECHO_NODE], name="tf_echo_child", env=_bare_env(ros_env))
-    wait_for(lambda: "ready" in child.log() or not child.alive(), 60, what="the echo child to start")
+    wait_for(lambda: "ready" in child.log(), 60, what="the echo child to start", needs=(child,))
     assert child.alive(), child.log()
 
     reliable = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)

@@ -154,10 +154,10 @@ def test_every_contract_topic_at_its_rate_in_sim_time(launch, graph):
     # best effort and volatile topics have no history for a late subscriber, and discovery takes a
     # moment: each topic counts from its first message here, over at least 3 s of sim time
     everything = {**sensor, **reliable}
-    wait_for(lambda: all(graph.get(t) for t in everything) or not sim.alive(), 120.0, what="every topic")
+    wait_for(lambda: all(graph.get(t) for t in everything), 120.0, what="every topic", needs=(sim,))
     assert sim.alive(), sim.log()
     t_end = _latest_time(graph) + 3.1
-    wait_for(lambda: _latest_time(graph) >= t_end or not sim.alive(), 120.0, what="3 s more of sim time")
+    wait_for(lambda: _latest_time(graph) >= t_end, 120.0, what="3 s more of sim time", needs=(sim,))
     assert sim.alive(), sim.log()
 
     for topic, (_, rate) in everything.items():
