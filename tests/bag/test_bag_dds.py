@@ -30,7 +30,8 @@ DEMO = LEG_TRACKER_DEMO
 
 
 class Probe:
-    """An rclpy node in the test process, spun in a thread; collects raw messages with arrival times."""
+    """An rclpy node in the test process, spun in a thread; collects raw messages with arrival times and
+    the publishers' source timestamps."""
 
     def __init__(self) -> None:
         import rclpy
@@ -41,6 +42,7 @@ class Probe:
         rclpy.init()
         self.node = Node(f"bag_test_probe_{os.getpid()}")
         self.received: dict[str, list[tuple[int, bytes]]] = {}
+        self.sources: dict[str, list[int]] = {}
         self.lock = threading.Lock()
         self.subscribed: set[str] = set()
         self.executor = SingleThreadedExecutor()
@@ -53,16 +55,22 @@ class Probe:
             return  # one subscription per topic across the module's tests
         self.subscribed.add(topic)
 
-        def cb(data: bytes) -> None:
+        def cb(data: bytes, info) -> None:
             t = time.monotonic_ns()
             with self.lock:
                 self.received.setdefault(topic, []).append((t, bytes(data)))
+                self.sources.setdefault(topic, []).append(int(info["source_timestamp"]))
 
         self.node.create_subscription(cls, topic, cb, qos, raw=True)
 
     def get(self, topic: str) -> list[tuple[int, bytes]]:
         with self.lock:
             return list(self.received.get(topic, []))
+
+    def source_stamps(self, topic: str) -> np.ndarray:
+        """When the publisher wrote each message [ns, its system clock], in arrival order."""
+        with self.lock:
+            return np.array(self.sources.get(topic, []), dtype=np.int64)
 
     def count(self, topic: str) -> int:
         with self.lock:
@@ -71,6 +79,7 @@ class Probe:
     def clear(self) -> None:
         with self.lock:
             self.received.clear()
+            self.sources.clear()
 
     def close(self) -> None:
         self.executor.shutdown()
@@ -211,7 +220,11 @@ def test_replay_timing_rate_and_start_offset(probe, launch, tmp_path):
         got = probe.get(topic)
         sent = [cdr_bytes("std_msgs/msg/String", i) for i in range(first, len(times))]
         assert same_payloads([d for _, d in got], sent)
-        wire_dt = np.diff([t for t, _ in got]) / 1e6
+        # when the player wrote each message (the publisher's source timestamp), not when it arrived here:
+        # the schedule is the player's; a sample DDS repaired on localhost arrived 260 ms late once and held
+        # the ones behind it back (reliable, in order), which says nothing about the schedule
+        written = probe.source_stamps(topic)
+        wire_dt = np.diff(written) / 1e6
         bag_dt = np.diff(expected) / 1e6 / rate
         err = np.abs(wire_dt - bag_dt)
         # correctness of the schedule, with a tolerance generous enough for a loaded 2-core host
@@ -219,7 +232,7 @@ def test_replay_timing_rate_and_start_offset(probe, launch, tmp_path):
         assert err.max() < 100.0, (rate, err)
         # deadlines are absolute: the errors do not add up over the run (no drift). Measured against the
         # median lag, not the first message's: the first delivery can be late on its own (seen: 82 ms)
-        lag = np.array([t for t, _ in got]) / 1e6 - (np.asarray(expected) - expected[0]) / 1e6 / rate
+        lag = written / 1e6 - (np.asarray(expected) - expected[0]) / 1e6 / rate
         lag -= np.median(lag)
         assert abs(lag[-1]) < 60.0, (rate, lag)
         print(f"rate {rate}: interval error median {np.median(err):.2f} ms, max {err.max():.2f} ms")
