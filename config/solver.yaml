@@ -42,6 +42,14 @@ solver:
     # 0.86-1.20 / 1.50-1.64 / 1.99-2.05 mm, camera 1 1.46 / 1.52 / 1.61 m (robot 1 turns slower, and in
     # other ways); experiment 2 (robot 1 still) the same at each.
     acceleration_share: 0.7
+    # share of one period's reach (acceleration_share x acceleration_limits x period) the levels below the
+    # top (camera pointing while demoted, the posture) may take each joint away from the top level's own
+    # motion: the drives can always get back to the contact's motion within a period, so it is never cut
+    # for the momentum the levels below gave the arms. Without this bound a joint the lower levels pushed
+    # to the box's edge was pulled back to the edge nearest the top level's motion in the next period and
+    # out again in the one after: the commands alternated between two values at the drives' acceleration
+    # limit (experiment 1, 60 s lockstep, commanded acceleration 4.2 rad/s^2 RMS; see control/solver.py).
+    lower_level_reach: 0.5
     acceleration_box: true       # the solver's joint box also holds what the drives reach in one period
     retreat_speed: 0.005         # m/s: above force_limit the probe backs off at this rate
     use_vision: true             # false: ignore /contour/tangent (a cell without camera 2)

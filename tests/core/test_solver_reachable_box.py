@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from itasc_core.control.solver import PrioritySolver
+from itasc_core.control.solver import Level, PrioritySolver
 from itasc_core.description import cell
 from itasc_core.tasks import contour_following as cf
 
@@ -28,3 +28,83 @@ def test_boxes_around_a_moving_robot_are_solved_and_respected() -> None:
         v = rng.normal(0.0, 0.3, 12)
         res = solver.solve(levels, v - reach, v + reach)
         assert np.all(res.qdot >= v - reach - 1e-9) and np.all(res.qdot <= v + reach + 1e-9)
+
+
+def _boxed_periods(solver: PrioritySolver, levels: list[Level], reach: np.ndarray, periods: int,
+                   v: np.ndarray | None = None) -> list[np.ndarray]:
+    """The commands of ``periods`` control periods, each solved within what the drives reach from the last."""
+    v = np.zeros(solver.n) if v is None else v
+    out = []
+    for _ in range(periods):
+        res = solver.solve(levels, v - reach, v + reach)
+        assert np.all(res.qdot >= v - reach - 1e-12) and np.all(res.qdot <= v + reach + 1e-12)
+        out.append(res.qdot)
+        v = res.qdot
+    return out
+
+
+def test_lower_levels_within_reach_of_the_top_level_settle_instead_of_alternating() -> None:
+    """Two joints, the top level keeps them moving together (q1 = q2, its own solution is rest), the level
+    below wants both at 1 rad/s, the drives reach 0.01 rad/s per period. Without a bound the lower level
+    takes the joints to the box's edge, the next box no longer holds rest, the top level saturates both at
+    the edge nearest it and the lower level gets nothing: the commands alternate between 0.01 and 0.02
+    (found in experiment 1 at the drives' acceleration limits on every joint). Kept within 0.005 of the
+    top level's own solution, which then stays inside every box, they settle at once."""
+    top = Level.equality(np.array([[1.0, -1.0]]), np.array([0.0]))
+    low = Level.equality(np.array([[1.0, 1.0]]), np.array([2.0]))
+    reach = np.full(2, 0.01)
+    free = _boxed_periods(PrioritySolver(2), [top, low], reach, 8)
+    np.testing.assert_allclose([c[0] for c in free], [0.01, 0.02] * 4, atol=1e-12)
+
+    solver = PrioritySolver(2)
+    solver.lower_level_reach = 0.5 * reach
+    bounded = _boxed_periods(solver, [top, low], reach, 8)
+    for c in bounded:
+        np.testing.assert_allclose(c, [0.005, 0.005], atol=1e-12)
+    # the bound is the lower levels' alone: a top level that needs more gets it, and the level below adds
+    # up to the reach to the top level's own solution
+    top_moving = Level.equality(np.array([[1.0, -1.0]]), np.array([0.004]))
+    res = solver.solve([top_moving, low], np.full(2, -0.01), np.full(2, 0.01))
+    np.testing.assert_allclose(res.qdot, [0.002 + 0.005, -0.002 + 0.005], atol=1e-12)
+    # nothing to bound without a box or without a level below the top
+    assert np.allclose(solver.solve([top, low]).qdot, [1.0, 1.0])
+    assert np.allclose(solver.solve([low], -reach, reach).qdot, [0.01, 0.01])
+
+
+def test_lower_level_reach_on_the_contour_task_costs_the_top_level_nothing() -> None:
+    """The paper's task with camera pointing below the contact (as the node runs it while the primary level
+    does not fit), boxes around random velocities: every command stays in its box and within the reach of
+    the top level's solution within that box, and the top level is met as well as it is alone."""
+    task = cf.build()
+    cf.set_camera_level(task, demoted=True)
+    ctl = cf.make_controller(task)
+    q = cell.nominal_posture()
+    ctl.step(0.0, q)
+    levels = task.levels(0.0, ctl.ekf.chidot_u)
+    assert len(levels) == 3
+    box = np.array([4, 4, 4, 8, 8, 10, 3, 3, 3, 6, 6, 8]) * 0.7 * 0.004
+    solver = PrioritySolver(12, joint_weights=[10.0] * 6 + [1.0] * 6, qdot_max=task.scene.velocity_limit)
+    alone = solver.twin()
+    solver.lower_level_reach = 0.5 * box
+    rng = np.random.default_rng(1)
+    beyond = 0
+    for _ in range(200):
+        v = rng.normal(0.0, 0.005, 12)  # the top level fits these boxes; free, the levels below take more
+        res = solver.solve(levels, v - box, v + box)
+        top = alone.solve(levels[:1], v - box, v + box)
+        free = alone.solve(levels, v - box, v + box)
+        beyond += not np.all(np.abs(free.qdot - top.qdot) <= 0.5 * box + 1e-9)
+        assert np.all(res.qdot >= v - box - 1e-9) and np.all(res.qdot <= v + box + 1e-9)
+        assert np.all(np.abs(res.qdot - top.qdot) <= 0.5 * box + 1e-9)
+        assert res.scale == top.scale
+        assert res.residual[0] <= top.residual[0] + 1e-9 * (1.0 + top.residual[0])
+    assert beyond > 150
+
+
+def test_the_controller_gives_the_solver_its_lower_level_reach_with_a_box_only() -> None:
+    ctl = cf.make_controller(cf.build())
+    lo, hi = np.full(12, -1.0), np.full(12, 1.0)
+    ctl.set_joint_limits(lo, hi, (0.5 * lo, 0.5 * hi), np.full(12, 0.01))
+    assert np.all(ctl.solver.lower_level_reach == 0.01)
+    ctl.set_joint_limits(lo, hi)
+    assert ctl.solver.lower_level_reach is None

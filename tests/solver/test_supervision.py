@@ -12,6 +12,7 @@ from itasc_core.supervision import (
     command_interval,
     commanded_acceleration,
     joint_velocity_bounds,
+    share_of,
 )
 
 
@@ -171,7 +172,8 @@ def test_the_command_stands_from_one_step_to_the_next_within_the_watchdogs_limit
 
 
 def test_commanded_acceleration_is_the_share_of_the_drives_limits_and_refuses_bad_values():
-    """The solver node's and the benchmark's box: acceleration_share of acceleration_limits."""
+    """The solver node's and the benchmark's box: acceleration_share of acceleration_limits; the node's
+    lower_level_reach is a share the same way."""
     limits = [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0]
     np.testing.assert_allclose(commanded_acceleration(limits, 0.7, 12), 0.7 * np.asarray(limits))
     np.testing.assert_allclose(commanded_acceleration(limits, 1, 12), limits)
@@ -181,3 +183,6 @@ def test_commanded_acceleration_is_the_share_of_the_drives_limits_and_refuses_ba
     for bad_share in (0.0, 1.5, -0.1, True, "0.7", float("nan")):
         with pytest.raises(ValueError, match="acceleration_share"):
             commanded_acceleration(limits, bad_share, 12)
+        with pytest.raises(ValueError, match="lower_level_reach"):
+            share_of("lower_level_reach", bad_share)
+    assert share_of("lower_level_reach", 1) == 1.0 and share_of("lower_level_reach", 0.5) == 0.5

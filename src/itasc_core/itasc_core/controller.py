@@ -302,16 +302,21 @@ class Controller:
                           fault=fault, box_fallback=fallback, box_recovery=recovery)
 
     def set_joint_limits(self, lower: np.ndarray, upper: np.ndarray,
-                         box: tuple[np.ndarray, np.ndarray] | None = None) -> None:
+                         box: tuple[np.ndarray, np.ndarray] | None = None,
+                         lower_level_reach: np.ndarray | None = None) -> None:
         """Joint velocity limits for the next step: the solver works within ``box`` when one is given
         (e.g. :func:`itasc_core.supervision.acceleration_box`) and falls back to ``lower``/``upper`` where
-        that box leaves the top level nothing; without ``box`` it works within ``lower``/``upper``."""
+        that box leaves the top level nothing; without ``box`` it works within ``lower``/``upper``.
+        ``lower_level_reach`` [rad/s] (with ``box``): the levels below the top stay that close to the top
+        level's own solution (:class:`PrioritySolver`'s ``lower_level_reach``)."""
         if box is None:
             self.solver.qdot_min, self.solver.qdot_max = lower, upper
             self.fallback_limits = None
+            self.solver.lower_level_reach = None
         else:
             self.solver.qdot_min, self.solver.qdot_max = box
             self.fallback_limits = (lower, upper)
+            self.solver.lower_level_reach = lower_level_reach
 
     def limits_of(self, res: StepResult) -> tuple[np.ndarray, np.ndarray]:
         """The limits ``res`` was solved within (the fallback's or the solver's)."""

@@ -162,9 +162,14 @@ def commanded_acceleration(limits, share, n: int) -> np.ndarray:
     accel = np.asarray(limits, dtype=float)
     if accel.shape != (n,) or not np.all(accel > 0):
         raise ValueError(f"acceleration_limits needs {n} positive values, got {list(np.ravel(accel))}")
-    if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0.0 < share <= 1.0:
-        raise ValueError(f"acceleration_share must be a number in (0, 1], got {share!r}")
-    return accel * float(share)
+    return accel * share_of("acceleration_share", share)
+
+
+def share_of(name: str, value) -> float:
+    """``value`` as a share in (0, 1]; ValueError naming the parameter ``name`` otherwise."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 < value <= 1.0:
+        raise ValueError(f"{name} must be a number in (0, 1], got {value!r}")
+    return float(value)
 
 
 def acceleration_box(lo: np.ndarray, hi: np.ndarray, qdot_now: np.ndarray, acceleration_limit: np.ndarray,

@@ -69,8 +69,18 @@ leaves free is held at the box's edge towards rest, so the levels below lose
 part of their motion every period the box binds: a lower level keeps a joint
 moving at little more than one period's reach (``a dt``: 0.016 rad/s for robot
 1's first joints at 250 Hz; the node's box is ``acceleration_share`` of it), and
-camera pointing in experiment 1 gets 0.1-1.0 of what it asks, the commands
-reversing from one period to the next. That braking is the reserve a
+camera pointing in experiment 1 gets 0.1-1.0 of what it asks. Without
+``lower_level_reach`` the commands then reverse from one period to the next: a
+joint the lower levels took to the box's edge leaves the top level's own
+(from-rest) solution outside the next period's box, the top level saturates it
+at the edge nearest that solution, the lower levels lose it for a period, and
+take it out again in the next (a 2-cycle at the drives' acceleration limit:
+experiment 1, 60 s, commanded acceleration 4.2 rad/s^2 RMS). With the lower
+levels kept within ``lower_level_reach`` (below the box's half-width) of the top
+level's own solution, that solution stays inside the next box and the map from
+one period's velocity to the next has a fixed point: 0.5 of the half-width
+gave 0.55 rad/s^2 RMS, the bursts at the closest person's changes, and the
+other figures unchanged. That braking is the reserve a
 velocity-resolved law keeps for the top level; centring the solve on the
 present velocity braked by half the reach instead (every joint no level asks
 for then slows down smoothly) ran robot 1 several times faster and lost the
@@ -207,6 +217,11 @@ class SolveResult:
     iterations: int = 0
     dropped: list[np.ndarray] = field(default_factory=list)
     backend: str = "nullspace"
+
+
+def _within(lo: np.ndarray, hi: np.ndarray, centre: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The box ``lo``/``hi`` narrowed to ``centre +- reach``."""
+    return np.maximum(lo, centre - reach), np.minimum(hi, centre + reach)
 
 
 class _Prepared:
@@ -391,6 +406,14 @@ class PrioritySolver:
             inequality must be satisfied without it before it is released.
         backend: "nullspace" (this module) or "daqp" (a hierarchical QP, see qp_backend).
         max_iterations: cap on hierarchy solves per call (active set changes).
+
+    Attribute ``lower_level_reach`` (``(n,)`` [rad/s] or None, set like ``qdot_min``/``qdot_max``):
+    within a box, the levels below the top keep every joint within this of the top level's own
+    solution (the top level solved alone within the box, from rest). Under an acceleration box
+    of half-width ``a dt`` a reach below ``a dt`` means the drives can always return to the top
+    level's own motion within one period, so the top level is never cut for the momentum the
+    levels below gave the arms, and the commands do not chatter (see the module docstring).
+    The null-space backend only.
     """
 
     def __init__(self, n: int, joint_weights: np.ndarray | float | None = None,
@@ -410,6 +433,7 @@ class PrioritySolver:
         self._wq_isqrt = 1.0 / self._wq_sqrt
         self._unit_wq = not np.any(wq != 1.0)  # W_q = I: the scaled variable is qdot itself
         self.qdot_min, self.qdot_max = self._limits(qdot_min, qdot_max)
+        self.lower_level_reach: np.ndarray | None = None
         if eps <= 0 or lambda_max < 0:
             raise ValueError("eps must be > 0 and lambda_max >= 0")
         self.eps = float(eps)
@@ -427,6 +451,7 @@ class PrioritySolver:
         self._solves = 0
         self._factors: tuple = ()
         self._trace: list = []
+        self._u_top = np.zeros(n)  # level 0's solution in the last hierarchy solve
         self._patterns: dict = {}
         if fast_path.AVAILABLE and backend == "nullspace":
             fast_path.warm_up()
@@ -449,10 +474,12 @@ class PrioritySolver:
     def twin(self, backend: str | None = None) -> PrioritySolver:
         """A solver of the same configuration (joint weights, limits, damping; the backend unless given)
         with an active set and caches of its own, for solves that must not disturb this one's warm start."""
-        return PrioritySolver(self.n, self.joint_weights, self.qdot_max, self.qdot_min, eps=self.eps,
+        twin = PrioritySolver(self.n, self.joint_weights, self.qdot_max, self.qdot_min, eps=self.eps,
                               lambda_max=self.lambda_max, hysteresis=self.hysteresis,
                               backend=backend or self.backend, max_iterations=self.max_iterations,
                               rank_tol=self.rank_tol)
+        twin.lower_level_reach = self.lower_level_reach
+        return twin
 
     # ------------------------------------------------------------------ public API
     def solve(self, levels: Sequence[Level], qdot_min: np.ndarray | float | None = None,
@@ -467,7 +494,9 @@ class PrioritySolver:
             lo_q, hi_q = self.qdot_min, self.qdot_max
         else:
             lo_q, hi_q = self._limits(qdot_min, qdot_max)
-        if fast_path.AVAILABLE and self.backend == "nullspace":
+        has_box = lo_q is not None
+        reach = self.lower_level_reach if has_box and len(levels) > 1 else None
+        if fast_path.AVAILABLE and self.backend == "nullspace" and reach is None:
             res = self._solve_common(levels, lo_q, hi_q)
             if res is not None:
                 return res
@@ -480,12 +509,14 @@ class PrioritySolver:
         if self.backend == "daqp":
             from itasc_core.control.qp_backend import solve_daqp
             return solve_daqp(self, prep, lo_q, hi_q)
-        has_box = lo_q is not None
         if has_box:
             box_lo, box_hi = (lo_q, hi_q) if self._unit_wq else (lo_q * self._wq_sqrt, hi_q * self._wq_sqrt)
         else:
             box_lo = box_hi = None
             self._box_state[:] = 0
+        if reach is not None:
+            reach = np.broadcast_to(np.asarray(reach, dtype=float), (self.n,))
+            reach = reach if self._unit_wq else reach * self._wq_sqrt
         box = self._box_state
         box[:] = 0  # joint saturation is rebuilt at every call (see _releasable)
         states = [s[p.ineq] if p.ineq.shape[0] else _EMPTY_STATE for s, p in zip(self._states, prep, strict=True)]
@@ -494,9 +525,10 @@ class PrioritySolver:
         scale = 1.0
         level_scale = [1.0] * len(prep)
         # a solution strictly inside the box needs no closer look (the common case)
-        if has_box and (np.count_nonzero(u > box_hi) or np.count_nonzero(u < box_lo)) \
-                and self._box_violation(u, box, box_lo, box_hi) is not None:
-            u, diag, scale, level_scale = self._sns(prep, states, box, box_lo, box_hi)
+        lo_in, hi_in = (box_lo, box_hi) if reach is None else _within(box_lo, box_hi, self._u_top, reach)
+        if has_box and (np.count_nonzero(u > hi_in) or np.count_nonzero(u < lo_in)) \
+                and self._box_violation(u, box, lo_in, hi_in) is not None:
+            u, diag, scale, level_scale = self._sns(prep, states, box, box_lo, box_hi, reach)
         iters = self._solves - start
         active = []
         for s, p, st in zip(self._states, prep, states, strict=True):
@@ -608,6 +640,8 @@ class PrioritySolver:
         trace = self._trace = []
         last = len(prep) - 1
         for k, p in enumerate(prep):
+            if k == 1:
+                self._u_top = np.zeros(n) if u is None else u
             st = states[k]
             free_dims = n if Z is None else Z.shape[1]
             beq = p.beq if (scale_top is None or k != 0) else p.beq * scale_top
@@ -946,13 +980,15 @@ class PrioritySolver:
         z = Vt[:kk].T @ (inv * (U[:, :kk].T @ r))
         return z if Z is None else Z @ z
 
-    def _sns(self, prep, states, box, box_lo, box_hi):
+    def _sns(self, prep, states, box, box_lo, box_hi, reach=None):
         """Saturation in the null space, level by level (after Flacco et al. 2012).
 
         A joint saturated for level ``k`` is only kept when it costs the levels above
         ``k`` nothing; otherwise level ``k``'s contribution is scaled down to fit the
         box and the levels below it get no motion. The top level instead has its
-        targets scaled (``scale``) when it cannot be met within the box.
+        targets scaled (``scale``) when it cannot be met within the box. With ``reach``
+        (scaled units) the levels below the top work within ``reach`` of the top level's
+        result (``lower_level_reach``).
         """
         box[:] = 0
         K = len(prep)
@@ -995,6 +1031,9 @@ class PrioritySolver:
                     scale_top = top_scale
                     level_scale[0] = top_scale
             u, diag = u_k, diag_k
+            if k == 0 and reach is not None:
+                # a joint level 0 holds at the box's edge keeps that edge (u is on it)
+                box_lo, box_hi = _within(box_lo, box_hi, u, reach)
         return u, diag, top_scale, level_scale
 
     def _top_saturation_qp(self, top: _Prepared, st: np.ndarray, box_lo, box_hi

@@ -31,6 +31,7 @@ from itasc_core.supervision import (
     commanded_acceleration,
     drive_command,
     joint_velocity_bounds,
+    share_of,
 )
 
 USAGE = """solver [--help] [--ros-args ...]
@@ -121,6 +122,9 @@ class SolverNode(Node):
         ro("acceleration_limits", [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0])
         # share of those limits the commands use from one step to the next (see config/solver.yaml)
         ro("acceleration_share", 0.7)
+        # share of one period's reach the levels below the top may add to the top level's own motion
+        # (see config/solver.yaml)
+        ro("lower_level_reach", 0.5)
         # camera pointing drops below the contact and the minimum distance while the primary level does not
         # fit the joint box, and comes back once it has been met in full for camera_demote_hold s
         # (_camera_priority)
@@ -205,6 +209,7 @@ class SolverNode(Node):
         try:
             self.accel = commanded_acceleration(g("acceleration_limits").value, g("acceleration_share").value,
                                                 scene.n)
+            self._lower_reach = share_of("lower_level_reach", g("lower_level_reach").value)
         except ValueError as e:
             raise SystemExit(f"solver: {e}") from None
         self._person_id = ""
@@ -542,8 +547,11 @@ class SolverNode(Node):
         self._last_step_t = t_now
         # where the acceleration box leaves the top level nothing (a late step: the drives are not where the
         # box assumed), the top level alone within the joint limits, blended in below
-        self.ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, qdot_now, self.accel, reach)
-                                  if self._prm["acceleration_box"] else None)
+        if self._prm["acceleration_box"]:
+            self.ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, qdot_now, self.accel, reach),
+                                      self._lower_reach * self.accel * reach)
+        else:
+            self.ctl.set_joint_limits(lo, hi)
         if self._person_switched and externals:
             self._person_switched = False
             self._reclose_person(externals[-1])
