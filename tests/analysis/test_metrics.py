@@ -272,6 +272,13 @@ def test_command_smoothness_finds_the_joint_whose_command_alternates() -> None:
     assert m["command_acceleration_rms_joint_index"] == 1
     assert m["command_acceleration_rms_rad_s2"] == pytest.approx(4.0, rel=0.01)
     assert m["command_period_s"] == pytest.approx(0.004, rel=0.02)
+    assert m["command_reversal_share"] == pytest.approx(1.0, abs=0.002)  # every period but the first two
     s.commands = [np.array([0.0001 * i, 0.0, 0.0]) for i in k]
-    assert command_metrics(s, t_from=12.0)["command_acceleration_rms_rad_s2"] == pytest.approx(0.025, rel=0.01)
+    steady = command_metrics(s, t_from=12.0)
+    assert steady["command_acceleration_rms_rad_s2"] == pytest.approx(0.025, rel=0.01)
+    assert steady["command_reversal_share"] == 0.0
+    # sensor noise on a smooth command (0.1 rad/s^2 RMS) reverses often, but slower than 0.5 rad/s^2
+    noise = np.random.default_rng(4).normal(0.0, 0.0004 / np.sqrt(2.0), n)
+    s.commands = [np.array([0.0001 * i + noise[i], 0.0, 0.0]) for i in k]
+    assert command_metrics(s)["command_reversal_share"] < 0.01
     assert command_metrics(Series()) == {}

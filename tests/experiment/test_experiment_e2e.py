@@ -75,6 +75,17 @@ def test_experiment1_force_settles_near_30_newton(experiment1_run) -> None:
 
 @pytest.mark.slow
 @pytest.mark.ros
+def test_experiment1_commands_do_not_alternate(experiment1_run) -> None:
+    """Camera pointing one level below the contact keeps pushing robot 1; without the solver's
+    lower_level_reach the commands alternated between two values at the drives' acceleration limit in
+    97 % of the periods after contact (60 s runs; 2 % with it, the bursts at the closest person's changes)."""
+    out, _ = experiment1_run
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["command_reversal_share"] < 0.15, metrics
+
+
+@pytest.mark.slow
+@pytest.mark.ros
 def test_experiment1_commands_change_by_their_share_of_the_drives_reach(experiment1_run) -> None:
     """In lockstep each command stands for one period, and it changes from the last by at most
     acceleration_share of what the drives reach in that period (config/solver.yaml), so every drive reaches

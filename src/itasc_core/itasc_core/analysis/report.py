@@ -186,12 +186,15 @@ def speed_metrics(t: np.ndarray, arc: np.ndarray, speed: float) -> dict[str, Any
             "speed_1s_within_5pct_share": float(np.mean(np.abs(speeds - speed) <= 0.05 * speed))}
 
 
-def command_metrics(s: Series, t_from: float = -np.inf) -> dict[str, Any]:
+def command_metrics(s: Series, t_from: float = -np.inf, reversal: float = 0.5) -> dict[str, Any]:
     """How smooth the joint velocity commands are from ``t_from`` on: the RMS of each joint's change from
     one command to the next over the commands' median interval in sim time (their receive times jitter
-    too much for each interval of its own), the largest over the joints and which joint that is. A
-    command that reverses at the drives' acceleration limit every period is as far from a smooth one as
-    the drives allow, and each drive's ramp to it leaves the joints' motion off the commanded one."""
+    too much for each interval of its own), the largest over the joints and which joint that is; and the
+    share of the periods in which some joint's command reverses its change, both changes faster than
+    ``reversal`` [rad/s^2] (``command_reversal_share``: a command alternating between two values is 1,
+    sensor noise on a smooth one counts below that rate). A command that reverses at the drives'
+    acceleration limit every period is as far from a smooth one as the drives allow, and each drive's
+    ramp to it leaves the joints' motion off the commanded one."""
     if len(s.commands) < 3 or len({c.shape for c in s.commands}) != 1:
         return {}
     t = s.sim_time(s.command_t)
@@ -202,10 +205,13 @@ def command_metrics(s: Series, t_from: float = -np.inf) -> dict[str, Any]:
     period = float(np.median(np.diff(t)))
     if period <= 0.0:
         return {}
-    per_joint = np.sqrt(np.mean(np.diff(C, axis=0) ** 2, axis=0)) / period
+    rate = np.diff(C, axis=0) / period
+    per_joint = np.sqrt(np.mean(rate ** 2, axis=0))
     j = int(np.argmax(per_joint))
+    fast = np.abs(rate) > reversal
+    reverses = (rate[1:] * rate[:-1] < 0.0) & fast[1:] & fast[:-1]
     return {"command_acceleration_rms_rad_s2": float(per_joint[j]), "command_acceleration_rms_joint_index": j,
-            "command_period_s": period}
+            "command_period_s": period, "command_reversal_share": float(np.mean(reverses.any(axis=1)))}
 
 
 def following_end(s: Series, still: float = 1e-4, after: float = 1.0) -> float:
