@@ -18,7 +18,8 @@ def test_start_up_parameters_are_refused_while_running_and_task_values_taken() -
     node = None
     try:
         node = SolverNode(context=context)
-        for name, value in (("rate", 100.0), ("acceleration_share", 0.5), ("joint_names", ["a"] * 12)):
+        for name, value in (("rate", 100.0), ("acceleration_share", 0.5), ("lower_level_reach", 0.3),
+                            ("joint_names", ["a"] * 12)):
             result = node.set_parameters([Parameter(name, value=value)])[0]
             assert not result.successful, name
             assert node.get_parameter(name).value != value
