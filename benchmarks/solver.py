@@ -15,8 +15,9 @@ its state), so that other processes on a shared machine load both alike.
 
 A third run steps the same task as the solver node does with its defaults: the joint box
 (``config/solver.yaml``: ``acceleration_share`` of ``acceleration_limits``, the joint-limit horizon)
-holds what the commands may reach in one period around the last one, the levels below the top stay
-within ``lower_level_reach`` of that reach of the top level's own solution, and camera pointing drops one level
+holds what the commands may reach in one period around the last one (and, where ``lower_level_reach`` is
+set, the levels below the top stay within that share of it of the top level's own solution), and camera
+pointing drops one level
 while the primary level does not fit it (:class:`~itasc_core.supervision.CameraPriority`).
 That box binds at almost every step of the task (97 % of experiment 1's solves), and the
 solver then saturates joints level by level (SNS), several hierarchy solves per step: the
@@ -118,9 +119,9 @@ class ItascRun:
         scene = self.task.scene
         lo, hi = self._bounds = joint_velocity_bounds(self.q, scene.lower, scene.upper, scene.velocity_limit,
                                                       self.box["joint_limit_horizon"], self.box["joint_limit_margin"])
-        accel = self.box["acceleration_limits"]
+        accel, share = self.box["acceleration_limits"], self.box["lower_level_reach"]
         self.ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, self.qdot, accel, self.dt),
-                                  self.box["lower_level_reach"] * accel * self.dt)
+                                  None if share is None else share * accel * self.dt)
 
     def stats(self) -> dict:
         med, p99 = _stats(self.step_times)
@@ -141,7 +142,7 @@ def _node_box() -> dict:
     # the node's box: the share of the drives' limits its commands use (solver_node: acceleration_share)
     accel = commanded_acceleration(prm["acceleration_limits"], prm["acceleration_share"], 12)
     return {"acceleration_limits": accel,
-            "lower_level_reach": share_of("lower_level_reach", prm["lower_level_reach"]),
+            "lower_level_reach": share_of("lower_level_reach", prm["lower_level_reach"], off=True),
             "joint_limit_horizon": float(prm["joint_limit_horizon"]),
             "joint_limit_margin": float(prm["joint_limit_margin"])}
 

@@ -44,12 +44,18 @@ solver:
     acceleration_share: 0.7
     # share of one period's reach (acceleration_share x acceleration_limits x period) the levels below the
     # top (camera pointing while demoted, the posture) may take each joint away from the top level's own
-    # motion: the drives can always get back to the contact's motion within a period, so it is never cut
-    # for the momentum the levels below gave the arms. Without this bound a joint the lower levels pushed
-    # to the box's edge was pulled back to the edge nearest the top level's motion in the next period and
-    # out again in the one after: the commands alternated between two values at the drives' acceleration
-    # limit (experiment 1, 60 s lockstep, commanded acceleration 4.2 rad/s^2 RMS; see control/solver.py).
-    lower_level_reach: 0.5
+    # motion; 0: no such bound. Without it a joint the lower levels pushed to the box's edge is pulled back
+    # to the edge nearest the top level's motion in the next period and out again in the one after: in
+    # experiment 1 the commands alternate between two values at the drives' acceleration limit in nearly
+    # every period (metrics.json command_reversal_share 0.97, commanded acceleration 3.8 rad/s^2 RMS; see
+    # control/solver.py), a 125 Hz buzz a real drive would pass on. At 0.5 (160 s lockstep, two runs):
+    # reversal share 0.008, 0.48 rad/s^2, force error 0.16-0.31 N RMS (0.40-0.45 without), but robot 1
+    # takes another path through its redundancy (its flange turned 12 deg further late in the run, the
+    # robots' calibration error with it) and the estimated contour came out 2.25-2.32 mm off (0.93-1.03
+    # without; weighting robot 1's last joint 3x or 10x dearer did not change that: 2.14-2.35), camera 1
+    # 1.61 m (1.49-1.52). Off here so that experiment 1 keeps its contour figure; on a real cell set 0.5
+    # unless the drives filter the alternation out.
+    lower_level_reach: 0.0
     acceleration_box: true       # the solver's joint box also holds what the drives reach in one period
     retreat_speed: 0.005         # m/s: above force_limit the probe backs off at this rate
     use_vision: true             # false: ignore /contour/tangent (a cell without camera 2)

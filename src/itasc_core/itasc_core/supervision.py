@@ -165,10 +165,13 @@ def commanded_acceleration(limits, share, n: int) -> np.ndarray:
     return accel * share_of("acceleration_share", share)
 
 
-def share_of(name: str, value) -> float:
-    """``value`` as a share in (0, 1]; ValueError naming the parameter ``name`` otherwise."""
+def share_of(name: str, value, off: bool = False) -> float | None:
+    """``value`` as a share in (0, 1]; with ``off``, 0 is accepted too and gives None (a bound switched
+    off). ValueError naming the parameter ``name`` otherwise."""
+    if off and not isinstance(value, bool) and value == 0:
+        return None
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 < value <= 1.0:
-        raise ValueError(f"{name} must be a number in (0, 1], got {value!r}")
+        raise ValueError(f"{name} must be a number in (0, 1]{' or 0 (off)' if off else ''}, got {value!r}")
     return float(value)
 
 

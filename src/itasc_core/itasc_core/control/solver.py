@@ -79,8 +79,10 @@ experiment 1, 60 s, commanded acceleration 4.2 rad/s^2 RMS). With the lower
 levels kept within ``lower_level_reach`` (below the box's half-width) of the top
 level's own solution, that solution stays inside the next box and the map from
 one period's velocity to the next has a fixed point: 0.5 of the half-width
-gave 0.55 rad/s^2 RMS, the bursts at the closest person's changes, and the
-other figures unchanged. That braking is the reserve a
+gave 0.48 rad/s^2 RMS over the whole contour, the bursts at the closest
+person's changes; robot 1 then takes another path through its redundancy, and
+the contour estimate, which the robots' calibration error turns with robot 1,
+came out 2.3 mm off instead of 1.0 (config/solver.yaml). That braking is the reserve a
 velocity-resolved law keeps for the top level; centring the solve on the
 present velocity braked by half the reach instead (every joint no level asks
 for then slows down smoothly) ran robot 1 several times faster and lost the

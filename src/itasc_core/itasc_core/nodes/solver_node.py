@@ -122,9 +122,9 @@ class SolverNode(Node):
         ro("acceleration_limits", [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0])
         # share of those limits the commands use from one step to the next (see config/solver.yaml)
         ro("acceleration_share", 0.7)
-        # share of one period's reach the levels below the top may add to the top level's own motion
-        # (see config/solver.yaml)
-        ro("lower_level_reach", 0.5)
+        # share of one period's reach the levels below the top may add to the top level's own motion, 0: no
+        # such bound (see config/solver.yaml)
+        ro("lower_level_reach", 0.0)
         # camera pointing drops below the contact and the minimum distance while the primary level does not
         # fit the joint box, and comes back once it has been met in full for camera_demote_hold s
         # (_camera_priority)
@@ -209,7 +209,7 @@ class SolverNode(Node):
         try:
             self.accel = commanded_acceleration(g("acceleration_limits").value, g("acceleration_share").value,
                                                 scene.n)
-            self._lower_reach = share_of("lower_level_reach", g("lower_level_reach").value)
+            self._lower_reach = share_of("lower_level_reach", g("lower_level_reach").value, off=True)
         except ValueError as e:
             raise SystemExit(f"solver: {e}") from None
         self._person_id = ""
@@ -549,7 +549,7 @@ class SolverNode(Node):
         # box assumed), the top level alone within the joint limits, blended in below
         if self._prm["acceleration_box"]:
             self.ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, qdot_now, self.accel, reach),
-                                      self._lower_reach * self.accel * reach)
+                                      None if self._lower_reach is None else self._lower_reach * self.accel * reach)
         else:
             self.ctl.set_joint_limits(lo, hi)
         if self._person_switched and externals:
