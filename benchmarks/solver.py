@@ -114,14 +114,14 @@ class ItascRun:
     def _set_box(self) -> None:
         """The solver node's joint limits (the joint limits, one period's reach around the command within them,
         the fallback to the joint limits where that box cannot hold the contact)."""
-        from itasc_core.supervision import acceleration_box, joint_velocity_bounds
+        from itasc_core.supervision import acceleration_box, joint_velocity_bounds, lower_level_reach
 
         scene = self.task.scene
         lo, hi = self._bounds = joint_velocity_bounds(self.q, scene.lower, scene.upper, scene.velocity_limit,
                                                       self.box["joint_limit_horizon"], self.box["joint_limit_margin"])
-        accel, share = self.box["acceleration_limits"], self.box["lower_level_reach"]
+        accel = self.box["acceleration_limits"]
         self.ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, self.qdot, accel, self.dt),
-                                  None if share is None else share * accel * self.dt)
+                                  lower_level_reach(self.box["lower_level_reach"], accel, self.dt))
 
     def stats(self) -> dict:
         med, p99 = _stats(self.step_times)

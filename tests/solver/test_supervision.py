@@ -12,6 +12,7 @@ from itasc_core.supervision import (
     command_interval,
     commanded_acceleration,
     joint_velocity_bounds,
+    lower_level_reach,
     share_of,
 )
 
@@ -188,6 +189,8 @@ def test_commanded_acceleration_is_the_share_of_the_drives_limits_and_refuses_ba
     assert share_of("lower_level_reach", 1) == 1.0 and share_of("lower_level_reach", 0.5) == 0.5
     # the bound the node may switch off: 0 is off, the rest as before
     assert share_of("lower_level_reach", 0, off=True) is None
+    assert lower_level_reach(None, np.array(limits), 0.004) is None
+    np.testing.assert_allclose(lower_level_reach(0.5, np.array(limits), 0.004), 0.002 * np.array(limits))
     assert share_of("lower_level_reach", 0.5, off=True) == 0.5
     for bad_share in (1.5, -0.1, False, "0"):
         with pytest.raises(ValueError, match=r"lower_level_reach must be a number in \(0, 1\] or 0 \(off\)"):

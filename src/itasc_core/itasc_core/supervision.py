@@ -186,6 +186,12 @@ def acceleration_box(lo: np.ndarray, hi: np.ndarray, qdot_now: np.ndarray, accel
     return np.clip(lo, qdot_now - reach, qdot_now + reach), np.clip(hi, qdot_now - reach, qdot_now + reach)
 
 
+def lower_level_reach(share: float | None, acceleration_limit: np.ndarray, period: float) -> np.ndarray | None:
+    """What the levels below the top may add to the top level's own motion within one ``period``: ``share``
+    of what the drives reach in it (the node's ``lower_level_reach``; None: no such bound)."""
+    return None if share is None else share * np.asarray(acceleration_limit, dtype=float) * period
+
+
 def drive_command(qdot: np.ndarray, solved_within: tuple[np.ndarray, np.ndarray], qdot_now: np.ndarray,
                   acceleration_limit: np.ndarray, period: float, lo: np.ndarray, hi: np.ndarray
                   ) -> tuple[np.ndarray, float]:

@@ -31,6 +31,7 @@ from itasc_core.supervision import (
     commanded_acceleration,
     drive_command,
     joint_velocity_bounds,
+    lower_level_reach,
     share_of,
 )
 
@@ -549,7 +550,7 @@ class SolverNode(Node):
         # box assumed), the top level alone within the joint limits, blended in below
         if self._prm["acceleration_box"]:
             self.ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, qdot_now, self.accel, reach),
-                                      None if self._lower_reach is None else self._lower_reach * self.accel * reach)
+                                      lower_level_reach(self._lower_reach, self.accel, reach))
         else:
             self.ctl.set_joint_limits(lo, hi)
         if self._person_switched and externals:
