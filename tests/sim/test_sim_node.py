@@ -435,12 +435,18 @@ def _collect_tf(launch, graph, extra: list[str], name: str):
     graph.listen("/tf_static", tf2.TFMessage, "latched")
     graph.listen("/tf", tf2.TFMessage, "reliable")
     sim = launch(SIM + PARAMS + LIGHT + extra, name=name)
-    wait_for(lambda: len(graph.get("/tf")) >= 3 and graph.get("/tf_static"), 60.0, what="/tf and /tf_static")
+
+    def pair():
+        # each reader matches the sim's writer on its own: the first samples of one topic may be missed
+        stamps = {_t(m.header.stamp): m for m in graph.get("/joint_states")}
+        both = [m for m in graph.get("/tf") if _t(m.transforms[0].header.stamp) in stamps]
+        return (both[-1], stamps[_t(both[-1].transforms[0].header.stamp)]) if both else None
+
+    wait_for(lambda: pair() is not None and graph.get("/tf_static"), 60.0,
+             what="/tf_static and a /tf message with a joint state of its stamp", needs=[sim])
     assert sim.alive(), sim.log()
-    tf = graph.get("/tf")[-2]
-    stamp = tf.transforms[0].header.stamp
-    js = [m for m in graph.get("/joint_states") if m.header.stamp == stamp]
-    assert js, "a joint state with the stamp of the /tf message"
+    tf, js_msg = pair()
+    js = [js_msg]
     static = [tr for m in graph.get("/tf_static") for tr in m.transforms]
     return _world_poses(static, list(tf.transforms)), np.array(js[0].position)
 

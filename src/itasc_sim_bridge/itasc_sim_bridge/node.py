@@ -535,6 +535,21 @@ class SimBridge:
         msg.header.stamp = stamp
         self._send("diagnostics", msg)
 
+    def drain(self, timeout: float = 1.0) -> bool:
+        """Wait up to ``timeout`` wall seconds in all until every reliable subscriber has acknowledged what
+        was published. A reader that the publisher matched a moment before the reader matched it gets the
+        first samples only when they are sent again, which a process that exits at once never does: a short
+        run (a replay's recording, a test) lost its first /joint_states that way on a loaded machine.
+        Returns False if the time ran out first."""
+        from rclpy.duration import Duration
+
+        deadline = time.monotonic() + timeout
+        for pub in self.pub.values():
+            left = deadline - time.monotonic()
+            if left <= 0.0 or not pub.wait_for_all_acked(Duration(seconds=left)):
+                return False
+        return True
+
     def close(self) -> None:
         for worker in self.renderers.values():
             worker.close()
@@ -609,10 +624,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                 print(f"[sim_bridge] stopped at sim time {bridge.scene.time:.3f} s (interrupted)", file=sys.stderr)
             else:
                 bridge.log.info(f"stopped at sim time {bridge.scene.time:.3f} s")
-            # let the last messages (and latched topics) drain before the node goes
+            # let the last messages (and latched topics) reach every subscriber before the node goes
             if not interrupted:
                 for _ in range(5):
                     executor.spin_once(timeout_sec=0.01)
+                if not bridge.drain():
+                    bridge.log.warning("not every subscriber acknowledged the last messages within 1 s")
         except (KeyboardInterrupt, ExternalShutdownException):
             pass  # Ctrl-C while finishing (a launcher stopping the run as its duration ends): nothing is lost
     finally:
