@@ -535,21 +535,6 @@ class SimBridge:
         msg.header.stamp = stamp
         self._send("diagnostics", msg)
 
-    def drain(self, timeout: float = 1.0) -> bool:
-        """Wait up to ``timeout`` wall seconds in all until every reliable subscriber has acknowledged what
-        was published. A reader that the publisher matched a moment before the reader matched it gets the
-        first samples only when they are sent again, which a process that exits at once never does: a short
-        run (a replay's recording, a test) lost its first /joint_states that way on a loaded machine.
-        Returns False if the time ran out first."""
-        from rclpy.duration import Duration
-
-        deadline = time.monotonic() + timeout
-        for pub in self.pub.values():
-            left = deadline - time.monotonic()
-            if left <= 0.0 or not pub.wait_for_all_acked(Duration(seconds=left)):
-                return False
-        return True
-
     def close(self) -> None:
         for worker in self.renderers.values():
             worker.close()
@@ -628,7 +613,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             if not interrupted:
                 for _ in range(5):
                     executor.spin_once(timeout_sec=0.01)
-                if not bridge.drain():
+                from itasc_core.bag.ros_shell import wait_for_acks
+
+                if not wait_for_acks(bridge.pub.values(), 1.0):
                     bridge.log.warning("not every subscriber acknowledged the last messages within 1 s")
         except (KeyboardInterrupt, ExternalShutdownException):
             pass  # Ctrl-C while finishing (a launcher stopping the run as its duration ends): nothing is lost

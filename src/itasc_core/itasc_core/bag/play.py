@@ -145,7 +145,7 @@ def _run(args, reader: BagReader, topics: dict, overrides: dict[str, QosProfile]
     from rosgraph_msgs.msg import Clock
     from std_srvs.srv import SetBool
 
-    from .ros_shell import message_class, qos_to_rclpy
+    from .ros_shell import message_class, qos_to_rclpy, wait_for_acks
 
     stop = threading.Event()
 
@@ -292,12 +292,8 @@ def _run(args, reader: BagReader, topics: dict, overrides: dict[str, QosProfile]
     player.join(timeout=2.0)
     if ticker is not None:
         ticker.join(timeout=2.0)
-    for pub in publishers.values():
-        # let reliable subscribers receive the tail before the publishers go away
-        try:
-            pub.wait_for_all_acked(timeout=rclpy.duration.Duration(seconds=1.0))
-        except Exception:  # noqa: BLE001 - best effort at shutdown
-            pass
+    # let reliable subscribers receive the tail before the publishers go away
+    wait_for_acks(publishers.values(), 2.0)
     n = stats["published"]
     wall = max(1e-9, stats["t_last"] - stats["t_first"])
     summary = f"played {n} messages ({stats['bytes'] / 1e6:.1f} MB) from {args.bag}"

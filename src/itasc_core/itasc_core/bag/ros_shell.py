@@ -1,4 +1,5 @@
-"""rclpy glue shared by ``record`` and ``play``: QoS conversion and message type lookup."""
+"""rclpy glue shared by ``record`` and ``play`` (and the sim bridge's exit): QoS conversion, message type
+lookup, waiting for reliable subscribers' acknowledgements."""
 
 from __future__ import annotations
 
@@ -15,6 +16,26 @@ from rclpy.qos import (
 
 from .qos import INFINITE_NS, QosProfile
 from .schema import split_type_name
+
+
+def wait_for_acks(publishers, timeout: float) -> bool:
+    """Wait up to ``timeout`` wall seconds in all until every reliable subscriber of ``publishers`` has
+    acknowledged what they published, before a process lets them go. A reader that a publisher matched a
+    moment before the reader matched it gets the first samples only when they are sent again, which a
+    process that exits at once never does (a 0.2 s sim run lost all its /joint_states that way), and a
+    replay's tail would be lost the same way. Best effort at shutdown: False if the time ran out or a
+    publisher could not wait (its context already gone)."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    for pub in publishers:
+        left = deadline - time.monotonic()
+        try:
+            if left <= 0.0 or not pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9))):
+                return False
+        except Exception:  # noqa: BLE001 - shutting down: nothing more to do for it
+            return False
+    return True
 
 
 def _name(policy) -> str:
