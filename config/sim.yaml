@@ -17,6 +17,7 @@ sim_bridge:
     # many matched subscribers (e.g. 2: the solver and a recorder), at most the timeout (wall s)
     wait_for_subscribers: 0
     wait_for_subscribers_timeout: 30.0
+    wait_for_subscribers_settle: 0.5   # wall s after they matched, for the readers' side to match too
     duration: 0.0               # stop after this many sim seconds (0 = until Ctrl-C); CLI --duration
     seed: 0                     # one seed for every noise stream (F/T, laser, scanner, cameras, gait)
     lazy_cameras: true          # render a camera only while its image or camera_info has a subscriber

@@ -23,6 +23,9 @@ DEFAULTS: dict[str, Any] = {
     "lockstep_timeout": 1.0,          # wall seconds to wait for it
     "wait_for_subscribers": 0,        # before the first step: this many matched subscribers on each controller input
     "wait_for_subscribers_timeout": 30.0,  # wall seconds; then start anyway (with a warning)
+    # wall seconds after they matched: the publisher sees a reader before that reader has matched it, and
+    # a best-effort sample sent in between is lost (the F/T sensor's first one, seen in a test)
+    "wait_for_subscribers_settle": 0.5,
     "duration": 0.0,                  # sim seconds; 0: run until stopped
     "seed": 0,
     "lazy_cameras": True,             # render a camera only while someone subscribes to its image

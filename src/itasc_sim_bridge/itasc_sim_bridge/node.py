@@ -33,7 +33,7 @@ options:
   -h, --help     print this help and exit
 
 Parameters (see config/sim.yaml): real_time_factor (1.0; 0 = as fast as possible), max_lag,
-lockstep, lockstep_timeout, wait_for_subscribers, wait_for_subscribers_timeout, seed,
+lockstep, lockstep_timeout, wait_for_subscribers, wait_for_subscribers_timeout, wait_for_subscribers_settle, seed,
 joint_names, command_topics, rates.*, ft.*, laser_distance.*, scan.*, camera.*,
 calibration.robot2_base, calibration.workpiece, people_scenario, workpiece_config, environment_config.
 """
@@ -327,6 +327,8 @@ class SimBridge:
             short = {t: n for t, n in counts.items() if n < need}
             if not short:
                 self.log.info(f"{need} subscriber(s) matched on {', '.join(counts)}")
+                # matching is seen on the publisher's side first: give the readers' side time to match it
+                self.done.wait(float(self.params["wait_for_subscribers_settle"]))
                 return
             if time.monotonic() > deadline:
                 self.log.warning(f"starting without {need} subscriber(s) on: "
