@@ -55,13 +55,17 @@ class ItascRun:
         self.box = _node_box() if acceleration_box else None
         self.saturated_steps = 0
         if acceleration_box:
-            from itasc_core.supervision import CameraPriority, drive_command
+            from itasc_core.control.drive_limits import DriveLimits
 
-            self._drive_command = drive_command
-            self.camera = CameraPriority()  # with the box, camera pointing drops a level as in the node
+            self.camera = cf.CameraPriority()  # with the box, camera pointing drops a level as in the node
         self._cf = cf
         self.task = cf.build()
         self.ctl = cf.make_controller(self.task, phase=cf.CONTOUR)
+        if acceleration_box:
+            b = self.box
+            self.ctl.drive_limits = DriveLimits.for_scene(
+                self.task.scene, b["acceleration_limits"], lower_level_reach=b["lower_level_reach"],
+                margin=b["joint_limit_margin"], horizon=b["joint_limit_horizon"], period=dt)
         self.qdot = np.zeros(self.task.scene.n)  # the last command (the node's box is around it)
         self.task.contour.set_curvature(5.0)
         self.q = cell.nominal_posture()
@@ -92,7 +96,8 @@ class ItascRun:
                 readings.append(Reading("z3", rng.normal(0, 0.02)))
             externals = [self.person] if k % 10 == 0 else []
             if self.box is not None:
-                self._set_box()
+                # the solver node's joint limits: the drives' box around the last command
+                ctl.drive_limits.prepare(self.q, self.qdot, self.t)
             t0 = time.perf_counter()
             res = ctl.step(self.t, self.q, readings, externals)
             t1 = time.perf_counter()
@@ -104,24 +109,11 @@ class ItascRun:
             qdot = res.qdot
             if self.box is not None:
                 # what the node sends; the next step's box is around it
-                qdot, _ = self._drive_command(qdot, ctl.limits_of(res), self.qdot, self.box["acceleration_limits"],
-                                              dt, *self._bounds)
+                qdot = ctl.drive_limits.command(qdot, ctl.last_solved)
                 self.qdot = qdot
                 self.saturated_steps += bool(res.solve.saturated.any()) or min(res.solve.level_scale) < 1.0
                 self._cf.apply_camera_priority(self.camera, task, ctl.solver, self.t, res.solve)
             self.q = self.q + dt * qdot
-
-    def _set_box(self) -> None:
-        """The solver node's joint limits (the joint limits, one period's reach around the command within them,
-        the fallback to the joint limits where that box cannot hold the contact)."""
-        from itasc_core.supervision import acceleration_box, joint_velocity_bounds, lower_level_reach
-
-        scene = self.task.scene
-        lo, hi = self._bounds = joint_velocity_bounds(self.q, scene.lower, scene.upper, scene.velocity_limit,
-                                                      self.box["joint_limit_horizon"], self.box["joint_limit_margin"])
-        accel = self.box["acceleration_limits"]
-        self.ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, self.qdot, accel, self.dt),
-                                  lower_level_reach(self.box["lower_level_reach"], accel, self.dt))
 
     def stats(self) -> dict:
         med, p99 = _stats(self.step_times)
@@ -137,7 +129,7 @@ def _node_box() -> dict:
     from itasc_core.description import cell
 
     prm = yaml.safe_load((cell.find_config_dir() / "solver.yaml").read_text())["solver"]["ros__parameters"]
-    from itasc_core.supervision import commanded_acceleration, share_of
+    from itasc_core.control.drive_limits import commanded_acceleration, share_of
 
     # the node's box: the share of the drives' limits its commands use (solver_node: acceleration_share)
     accel = commanded_acceleration(prm["acceleration_limits"], prm["acceleration_share"], 12)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from itasc_core.control.drive_limits import DriveLimits
 from itasc_core.control.solver import Level, PrioritySolver
 from itasc_core.description import cell
 from itasc_core.tasks import contour_following as cf
@@ -101,10 +102,13 @@ def test_lower_level_reach_on_the_contour_task_costs_the_top_level_nothing() -> 
     assert beyond > 150
 
 
-def test_the_controller_gives_the_solver_its_lower_level_reach_with_a_box_only() -> None:
+def test_the_drive_limits_give_the_solver_its_lower_level_reach_with_a_box_only() -> None:
     ctl = cf.make_controller(cf.build())
+    drive = ctl.drive_limits = DriveLimits.for_scene(ctl.task.scene)
     lo, hi = np.full(12, -1.0), np.full(12, 1.0)
-    ctl.set_joint_limits(lo, hi, (0.5 * lo, 0.5 * hi), np.full(12, 0.01))
+    drive.set(lo, hi, (0.5 * lo, 0.5 * hi), np.full(12, 0.01))
+    drive.solve(ctl.solver, ctl.task.levels(0.0))
     assert np.all(ctl.solver.lower_level_reach == 0.01)
-    ctl.set_joint_limits(lo, hi)
+    drive.set(lo, hi)
+    drive.solve(ctl.solver, ctl.task.levels(0.0))
     assert ctl.solver.lower_level_reach is None

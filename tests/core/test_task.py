@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from itasc_core.control.drive_limits import DriveLimits, _top_unmet
 from itasc_core.control.solver import Level, PrioritySolver
 from itasc_core.controller import Controller, Reading, make_ekf
 from itasc_core.description import cell
@@ -253,7 +254,7 @@ def _weighted_residual(level, qdot: np.ndarray) -> float:
 
 
 def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the_box():
-    """Controller._least_squares_in_box: a person walking up asks robot 1 at once for more than the drives
+    """DriveLimits.solve: a person walking up asks robot 1 at once for more than the drives
     reach in a period, and the arms already move, so that no velocity in the box (what the drives reach in
     one period) meets the top level, not even holding its rows still. The step is then the levels'
     least squares within the box, not the joint limits' answer the node would blend in at the pace of the
@@ -273,12 +274,13 @@ def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the
     reach = np.full(12, 0.004)
     box = (centre - reach, centre + reach)
     ctl.solver.qdot_min, ctl.solver.qdot_max = box  # the box alone: the regular solve has no answer
-    assert ctl._top_unmet(ctl.step(0.004, q, [], seen(0.004)).solve)
-    ctl.set_joint_limits(-v, v, box)
+    assert _top_unmet(ctl.step(0.004, q, [], seen(0.004)).solve)
+    drive = ctl.drive_limits = DriveLimits.for_scene(task.scene)
+    drive.set(-v, v, box)
     res = ctl.step(0.008, q, [], seen(0.008))
     assert res.box_recovery and not res.box_fallback
     assert np.all(res.qdot >= box[0] - 1e-9) and np.all(res.qdot <= box[1] + 1e-9)
-    lo, hi = ctl.limits_of(res)  # the node clips to the box: nothing to blend
+    lo, hi = drive.solved_within(ctl.last_solved)  # the node clips to the box: nothing to blend
     assert np.array_equal(lo, box[0]) and np.array_equal(hi, box[1])
     top = task.levels(0.008, ctl.ekf.x[task.nu:])[0]
     i7 = [c.name for c in task.constraints if c.level == 0].index("y7")
@@ -294,14 +296,16 @@ def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the
     assert _weighted_residual(top, res.qdot) < _weighted_residual(top, centre) - 1e-3  # towards the targets
     assert abs(res.qdot[0]) < abs(centre[0])  # slowing down within the box
     # the least squares failing (no answer from the QP): the top level alone within the joint limits
-    ctl._box_solver.solve = lambda *a, **k: dataclasses.replace(res.solve, feasible=False)
+    drive._box_solver.solve = lambda *a, **k: dataclasses.replace(res.solve, feasible=False)
     old = ctl.step(0.012, q, [], seen(0.012))
     assert old.box_fallback and not old.box_recovery and len(old.solve.residual) == 1
     assert np.all(np.abs(old.qdot) <= v + 1e-12)
-    assert np.array_equal(ctl.limits_of(old)[1], v)
-    ctl.set_joint_limits(-v, v, box=(-0.5 * v, 0.5 * v))  # a box that holds the task: neither
+    assert np.array_equal(drive.solved_within(ctl.last_solved)[1], v)
+    drive.set(-v, v, box=(-0.5 * v, 0.5 * v))  # a box that holds the task: neither
     ok = ctl.step(0.016, q, [], seen(0.016))
-    assert not ok.box_fallback and not ok.box_recovery and np.array_equal(ctl.limits_of(ok)[1], 0.5 * v)
+    assert not ok.box_fallback and not ok.box_recovery
+    assert np.array_equal(drive.solved_within(ctl.last_solved)[1], 0.5 * v)
+    assert (drive.recoveries, drive.fallbacks) == (1, 1)
 
 
 def test_joint_weights_give_the_contour_motion_to_robot_2():

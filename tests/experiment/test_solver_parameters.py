@@ -25,7 +25,7 @@ def test_start_up_parameters_are_refused_while_running_and_task_values_taken() -
             assert node.get_parameter(name).value != value
         ok = node.set_parameters([Parameter("weights.y8", value=0.5), Parameter("retreat_speed", value=0.01)])
         assert all(r.successful for r in ok)
-        assert node.weights["y8"] == 0.5 and node._prm["retreat_speed"] == 0.01
+        assert node.weights["y8"] == 0.5 and node.runtime.params["retreat_speed"] == 0.01
         bad = node.set_parameters([Parameter("weights.y8", value=-1.0)])[0]
         assert not bad.successful and "y8" in bad.reason
     finally:

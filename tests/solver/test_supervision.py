@@ -1,13 +1,12 @@
-"""Safety decisions of the solver (issue 7 item 3), without ROS."""
+"""Safety decisions of the solver, without ROS: the joint-state watchdog, the drives' limits, and the paper's
+task's own rules (F/T, force limit, the people tracker's outage, camera pointing's priority)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from itasc_core.supervision import (
-    Supervisor,
-    SupervisorConfig,
+from itasc_core.control.drive_limits import (
     acceleration_box,
     command_interval,
     commanded_acceleration,
@@ -15,40 +14,38 @@ from itasc_core.supervision import (
     lower_level_reach,
     share_of,
 )
+from itasc_core.supervision import JointStateWatchdog
+from itasc_core.tasks.contour_following.safety import Supervisor, SupervisorConfig
 
 
 def _sup() -> Supervisor:
-    return Supervisor(SupervisorConfig(control_period=0.004, ft_timeout=0.1, force_limit=100.0,
-                                       person_predict=1.0, person_speed=1.5, max_inflation=2.0), 0.7)
+    return Supervisor(SupervisorConfig(ft_timeout=0.1, force_limit=100.0, person_predict=1.0, person_speed=1.5,
+                                       max_inflation=2.0), 0.7)
 
 
 def test_stale_joint_states_zero_the_commands() -> None:
-    s = _sup()
-    assert s.decide(0.0).zero_commands  # none yet
-    s.joint_state(1.000)
-    s.ft(1.000, 0.0)
-    assert not s.decide(1.0119).zero_commands  # within 3 periods
-    s.joint_state(27.404)
-    assert not s.decide(27.416).zero_commands  # exactly 3 periods old (27.416 - 27.404 > 0.012 in floats)
-    s.joint_state(1.000)
-    d = s.decide(1.0121)
-    assert d.zero_commands and "joint states stale (12 ms old, limit 12 ms)" in d.faults[0]
+    w = JointStateWatchdog(0.004, 3.0)
+    assert w.fault(0.0) == "no joint states yet"
+    w.joint_state(1.000)
+    assert w.fault(1.0119) is None  # within 3 periods
+    w.joint_state(27.404)
+    assert w.fault(27.416) is None  # exactly 3 periods old (27.416 - 27.404 > 0.012 in floats)
+    w.joint_state(1.000)
+    assert "joint states stale (12 ms old, limit 12 ms)" in w.fault(1.0121)
 
 
 def test_contour_holds_without_ft_or_above_the_force_limit() -> None:
     s = _sup()
-    s.joint_state(5.0)
     s.ft(5.0, 30.0)
     assert not s.decide(5.0).contour_hold
     assert s.decide(5.11).contour_hold  # silent F/T
     s.ft(5.2, 150.0)
     d = s.decide(5.2)
-    assert d.contour_hold and any("limit" in f for f in d.faults)
+    assert d.contour_hold and any("limit" in text for _, text in d.faults)
 
 
 def test_lost_person_inflates_the_minimum_distance_then_recovers() -> None:
     s = _sup()
-    s.joint_state(10.0)
     s.ft(10.0, 30.0)
     s.person(10.0, np.array([1.0, -1.0]))
     assert not s.decide(10.9).person_lost  # within the prediction window
@@ -72,7 +69,7 @@ def test_joint_bounds_respect_position_and_velocity_limits() -> None:
 
 
 def test_acceleration_limit_blends_all_joints_by_one_fraction() -> None:
-    from itasc_core.supervision import limit_acceleration
+    from itasc_core.control.drive_limits import limit_acceleration
 
     now = np.array([0.1, -0.2, 0.0])
     cmd = np.array([0.5, -0.2, -0.1])
@@ -96,7 +93,6 @@ def test_acceleration_box_is_one_period_of_reach_within_the_joint_bounds() -> No
 
 def test_loops_b_and_c_wait_for_the_first_person_estimate() -> None:
     s = _sup()
-    s.joint_state(1.0)
     s.ft(1.0, 0.0)
     d = s.decide(1.0)
     assert d.no_person and not d.person_lost and not d.faults  # nothing to keep away from: not a fault
@@ -127,7 +123,7 @@ def test_force_direction_without_the_friction_turn() -> None:
 
 
 def test_camera_pointing_drops_a_level_while_the_primaries_do_not_fit_and_comes_back() -> None:
-    from itasc_core.supervision import CameraPriority
+    from itasc_core.tasks.contour_following import CameraPriority
 
     c = CameraPriority(hold=1.0)
     assert c.update(0.0, 1.0, [1.0, 1.0], True) is None and not c.demoted  # everything fits
@@ -144,7 +140,7 @@ def test_camera_pointing_drops_a_level_while_the_primaries_do_not_fit_and_comes_
 
 
 def test_drive_command_clips_to_the_solved_limits_blends_and_keeps_the_joint_limits() -> None:
-    from itasc_core.supervision import drive_command
+    from itasc_core.control.drive_limits import drive_command
 
     now = np.zeros(3)
     accel, period = np.full(3, 10.0), 0.01  # the drives change by at most 0.1 rad/s per period

@@ -16,7 +16,9 @@ update and estimation ``M+E``). Per step (:meth:`Controller.step`):
 5. the task's model updates (loop a folds the travelled arc and the contour
    error into its contour);
 6. levels ``ydot_d + K_p (y_d - y_hat) - B chidot_u_hat`` (eqs. (20)-(22)),
-   constraints whose inputs are stale switched off, solve.
+   constraints whose inputs are stale switched off;
+7. the prioritised solve, within the drives' limits when the caller gives them
+   (:class:`~itasc_core.control.drive_limits.DriveLimits`).
 
 A *phase* (``"approach"``, ``"contour"``, ``"stop"``, or any name a task's
 :class:`PhaseLogic` uses) lets the solver node run a guarded approach before
@@ -34,7 +36,8 @@ from typing import Protocol
 
 import numpy as np
 
-from itasc_core.control.solver import Level, PrioritySolver, SolveResult
+from itasc_core.control.drive_limits import DriveLimits
+from itasc_core.control.solver import PrioritySolver, SolveResult
 from itasc_core.estimation.ekf import UncertaintyEKF
 from itasc_core.estimation.measurements import MeasurementModel
 from itasc_core.model.task import Task
@@ -79,12 +82,14 @@ class StepResult:
     switched_off: list[str] = field(default_factory=list)
     solve: SolveResult | None = None
     fault: str = ""
-    #: the box left the top level nothing and its least squares within the box failed: the top level alone
-    #: solved within ``fallback_limits``
+    #: the drives' box left the top level nothing and its least squares within the box failed: the top level
+    #: alone solved within the joint limits (:meth:`DriveLimits.solve`)
     box_fallback: bool = False
-    #: the solver's box left the top level nothing, not even holding still: the hierarchy in the least-squares
-    #: sense within the box instead (:meth:`Controller._least_squares_in_box`)
+    #: the drives' box left the top level nothing, not even holding still: the hierarchy in the least-squares
+    #: sense within the box instead (:meth:`DriveLimits.solve`)
     box_recovery: bool = False
+    #: measurements whose coordinates were re-opened after too many rejections in a row (:attr:`Controller.recover`)
+    reopened: list[str] = field(default_factory=list)
 
 
 class PhaseLogic(Protocol):
@@ -142,7 +147,10 @@ class Controller:
         if list(ekf.names) != list(task.uncertainty):
             raise ValueError(f"the estimator's coordinates {ekf.names} differ from the task's {task.uncertainty}")
         self.solver = solver or PrioritySolver(task.scene.n, qdot_max=task.scene.velocity_limit)
-        self._box_solver: PrioritySolver | None = None  # see _least_squares_in_box
+        #: the drives' limits the solve respects (set by the caller every step); None: the solver's own limits
+        self.drive_limits: DriveLimits | None = None
+        #: the drives' limits of the last solve (what :meth:`DriveLimits.command` needs)
+        self.last_solved = None
         self.measurements = MeasurementModel(task)
         self.gates = list(gates)
         self.holds = list(holds)
@@ -150,10 +158,11 @@ class Controller:
         self.angular = set(angular)
         self.phases = phases
         self.phase = phase
-        #: wider joint velocity limits (lower, upper) for a step whose box (the solver's limits, e.g. what the
-        #: drives reach in one period) leaves the top level unmet even at scale 0 and whose least squares
-        #: within that box fails (:meth:`_least_squares_in_box`); None: neither
-        self.fallback_limits: tuple[np.ndarray, np.ndarray] | None = None
+        #: measurements whose every reading the gate rejects ``max_rejections`` times in a row mean the
+        #: estimate, not the sensor, is off: their coordinates start over from the prior covariance
+        self.recover: set[str] = set()
+        self.max_rejections = 15
+        self._rejections: dict[str, int] = {}
         #: an external estimate stamped before the step is carried to it along its own velocity, for at most
         #: this long [s] (the tracker's person: its scan's time, which real time on a loaded machine leaves
         #: tens of milliseconds to a second behind the step)
@@ -221,6 +230,7 @@ class Controller:
             return self.stopped_result(q, "non-finite time")
         dt = 0.0 if self.t is None else max(0.0, t - self.t)
         self.t = t
+        self.last_solved = None
         ekf = self.ekf
         ekf.predict(dt)
         for ext in externals:
@@ -277,21 +287,16 @@ class Controller:
                 off.extend(g.constraints)
         if off:
             self._switch_off(levels, set(off))
-        fallback = recovery = False
         try:
-            sol = self.solver.solve(levels)
-            if self.fallback_limits is not None and self._top_unmet(sol):
-                within = self._least_squares_in_box(levels)
-                if within is not None:
-                    sol, recovery = within, True
-                else:
-                    # the top level alone within the wider limits (the levels below would add their whole
-                    # demand, which the box had been holding back); the caller moves the drives towards it
-                    # as fast as they go
-                    sol = self.solver.solve(levels[:1], *self.fallback_limits)
-                    fallback = True
+            if self.drive_limits is None:
+                solved = None
+                sol = self.solver.solve(levels)
+            else:
+                solved = self.drive_limits.solve(self.solver, levels)
+                sol = solved.solve
         except (np.linalg.LinAlgError, ValueError) as e:
             return self.stopped_result(q, f"solver: {e}")
+        self.last_solved = solved
         qdot = sol.qdot
         fault = ""
         if not np.isfinite(qdot).all():
@@ -299,54 +304,27 @@ class Controller:
             fault = "solver returned non-finite velocities"
         return StepResult(qdot, task.y.copy(), task.desired(t), ekf.chi_u, ekf.chidot_u, self.phase,
                           active=sol.active, accepted=accepted, switched_off=sorted(set(off)), solve=sol,
-                          fault=fault, box_fallback=fallback, box_recovery=recovery)
+                          fault=fault, box_fallback=solved is not None and solved.fallback,
+                          box_recovery=solved is not None and solved.recovery, reopened=self._recover(accepted))
 
-    def set_joint_limits(self, lower: np.ndarray, upper: np.ndarray,
-                         box: tuple[np.ndarray, np.ndarray] | None = None,
-                         lower_level_reach: np.ndarray | None = None) -> None:
-        """Joint velocity limits for the next step: the solver works within ``box`` when one is given
-        (e.g. :func:`itasc_core.supervision.acceleration_box`) and falls back to ``lower``/``upper`` where
-        that box leaves the top level nothing; without ``box`` it works within ``lower``/``upper``.
-        ``lower_level_reach`` [rad/s] (with ``box``): the levels below the top stay that close to the top
-        level's own solution (:class:`PrioritySolver`'s ``lower_level_reach``)."""
-        if box is None:
-            self.solver.qdot_min, self.solver.qdot_max = lower, upper
-            self.fallback_limits = None
-            self.solver.lower_level_reach = None
-        else:
-            self.solver.qdot_min, self.solver.qdot_max = box
-            self.fallback_limits = (lower, upper)
-            self.solver.lower_level_reach = lower_level_reach
-
-    def limits_of(self, res: StepResult) -> tuple[np.ndarray, np.ndarray]:
-        """The limits ``res`` was solved within (the fallback's or the solver's)."""
-        return self.fallback_limits if res.box_fallback else (self.solver.qdot_min, self.solver.qdot_max)
-
-    def _least_squares_in_box(self, levels: Sequence[Level]) -> SolveResult | None:
-        """The levels in the least-squares sense within the solver's box, for a step where that box cannot
-        meet the top level, not even with its targets scaled to rest; None if that solve fails.
-
-        The scaling keeps the top level's direction and brings its targets towards rest, but under an
-        acceleration box around moving arms rest may be out of reach: a bound that jumps beyond what the
-        drives reach in a period (a person walking up, the closest person changing) or arms moving fast.
-        Each level then gets the velocity within the box closest to its targets (weighted, without giving
-        up any of a higher level's), its inequalities' breach as small as the box allows, and what no level
-        asks for slows down as far as the box allows (the hierarchical QP breaks ties towards rest). The
-        commands stay within what the drives reach, so the robots' relative motion is the solve's; the
-        fallback to the joint limits took a motion the drives could only blend in at the pace of the joint
-        furthest from it, the contact's relative motion lost meanwhile (experiment 1: 117-278 N).
-        """
-        if self._box_solver is None:
-            self._box_solver = self.solver.twin("daqp")
-        res = self._box_solver.solve(levels, self.solver.qdot_min, self.solver.qdot_max)
-        return res if res.feasible and np.isfinite(res.qdot).all() else None
-
-    @staticmethod
-    def _top_unmet(sol: SolveResult) -> bool:
-        """The top level scaled to 0 and still not met: not even holding its rows still fits the box."""
-        if sol.scale > 0.0 or not sol.residual:
-            return False
-        return sol.residual[0] > 1e-6
+    def _recover(self, accepted: Mapping[str, bool]) -> list[str]:
+        """Re-open the covariance of coordinates whose sensor the gate keeps rejecting (:attr:`recover`):
+        after ``max_rejections`` rejections in a row the coordinates the measurement moves start over
+        from their prior covariance. Returns the measurements re-opened in this step."""
+        reopened = []
+        for name, ok in accepted.items():
+            if name not in self.recover:
+                continue
+            n = 0 if ok else self._rejections.get(name, 0) + 1
+            self._rejections[name] = n
+            if n != self.max_rejections:
+                continue
+            mm, ekf = self.measurements, self.ekf
+            idx = np.flatnonzero(np.abs(mm.H_u(mm.rows([name]))).max(axis=0) > 1e-9)
+            if idx.size:
+                ekf.reopen(idx)
+                reopened.append(name)
+        return reopened
 
     def _diffuse(self) -> None:
         """The drift's variance for the angle its frame turned since the last step."""

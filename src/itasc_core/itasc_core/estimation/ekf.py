@@ -506,6 +506,14 @@ class UncertaintyEKF:
             self._decouple(vel)
             P[vel_vel] = P0_vel if cov_vel is None else _as_matrix(cov_vel, k, "cov_vel")
 
+    def reopen(self, idx: np.ndarray) -> None:
+        """Coordinates ``idx`` (integer positions) keep their estimate and velocity but start over from their
+        prior covariances ``P0_pos``, ``P0_vel`` (uncorrelated with the rest): an estimate locked off by an
+        early outlier can be corrected again."""
+        idx = np.asarray(idx, dtype=int)
+        self.set_external(idx, self.x[idx].copy(), self.x[idx + self.nu].copy(), self._P0_pos[np.ix_(idx, idx)],
+                          self._P0_vel[np.ix_(idx, idx)])
+
     def diffuse(self, idx: np.ndarray, variance: np.ndarray) -> None:
         """Add ``variance`` to the position variances of coordinates ``idx`` (a random-walk step that
         is not a function of time, e.g. of how far the frame the coordinates live in has turned)."""

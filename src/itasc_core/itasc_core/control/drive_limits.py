@@ -1,0 +1,245 @@
+"""The drives' limits around a control step: joint positions, velocities and accelerations, in one place.
+
+A velocity command stands for one control period (longer when the node is late), and the drives reach
+only so much of it: every joint's velocity changes by at most its acceleration limit times that interval.
+:class:`DriveLimits` is the one interface to that policy:
+
+1. :meth:`DriveLimits.prepare`, before the solve: the joint position and velocity limits as velocity
+   bounds (:func:`joint_velocity_bounds`), narrowed to what the drives reach from their present velocity
+   within the interval the command will stand (:func:`acceleration_box`, :func:`command_interval`);
+2. :meth:`DriveLimits.solve`, the prioritised solve within that box; where the box cannot meet the top
+   level, not even with its targets scaled to rest, the levels in the least-squares sense within the box
+   (a hierarchical QP, :meth:`~itasc_core.control.solver.PrioritySolver.twin`), and where that fails the
+   top level alone within the joint limits;
+3. :meth:`DriveLimits.command`, the command the drives get: within the limits it was solved within and
+   reached from the present velocity by one common fraction (:func:`limit_acceleration`).
+
+The functions below are its parts, usable alone (the benchmark, tests).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from itasc_core.control.solver import Level, PrioritySolver, SolveResult
+
+
+def joint_velocity_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, velocity_limit: np.ndarray,
+                          horizon: float, margin: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+    """Velocity bounds [rad/s] that keep ``q`` [rad] inside ``[lower + margin, upper - margin]``.
+
+    A joint may move towards its limit only as fast as it can still stop there within ``horizon`` [s];
+    never faster than ``velocity_limit`` [rad/s]: ``lo = clip((lower + margin - q) / horizon, -v, 0)``,
+    ``hi = clip((upper - margin - q) / horizon, 0, v)``.
+    """
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(velocity_limit, dtype=float)
+    lo = np.clip((lower + margin - q) / horizon, -v, 0.0)  # 0 once at (or past) the lower margin
+    hi = np.clip((upper - margin - q) / horizon, 0.0, v)
+    return lo, hi
+
+
+def command_interval(t: float, t_last: float | None, period: float, max_periods: float = 3.0) -> float:
+    """How long [s] the command of a step at ``t`` will stand, the previous step at ``t_last``: the interval
+    between them, never less than one ``period`` (a step on time, or the first) and never more than
+    ``max_periods`` periods (the joint-state watchdog's limit: beyond it the commands are zero anyway)."""
+    if t_last is None:
+        return period
+    return min(max(t - t_last, period), max_periods * period)
+
+
+def share_of(name: str, value, off: bool = False) -> float | None:
+    """``value`` as a share in (0, 1]; with ``off``, 0 is accepted too and gives None (a bound switched
+    off). ValueError naming the parameter ``name`` otherwise."""
+    if off and not isinstance(value, bool) and value == 0:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 < value <= 1.0:
+        raise ValueError(f"{name} must be a number in (0, 1]{' or 0 (off)' if off else ''}, got {value!r}")
+    return float(value)
+
+
+def commanded_acceleration(limits, share, n: int) -> np.ndarray:
+    """What the commands may change by per second [rad/s^2]: ``share`` (in (0, 1]) of the drives'
+    acceleration ``limits`` (``n`` positive values). Raises ValueError saying which value to fix."""
+    accel = np.asarray(limits, dtype=float)
+    if accel.shape != (n,) or not np.all(accel > 0):
+        raise ValueError(f"acceleration_limits needs {n} positive values, got {list(np.ravel(accel))}")
+    return accel * share_of("acceleration_share", share)
+
+
+def acceleration_box(lo: np.ndarray, hi: np.ndarray, qdot_now: np.ndarray, acceleration_limit: np.ndarray,
+                     period: float) -> tuple[np.ndarray, np.ndarray]:
+    """The bounds ``lo``/``hi`` [rad/s] narrowed to what the drives reach from ``qdot_now`` within
+    ``period`` [s] at ``acceleration_limit`` [rad/s^2]: ``clip(lo/hi, qdot_now -+ a period)``."""
+    reach = np.asarray(acceleration_limit, dtype=float) * period
+    return np.clip(lo, qdot_now - reach, qdot_now + reach), np.clip(hi, qdot_now - reach, qdot_now + reach)
+
+
+def lower_level_reach(share: float | None, acceleration_limit: np.ndarray, period: float) -> np.ndarray | None:
+    """What the levels below the top may add [rad/s] to the top level's own motion within ``period`` [s]:
+    ``share`` of what the drives reach in it (None: no such bound)."""
+    return None if share is None else share * np.asarray(acceleration_limit, dtype=float) * period
+
+
+def limit_acceleration(qdot_cmd: np.ndarray, qdot_now: np.ndarray, acceleration_limit: np.ndarray,
+                       period: float) -> tuple[np.ndarray, float]:
+    """Move from ``qdot_now`` towards ``qdot_cmd`` [rad/s] by the largest common fraction ``alpha`` the drives
+    allow in ``period`` [s]: ``qdot_now + alpha (qdot_cmd - qdot_now)``.
+
+    Every joint covers the same fraction of its change, so the command stays a blend of two solutions of
+    the task instead of each drive clipping its own acceleration (which keeps no constraint). Returns the
+    command and ``alpha`` (1: the solver's answer as it is).
+    """
+    dq = np.asarray(qdot_cmd, dtype=float) - qdot_now
+    reach = np.asarray(acceleration_limit, dtype=float) * period
+    worst = float(np.max(np.abs(dq) / reach)) if dq.size else 0.0
+    alpha = 1.0 if worst <= 1.0 else 1.0 / worst
+    return qdot_now + alpha * dq, alpha
+
+
+def drive_command(qdot: np.ndarray, solved_within: tuple[np.ndarray, np.ndarray], qdot_now: np.ndarray,
+                  acceleration_limit: np.ndarray, period: float, lo: np.ndarray, hi: np.ndarray
+                  ) -> tuple[np.ndarray, float]:
+    """The velocity command from a solve: clipped to the limits it was solved within (float excess only),
+    moved from ``qdot_now`` as fast as the drives allow (:func:`limit_acceleration`), and within the joint
+    limits ``lo``/``hi`` (:func:`joint_velocity_bounds`), which win over a smooth blend.
+    Returns the command and the blend's fraction."""
+    cmd, fraction = limit_acceleration(np.clip(qdot, *solved_within), qdot_now, acceleration_limit, period)
+    return np.clip(cmd, lo, hi), fraction
+
+
+@dataclass
+class Solved:
+    """One solve within the drives' limits."""
+
+    solve: SolveResult
+    #: the box left the top level nothing, not even holding still: the levels' least squares within it
+    recovery: bool = False
+    #: and that least squares failed: the top level alone within the joint limits
+    fallback: bool = False
+
+
+class DriveLimits:
+    """The drives' limits for one task's joints (see the module docstring).
+
+    ``lower``/``upper`` [rad] and ``velocity_limit`` [rad/s] are the joints' (the URDF's);
+    ``acceleration`` [rad/s^2] what the commands may change by per second (None: no acceleration box,
+    only position and velocity limits); ``lower_level_reach`` a share of one interval's reach the levels
+    below the top may add to its own motion (None: no such bound); ``margin`` [rad] and ``horizon`` [s] as
+    in :func:`joint_velocity_bounds`; ``period`` [s] the control period and ``max_periods`` the longest a
+    command stands (:func:`command_interval`).
+    """
+
+    def __init__(self, lower: np.ndarray, upper: np.ndarray, velocity_limit: np.ndarray,
+                 acceleration: np.ndarray | None = None, *, lower_level_reach: float | None = None,
+                 margin: float = 0.02, horizon: float = 0.2, period: float = 0.004, max_periods: float = 3.0):
+        self.lower = np.asarray(lower, dtype=float)
+        self.upper = np.asarray(upper, dtype=float)
+        self.velocity_limit = np.asarray(velocity_limit, dtype=float)
+        self.acceleration = None if acceleration is None else np.asarray(acceleration, dtype=float)
+        self.lower_level_reach = lower_level_reach
+        self.margin = margin
+        self.horizon = horizon
+        self.period = period
+        self.max_periods = max_periods
+        self.box_enabled = True
+        self.bounds: tuple[np.ndarray, np.ndarray] = (-self.velocity_limit, self.velocity_limit)
+        self.box: tuple[np.ndarray, np.ndarray] | None = None
+        self.qdot_now = np.zeros_like(self.velocity_limit)
+        self.interval = period
+        self._t_last: float | None = None
+        self._reach: np.ndarray | None = None
+        self._box_solver: PrioritySolver | None = None
+        #: steps solved by the least squares within the box / by the top level within the joint limits
+        self.recoveries = 0
+        self.fallbacks = 0
+        #: the last command's blend fraction (:func:`limit_acceleration`; 1: the solve as it is)
+        self.fraction = 1.0
+
+    @classmethod
+    def for_scene(cls, scene, acceleration: np.ndarray | None = None, **kwargs) -> DriveLimits:
+        """The limits of ``scene``'s joints (a :class:`~itasc_core.model.robots.RobotScene`)."""
+        return cls(scene.lower, scene.upper, scene.velocity_limit, acceleration, **kwargs)
+
+    def prepare(self, q: np.ndarray, qdot_now: np.ndarray, t: float) -> None:
+        """The limits of a step at ``t`` [s] with joints at ``q`` [rad] moving at ``qdot_now`` [rad/s]."""
+        lo, hi = joint_velocity_bounds(q, self.lower, self.upper, self.velocity_limit, self.horizon, self.margin)
+        self.interval = command_interval(t, self._t_last, self.period, self.max_periods)
+        self._t_last = t
+        self.qdot_now = np.asarray(qdot_now, dtype=float)
+        if self.acceleration is not None and self.box_enabled:
+            self.set(lo, hi, acceleration_box(lo, hi, self.qdot_now, self.acceleration, self.interval),
+                     lower_level_reach(self.lower_level_reach, self.acceleration, self.interval))
+        else:
+            self.set(lo, hi)
+
+    def set(self, lower: np.ndarray, upper: np.ndarray, box: tuple[np.ndarray, np.ndarray] | None = None,
+            reach: np.ndarray | None = None) -> None:
+        """Velocity limits [rad/s] for the next solve: within ``box`` when one is given, falling back to
+        ``lower``/``upper`` where it leaves the top level nothing; ``reach`` [rad/s] (with ``box``): the
+        levels below the top stay that close to the top level's own solution."""
+        self.bounds = (lower, upper)
+        self.box = box
+        self._reach = reach if box is not None else None
+
+    def solve(self, solver: PrioritySolver, levels: Sequence[Level]) -> Solved:
+        """The prioritised solve of ``levels`` within the limits :meth:`prepare` (or :meth:`set`) gave."""
+        if self.box is None:
+            solver.qdot_min, solver.qdot_max = self.bounds
+            solver.lower_level_reach = None
+            return Solved(solver.solve(levels))
+        solver.qdot_min, solver.qdot_max = self.box
+        solver.lower_level_reach = self._reach
+        sol = solver.solve(levels)
+        if not _top_unmet(sol):
+            return Solved(sol)
+        within = self._least_squares_in_box(solver, levels)
+        if within is not None:
+            self.recoveries += 1
+            return Solved(within, recovery=True)
+        # the top level alone within the joint limits (the levels below would add their whole demand, which
+        # the box had been holding back); :meth:`command` moves the drives towards it as fast as they go
+        self.fallbacks += 1
+        return Solved(solver.solve(levels[:1], *self.bounds), fallback=True)
+
+    def solved_within(self, solved: Solved | None) -> tuple[np.ndarray, np.ndarray]:
+        """The limits ``solved`` was solved within (the joint limits' for a fallback, else the box's; a step
+        without a solve, e.g. the stop phase, is held to the box)."""
+        if self.box is None or (solved is not None and solved.fallback):
+            return self.bounds
+        return self.box
+
+    def command(self, qdot: np.ndarray, solved: Solved | None) -> np.ndarray:
+        """The command [rad/s] the drives get for the solve's ``qdot`` (:func:`drive_command`); without
+        acceleration limits, ``qdot`` within the joint limits."""
+        lo, hi = self.bounds
+        if self.acceleration is None:
+            self.fraction = 1.0
+            return np.clip(qdot, lo, hi)
+        cmd, self.fraction = drive_command(qdot, self.solved_within(solved), self.qdot_now, self.acceleration,
+                                           self.interval, lo, hi)
+        return cmd
+
+    def _least_squares_in_box(self, solver: PrioritySolver, levels: Sequence[Level]) -> SolveResult | None:
+        """The levels in the least-squares sense within the box, for a step where that box cannot meet the
+        top level, not even with its targets scaled to rest (a bound that jumps beyond what the drives reach
+        in a period, arms moving fast); None if that solve fails.
+
+        Each level gets the velocity within the box closest to its targets (weighted, giving up none of a
+        higher level's), its inequalities' breach as small as the box allows, and what no level asks for
+        slows down (the hierarchical QP breaks ties towards rest).
+        """
+        if self._box_solver is None:
+            self._box_solver = solver.twin("daqp")
+        res = self._box_solver.solve(levels, *self.box)
+        return res if res.feasible and np.isfinite(res.qdot).all() else None
+
+
+def _top_unmet(sol: SolveResult) -> bool:
+    """The top level scaled to 0 and still not met: not even holding its rows still fits the box."""
+    if sol.scale > 0.0 or not sol.residual:
+        return False
+    return sol.residual[0] > 1e-6

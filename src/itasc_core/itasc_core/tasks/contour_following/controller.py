@@ -1,0 +1,37 @@
+"""The paper's task's controller: its estimator, gates, holds, drift and phases from the task's configuration."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from itasc_core.control.solver import PrioritySolver
+from itasc_core.controller import Controller, Drift, Gate, Hold, make_ekf
+from itasc_core.tasks.contour_following.model import (
+    PERSON_CONSTRAINTS,
+    PLANE,
+    UNCERTAINTY,
+    ContourFollowingTask,
+    _per_joint,
+)
+from itasc_core.tasks.contour_following.phases import APPROACH, ContourPhases
+
+
+def make_controller(task: ContourFollowingTask, solver: PrioritySolver | None = None,
+                    phase: str = APPROACH) -> Controller:
+    """The controller of the paper's task: estimator from the config, gates, holds and phases."""
+    p = task.params
+    e = p["ekf"]
+    ekf = make_ekf(task, e["accel_noise"], np.diag(e["P0_pos"]), np.diag(e["P0_vel"]))
+    if solver is None:
+        # one per joint (named in the error); the solver refuses weights that are not > 0
+        wq = _per_joint(p.get("joint_weights", 1.0), task.scene.n, "joint_weights")
+        solver = PrioritySolver(task.scene.n, joint_weights=wq, qdot_max=task.scene.velocity_limit)
+    phases = ContourPhases(task)
+    ctl = Controller(
+        task, ekf, solver,
+        gates=[Gate("z4", PERSON_CONSTRAINTS, float(p["person_timeout"]))],
+        holds=[Hold("z6", PLANE, float(p["laser_timeout"]))],
+        gate_probability=float(e["gate"]), angular=("z2", "z3"), phases=phases, phase=phase,
+        drift=Drift("workpiece", UNCERTAINTY, e.get("rotation_drift", [0.0] * len(UNCERTAINTY))))
+    phases.configure(phase)
+    return ctl

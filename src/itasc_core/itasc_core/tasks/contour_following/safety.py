@@ -1,0 +1,109 @@
+"""The paper's task's safety rules: the F/T sensor's watchdog and force limit, and the people tracker's outage.
+
+The solver node feeds the arrival of the readings; :class:`Supervisor` decides, per control step, what the
+contour task may do:
+
+* F/T sensor silent for ``ft_timeout`` or reading above ``force_limit``: the contour task holds (no motion
+  along the contour, no pushing: ``y2`` and the penetration ``y3`` commanded at zero velocity, or backing
+  off above the limit) instead of pushing blind;
+* people tracker silent: its last estimate is carried along its velocity for at most ``person_predict``
+  seconds; after that loop c is off and loop b keeps robot 1 at the minimum distance from the last known
+  position, inflated by how far a person can have walked since (``person_speed`` x time), until the
+  tracker is back;
+* no person estimate yet: loops b and c are off (the estimator's prior person is no person at all).
+
+:func:`distance_bound` turns the minimum distance of a frame on robot 1 into the bound on ``y7``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class SupervisorConfig:
+    ft_timeout: float = 0.1  # s
+    force_limit: float = 120.0  # N: contact force magnitude above which the contour task holds
+    person_predict: float = 1.0  # s of prediction after the tracker's last estimate
+    person_speed: float = 1.5  # m/s: how fast a person can walk (inflates the minimum distance)
+    max_inflation: float = 2.0  # m: the inflated minimum distance grows no further
+
+
+@dataclass
+class Decision:
+    """What the contour task may do in this step, and why not."""
+
+    contour_hold: bool = False
+    retreat: bool = False  # the hold backs off (too much force) rather than only stopping (no F/T)
+    person_lost: bool = False
+    no_person: bool = False  # no person estimate has arrived yet: loops b and c have nothing to act on
+    min_distance: float | None = None  # inflated minimum distance while the person is lost
+    #: (stable key, text) per fault (the key for throttled logging: the texts carry numbers)
+    faults: list[tuple[str, str]] = field(default_factory=list)
+
+
+class Supervisor:
+    """The F/T and people-tracker watchdogs; times are stamps in seconds (sim or wall, the node's clock)."""
+
+    def __init__(self, config: SupervisorConfig, min_distance: float):
+        self.config = config
+        self.min_distance = min_distance
+        self.last_ft: float | None = None
+        self.last_person: float | None = None
+        self.last_person_position: np.ndarray | None = None
+        self.force = 0.0
+
+    def ft(self, stamp: float, force_magnitude: float) -> None:
+        self.last_ft = stamp
+        self.force = force_magnitude
+
+    def person(self, stamp: float, position: np.ndarray) -> None:
+        self.last_person = stamp
+        self.last_person_position = np.asarray(position, dtype=float).copy()
+
+    def decide(self, now: float) -> Decision:
+        c = self.config
+        d = Decision()
+        ft_age = math.inf if self.last_ft is None else now - self.last_ft
+        if ft_age > c.ft_timeout:
+            d.contour_hold = True
+            d.faults.append(("ft_silent", "F/T sensor silent: contour task holds"))
+        elif self.force > c.force_limit:
+            d.contour_hold = True
+            d.retreat = True
+            d.faults.append(("force_limit", f"contact force {self.force:.0f} N above the {c.force_limit:.0f} N "
+                             "limit: contour task backs off"))
+        if self.last_person is None:
+            d.no_person = True
+        else:
+            silent = now - self.last_person
+            if silent > c.person_predict:
+                d.person_lost = True
+                d.min_distance = min(self.min_distance + c.person_speed * silent, self.min_distance + c.max_inflation)
+                d.faults.append(("person_lost", f"people tracker silent for {silent:.1f} s: camera pointing off, "
+                                 f"keeping {d.min_distance:.2f} m from the last known position"))
+        return d
+
+
+def distance_bound(distance: float, o1b: np.ndarray, frame: np.ndarray | None, person: np.ndarray) -> float:
+    """The bound on ``y7`` (o1b's horizontal distance to the person) that keeps both o1b and ``frame`` at
+    least ``distance`` [m] from the person (horizontal positions [m] in the world; ``frame`` None: o1b only).
+
+    With ``o`` the horizontal offset from the frame to o1b and ``u`` the unit direction from the person to
+    o1b, the frame's distance at ``y7 = r`` is ``|r u - o|``; it equals ``distance`` at
+    ``r = u.o + sqrt((u.o)^2 - |o|^2 + distance^2)``. A person behind the frame needs the whole offset
+    more, one beside it (``u.o = 0``) none.
+    """
+    if frame is None:
+        return distance
+    o = o1b - frame
+    v = o1b - person
+    n = float(math.hypot(v[0], v[1]))
+    if n < 1e-6:
+        return distance + float(math.hypot(o[0], o[1]))
+    uo = float(v @ o) / n
+    r = uo + math.sqrt(max(uo * uo - float(o @ o) + distance * distance, 0.0))
+    return max(distance, r)
