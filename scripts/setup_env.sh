@@ -73,13 +73,14 @@ if ! fresh deps "$deps_hash" && step "dependencies (requirements.lock)"; then
   mark deps "$deps_hash"
 fi
 
-pkgs_hash="$(hash_of src/*/setup.py src/*/setup.cfg src/*/package.xml)"
-if ! fresh packages "$pkgs_hash" && step "the four packages (src/*/setup.py, setup.cfg, package.xml)"; then
-  echo "[setup] installing the four packages (editable)"
+pkgs_hash="$(hash_of src/*/setup.py src/*/setup.cfg src/*/package.xml examples/*/pyproject.toml)"
+if ! fresh packages "$pkgs_hash" && step "the four packages and the examples (src/*/setup.py, setup.cfg, package.xml, examples/*/pyproject.toml)"; then
+  echo "[setup] installing the four packages and the example task (editable)"
   # setuptools' editable_wheel warns about the package folders in src/ being
   # importable from the cwd: expected for an editable install, so not shown.
   PYTHONWARNINGS="ignore::UserWarning" pip_install --no-deps --no-build-isolation \
-    -e src/itasc_core -e src/itasc_people_tracker -e src/itasc_contour_vision -e src/itasc_sim_bridge
+    -e src/itasc_core -e src/itasc_people_tracker -e src/itasc_contour_vision -e src/itasc_sim_bridge \
+    -e examples/laser_standoff
   mark packages "$pkgs_hash"
 fi
 
