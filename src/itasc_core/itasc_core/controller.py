@@ -216,7 +216,8 @@ class Controller:
     # ------------------------------------------------------------------ the step
     def step(self, t: float, q: np.ndarray, readings: Sequence[Reading] = (),
              externals: Sequence[ExternalEstimate] = ()) -> StepResult:
-        """One control step at time ``t`` [s] with joint positions ``q`` (scene order).
+        """One control step at time ``t`` [s] with joint positions ``q`` [rad] (scene order): the steps of
+        the module docstring.
 
         Never raises for bad input: a wrong-length or non-finite ``q`` returns
         zero velocities with :attr:`StepResult.fault` saying why; a non-finite
@@ -231,42 +232,18 @@ class Controller:
         dt = 0.0 if self.t is None else max(0.0, t - self.t)
         self.t = t
         self.last_solved = None
-        ekf = self.ekf
-        ekf.predict(dt)
-        for ext in externals:
-            value, cov_pos = _carried_to(ext, t, self.external_horizon)
-            try:
-                ekf.set_external(list(ext.coordinates), value, ext.velocity, cov_pos, ext.cov_vel)
-            except (ValueError, KeyError, IndexError):
-                continue
-            for c in ext.coordinates:
-                for name in self._external_of.get(c, ()):
-                    self.last_seen[name] = t
-        for r in readings:
-            if math.isfinite(r.value):
-                self.last_seen[r.name] = t
-        changed = False
-        for hd in self.holds:
-            stale = t - self.last_seen.get(hd.measurement, -math.inf) > hd.timeout
-            if stale and hd.measurement not in self._held_now:
-                ekf.hold(list(hd.coordinates), hd.value)
-                self._held_now.add(hd.measurement)
-                changed = True
-            elif not stale and hd.measurement in self._held_now:
-                ekf.release(list(hd.coordinates))
-                self._held_now.discard(hd.measurement)
-                changed = True
-        if changed:
-            self._held_cols = np.array(sorted({task.uncertainty.index(c) for hd in self.holds
-                                               if hd.measurement in self._held_now for c in hd.coordinates}),
-                                       dtype=int)
-        nu = ekf.nu
+        # estimation: predict, take the external estimates, hold what has gone quiet
+        self.ekf.predict(dt)
+        self._take_externals(t, externals)
+        self._hold_quiet(t, readings)
+        # model update: the loops closed at (q, chi_u), A, B and y
         try:
-            task.update(q, ekf.x[:nu])  # the task keeps its own copy
+            task.update(q, self.ekf.x[:self.ekf.nu])  # the task keeps its own copy
         except (np.linalg.LinAlgError, ValueError, RuntimeError) as e:
             return self.stopped_result(q, f"task model: {e}")
         if self._drift is not None:
             self._diffuse()
+        # the task's phase, then the correction by the measurements and the task's model updates
         ignored: dict[str, bool] = {}
         if self.phases is not None:
             kept = self.phases.step(self, t, readings)
@@ -280,32 +257,65 @@ class Controller:
             res = self.stopped_result(q)
             res.accepted = accepted
             return res
-        levels = task.levels(t, ekf.x[nu:])
-        off = []
-        for g in self.gates:
-            if t - self.last_seen.get(g.measurement, -math.inf) > g.timeout:
-                off.extend(g.constraints)
-        if off:
-            self._switch_off(levels, set(off))
+        # derivation of the levels (eqs. (20)-(22)) and the prioritised solve within the drives' limits
+        levels = task.levels(t, self.ekf.x[self.ekf.nu:])
+        off = self._gated_off(t, levels)
         try:
-            if self.drive_limits is None:
-                solved = None
-                sol = self.solver.solve(levels)
-            else:
-                solved = self.drive_limits.solve(self.solver, levels)
-                sol = solved.solve
+            solved = None if self.drive_limits is None else self.drive_limits.solve(self.solver, levels)
+            sol = self.solver.solve(levels) if solved is None else solved.solve
         except (np.linalg.LinAlgError, ValueError) as e:
             return self.stopped_result(q, f"solver: {e}")
         self.last_solved = solved
-        qdot = sol.qdot
-        fault = ""
+        qdot, fault = sol.qdot, ""
         if not np.isfinite(qdot).all():
-            qdot = np.zeros_like(qdot)
-            fault = "solver returned non-finite velocities"
-        return StepResult(qdot, task.y.copy(), task.desired(t), ekf.chi_u, ekf.chidot_u, self.phase,
-                          active=sol.active, accepted=accepted, switched_off=sorted(set(off)), solve=sol,
-                          fault=fault, box_fallback=solved is not None and solved.fallback,
+            qdot, fault = np.zeros_like(qdot), "solver returned non-finite velocities"
+        return StepResult(qdot, task.y.copy(), task.desired(t), self.ekf.chi_u, self.ekf.chidot_u, self.phase,
+                          active=sol.active, accepted=accepted, switched_off=off, solve=sol, fault=fault,
+                          box_fallback=solved is not None and solved.fallback,
                           box_recovery=solved is not None and solved.recovery, reopened=self._recover(accepted))
+
+    def _take_externals(self, t: float, externals: Sequence[ExternalEstimate]) -> None:
+        """External estimators' estimates, carried to ``t``, replace their coordinates' estimate."""
+        for ext in externals:
+            value, cov_pos = _carried_to(ext, t, self.external_horizon)
+            try:
+                self.ekf.set_external(list(ext.coordinates), value, ext.velocity, cov_pos, ext.cov_vel)
+            except (ValueError, KeyError, IndexError):
+                continue
+            for c in ext.coordinates:
+                for name in self._external_of.get(c, ()):
+                    self.last_seen[name] = t
+
+    def _hold_quiet(self, t: float, readings: Sequence[Reading]) -> None:
+        """Note the readings' arrival; hold the coordinates whose measurement has gone quiet (:class:`Hold`),
+        release those whose measurement is back."""
+        for r in readings:
+            if math.isfinite(r.value):
+                self.last_seen[r.name] = t
+        changed = False
+        for hd in self.holds:
+            stale = t - self.last_seen.get(hd.measurement, -math.inf) > hd.timeout
+            if stale and hd.measurement not in self._held_now:
+                self.ekf.hold(list(hd.coordinates), hd.value)
+                self._held_now.add(hd.measurement)
+                changed = True
+            elif not stale and hd.measurement in self._held_now:
+                self.ekf.release(list(hd.coordinates))
+                self._held_now.discard(hd.measurement)
+                changed = True
+        if changed:
+            self._held_cols = np.array(sorted({self.task.uncertainty.index(c) for hd in self.holds
+                                               if hd.measurement in self._held_now for c in hd.coordinates}),
+                                       dtype=int)
+
+    def _gated_off(self, t: float, levels) -> list[str]:
+        """Switch off (weight 0 in ``levels``) the constraints whose measurement is older than its gate's
+        timeout (:class:`Gate`); returns their names."""
+        off = {c for g in self.gates if t - self.last_seen.get(g.measurement, -math.inf) > g.timeout
+               for c in g.constraints}
+        if off:
+            self._switch_off(levels, off)
+        return sorted(off)
 
     def _recover(self, accepted: Mapping[str, bool]) -> list[str]:
         """Re-open the covariance of coordinates whose sensor the gate keeps rejecting (:attr:`recover`):
