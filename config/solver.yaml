@@ -48,7 +48,7 @@ solver:
     # to the edge nearest the top level's motion in the next period and out again in the one after: in
     # experiment 1 the commands alternate between two values at the drives' acceleration limit in nearly
     # every period (metrics.json command_reversal_share 0.97, commanded acceleration 3.8 rad/s^2 RMS; see
-    # control/solver.py), a 125 Hz buzz a real drive would pass on. At 0.5 (160 s lockstep, two runs):
+    # docs/solver.md), a 125 Hz buzz a real drive would pass on. At 0.5 (160 s lockstep, two runs):
     # reversal share 0.008, 0.48 rad/s^2, force error 0.16-0.31 N RMS (0.40-0.45 without), but robot 1
     # takes another path through its redundancy (its flange turned 12 deg further late in the run, the
     # robots' calibration error with it) and the estimated contour came out 2.25-2.32 mm off (0.93-1.03

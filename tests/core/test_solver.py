@@ -370,7 +370,7 @@ def test_joint_limits_respected_with_primaries_preserved_when_feasible() -> None
 def test_a_box_that_excludes_rest_brakes_what_it_cannot_fit() -> None:
     """An acceleration box around a moving joint excludes rest: beyond the box, the joint the top
     level leaves free is held at the edge towards rest, not towards the lower level's demand. That
-    is the reserve a velocity-resolved law keeps for the top level (the module docstring has what
+    is the reserve a velocity-resolved law keeps for the top level (docs/solver.md has what
     starting from the demand did to experiment 1); inside the box the demand is met exactly."""
     solver = PrioritySolver(2, qdot_min=np.array([0.9, -1.0]), qdot_max=np.array([1.1, 1.0]))
     top = Level.equality(np.array([[1.0, 1.0]]), np.array([0.5]))

@@ -5,7 +5,7 @@ The common case (the paper's task at almost every step): one or two levels, ever
 (finite ``A``, bounds and weights, weights > 0, ``lower <= upper``), no inequality row active
 at the start nor violated by the result, no joint at a limit. Then the solve is the hierarchy
 of eqs. (20)-(22) on the equality rows only: per level the SVD of ``M Z`` (damped below
-``eps``, TASK.md eq. (22)), its step, and the null space ``Z`` that remains. Anything else
+``eps``), its step, and the null space ``Z`` that remains. Anything else
 (status 0) goes to the general solver, which computes the whole thing from scratch.
 
 numba is optional: without it (:data:`AVAILABLE` False) every call takes the general path.

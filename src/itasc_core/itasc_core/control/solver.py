@@ -1,7 +1,6 @@
 """The iTASC control law: prioritised, weighted, damped least squares with inequalities.
 
-Implements the velocity-resolved control law of shared/TASK.md section 1 (the
-paper's eqs. (20)-(22)):
+Implements the velocity-resolved control law of the paper's eqs. (20)-(22):
 
 .. math::
 
@@ -60,52 +59,15 @@ factor found (``scale``, ``feasible = False``): the direction of the primary
 motion is kept, never clipped joint by joint. SNS is greedy: before the top
 level is scaled, the saturation set of its minimum-norm point within the box
 is taken from a small QP (DAQP), so the top level is met whenever the box
-allows it; with many saturated joints a lower level can still end up
-somewhat worse than the optimum that the DAQP backend finds.
+allows it.
 
 The saturation passes start from rest: what the box cannot fit brakes. Under an
 acceleration box around a moving arm (which excludes rest) a joint the top level
-leaves free is held at the box's edge towards rest, so the levels below lose
-part of their motion every period the box binds: a lower level keeps a joint
-moving at little more than one period's reach (``a dt``: 0.016 rad/s for robot
-1's first joints at 250 Hz; the node's box is ``acceleration_share`` of it), and
-camera pointing in experiment 1 gets 0.1-1.0 of what it asks. Without
-``lower_level_reach`` the commands then reverse from one period to the next: a
-joint the lower levels took to the box's edge leaves the top level's own
-(from-rest) solution outside the next period's box, the top level saturates it
-at the edge nearest that solution, the lower levels lose it for a period, and
-take it out again in the next (a 2-cycle at the drives' acceleration limit:
-experiment 1, 60 s, commanded acceleration 4.2 rad/s^2 RMS). With the lower
-levels kept within ``lower_level_reach`` (below the box's half-width) of the top
-level's own solution, that solution stays inside the next box and the map from
-one period's velocity to the next has a fixed point: 0.5 of the half-width
-gave 0.48 rad/s^2 RMS over the whole contour, the bursts at the closest
-person's changes; robot 1 then takes another path through its redundancy, and
-the contour estimate, which the robots' calibration error turns with robot 1,
-came out 2.3 mm off instead of 1.0 (config/solver.yaml). That braking is the reserve a
-velocity-resolved law keeps for the top level; centring the solve on the
-present velocity braked by half the reach instead (every joint no level asks
-for then slows down smoothly) ran robot 1 several times faster and lost the
-contact (force error 10-13 N RMS in 40 s of experiment 1). Measured in
-experiment 1 (60 s; from rest: force error 0.52 N RMS, camera 1 head offset
-1.38 m): starting from the free solution
-clipped into the box gives the lower levels their whole motion (and a result
-continuous across the box's edge), but the robots moved about ten times faster
-and lost the contact again and again (force error 10.6-12.6 N, camera
-1.29-1.58 m in three runs; 11.2 N and 1.71 m when falling back to rest whenever
-the top level had to be scaled); starting from the present velocity ran away (166 N),
-and from it decayed by 5 % per period lost the contact (17 N, camera 1.64 m).
-The DAQP backend, whose lexicographic QP serves each level within the box and
-breaks ties towards rest, did the same (5.4 N, camera 1.60 m). So did saturating
-each level below the top on its own (Flacco, De Luca & Khatib 2015, Alg. 3: a
-joint the levels above held at the box's edge is free again for a lower level,
-which moves it within their null space): force error 19.8 N and the probe off
-the plane (depth error 106 mm), camera 1.57 m; with the posture level keeping
-the saturations 9.7 N and 1.83 m; and even in a cell whose robots' relative pose
-is known exactly, with three times the camera's rate bounds, 6.8 N for 1.05 m
-(robot 2 at up to 1.7 rad/s to follow robot 1, the box's fallback acting). The box binds at
-almost every step (97 % of the solves), so SNS costs what the node's step
-costs: ``benchmarks/solver.py`` prints it beside the unboxed step.
+leaves free is held at the box's edge towards rest. With ``lower_level_reach``
+the levels below the top keep every joint within that reach of the top level's
+own solution within the box; below the box's half-width that solution stays
+inside the next period's box, so the commands settle instead of alternating.
+docs/solver.md has the design and what the alternatives did to the paper's task.
 
 Cost: one hierarchy solve is one SVD per level (two when an active inequality
 conflicts with its level's equalities). Whether an active inequality can be
@@ -414,7 +376,7 @@ class PrioritySolver:
     solution (the top level solved alone within the box, from rest). Under an acceleration box
     of half-width ``a dt`` a reach below ``a dt`` means the drives can always return to the top
     level's own motion within one period, so the top level is never cut for the momentum the
-    levels below gave the arms, and the commands do not chatter (see the module docstring).
+    levels below gave the arms, and the commands do not chatter (docs/solver.md).
     The null-space backend only.
     """
 
