@@ -40,7 +40,7 @@ def _jit(f):
 @_jit
 def _prepare(A, lower, upper, weights, wq_isqrt, unit_wq):  # pragma: no cover - compiled
     """A level's equality rows ``M``, ``b`` and its inequality rows' ``M_in`` and tolerant bounds,
-    scaled as :class:`solver._Prepared` does; ok False where the general path must decide."""
+    scaled as :class:`prepared.PreparedLevel` does; ok False where the general path must decide."""
     m, n = A.shape
     n_eq = 0
     n_in = 0

@@ -25,13 +25,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from itasc_core.control.solver import PrioritySolver, SolveResult, _Prepared
+from itasc_core.control.levels import SolveResult
+from itasc_core.control.prepared import PreparedLevel
+from itasc_core.control.solver import PrioritySolver
 
 _SOFT = 8  # DAQP sense flag: a soft constraint, the building block of its hierarchies
 _EQUALITY = 5  # DAQP sense flag: an equality constraint
 
 
-def solve_daqp(solver: PrioritySolver, prep: list[_Prepared], lo_q: np.ndarray | None,
+def solve_daqp(solver: PrioritySolver, prep: list[PreparedLevel], lo_q: np.ndarray | None,
                hi_q: np.ndarray | None) -> SolveResult:
     """Solve the prepared levels with DAQP's hierarchical mode.
 
@@ -86,7 +88,7 @@ def solve_daqp(solver: PrioritySolver, prep: list[_Prepared], lo_q: np.ndarray |
     return _result(solver, prep, u, box_lo, box_hi, int(info.get("iterations", 0)), ok)
 
 
-def _result(solver: PrioritySolver, prep: list[_Prepared], u: np.ndarray, box_lo: np.ndarray,
+def _result(solver: PrioritySolver, prep: list[PreparedLevel], u: np.ndarray, box_lo: np.ndarray,
             box_hi: np.ndarray, iterations: int, ok: bool) -> SolveResult:
     tol = 1e-6
     active, residual = [], []

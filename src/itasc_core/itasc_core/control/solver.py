@@ -81,266 +81,21 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.linalg import lapack
 
 from itasc_core.control import fast_path
+from itasc_core.control.levels import Level, SolveResult
+from itasc_core.control.prepared import EMPTY, EMPTY_STATE, PreparedLevel
 from itasc_core.numeric import is_float_vector
 
 __all__ = ["Level", "PrioritySolver", "SolveResult"]
 
 
-@dataclass
-class Level:
-    """One strict priority level: ``lower <= A @ qdot <= upper`` in least squares.
-
-    Attributes:
-        A: ``(m, n)`` rows on ``qdot`` (the task model's ``A``, eq. (20)).
-        lower: ``(m,)`` lower bound on ``A @ qdot`` [row units / s]. Equality rows:
-            ``lower == upper``. ``-inf`` for a ``<=`` row.
-        upper: ``(m,)`` upper bound; ``+inf`` for a ``>=`` row.
-        weights: ``(m,)`` diagonal of ``W_y``, ``>= 0``. Within a level, rows that
-            conflict are traded off in proportion to their weights; 0 switches a
-            row off entirely.
-        name: optional label used in diagnostics.
-    """
-
-    A: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-    weights: np.ndarray
-    name: str = ""
-
-    @classmethod
-    def equality(cls, A: np.ndarray, target: np.ndarray, weights: np.ndarray | None = None,
-                 name: str = "") -> Level:
-        """Rows ``A @ qdot = target`` (each weighted by ``weights``, default 1)."""
-        A = np.atleast_2d(np.asarray(A, dtype=float))
-        target = np.asarray(target, dtype=float).reshape(-1)
-        w = np.ones(A.shape[0]) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
-        return cls(A, target.copy(), target.copy(), w, name)
-
-    @classmethod
-    def inequality(cls, A: np.ndarray, lower: np.ndarray | None = None, upper: np.ndarray | None = None,
-                   weights: np.ndarray | None = None, name: str = "") -> Level:
-        """Rows ``lower <= A @ qdot <= upper`` (a missing side is unbounded)."""
-        A = np.atleast_2d(np.asarray(A, dtype=float))
-        m = A.shape[0]
-        lo = np.full(m, -np.inf) if lower is None else np.broadcast_to(np.asarray(lower, float), (m,)).copy()
-        hi = np.full(m, np.inf) if upper is None else np.broadcast_to(np.asarray(upper, float), (m,)).copy()
-        w = np.ones(m) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
-        return cls(A, lo, hi, w, name)
-
-    @classmethod
-    def stack(cls, levels: Sequence[Level], name: str = "") -> Level:
-        """Several constraint sets merged into one level (same priority)."""
-        return cls(np.vstack([lv.A for lv in levels]), np.concatenate([lv.lower for lv in levels]),
-                   np.concatenate([lv.upper for lv in levels]),
-                   np.concatenate([lv.weights for lv in levels]), name)
-
-
-@dataclass
-class SolveResult:
-    """The joint velocities and what the solver did to get them.
-
-    Attributes:
-        qdot: ``(n,)`` desired joint velocities [rad/s].
-        active: per level, ``(m,)`` bool mask of the inequality rows whose bound is
-            active (equality rows are always False).
-        saturated: ``(n,)`` bool, joints held at a velocity limit.
-        scale: factor (0..1] applied to the highest level's equality targets
-            because they were infeasible within the joint velocity limits; 1.0
-            when feasible.
-        feasible: False when the highest level had to be scaled.
-        sigma_min: per level, smallest singular value of the level's projected
-            equality rows (weighted); ``inf`` when the level has no rows or no
-            freedom left. Its drop towards 0 announces a singularity.
-        damping: per level, the largest ``lambda`` used (0 away from singularities).
-        residual: per level, weighted norm of the equality rows' error
-            ``||W^1/2 (A qdot - target)||``.
-        level_scale: per level, the fraction of its contribution that fitted in the joint
-            box: 1.0 normally; the top level's entry equals ``scale``; a lower level
-            that had to be cut is scaled by ``alpha < 1`` and the levels below it get 0.
-        iterations: hierarchy solves in this call (active-set and saturation changes).
-        dropped: per level, bool mask of rows ignored because of NaN/inf in ``A``,
-            NaN bounds or ``lower > upper``; a caller should report them.
-        backend: "nullspace" or "daqp".
-    """
-
-    qdot: np.ndarray
-    active: list[np.ndarray]
-    saturated: np.ndarray
-    scale: float = 1.0
-    feasible: bool = True
-    sigma_min: list[float] = field(default_factory=list)
-    damping: list[float] = field(default_factory=list)
-    residual: list[float] = field(default_factory=list)
-    level_scale: list[float] = field(default_factory=list)
-    iterations: int = 0
-    dropped: list[np.ndarray] = field(default_factory=list)
-    backend: str = "nullspace"
-
-
 def _within(lo: np.ndarray, hi: np.ndarray, centre: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The box ``lo``/``hi`` narrowed to ``centre +- reach``."""
     return np.maximum(lo, centre - reach), np.minimum(hi, centre + reach)
-
-
-class _Prepared:
-    """A level in the scaled variable ``u = W_q^1/2 qdot`` with rows scaled by ``sqrt(w)``.
-
-    ``cache`` (the solver's) keeps what a level's row pattern decides (which rows are
-    equalities, inequalities, unused or dropped, and their scaling) between calls: a task
-    sends the same pattern every step, with new numbers.
-    """
-
-    __slots__ = ("m", "ineq", "Meq", "beq", "Min", "lo", "hi", "sw_in", "norm_in", "dropped", "lo_tol",
-                 "hi_tol")
-
-    def __init__(self, level: Level, n: int, wq_isqrt: np.ndarray, cache: dict | None = None) -> None:
-        A = level.A if isinstance(level.A, np.ndarray) else np.asarray(level.A, dtype=float)
-        if A.ndim != 2 or A.shape[1] != n:
-            raise ValueError(f"level {level.name!r}: A must be (m, {n}), got {A.shape}")
-        m = A.shape[0]
-        # float vectors (what a task sends) are taken as they are
-        lower, upper, weights = level.lower, level.upper, level.weights
-        if not is_float_vector(lower):
-            lower = np.asarray(lower, dtype=float).reshape(-1)
-        if not is_float_vector(upper):
-            upper = np.asarray(upper, dtype=float).reshape(-1)
-        if not is_float_vector(weights):
-            weights = np.asarray(weights, dtype=float).reshape(-1)
-        if lower.shape[0] != m or upper.shape[0] != m or weights.shape[0] != m:
-            raise ValueError(f"level {level.name!r}: lower/upper/weights need {m} entries, got "
-                             f"{lower.shape[0]}/{upper.shape[0]}/{weights.shape[0]}")
-        self.m = m
-        # a dot product costs ~0.5 us, a reduction ~1.5: NaN and inf propagate into it
-        A_finite = m > 0 and math.isfinite(np.dot(A.ravel(), _ONES[m * n]))
-        if cache is not None and A_finite:
-            key = ((lower == upper).tobytes(), (lower > -np.inf).tobytes(), (upper < np.inf).tobytes(),
-                   (lower <= upper).tobytes(), weights.tobytes())
-            pattern = cache.get(key)
-            if pattern is None:
-                pattern = _remember(cache, key, _Pattern(lower, upper, weights, None, wq_isqrt))
-        else:
-            pattern = _Pattern(lower, upper, weights, np.isfinite(A).all(axis=1) if m else _EMPTY_BOOL, wq_isqrt)
-        if pattern.all_eq and not pattern.general:
-            # a pure equality level with every row usable: the common case, no fancy indexing
-            self.dropped = np.zeros(m, dtype=bool)
-            # unit weights (the common configuration) scale by nothing: no product, the same numbers
-            self.Meq = A if pattern.S is None else A * pattern.S
-            self.beq = lower if pattern.unit_rows else lower * pattern.sw
-            self.ineq = _EMPTY_INT
-            self.Min = _EMPTY_ROWS[n]
-            self.sw_in = self.lo = self.hi = self.norm_in = self.lo_tol = self.hi_tol = _EMPTY
-            return
-        self.dropped = pattern.dropped.copy()
-        M = (A * wq_isqrt) * pattern.sw[:, None] if pattern.general else (A if pattern.S is None else A * pattern.S)
-        rows = self.ineq = pattern.rows
-        self.Meq = M if pattern.all_eq else M[pattern.eq_rows]
-        self.beq = lower if pattern.all_eq else lower[pattern.eq_rows]
-        if not pattern.unit_rows:
-            self.beq = self.beq * pattern.sw_eq
-        self.sw_in = sw_in = pattern.sw_in
-        if rows.shape[0] == 1:
-            # one inequality row (a minimum distance): scalars, the same arithmetic as below
-            r = pattern.single
-            self.Min = M[r:r + 1]
-            s = float(sw_in[0])
-            lo, hi = float(lower[r]) * s, float(upper[r]) * s
-            # the four one-element arrays as views of one
-            b4 = np.array((lo, hi, lo - 1e-9 * (1.0 + abs(lo)), hi + 1e-9 * (1.0 + abs(hi))))
-            self.lo, self.hi, self.lo_tol, self.hi_tol = b4[0:1], b4[1:2], b4[2:3], b4[3:4]
-            self.norm_in = _ONE
-            return
-        self.Min = M[rows]
-        self.lo = lower[rows] * sw_in
-        self.hi = upper[rows] * sw_in
-        # row norms make violations of differently scaled rows comparable; one row needs none
-        self.norm_in = (np.maximum(np.sqrt(np.einsum("ij,ij->i", self.Min, self.Min)), 1e-12)
-                        if rows.shape[0] > 1 else _ONE)
-        # violation thresholds, relative to the bound; an infinite bound stays infinite
-        self.lo_tol = self.lo - 1e-9 * (1.0 + np.abs(self.lo))
-        self.hi_tol = self.hi + 1e-9 * (1.0 + np.abs(self.hi))
-
-
-class _Pattern:
-    """Which rows of a level are equalities, inequalities, unused (weight 0) or dropped, and their
-    scaling: decided by the bounds' kinds and the weights, not by the bounds' values."""
-
-    __slots__ = ("general", "dropped", "sw", "S", "eq_rows", "rows", "all_eq", "sw_eq", "sw_in", "single",
-                 "unit_rows")
-
-    def __init__(self, lower: np.ndarray, upper: np.ndarray, weights: np.ndarray, good_A: np.ndarray | None,
-                 wq_isqrt: np.ndarray) -> None:
-        m = lower.shape[0]
-        if good_A is None and m and math.isfinite(weights @ _ONES[m]) and weights.min() > 0.0 \
-                and (lower <= upper).all():
-            # every row usable, some are inequalities
-            self.general = False
-            self.dropped = np.zeros(m, dtype=bool)
-            sw = np.sqrt(weights)
-            eq = (lower == upper) & (np.abs(lower) < np.inf)
-            ineq = ~eq & ((lower > -np.inf) | (upper < np.inf))
-        else:
-            # NaN compares False, so `lower <= upper` also rejects NaN bounds
-            good = (lower <= upper) & np.isfinite(weights)
-            if good_A is not None:
-                good &= good_A
-            use = good & (weights > 0.0)
-            eq = use & (lower == upper) & (np.abs(lower) < np.inf)
-            self.general = True
-            self.dropped = ~good
-            sw = np.sqrt(np.where(use, weights, 0.0))
-            ineq = use & ~eq & ((lower > -np.inf) | (upper < np.inf))
-        self.sw = sw
-        #: every row's weight 1 (sqrt exactly 1): no scaling of the rows; S None: no scaling at all
-        self.unit_rows = not self.general and not np.any(sw != 1.0)
-        self.S = None if self.unit_rows and not np.any(wq_isqrt != 1.0) else sw[:, None] * wq_isqrt
-        self.eq_rows = eq.nonzero()[0]
-        self.rows = ineq.nonzero()[0]
-        self.all_eq = self.eq_rows.shape[0] == m
-        self.sw_eq = sw[self.eq_rows]
-        self.sw_in = sw[self.rows]
-        self.single = int(self.rows[0]) if self.rows.shape[0] == 1 else -1
-
-
-def _remember(cache: dict, key, value):
-    if len(cache) > 256:  # patterns that never come back (a caller changing weights every step)
-        cache.clear()
-    cache[key] = value
-    return value
-
-
-class _EmptyRows(dict):
-    """(0, n) matrices, one per n, shared by every level without inequality rows."""
-
-    def __missing__(self, n: int) -> np.ndarray:
-        self[n] = np.zeros((0, n))
-        return self[n]
-
-
-_EMPTY = np.zeros(0)
-_ONE = np.ones(1)
-_EMPTY_INT = np.zeros(0, dtype=np.intp)
-_EMPTY_BOOL = np.zeros(0, dtype=bool)
-_EMPTY_ROWS = _EmptyRows()
-_EMPTY_STATE = np.zeros(0, dtype=np.int8)
-
-
-class _Ones(dict):
-    """Vectors of ones by length (for sums as dot products), made once per length."""
-
-    def __missing__(self, size: int) -> np.ndarray:
-        if len(self) > 64:
-            self.clear()
-        v = self[size] = np.ones(size)
-        return v
-
-
-_ONES = _Ones()
 
 
 def _svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -464,7 +219,7 @@ class PrioritySolver:
             res = self._solve_common(levels, lo_q, hi_q)
             if res is not None:
                 return res
-        prep = [_Prepared(lv, self.n, self._wq_isqrt, self._patterns) for lv in levels]
+        prep = [PreparedLevel(lv, self.n, self._wq_isqrt, self._patterns) for lv in levels]
         signature = tuple(p.m for p in prep)
         if signature != self._signature:
             self._signature = signature
@@ -483,7 +238,7 @@ class PrioritySolver:
             reach = reach if self._unit_wq else reach * self._wq_sqrt
         box = self._box_state
         box[:] = 0  # joint saturation is rebuilt at every call (see _releasable)
-        states = [s[p.ineq] if p.ineq.shape[0] else _EMPTY_STATE for s, p in zip(self._states, prep, strict=True)]
+        states = [s[p.ineq] if p.ineq.shape[0] else EMPTY_STATE for s, p in zip(self._states, prep, strict=True)]
         start = self._solves
         u, diag = self._active_set(prep, states, box, box_lo, box_hi, None)
         scale = 1.0
@@ -537,7 +292,7 @@ class PrioritySolver:
         if has_box:
             box_lo, box_hi = (lo_q, hi_q) if self._unit_wq else (lo_q * self._wq_sqrt, hi_q * self._wq_sqrt)
         else:
-            box_lo = box_hi = _EMPTY
+            box_lo = box_hi = EMPTY
         try:
             ok, u, diag = fast_path.solve_common(a.A, a.lower, a.upper, a.weights, b.A, b.lower, b.upper,
                                                  b.weights, L == 2, self._wq_isqrt, self._unit_wq, box_lo,
@@ -589,7 +344,7 @@ class PrioritySolver:
         rank = k if s_min > self.rank_tol else int(np.count_nonzero(s > self.rank_tol))
         return (step if u is None else u + step), (Vt[rank:].T if Z is None else Z @ Vt[rank:].T), s_min, lam
 
-    def _hierarchy(self, prep: list[_Prepared], states: list[np.ndarray], box: np.ndarray,
+    def _hierarchy(self, prep: list[PreparedLevel], states: list[np.ndarray], box: np.ndarray,
                    box_lo, box_hi, scale_top: float | None) -> tuple[np.ndarray, tuple[list, list]]:
         self._solves += 1
         n = self.n
@@ -650,7 +405,7 @@ class PrioritySolver:
             lam.append(lmax)
         return (np.zeros(n) if u is None else u), (sig, lam)
 
-    def _errors(self, prep: list[_Prepared], states: list[np.ndarray], u: np.ndarray,
+    def _errors(self, prep: list[PreparedLevel], states: list[np.ndarray], u: np.ndarray,
                 scale_top: float | None) -> list[float]:
         """Per level: equality error plus how far active inequality rows are on the wrong side."""
         out = self._residuals(prep, u, scale_top)
@@ -663,7 +418,7 @@ class PrioritySolver:
         return out
 
     @staticmethod
-    def _residuals(prep: list[_Prepared], u: np.ndarray, scale_top: float | None) -> list[float]:
+    def _residuals(prep: list[PreparedLevel], u: np.ndarray, scale_top: float | None) -> list[float]:
         """Weighted norm of each level's equality error (computed only where it is needed)."""
         out = []
         for k, p in enumerate(prep):
@@ -860,7 +615,7 @@ class PrioritySolver:
             u, diag = self._active_set(prep, states, box, box_lo, box_hi, scale_top, release=False)
         return u, diag
 
-    def _free_residual(self, top: _Prepared, st: np.ndarray, scale: float) -> float:
+    def _free_residual(self, top: PreparedLevel, st: np.ndarray, scale: float) -> float:
         """The top level alone without the box: what it achieves anyway (damping, conflicts)."""
         u = np.zeros(self.n)
         Z = None
@@ -873,7 +628,7 @@ class PrioritySolver:
         e = top.Meq @ u - top.beq * scale
         return float(np.sqrt(e @ e))
 
-    def _top_feasible(self, top: _Prepared, st: np.ndarray, residual: float, scale: float,
+    def _top_feasible(self, top: PreparedLevel, st: np.ndarray, residual: float, scale: float,
                       free: float | None = None) -> bool:
         tol = 1e-7 * (1.0 + scale * float(np.sqrt(top.beq @ top.beq)))
         return residual <= (self._free_residual(top, st, scale) if free is None else free) + tol
@@ -927,7 +682,7 @@ class PrioritySolver:
         u, diag = self._saturate(top, st, box, box_lo, box_hi, best_s)
         return best_s, u, diag
 
-    def _target_step(self, top: _Prepared) -> np.ndarray | None:
+    def _target_step(self, top: PreparedLevel) -> np.ndarray | None:
         """What the top level's equality targets add to the solution of the last (top-only) hierarchy.
 
         With the active set and the saturation fixed, the hierarchy is a fixed linear map of its
@@ -1000,7 +755,7 @@ class PrioritySolver:
                 box_lo, box_hi = _within(box_lo, box_hi, u, reach)
         return u, diag, top_scale, level_scale
 
-    def _top_saturation_qp(self, top: _Prepared, st: np.ndarray, box_lo, box_hi
+    def _top_saturation_qp(self, top: PreparedLevel, st: np.ndarray, box_lo, box_hi
                            ) -> tuple[np.ndarray, np.ndarray] | None:
         """The joints saturated (and the inequality rows active) in the minimum-norm solution
         of the top level within the box.
