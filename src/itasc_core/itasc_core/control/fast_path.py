@@ -95,14 +95,14 @@ def _prepare(A, lower, upper, weights, wq_isqrt, unit_wq):  # pragma: no cover -
 
 @_jit
 def _stage(M, b, u, Z, has_Z, last, eps, lambda_max, rank_tol):  # pragma: no cover - compiled
-    """:meth:`PrioritySolver._stage` (``Z`` the identity and ``u`` zero while not has_Z)."""
+    """:meth:`hierarchy.Hierarchy._stage` (``Z`` the identity and ``u`` zero while not has_Z)."""
     if has_Z:
         MZ = M @ Z
         r = b - M @ u
     else:
         MZ = M
         r = b
-    # Vt square for wide matrices (its last rows span the null space), U as wide as s: solver._svd
+    # Vt square for wide matrices (its last rows span the null space), U as wide as s: hierarchy.svd
     U, s, Vt = np.linalg.svd(MZ, full_matrices=MZ.shape[0] < MZ.shape[1])
     k = s.shape[0]
     s_min = s[k - 1]

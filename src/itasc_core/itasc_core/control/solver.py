@@ -79,13 +79,13 @@ Saturation costs a few solves more.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
 import numpy as np
 from scipy.linalg import lapack
 
 from itasc_core.control import fast_path
+from itasc_core.control.hierarchy import Hierarchy, errors, residuals
 from itasc_core.control.levels import Level, SolveResult
 from itasc_core.control.prepared import EMPTY, EMPTY_STATE, PreparedLevel
 from itasc_core.numeric import is_float_vector
@@ -98,17 +98,7 @@ def _within(lo: np.ndarray, hi: np.ndarray, centre: np.ndarray, reach: np.ndarra
     return np.maximum(lo, centre - reach), np.minimum(hi, centre + reach)
 
 
-def _svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """SVD straight from LAPACK (the numpy wrapper costs more than the factorisation here): ``Vt``
-    always square (its last rows span the null space), ``U`` exactly as wide as ``s``."""
-    U, s, Vt, info = lapack.dgesdd(M, compute_uv=1, full_matrices=1 if M.shape[0] < M.shape[1] else 0)
-    if info != 0:  # divide and conquer rarely fails; the QR-iteration driver is the standard fallback
-        U, s, Vt = np.linalg.svd(M, full_matrices=True)
-        U = U[:, :s.shape[0]]
-    return U, s, Vt
-
-
-class PrioritySolver:
+class PrioritySolver(Hierarchy):
     """Prioritised weighted damped least squares with inequality rows and joint velocity limits.
 
     Args:
@@ -258,7 +248,7 @@ class PrioritySolver:
         return SolveResult(qdot=u if self._unit_wq else u * self._wq_isqrt, active=active, saturated=box != 0,
                            scale=scale,
                            feasible=scale >= 1.0, sigma_min=diag[0], damping=diag[1],
-                           residual=self._residuals(prep, u, scale if scale < 1.0 else None),
+                           residual=residuals(prep, u, scale if scale < 1.0 else None),
                            level_scale=level_scale, iterations=iters, dropped=[p.dropped for p in prep],
                            backend="nullspace")
 
@@ -312,122 +302,6 @@ class PrioritySolver:
                            scale=1.0, feasible=True, sigma_min=d[0:3 * L:3], damping=d[1:3 * L:3],
                            residual=d[2:3 * L:3], level_scale=[1.0] * L, iterations=1,
                            dropped=[np.zeros(m, dtype=bool) for m in signature], backend="nullspace")
-
-    # ------------------------------------------------------------------ the hierarchy
-    def _stage(self, M: np.ndarray, b: np.ndarray, u: np.ndarray | None, Z: np.ndarray | None,
-               null_space: bool = True) -> tuple[np.ndarray, np.ndarray, float, float]:
-        """One strict level solved in the null space ``Z`` of the levels above it (``u`` None: 0).
-
-        ``null_space=False`` (the last stage) skips the null space that remains: ``Z`` is returned.
-        """
-        MZ = M if Z is None else M @ Z
-        r = b if u is None else b - M @ u
-        U, s, Vt = _svd(MZ)
-        k = s.shape[0]
-        if k == 0:
-            return (np.zeros(self.n) if u is None else u), (Z if Z is not None else self._eye), np.inf, 0.0
-        s_min = float(s[-1])
-        eps = self.eps
-        if s_min >= eps:  # away from singularities: the exact pseudo-inverse
-            inv = 1.0 / s
-            lam = 0.0
-        else:
-            lam2 = (1.0 - (np.minimum(s, eps) / eps) ** 2) * self.lambda_max ** 2
-            denom = s * s + lam2
-            inv = np.divide(s, denom, out=np.zeros_like(s), where=denom > 0.0)
-            lam = float(np.sqrt(lam2[-1]))
-        z = Vt[:k].T @ (inv * (U.T @ r))  # U has k columns (_svd)
-        self._factors = (M, b, Z, U, inv, Vt, k, lam > 0.0, MZ)
-        step = z if Z is None else Z @ z
-        if not null_space:
-            return (step if u is None else u + step), Z, s_min, lam
-        rank = k if s_min > self.rank_tol else int(np.count_nonzero(s > self.rank_tol))
-        return (step if u is None else u + step), (Vt[rank:].T if Z is None else Z @ Vt[rank:].T), s_min, lam
-
-    def _hierarchy(self, prep: list[PreparedLevel], states: list[np.ndarray], box: np.ndarray,
-                   box_lo, box_hi, scale_top: float | None) -> tuple[np.ndarray, tuple[list, list]]:
-        self._solves += 1
-        n = self.n
-        u: np.ndarray | None = None
-        Z: np.ndarray | None = None
-        if np.count_nonzero(box):
-            fixed = box != 0
-            u = np.zeros(n)
-            u[fixed] = np.where(box[fixed] > 0, box_hi[fixed], box_lo[fixed])
-            Z = self._eye[:, ~fixed]
-        sig, lam = [], []
-        trace = self._trace = []
-        last = len(prep) - 1
-        for k, p in enumerate(prep):
-            if k == 1:
-                self._u_top = np.zeros(n) if u is None else u
-            st = states[k]
-            free_dims = n if Z is None else Z.shape[1]
-            beq = p.beq if (scale_top is None or k != 0) else p.beq * scale_top
-            if not free_dims:
-                # no freedom left: nothing to solve, but its rows still rank the solutions
-                # (see _release_estimate)
-                if st.shape[0] and st.any():
-                    act = st != 0
-                    trace.append((k, act.nonzero()[0], (p.Min[act], np.where(st[act] > 0, p.hi[act], p.lo[act]),
-                                                        None, None, None, None, 0, False, None)))
-                if p.Meq.shape[0]:
-                    trace.append((k, None, (p.Meq, beq, None, None, None, None, 0, False, None)))
-                sig.append(np.inf)
-                lam.append(0.0)
-                continue
-            if st.shape[0] and np.count_nonzero(st):
-                act = st != 0
-                g = np.where(st[act] > 0, p.hi[act], p.lo[act])
-                if p.Meq.shape[0]:
-                    # active rows and equalities together when they do not conflict (the same
-                    # solution and null space as the two sub-levels, one factorisation less)
-                    u2, Z2, smin, lmax = self._stage(np.vstack((p.Min[act], p.Meq)), np.concatenate((g, beq)),
-                                                     u, Z)
-                    if smin >= self.eps:
-                        u, Z = u2, Z2
-                        trace.append((k, act.nonzero()[0], self._factors))
-                        sig.append(smin)
-                        lam.append(0.0)
-                        continue
-                u, Z, _, _ = self._stage(p.Min[act], g, u, Z)
-                trace.append((k, act.nonzero()[0], self._factors))
-                free_dims = Z.shape[1]
-            if p.Meq.shape[0] and free_dims:
-                u, Z, smin, lmax = self._stage(p.Meq, beq, u, Z, null_space=k < last)
-                trace.append((k, None, self._factors))
-            elif p.Meq.shape[0]:
-                trace.append((k, None, (p.Meq, beq, None, None, None, None, 0, False, None)))
-                smin, lmax = np.inf, 0.0
-            else:
-                smin, lmax = np.inf, 0.0
-            sig.append(smin)
-            lam.append(lmax)
-        return (np.zeros(n) if u is None else u), (sig, lam)
-
-    def _errors(self, prep: list[PreparedLevel], states: list[np.ndarray], u: np.ndarray,
-                scale_top: float | None) -> list[float]:
-        """Per level: equality error plus how far active inequality rows are on the wrong side."""
-        out = self._residuals(prep, u, scale_top)
-        for k, (p, st) in enumerate(zip(prep, states, strict=True)):
-            if st.shape[0] and st.any():
-                act = st != 0
-                val = p.Min[act] @ u
-                wrong = np.where(st[act] > 0, val - p.hi[act], p.lo[act] - val)
-                out[k] += float(np.sqrt(np.sum(np.maximum(wrong, 0.0) ** 2)))
-        return out
-
-    @staticmethod
-    def _residuals(prep: list[PreparedLevel], u: np.ndarray, scale_top: float | None) -> list[float]:
-        """Weighted norm of each level's equality error (computed only where it is needed)."""
-        out = []
-        for k, p in enumerate(prep):
-            if p.Meq.shape[0]:
-                e = p.Meq @ u - (p.beq if (scale_top is None or k != 0) else p.beq * scale_top)
-                out.append(math.sqrt(float(e @ e)))
-            else:
-                out.append(0.0)
-        return out
 
     def _most_violated(self, prep, states, u):
         """(level, row, side) of the worst violated inactive inequality row, or None."""
@@ -650,7 +524,7 @@ class PrioritySolver:
             # u(1) from the same factorisations: the hierarchy is linear in the targets
             step = self._target_step(prep[0])
             u1 = u0 if step is None else u0 + step
-            if not self._top_feasible(prep[0], states[0], self._residuals(top, u1, 1.0)[0], 1.0, free_res):
+            if not self._top_feasible(prep[0], states[0], residuals(top, u1, 1.0)[0], 1.0, free_res):
                 break  # this saturation set leaves the level too few joints at any factor > 0
             d = u1 - u0
             free = box == 0
@@ -726,7 +600,7 @@ class PrioritySolver:
                 box[worst[0]] = worst[1]
                 u2, diag2 = self._active_set(sub, sst, box, box_lo, box_hi, scale_top, release=last)
                 if k > 0 and any(r2 > r + 1e-9 * (1.0 + r) for r2, r in zip(
-                        self._errors(sub[:k], sst[:k], u2, scale_top), self._errors(sub[:k], sst[:k], u_k, scale_top),
+                        errors(sub[:k], sst[:k], u2, scale_top), errors(sub[:k], sst[:k], u_k, scale_top),
                         strict=True)):
                     box[worst[0]] = 0
                     alpha = self._box_step(u, u_k, box_lo, box_hi)
@@ -737,7 +611,7 @@ class PrioritySolver:
                     return u, self._pad(diag_k, prep), top_scale, level_scale
                 u_k, diag_k = u2, diag2
             if k == 0 and prep[0].Meq.shape[0] and box.any() and not self._top_feasible(
-                    prep[0], states[0], self._residuals(prep[:1], u_k, None)[0], 1.0):
+                    prep[0], states[0], residuals(prep[:1], u_k, None)[0], 1.0):
                 # greedy saturation found no way; before scaling, ask an exact QP whether one exists
                 exact = self._top_saturation_qp(prep[0], states[0], box_lo, box_hi)
                 if exact is not None:
@@ -745,7 +619,7 @@ class PrioritySolver:
                     states[0][:] = exact[1]
                     u_k, diag_k = self._active_set(sub, sst, box, box_lo, box_hi, None, release=last)
                 if exact is None or self._box_violation(u_k, box, box_lo, box_hi) is not None or \
-                        not self._top_feasible(prep[0], states[0], self._residuals(prep[:1], u_k, None)[0], 1.0):
+                        not self._top_feasible(prep[0], states[0], residuals(prep[:1], u_k, None)[0], 1.0):
                     top_scale, u_k, diag_k = self._scale_top(sub, sst, box, box_lo, box_hi)
                     scale_top = top_scale
                     level_scale[0] = top_scale
