@@ -82,10 +82,10 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.linalg import lapack
 
 from itasc_core.control import fast_path
-from itasc_core.control.hierarchy import Hierarchy, errors, residuals
+from itasc_core.control.active_set import ActiveSet
+from itasc_core.control.hierarchy import errors, residuals
 from itasc_core.control.levels import Level, SolveResult
 from itasc_core.control.prepared import EMPTY, EMPTY_STATE, PreparedLevel
 from itasc_core.numeric import is_float_vector
@@ -98,7 +98,7 @@ def _within(lo: np.ndarray, hi: np.ndarray, centre: np.ndarray, reach: np.ndarra
     return np.maximum(lo, centre - reach), np.minimum(hi, centre + reach)
 
 
-class PrioritySolver(Hierarchy):
+class PrioritySolver(ActiveSet):
     """Prioritised weighted damped least squares with inequality rows and joint velocity limits.
 
     Args:
@@ -302,160 +302,6 @@ class PrioritySolver(Hierarchy):
                            scale=1.0, feasible=True, sigma_min=d[0:3 * L:3], damping=d[1:3 * L:3],
                            residual=d[2:3 * L:3], level_scale=[1.0] * L, iterations=1,
                            dropped=[np.zeros(m, dtype=bool) for m in signature], backend="nullspace")
-
-    def _most_violated(self, prep, states, u):
-        """(level, row, side) of the worst violated inactive inequality row, or None."""
-        for k, p in enumerate(prep):
-            if not p.ineq.shape[0]:
-                continue
-            if p.ineq.shape[0] == 1:
-                # one row: the same tests on scalars (NaN fails both, as it fails np.maximum's)
-                if states[k][0] != 0:
-                    continue
-                val1 = float(p.Min[0] @ u)
-                below1, above1 = float(p.lo_tol[0]) - val1, val1 - float(p.hi_tol[0])
-                if below1 > 0.0 or above1 > 0.0:
-                    return k, 0, -1 if below1 >= above1 else 1
-                continue
-            val = p.Min @ u
-            below = p.lo_tol - val
-            above = val - p.hi_tol
-            worst = np.maximum(below, above)
-            worst[states[k] != 0] = -np.inf
-            i = int(np.argmax(worst / p.norm_in))
-            if worst[i] > 0.0:
-                return k, i, -1 if below[i] >= above[i] else 1
-        return None
-
-    def _releasable(self, prep, states, box, box_lo, box_hi, scale_top, u):
-        """First active inequality row that the solution without it satisfies by ``hysteresis``.
-
-        Joints in the box are never released within a call: the box starts empty at
-        every call and only grows (SNS), which bounds the work by ``n`` saturations.
-        A row that :meth:`_release_estimate` shows to be needed is kept without solving
-        the hierarchy again; the others are tested by solving without them.
-        """
-        candidates = []
-        for k, st in enumerate(states):
-            if st.shape[0] and np.count_nonzero(st):
-                candidates.extend((k, int(i)) for i in st.nonzero()[0])
-        if not candidates:
-            return None
-        h = self.hysteresis
-        margins = [h * prep[k].sw_in[i] for k, i in candidates]
-        # estimates first: they read the factorisations of the current solution
-        estimates = [self._release_estimate(k, i, u) for k, i in candidates]
-        for (k, i), margin, est in zip(candidates, margins, estimates, strict=True):
-            st = states[k]
-            side = st[i]
-            if est is not None and (est < margin if side < 0 else est > -margin):
-                continue  # needed: without it the row would end up below its bound + margin
-            st[i] = 0
-            u2, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
-            p = prep[k]
-            val = p.Min[i] @ u2
-            ok = (val <= p.hi[i] - margin) if side > 0 else (val >= p.lo[i] + margin)
-            if ok:
-                return u2, diag
-            st[i] = side
-        return None
-
-    def _release_estimate(self, k: int, i: int, u: np.ndarray) -> float | None:
-        """How far row ``i`` of level ``k`` would move off its bound if released, without a re-solve.
-
-        With the active set fixed, the hierarchy's solution is affine in the row's target
-        ``g``: ``u(g) = u + (g - g_0) d``, where ``d`` comes from the stored factorisations
-        (no new SVD). The solution without the row is the member of that family that the
-        levels below like best, so the released value ``g_f`` minimises the first lower
-        stage's residual that depends on ``g`` (or, if none does, the norm of ``u``, the
-        hierarchy's tie-break). Returns ``g_f - g_0`` in scaled row units, or None where
-        that reasoning does not hold exactly (a damped stage, a dependent row).
-        """
-        trace = self._trace
-        start = -1
-        pos = 0
-        for si, (lvl, act, factors) in enumerate(trace):
-            if factors[7]:
-                return None  # damped stages are not exact least squares
-            if start < 0 and act is not None and lvl == k:
-                hit = (act == i).nonzero()[0]
-                if hit.shape[0]:
-                    start, pos = si, int(hit[0])
-        if start < 0:
-            return None
-        d = None
-        d_before = []  # d as it enters each later stage: the direction the release frees there
-        for si in range(start, len(trace)):
-            M, _, Zin, U, inv, Vt, kk, _, _ = trace[si][2]
-            d_before.append(d)
-            if U is None:
-                d_before.extend([d] * (len(trace) - si - 1))
-                break  # no freedom left from here on: d is complete
-            if d is None:
-                r = np.zeros(M.shape[0])
-                r[pos] = 1.0
-            else:
-                r = -(M @ d)
-            z = Vt[:kk].T @ (inv * (U[:, :kk].T @ r))
-            step = z if Zin is None else Zin @ z
-            d = step if d is None else d + step
-        if d is None:
-            return None  # the row sits in a level without freedom left
-        M0 = trace[start][2][0]
-        if abs(float(M0[pos] @ d) - 1.0) > 1e-6:
-            return None
-        for j, si in enumerate(range(start + 1, len(trace)), start=1):
-            M, b, Zin = trace[si][2][0], trace[si][2][1], trace[si][2][2]
-            Md = M @ d
-            nn = float(Md @ Md)
-            if nn > 1e-14:
-                if not self._undamped_when_freed(M, Zin, trace[si][2][8], d_before[j]):
-                    return None
-                return -float(Md @ (M @ u - b)) / nn
-            free_cols = 0 if Zin is None or trace[si][2][3] is None else Zin.shape[1]
-            if M.shape[0] > free_cols:
-                return None  # a tall stage might lose rank with the extra freedom
-        dd = float(d @ d)
-        return -float(d @ u) / dd if dd > 0.0 else None
-
-    def _undamped_when_freed(self, M: np.ndarray, Z: np.ndarray | None, MZ: np.ndarray | None,
-                             d_in: np.ndarray) -> bool:
-        """Would stage ``M`` stay undamped with the released row's direction added to its freedom?"""
-        w = d_in if Z is None else d_in - Z @ (Z.T @ d_in)
-        nw = float(np.sqrt(w @ w))
-        if nw < 1e-9:
-            return False
-        r = 0 if MZ is None else MZ.shape[1]
-        B = np.empty((M.shape[0], r + 1))
-        if r:
-            B[:, :r] = MZ
-        B[:, r] = M @ (w / nw)
-        s = lapack.dgesdd(B, compute_uv=0)[1]
-        return bool(np.all((s >= self.eps) | (s <= self.rank_tol)))
-
-    def _active_set(self, prep, states, box, box_lo, box_hi, scale_top, release: bool = True):
-        """Inequality active set for fixed joint saturation: add the worst violated row and
-        re-solve; when nothing is violated, try releases (hysteresis).
-
-        The saturation passes on partial hierarchies run it with ``release=False``: rows can
-        only be added there; the pass on the whole hierarchy tests releases.
-        """
-        n_rows = sum(p.ineq.shape[0] for p in prep)
-        cap = self.max_iterations or (4 * n_rows + 4)
-        start = self._solves
-        u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
-        while self._solves - start < cap:
-            worst = self._most_violated(prep, states, u)
-            if worst is not None:
-                k, i, side = worst
-                states[k][i] = side
-                u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
-                continue
-            released = self._releasable(prep, states, box, box_lo, box_hi, scale_top, u) if release else None
-            if released is None:
-                break
-            u, diag = released
-        return u, diag
 
     # ------------------------------------------------------------------ joint velocity limits
     @staticmethod
