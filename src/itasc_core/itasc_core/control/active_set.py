@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import lapack
 
-from itasc_core.control.hierarchy import Hierarchy
+from itasc_core.control.hierarchy import Hierarchy, stage_step
 from itasc_core.control.prepared import PreparedLevel
 
 
@@ -176,7 +176,7 @@ class ActiveSet(Hierarchy):
         d = None
         d_before = []  # d as it enters each later stage: the direction the release frees there
         for si in range(start, len(trace)):
-            M, _, Zin, U, inv, Vt, kk, _, _ = trace[si][2]
+            M, U = trace[si][2][0], trace[si][2][3]
             d_before.append(d)
             if U is None:
                 d_before.extend([d] * (len(trace) - si - 1))
@@ -186,8 +186,7 @@ class ActiveSet(Hierarchy):
                 r[pos] = 1.0
             else:
                 r = -(M @ d)
-            z = Vt[:kk].T @ (inv * (U[:, :kk].T @ r))
-            step = z if Zin is None else Zin @ z
+            step = stage_step(trace[si][2], r)
             d = step if d is None else d + step
         if d is None:
             return None  # the row sits in a level without freedom left

@@ -160,6 +160,24 @@ class Hierarchy:
         return (np.zeros(n) if u is None else u), (sig, lam)
 
 
+def stage_step(factors: tuple, r: np.ndarray) -> np.ndarray:
+    """What a solved stage adds to the solution for targets ``r``: ``Z (M Z)^#_damped r``.
+
+    With the active set and the saturation fixed, the cascade is linear in its targets, so the
+    stored factorisation answers for other targets without a new SVD.
+
+    Args:
+        factors: the stage's factorisation ``(M, b, Z, U, inv, Vt, k, damped, MZ)`` (``U`` not None).
+        r: ``(m,)`` targets of the stage's rows [weighted row units].
+
+    Returns:
+        ``(n,)`` the step [scaled joint units].
+    """
+    _, _, Z, U, inv, Vt, k, _, _ = factors
+    z = Vt[:k].T @ (inv * (U[:, :k].T @ r))
+    return z if Z is None else Z @ z
+
+
 def errors(prep: list[PreparedLevel], states: list[np.ndarray], u: np.ndarray,
             scale_top: float | None) -> list[float]:
     """Per level: equality error plus how far active inequality rows are on the wrong side."""

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from itasc_core.control.active_set import ActiveSet
-from itasc_core.control.hierarchy import errors, residuals
+from itasc_core.control.hierarchy import errors, residuals, stage_step
 from itasc_core.control.prepared import PreparedLevel
 
 
@@ -224,12 +224,12 @@ class Saturation(ActiveSet):
         """
         if not top.Meq.shape[0] or not self._trace:
             return None
-        _, act, (M, _, Z, U, inv, Vt, kk, _, _) = self._trace[-1]
+        _, act, factors = self._trace[-1]
+        M, U = factors[0], factors[3]
         if U is None:
             return None
         r = top.beq if act is None else np.concatenate((np.zeros(M.shape[0] - top.beq.shape[0]), top.beq))
-        z = Vt[:kk].T @ (inv * (U[:, :kk].T @ r))
-        return z if Z is None else Z @ z
+        return stage_step(factors, r)
 
     def _free_residual(self, top: PreparedLevel, st: np.ndarray, scale: float) -> float:
         """The top level alone without the box: what it achieves anyway (damping, conflicts)."""
