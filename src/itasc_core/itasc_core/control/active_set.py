@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import lapack
 
-from itasc_core.control.hierarchy import Hierarchy, stage_step
+from itasc_core.control.hierarchy import Diagnostics, Hierarchy, stage_step
 from itasc_core.control.prepared import PreparedLevel
 
 
@@ -93,12 +93,23 @@ class ActiveSet(Hierarchy):
     hysteresis: float
     max_iterations: int | None
 
-    def _active_set(self, prep, states, box, box_lo, box_hi, scale_top, release: bool = True):
-        """Inequality active set for fixed joint saturation: add the worst violated row and
-        re-solve; when nothing is violated, try releases (hysteresis).
+    def _active_set(self, prep: list[PreparedLevel], states: list[np.ndarray], box: np.ndarray,
+                    box_lo: np.ndarray | None, box_hi: np.ndarray | None, scale_top: float | None,
+                    release: bool = True) -> tuple[np.ndarray, Diagnostics]:
+        """The hierarchy with its inequality active set settled, for a fixed joint saturation.
 
-        The saturation passes on partial hierarchies run it with ``release=False``: rows can
-        only be added there; the pass on the whole hierarchy tests releases.
+        Adds the most violated row and solves again until none is violated, then tries
+        releases (:meth:`_releasable`), at most ``max_iterations`` hierarchy solves. The
+        saturation passes on partial hierarchies run it with ``release=False``: rows can only
+        be added there; the pass on the whole hierarchy tests releases.
+
+        Args:
+            prep, states, box, box_lo, box_hi, scale_top: as for :meth:`_hierarchy`; ``states``
+                is updated in place.
+            release: whether active rows may be released.
+
+        Returns:
+            The solution [scaled joint units] and the per-level diagnostics.
         """
         n_rows = sum(p.ineq.shape[0] for p in prep)
         cap = self.max_iterations or (4 * n_rows + 4)
@@ -117,13 +128,25 @@ class ActiveSet(Hierarchy):
             u, diag = released
         return u, diag
 
-    def _releasable(self, prep, states, box, box_lo, box_hi, scale_top, u):
-        """First active inequality row that the solution without it satisfies by ``hysteresis``.
+    def _releasable(self, prep: list[PreparedLevel], states: list[np.ndarray], box: np.ndarray,
+                    box_lo: np.ndarray | None, box_hi: np.ndarray | None, scale_top: float | None,
+                    u: np.ndarray) -> tuple[np.ndarray, Diagnostics] | None:
+        """Releases the first active inequality row that the solution without it satisfies by ``hysteresis``.
 
-        Joints in the box are never released within a call: the box starts empty at
-        every call and only grows (SNS), which bounds the work by ``n`` saturations.
-        A row that :meth:`_release_estimate` shows to be needed is kept without solving
-        the hierarchy again; the others are tested by solving without them.
+        A row at ``hi`` is released when the solution without it has ``M_in u <= hi - h sqrt(w)``
+        (at ``lo``: ``>= lo + h sqrt(w)``). A row that :meth:`_release_estimate` shows to be
+        needed is kept without solving the hierarchy again; the others are tested by solving
+        without them. Joints in the box are never released within a call: the box starts empty
+        at every call and only grows (SNS), which bounds the work by ``n`` saturations.
+
+        Args:
+            prep, states, box, box_lo, box_hi, scale_top: as for :meth:`_hierarchy`; the released
+                row's state is set to 0 in ``states``.
+            u: the present solution [scaled joint units], the one ``_trace`` holds.
+
+        Returns:
+            The solution and diagnostics without the released row, or None when every active
+            row is needed.
         """
         candidates = []
         for k, st in enumerate(states):
@@ -158,8 +181,16 @@ class ActiveSet(Hierarchy):
         (no new SVD). The solution without the row is the member of that family that the
         levels below like best, so the released value ``g_f`` minimises the first lower
         stage's residual that depends on ``g`` (or, if none does, the norm of ``u``, the
-        hierarchy's tie-break). Returns ``g_f - g_0`` in scaled row units, or None where
-        that reasoning does not hold exactly (a damped stage, a dependent row).
+        hierarchy's tie-break).
+
+        Args:
+            k: the row's level.
+            i: the row's index among the level's inequality rows.
+            u: the present solution [scaled joint units], the one ``_trace`` holds.
+
+        Returns:
+            ``g_f - g_0`` [weighted row units], or None where that reasoning does not hold
+            exactly (a damped stage, a dependent row, a tall stage below).
         """
         trace = self._trace
         start = -1

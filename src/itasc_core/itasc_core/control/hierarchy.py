@@ -37,10 +37,21 @@ from scipy.linalg import lapack
 
 from itasc_core.control.prepared import PreparedLevel
 
+#: per level, the smallest singular value of its projected equality rows and the largest damping used
+Diagnostics = tuple[list[float], list[float]]
+
 
 def svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """SVD straight from LAPACK (the numpy wrapper costs more than the factorisation here): ``Vt``
-    always square (its last rows span the null space), ``U`` exactly as wide as ``s``."""
+    """The SVD ``M = U diag(s) Vt`` straight from LAPACK (numpy's wrapper costs more than the factorisation here).
+
+    Args:
+        M: ``(m, r)`` matrix.
+
+    Returns:
+        ``U`` ``(m, k)`` with ``k = min(m, r)`` (exactly as wide as ``s``), ``s`` ``(k,)``
+        descending, ``Vt`` ``(r, r)`` always square: its last ``r - rank`` rows span the null
+        space of ``M``.
+    """
     U, s, Vt, info = lapack.dgesdd(M, compute_uv=1, full_matrices=1 if M.shape[0] < M.shape[1] else 0)
     if info != 0:  # divide and conquer rarely fails; the QR-iteration driver is the standard fallback
         U, s, Vt = np.linalg.svd(M, full_matrices=True)
@@ -70,9 +81,24 @@ class Hierarchy:
 
     def _stage(self, M: np.ndarray, b: np.ndarray, u: np.ndarray | None, Z: np.ndarray | None,
                null_space: bool = True) -> tuple[np.ndarray, np.ndarray, float, float]:
-        """One strict level solved in the null space ``Z`` of the levels above it (``u`` None: 0).
+        """One stage of the cascade: ``u + Z (M Z)^#_damped (b - M u)``, and the null space left.
 
-        ``null_space=False`` (the last stage) skips the null space that remains: ``Z`` is returned.
+        The damped inverse takes each singular value ``s_i`` of ``M Z`` to ``s_i / (s_i^2 +
+        lambda_i^2)`` with ``lambda_i^2 = (1 - (s_i / eps)^2) lambda_max^2`` below ``eps`` and 0
+        above. The stage's factorisation is left in ``_factors``.
+
+        Args:
+            M: ``(m, n)`` the stage's rows [weighted row units per scaled joint unit].
+            b: ``(m,)`` their targets [weighted row units].
+            u: the solution of the stages above [scaled joint units]; None for 0.
+            Z: ``(n, f)`` orthonormal basis of the null space they leave; None for all of ``u``.
+            null_space: False for the last stage, whose remaining null space nobody needs:
+                ``Z`` is returned as it came.
+
+        Returns:
+            The new solution, the basis of the null space that remains (of the directions with
+            singular values above ``rank_tol`` removed), the smallest singular value of ``M Z``
+            (inf for an empty stage) and the damping ``lambda`` at it.
         """
         MZ = M if Z is None else M @ Z
         r = b if u is None else b - M @ u
@@ -99,7 +125,26 @@ class Hierarchy:
         return (step if u is None else u + step), (Vt[rank:].T if Z is None else Z @ Vt[rank:].T), s_min, lam
 
     def _hierarchy(self, prep: list[PreparedLevel], states: list[np.ndarray], box: np.ndarray,
-                   box_lo, box_hi, scale_top: float | None) -> tuple[np.ndarray, tuple[list, list]]:
+                   box_lo: np.ndarray | None, box_hi: np.ndarray | None, scale_top: float | None
+                   ) -> tuple[np.ndarray, Diagnostics]:
+        """The levels ``prep`` solved one after the other, each in the null space of those above.
+
+        Eq. (22) generalised: ``u_k = u_{k-1} + Z_{k-1} (M_k Z_{k-1})^# (b_k - M_k u_{k-1})``.
+        Joints held at a limit are fixed first (``u`` at the limit, ``Z`` the other joints); a
+        level's active inequality rows are solved as one stage with its equality rows when that
+        stage is undamped, otherwise as a stage of their own before them. Records every stage in
+        ``_trace`` and level 0's solution in ``_u_top``.
+
+        Args:
+            prep: the levels, highest priority first.
+            states: per level, its inequality rows' state (0 inactive, -1 at ``lo``, +1 at ``hi``).
+            box: ``(n,)`` per joint 0 (free), +1 (held at ``box_hi``) or -1 (held at ``box_lo``).
+            box_lo, box_hi: ``(n,)`` joint limits [scaled joint units]; read only where ``box`` holds.
+            scale_top: factor on level 0's equality targets; None for 1.
+
+        Returns:
+            The solution ``u`` [scaled joint units] and the per-level diagnostics.
+        """
         self._solves += 1
         n = self.n
         u: np.ndarray | None = None
@@ -179,8 +224,19 @@ def stage_step(factors: tuple, r: np.ndarray) -> np.ndarray:
 
 
 def errors(prep: list[PreparedLevel], states: list[np.ndarray], u: np.ndarray,
-            scale_top: float | None) -> list[float]:
-    """Per level: equality error plus how far active inequality rows are on the wrong side."""
+           scale_top: float | None) -> list[float]:
+    """Per level, how far ``u`` misses it: ``||M_eq u - b_eq|| + ||max(0, wrong side of active rows)||``.
+
+    Args:
+        prep: the levels, highest first.
+        states: per level, its inequality rows' state (0 inactive, -1 at ``lo``, +1 at ``hi``).
+        u: the solution [scaled joint units].
+        scale_top: factor on level 0's equality targets; None for 1.
+
+    Returns:
+        Per level, the equality residual plus the norm of the active rows' violations
+        [weighted row units].
+    """
     out = residuals(prep, u, scale_top)
     for k, (p, st) in enumerate(zip(prep, states, strict=True)):
         if st.shape[0] and st.any():
@@ -192,7 +248,16 @@ def errors(prep: list[PreparedLevel], states: list[np.ndarray], u: np.ndarray,
 
 
 def residuals(prep: list[PreparedLevel], u: np.ndarray, scale_top: float | None) -> list[float]:
-    """Weighted norm of each level's equality error (computed only where it is needed)."""
+    """Per level, the weighted norm of the equality error ``||W^1/2 (A qdot - target)|| = ||M_eq u - b_eq||``.
+
+    Args:
+        prep: the levels, highest first.
+        u: the solution [scaled joint units].
+        scale_top: factor on level 0's equality targets; None for 1.
+
+    Returns:
+        Per level the residual [weighted row units]; 0 for a level without equality rows.
+    """
     out = []
     for k, p in enumerate(prep):
         if p.Meq.shape[0]:

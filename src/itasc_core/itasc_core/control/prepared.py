@@ -21,9 +21,23 @@ from itasc_core.numeric import is_float_vector
 class PreparedLevel:
     """A level in the scaled variable ``u = W_q^1/2 qdot`` with rows scaled by ``sqrt(w)``.
 
-    ``cache`` (the solver's) keeps what a level's row pattern decides (which rows are
-    equalities, inequalities, unused or dropped, and their scaling) between calls: a task
-    sends the same pattern every step, with new numbers.
+    Its equality rows are ``M_eq u = b_eq`` with ``M_eq = W_y^1/2 A W_q^-1/2`` and ``b_eq =
+    W_y^1/2 target``; its inequality rows ``lo <= M_in u <= hi`` the same way, with
+    ``lo_tol``/``hi_tol`` the bounds widened by a relative 1e-9 (what counts as violated) and
+    ``norm_in`` the rows' norms. ``ineq`` indexes the inequality rows in the level, ``dropped``
+    marks the rows ignored (NaN or inf in ``A``, NaN bounds, ``lower > upper``, weight not
+    finite).
+
+    Args:
+        level: the level as the caller gave it.
+        n: number of joints.
+        wq_isqrt: ``(n,)`` ``W_q^-1/2`` [1 / sqrt(cost)].
+        cache: the solver's patterns by row pattern (which rows are equalities, inequalities,
+            unused or dropped, and their scaling), kept between calls: a task sends the same
+            pattern every step, with new numbers. None: decided afresh.
+
+    Raises:
+        ValueError: ``A`` is not ``(m, n)`` or a bound or the weights have not ``m`` entries.
     """
 
     __slots__ = ("m", "ineq", "Meq", "beq", "Min", "lo", "hi", "sw_in", "norm_in", "dropped", "lo_tol",
@@ -97,8 +111,18 @@ class PreparedLevel:
 
 
 class RowPattern:
-    """Which rows of a level are equalities, inequalities, unused (weight 0) or dropped, and their
-    scaling: decided by the bounds' kinds and the weights, not by the bounds' values."""
+    """Which rows of a level are equalities, inequalities, unused (weight 0) or dropped, and their scaling.
+
+    Decided by the bounds' kinds and the weights, not by the bounds' values. ``sw`` is
+    ``sqrt(w)`` per row (0 for an unused or dropped one), ``S`` the scaling ``sqrt(w_i) /
+    sqrt(W_q,j)`` of ``A`` (None when every factor is 1).
+
+    Args:
+        lower, upper, weights: ``(m,)`` the level's bounds and row weights.
+        good_A: ``(m,)`` rows of ``A`` without NaN or inf; None when all are (then a row is
+            dropped only for its bounds or weight).
+        wq_isqrt: ``(n,)`` ``W_q^-1/2``.
+    """
 
     __slots__ = ("general", "dropped", "sw", "S", "eq_rows", "rows", "all_eq", "sw_eq", "sw_in", "single",
                  "unit_rows")
@@ -137,7 +161,8 @@ class RowPattern:
         self.single = int(self.rows[0]) if self.rows.shape[0] == 1 else -1
 
 
-def _remember(cache: dict, key, value):
+def _remember(cache: dict, key: tuple, value: RowPattern) -> RowPattern:
+    """``value`` stored under ``key``; the cache is emptied first once it holds more than 256."""
     if len(cache) > 256:  # patterns that never come back (a caller changing weights every step)
         cache.clear()
     cache[key] = value

@@ -21,18 +21,30 @@ from __future__ import annotations
 import numpy as np
 
 from itasc_core.control.active_set import ActiveSet
-from itasc_core.control.hierarchy import errors, residuals, stage_step
+from itasc_core.control.hierarchy import Diagnostics, errors, residuals, stage_step
 from itasc_core.control.prepared import PreparedLevel
 
 
 def within(lo: np.ndarray, hi: np.ndarray, centre: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The box ``lo``/``hi`` narrowed to ``centre +- reach``."""
+    """The box ``[max(lo, centre - reach), min(hi, centre + reach)]``, all ``(n,)`` [scaled joint units]."""
     return np.maximum(lo, centre - reach), np.minimum(hi, centre + reach)
 
 
 def box_violation(u: np.ndarray, box: np.ndarray, box_lo: np.ndarray, box_hi: np.ndarray
                   ) -> tuple[int, int] | None:
-    """(joint, side) of the free joint furthest beyond its limit, relative to the limit."""
+    """The free joint furthest beyond its limit, measured relative to the limit.
+
+    A joint's violation is ``(u - box_hi) / (1 + min(|box_lo|, |box_hi|))`` above the box (below:
+    ``box_lo - u`` over the same); one counts beyond 1e-12.
+
+    Args:
+        u: ``(n,)`` the solution [scaled joint units].
+        box: ``(n,)`` per joint 0 (free) or +-1 (already held at a limit: not counted).
+        box_lo, box_hi: ``(n,)`` the limits [scaled joint units].
+
+    Returns:
+        ``(joint, side)`` with ``side`` +1 above ``box_hi`` or -1 below ``box_lo``; None inside.
+    """
     free = box == 0
     scale = 1.0 + np.minimum(np.abs(box_lo), np.abs(box_hi))
     scale[~np.isfinite(scale)] = 1.0  # a joint without limits: its violation is -inf, not NaN
@@ -46,7 +58,12 @@ def box_violation(u: np.ndarray, box: np.ndarray, box_lo: np.ndarray, box_hi: np
 
 
 def box_step(u_from: np.ndarray, u_to: np.ndarray, box_lo: np.ndarray, box_hi: np.ndarray) -> float:
-    """Largest alpha in [0, 1] keeping ``u_from + alpha (u_to - u_from)`` inside the box."""
+    """The largest ``alpha`` in [0, 1] that keeps ``u_from + alpha (u_to - u_from)`` inside the box.
+
+    A ratio test over the joints that move: ``alpha = min_j (box_hi_j - u_from_j) / d_j`` for
+    ``d_j > 0`` (``box_lo`` for ``d_j < 0``), with ``d = u_to - u_from``, clipped to [0, 1].
+    All arguments ``(n,)`` [scaled joint units].
+    """
     d = u_to - u_from
     with np.errstate(divide="ignore", invalid="ignore"):
         up = np.where(d > 1e-15, (box_hi - u_from) / d, np.inf)
@@ -56,15 +73,23 @@ def box_step(u_from: np.ndarray, u_to: np.ndarray, box_lo: np.ndarray, box_hi: n
 
 def top_saturation_qp(top: PreparedLevel, st: np.ndarray, box_lo: np.ndarray, box_hi: np.ndarray
                       ) -> tuple[np.ndarray, np.ndarray] | None:
-    """The joints saturated (and the inequality rows active) in the minimum-norm solution
-    of the top level within the box.
+    """The joints saturated and the inequality rows active at the top level's minimum-norm point within the box.
 
-    SNS saturates greedily and can miss a feasible saturation set (about 1 % of random
-    heavily saturated problems). The minimum-norm point of {top level met, box} solves,
-    by its KKT conditions, the same equality problem as the hierarchy with its active
-    bounds fixed, so its active sets make the null-space solver exact. Its inequality rows
-    are all of the level's, as hard constraints. Needs DAQP; None if it is missing or the
-    level is infeasible within the box.
+    Solves ``min |u|^2`` subject to ``M_eq u = b_eq``, ``lo <= M_in u <= hi`` (all the level's
+    inequality rows, as hard constraints) and ``box_lo <= u <= box_hi`` with DAQP. By its KKT
+    conditions that point solves the same equality problem as the hierarchy with its active
+    bounds fixed, so its active sets make the null-space solver exact where the greedy
+    saturation missed a feasible set.
+
+    Args:
+        top: the top level.
+        st: its inequality rows' present state (only its length is read).
+        box_lo, box_hi: ``(n,)`` the limits [scaled joint units].
+
+    Returns:
+        ``(n,)`` int8 saturation (+1 at ``box_hi``, -1 at ``box_lo``, 0 free) and the rows' state
+        (+1 at ``hi``, -1 at ``lo``), or None without DAQP or when the level is infeasible
+        within the box.
     """
     try:
         import daqp
@@ -92,8 +117,8 @@ def top_saturation_qp(top: PreparedLevel, st: np.ndarray, box_lo: np.ndarray, bo
     return sat, rows
 
 
-def pad(diag: tuple[list, list], prep: list[PreparedLevel]) -> tuple[list, list]:
-    """Diagnostics for all levels when the lower ones were cut off."""
+def pad(diag: Diagnostics, prep: list[PreparedLevel]) -> Diagnostics:
+    """The diagnostics of the levels solved, extended to all of ``prep`` (``sigma_min`` inf, damping 0)."""
     missing = len(prep) - len(diag[0])
     return list(diag[0]) + [np.inf] * missing, list(diag[1]) + [0.0] * missing
 
@@ -101,15 +126,29 @@ def pad(diag: tuple[list, list], prep: list[PreparedLevel]) -> tuple[list, list]
 class Saturation(ActiveSet):
     """The saturation passes over the active set, a base of :class:`~itasc_core.control.solver.PrioritySolver`."""
 
-    def _sns(self, prep, states, box, box_lo, box_hi, reach=None):
-        """Saturation in the null space, level by level (after Flacco et al. 2012).
+    def _sns(self, prep: list[PreparedLevel], states: list[np.ndarray], box: np.ndarray, box_lo: np.ndarray,
+             box_hi: np.ndarray, reach: np.ndarray | None = None
+             ) -> tuple[np.ndarray, Diagnostics, float, list[float]]:
+        """Saturation in the null space, level by level (after Flacco, De Luca & Khatib 2012).
 
-        A joint saturated for level ``k`` is only kept when it costs the levels above
-        ``k`` nothing; otherwise level ``k``'s contribution is scaled down to fit the
-        box and the levels below it get no motion. The top level instead has its
-        targets scaled (``scale``) when it cannot be met within the box. With ``reach``
-        (scaled units) the levels below the top work within ``reach`` of the top level's
-        result (``lower_level_reach``).
+        Level ``k`` is added to the hierarchy and the free joint furthest beyond the box is held
+        at its limit until the box holds. A joint saturated for level ``k`` is only kept when it
+        costs the levels above ``k`` nothing; otherwise level ``k``'s contribution is cut to the
+        largest ``alpha`` that fits (``u = u_{k-1} + alpha (u_k - u_{k-1})``) and the levels
+        below it get no motion. The top level instead has its targets scaled when it cannot be
+        met within the box (:meth:`_scale_top`), after asking :func:`top_saturation_qp` whether a
+        saturation set meets it.
+
+        Args:
+            prep, states: as for :meth:`_hierarchy`; ``states`` is updated in place.
+            box: ``(n,)`` int8, filled with the saturation found (rebuilt from 0).
+            box_lo, box_hi: ``(n,)`` the limits [scaled joint units].
+            reach: ``(n,)`` [scaled joint units] or None: the levels below the top work within
+                ``reach`` of the top level's result (the solver's ``lower_level_reach``).
+
+        Returns:
+            The solution [scaled joint units], the per-level diagnostics, the factor on the top
+            level's targets and per level the fraction of its contribution kept.
         """
         box[:] = 0
         K = len(prep)
@@ -157,21 +196,38 @@ class Saturation(ActiveSet):
                 box_lo, box_hi = within(box_lo, box_hi, u, reach)
         return u, diag, top_scale, level_scale
 
-    def _saturate(self, prep, states, box, box_lo, box_hi, scale_top):
-        """Levels ``prep`` with joints saturated one at a time until the box holds (SNS)."""
+    def _saturate(self, prep: list[PreparedLevel], states: list[np.ndarray], box: np.ndarray,
+                  box_lo: np.ndarray, box_hi: np.ndarray, scale_top: float | None
+                  ) -> tuple[np.ndarray, Diagnostics]:
+        """The levels ``prep`` with joints saturated one at a time until the box holds (SNS).
+
+        Arguments as for :meth:`_hierarchy`; ``box`` and ``states`` grow in place. Returns the
+        solution [scaled joint units] and the per-level diagnostics.
+        """
         u, diag = self._active_set(prep, states, box, box_lo, box_hi, scale_top, release=False)
         while (worst := box_violation(u, box, box_lo, box_hi)) is not None:
             box[worst[0]] = worst[1]
             u, diag = self._active_set(prep, states, box, box_lo, box_hi, scale_top, release=False)
         return u, diag
 
-    def _scale_top(self, prep, states, box, box_lo, box_hi):
-        """Largest factor on the top level's equality targets that the joint box allows.
+    def _scale_top(self, prep: list[PreparedLevel], states: list[np.ndarray], box: np.ndarray,
+                   box_lo: np.ndarray, box_hi: np.ndarray) -> tuple[float, np.ndarray, Diagnostics]:
+        """The largest factor on the top level's equality targets that the joint box allows.
 
         The task scaling of SNS (Flacco, De Luca & Khatib 2012): for a saturation set the
         solution is affine in the factor, ``u(s) = u(0) + s (u(1) - u(0))``, so the largest
         factor that keeps the free joints in the box is a ratio test; the joint that limits
         it is saturated next, until the level loses rank. The best factor seen wins.
+
+        Args:
+            prep, states: the hierarchy so far (only its top level is read); ``states`` is
+                updated in place.
+            box: ``(n,)`` int8, filled with the saturation of the best factor.
+            box_lo, box_hi: ``(n,)`` the limits [scaled joint units].
+
+        Returns:
+            The factor in [0, 1], the top level's solution with it [scaled joint units] and its
+            diagnostics.
         """
         top, st = prep[:1], states[:1]
         box[:] = 0
@@ -215,7 +271,7 @@ class Saturation(ActiveSet):
         return best_s, u, diag
 
     def _target_step(self, top: PreparedLevel) -> np.ndarray | None:
-        """What the top level's equality targets add to the solution of the last (top-only) hierarchy.
+        """What the top level's equality targets add to the last (top-only) hierarchy's solution [scaled joint units].
 
         With the active set and the saturation fixed, the hierarchy is a fixed linear map of its
         targets (damping included), so ``u(s) = u(0) + s * step``: read from the stored
@@ -232,7 +288,12 @@ class Saturation(ActiveSet):
         return stage_step(factors, r)
 
     def _free_residual(self, top: PreparedLevel, st: np.ndarray, scale: float) -> float:
-        """The top level alone without the box: what it achieves anyway (damping, conflicts)."""
+        """The residual ``||M_eq u - scale b_eq||`` of the top level solved alone without the box.
+
+        What the level misses anyway (damping, conflicts with its active rows), the reference for
+        :meth:`_top_feasible`. ``st``: its inequality rows' state; ``scale``: the factor on its
+        targets. Returns [weighted row units].
+        """
         u = np.zeros(self.n)
         Z = None
         if st.shape[0] and st.any():
@@ -246,5 +307,12 @@ class Saturation(ActiveSet):
 
     def _top_feasible(self, top: PreparedLevel, st: np.ndarray, residual: float, scale: float,
                       free: float | None = None) -> bool:
+        """Whether ``residual`` is no worse than the top level's without the box, up to ``1e-7 (1 + scale |b_eq|)``.
+
+        Args:
+            top, st, scale: the level, its inequality rows' state, the factor on its targets.
+            residual: the level's residual within the box [weighted row units].
+            free: its :meth:`_free_residual`, when already known.
+        """
         tol = 1e-7 * (1.0 + scale * float(np.sqrt(top.beq @ top.beq)))
         return residual <= (self._free_residual(top, st, scale) if free is None else free) + tol

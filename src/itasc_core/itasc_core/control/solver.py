@@ -128,7 +128,14 @@ class PrioritySolver(Saturation):
             fast_path.warm_up()
 
     # ------------------------------------------------------------------ set-up helpers
-    def _limits(self, qdot_min, qdot_max) -> tuple[np.ndarray | None, np.ndarray | None]:
+    def _limits(self, qdot_min: np.ndarray | float | None, qdot_max: np.ndarray | float | None
+                ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The joint velocity limits as ``(n,)`` arrays [rad/s]: ``qdot_min`` defaults to ``-qdot_max``,
+        a missing ``qdot_max`` to +inf; ``(None, None)`` when both are missing.
+
+        Raises:
+            ValueError: a NaN limit or ``qdot_min > qdot_max``.
+        """
         if qdot_max is None and qdot_min is None:
             return None, None
         hi = np.full(self.n, np.inf) if qdot_max is None else np.broadcast_to(
@@ -157,9 +164,22 @@ class PrioritySolver(Saturation):
               qdot_max: np.ndarray | float | None = None) -> SolveResult:
         """Joint velocities for the levels, highest priority first (eqs. (20)-(22)).
 
-        ``qdot_min``/``qdot_max`` override the constructor's limits for this call.
-        Raises ValueError for wrongly shaped input; rows with NaN are dropped and
-        reported in :attr:`SolveResult.dropped`.
+        The compiled common case where it applies (:meth:`_solve_common`); otherwise the
+        hierarchy with its active set (warm started from the last call with the same level
+        sizes) and, when the result leaves the box, saturation level by level; or DAQP for
+        ``backend="daqp"``.
+
+        Args:
+            levels: the levels, highest priority first.
+            qdot_min, qdot_max: joint velocity limits [rad/s] for this call, overriding the
+                solver's ``qdot_min``/``qdot_max``.
+
+        Returns:
+            The joint velocities [rad/s] and what the solver did (:class:`SolveResult`).
+
+        Raises:
+            ValueError: wrongly shaped input. Rows with NaN are dropped instead and reported in
+                :attr:`SolveResult.dropped`.
         """
         if qdot_min is None and qdot_max is None:
             lo_q, hi_q = self.qdot_min, self.qdot_max
@@ -214,7 +234,8 @@ class PrioritySolver(Saturation):
                            level_scale=level_scale, iterations=iters, dropped=[p.dropped for p in prep],
                            backend="nullspace")
 
-    def _solve_common(self, levels: Sequence[Level], lo_q, hi_q) -> SolveResult | None:
+    def _solve_common(self, levels: Sequence[Level], lo_q: np.ndarray | None, hi_q: np.ndarray | None
+                      ) -> SolveResult | None:
         """The common case in one compiled call (:mod:`fast_path`: the same arithmetic), or None
         where the general path must decide: more than two levels, a row that is not plainly
         usable, an active inequality row kept from the last call, or one violated or a joint
