@@ -5,7 +5,7 @@ The common case (the paper's task at almost every step): one or two levels, ever
 (finite ``A``, bounds and weights, weights > 0, ``lower <= upper``), no inequality row active
 at the start nor violated by the result, no joint at a limit. Then the solve is the hierarchy
 of eqs. (20)-(22) on the equality rows only: per level the SVD of ``M Z`` (damped below
-``eps``, TASK.md eq. (22)), its step, and the null space ``Z`` that remains. Anything else
+``eps``), its step, and the null space ``Z`` that remains. Anything else
 (status 0) goes to the general solver, which computes the whole thing from scratch.
 
 numba is optional: without it (:data:`AVAILABLE` False) every call takes the general path.
@@ -40,7 +40,7 @@ def _jit(f):
 @_jit
 def _prepare(A, lower, upper, weights, wq_isqrt, unit_wq):  # pragma: no cover - compiled
     """A level's equality rows ``M``, ``b`` and its inequality rows' ``M_in`` and tolerant bounds,
-    scaled as :class:`solver._Prepared` does; ok False where the general path must decide."""
+    scaled as :class:`prepared.PreparedLevel` does; ok False where the general path must decide."""
     m, n = A.shape
     n_eq = 0
     n_in = 0
@@ -95,14 +95,14 @@ def _prepare(A, lower, upper, weights, wq_isqrt, unit_wq):  # pragma: no cover -
 
 @_jit
 def _stage(M, b, u, Z, has_Z, last, eps, lambda_max, rank_tol):  # pragma: no cover - compiled
-    """:meth:`PrioritySolver._stage` (``Z`` the identity and ``u`` zero while not has_Z)."""
+    """:meth:`hierarchy.Hierarchy._stage` (``Z`` the identity and ``u`` zero while not has_Z)."""
     if has_Z:
         MZ = M @ Z
         r = b - M @ u
     else:
         MZ = M
         r = b
-    # Vt square for wide matrices (its last rows span the null space), U as wide as s: solver._svd
+    # Vt square for wide matrices (its last rows span the null space), U as wide as s: hierarchy.svd
     U, s, Vt = np.linalg.svd(MZ, full_matrices=MZ.shape[0] < MZ.shape[1])
     k = s.shape[0]
     s_min = s[k - 1]

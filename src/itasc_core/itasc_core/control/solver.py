@@ -1,7 +1,6 @@
 """The iTASC control law: prioritised, weighted, damped least squares with inequalities.
 
-Implements the velocity-resolved control law of shared/TASK.md section 1 (the
-paper's eqs. (20)-(22)):
+Implements the velocity-resolved control law of the paper's eqs. (20)-(22):
 
 .. math::
 
@@ -23,375 +22,45 @@ so every level is solved in the scaled variable ``u = W_q^{1/2} qdot`` with
 rows scaled by ``sqrt(w)``; a weight of 0 drops the row (experiment 2 switches
 loops b and c off that way).
 
-Priorities (eq. (22), generalised recursively): level ``k`` is solved in the
-null space of levels ``1..k-1``,
+The solver is built in layers, one concept per module:
 
-.. math::
-
-    u_k = u_{k-1} + Z_{k-1} (M_k Z_{k-1})^\\# (b_k - M_k u_{k-1}),
-
-with ``Z`` an orthonormal basis of the remaining null space (cheaper and better
-conditioned than the projector ``N = I - A^# A``, and identical in effect:
-``N = Z Z^T``). The basis shrinks by the directions a level uses, so a lower
-level can never change the velocities of a higher one.
-
-Damping (singularity robustness): each singular value ``s_i`` of a projected
-level is inverted as ``s_i / (s_i^2 + lambda_i^2)`` with
-``lambda_i^2 = (1 - (s_i / eps)^2) lambda_max^2`` for ``s_i < eps`` and 0
-otherwise (Maciejewski & Klein / Nakamura & Hanafusa, applied per singular
-direction after Chiaverini): away from singularities the inverse is exact.
-
-Inequalities by an active set: an inequality row takes no degree of freedom
-until the solution would violate it; then it becomes a hard row of its level,
-solved before that level's equality rows (so a minimum distance beats the
-level's equalities when they conflict). It is released only when the solution
-without it satisfies its bound by ``hysteresis``; the active set is kept from
-one call to the next (warm start), so a sequence of steps along a boundary does
-not chatter.
-
-Joint velocity limits (saturation in the null space, SNS: Flacco, De Luca &
-Khatib 2012): when the solution leaves the box, the levels are re-solved one
-by one; a joint that would exceed its limit is fixed there and the level is
-solved with the remaining joints, but only if that costs the levels above
-nothing; otherwise that level's contribution is scaled down to fit (and the
-levels below it get no motion; ``level_scale``). When the highest level itself
-cannot be met within the box, its equality targets are scaled by the largest
-factor found (``scale``, ``feasible = False``): the direction of the primary
-motion is kept, never clipped joint by joint. SNS is greedy: before the top
-level is scaled, the saturation set of its minimum-norm point within the box
-is taken from a small QP (DAQP), so the top level is met whenever the box
-allows it; with many saturated joints a lower level can still end up
-somewhat worse than the optimum that the DAQP backend finds.
-
-The saturation passes start from rest: what the box cannot fit brakes. Under an
-acceleration box around a moving arm (which excludes rest) a joint the top level
-leaves free is held at the box's edge towards rest, so the levels below lose
-part of their motion every period the box binds: a lower level keeps a joint
-moving at little more than one period's reach (``a dt``: 0.016 rad/s for robot
-1's first joints at 250 Hz; the node's box is ``acceleration_share`` of it), and
-camera pointing in experiment 1 gets 0.1-1.0 of what it asks. Without
-``lower_level_reach`` the commands then reverse from one period to the next: a
-joint the lower levels took to the box's edge leaves the top level's own
-(from-rest) solution outside the next period's box, the top level saturates it
-at the edge nearest that solution, the lower levels lose it for a period, and
-take it out again in the next (a 2-cycle at the drives' acceleration limit:
-experiment 1, 60 s, commanded acceleration 4.2 rad/s^2 RMS). With the lower
-levels kept within ``lower_level_reach`` (below the box's half-width) of the top
-level's own solution, that solution stays inside the next box and the map from
-one period's velocity to the next has a fixed point: 0.5 of the half-width
-gave 0.48 rad/s^2 RMS over the whole contour, the bursts at the closest
-person's changes; robot 1 then takes another path through its redundancy, and
-the contour estimate, which the robots' calibration error turns with robot 1,
-came out 2.3 mm off instead of 1.0 (config/solver.yaml). That braking is the reserve a
-velocity-resolved law keeps for the top level; centring the solve on the
-present velocity braked by half the reach instead (every joint no level asks
-for then slows down smoothly) ran robot 1 several times faster and lost the
-contact (force error 10-13 N RMS in 40 s of experiment 1). Measured in
-experiment 1 (60 s; from rest: force error 0.52 N RMS, camera 1 head offset
-1.38 m): starting from the free solution
-clipped into the box gives the lower levels their whole motion (and a result
-continuous across the box's edge), but the robots moved about ten times faster
-and lost the contact again and again (force error 10.6-12.6 N, camera
-1.29-1.58 m in three runs; 11.2 N and 1.71 m when falling back to rest whenever
-the top level had to be scaled); starting from the present velocity ran away (166 N),
-and from it decayed by 5 % per period lost the contact (17 N, camera 1.64 m).
-The DAQP backend, whose lexicographic QP serves each level within the box and
-breaks ties towards rest, did the same (5.4 N, camera 1.60 m). So did saturating
-each level below the top on its own (Flacco, De Luca & Khatib 2015, Alg. 3: a
-joint the levels above held at the box's edge is free again for a lower level,
-which moves it within their null space): force error 19.8 N and the probe off
-the plane (depth error 106 mm), camera 1.57 m; with the posture level keeping
-the saturations 9.7 N and 1.83 m; and even in a cell whose robots' relative pose
-is known exactly, with three times the camera's rate bounds, 6.8 N for 1.05 m
-(robot 2 at up to 1.7 rad/s to follow robot 1, the box's fallback acting). The box binds at
-almost every step (97 % of the solves), so SNS costs what the node's step
-costs: ``benchmarks/solver.py`` prints it beside the unboxed step.
+* :mod:`~itasc_core.control.prepared`: the levels in the scaled variable, and the
+  cache of their row patterns;
+* :mod:`~itasc_core.control.hierarchy`: the prioritised cascade (eq. (22),
+  generalised recursively: each level in the null space of the levels above,
+  damped near singularities);
+* :mod:`~itasc_core.control.active_set`: the inequality rows' active set, warm
+  started from the last call, released with hysteresis;
+* :mod:`~itasc_core.control.saturation`: the joint velocity box (saturation in
+  the null space, scaling of the top level);
+* this module: :class:`PrioritySolver`, which holds the configuration and the
+  warm start and chooses a back-end: the compiled common case
+  (:mod:`~itasc_core.control.fast_path`), the general null-space path above, or
+  a hierarchical QP (:mod:`~itasc_core.control.qp_backend`).
 
 Cost: one hierarchy solve is one SVD per level (two when an active inequality
-conflicts with its level's equalities). Whether an active inequality can be
-released is read from the stored factorisations (the solution is affine in the
-row's target), so keeping it costs no extra solve; releasing it, or a case
-where that shortcut is not exact (damped or tall lower stages), costs one.
-Saturation costs a few solves more.
+conflicts with its level's equalities); keeping an active row costs no extra
+solve, releasing one costs one, and saturation a few more. docs/solver.md has
+the design and what the alternatives did to the paper's task.
 """
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.linalg import lapack
 
 from itasc_core.control import fast_path
+from itasc_core.control.hierarchy import residuals
+from itasc_core.control.levels import Level, SolveResult
+from itasc_core.control.prepared import EMPTY, EMPTY_STATE, PreparedLevel
+from itasc_core.control.saturation import Saturation, box_violation, within
 from itasc_core.numeric import is_float_vector
 
 __all__ = ["Level", "PrioritySolver", "SolveResult"]
 
 
-@dataclass
-class Level:
-    """One strict priority level: ``lower <= A @ qdot <= upper`` in least squares.
-
-    Attributes:
-        A: ``(m, n)`` rows on ``qdot`` (the task model's ``A``, eq. (20)).
-        lower: ``(m,)`` lower bound on ``A @ qdot`` [row units / s]. Equality rows:
-            ``lower == upper``. ``-inf`` for a ``<=`` row.
-        upper: ``(m,)`` upper bound; ``+inf`` for a ``>=`` row.
-        weights: ``(m,)`` diagonal of ``W_y``, ``>= 0``. Within a level, rows that
-            conflict are traded off in proportion to their weights; 0 switches a
-            row off entirely.
-        name: optional label used in diagnostics.
-    """
-
-    A: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-    weights: np.ndarray
-    name: str = ""
-
-    @classmethod
-    def equality(cls, A: np.ndarray, target: np.ndarray, weights: np.ndarray | None = None,
-                 name: str = "") -> Level:
-        """Rows ``A @ qdot = target`` (each weighted by ``weights``, default 1)."""
-        A = np.atleast_2d(np.asarray(A, dtype=float))
-        target = np.asarray(target, dtype=float).reshape(-1)
-        w = np.ones(A.shape[0]) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
-        return cls(A, target.copy(), target.copy(), w, name)
-
-    @classmethod
-    def inequality(cls, A: np.ndarray, lower: np.ndarray | None = None, upper: np.ndarray | None = None,
-                   weights: np.ndarray | None = None, name: str = "") -> Level:
-        """Rows ``lower <= A @ qdot <= upper`` (a missing side is unbounded)."""
-        A = np.atleast_2d(np.asarray(A, dtype=float))
-        m = A.shape[0]
-        lo = np.full(m, -np.inf) if lower is None else np.broadcast_to(np.asarray(lower, float), (m,)).copy()
-        hi = np.full(m, np.inf) if upper is None else np.broadcast_to(np.asarray(upper, float), (m,)).copy()
-        w = np.ones(m) if weights is None else np.asarray(weights, dtype=float).reshape(-1)
-        return cls(A, lo, hi, w, name)
-
-    @classmethod
-    def stack(cls, levels: Sequence[Level], name: str = "") -> Level:
-        """Several constraint sets merged into one level (same priority)."""
-        return cls(np.vstack([lv.A for lv in levels]), np.concatenate([lv.lower for lv in levels]),
-                   np.concatenate([lv.upper for lv in levels]),
-                   np.concatenate([lv.weights for lv in levels]), name)
-
-
-@dataclass
-class SolveResult:
-    """The joint velocities and what the solver did to get them.
-
-    Attributes:
-        qdot: ``(n,)`` desired joint velocities [rad/s].
-        active: per level, ``(m,)`` bool mask of the inequality rows whose bound is
-            active (equality rows are always False).
-        saturated: ``(n,)`` bool, joints held at a velocity limit.
-        scale: factor (0..1] applied to the highest level's equality targets
-            because they were infeasible within the joint velocity limits; 1.0
-            when feasible.
-        feasible: False when the highest level had to be scaled.
-        sigma_min: per level, smallest singular value of the level's projected
-            equality rows (weighted); ``inf`` when the level has no rows or no
-            freedom left. Its drop towards 0 announces a singularity.
-        damping: per level, the largest ``lambda`` used (0 away from singularities).
-        residual: per level, weighted norm of the equality rows' error
-            ``||W^1/2 (A qdot - target)||``.
-        level_scale: per level, the fraction of its contribution that fitted in the joint
-            box: 1.0 normally; the top level's entry equals ``scale``; a lower level
-            that had to be cut is scaled by ``alpha < 1`` and the levels below it get 0.
-        iterations: hierarchy solves in this call (active-set and saturation changes).
-        dropped: per level, bool mask of rows ignored because of NaN/inf in ``A``,
-            NaN bounds or ``lower > upper``; a caller should report them.
-        backend: "nullspace" or "daqp".
-    """
-
-    qdot: np.ndarray
-    active: list[np.ndarray]
-    saturated: np.ndarray
-    scale: float = 1.0
-    feasible: bool = True
-    sigma_min: list[float] = field(default_factory=list)
-    damping: list[float] = field(default_factory=list)
-    residual: list[float] = field(default_factory=list)
-    level_scale: list[float] = field(default_factory=list)
-    iterations: int = 0
-    dropped: list[np.ndarray] = field(default_factory=list)
-    backend: str = "nullspace"
-
-
-def _within(lo: np.ndarray, hi: np.ndarray, centre: np.ndarray, reach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The box ``lo``/``hi`` narrowed to ``centre +- reach``."""
-    return np.maximum(lo, centre - reach), np.minimum(hi, centre + reach)
-
-
-class _Prepared:
-    """A level in the scaled variable ``u = W_q^1/2 qdot`` with rows scaled by ``sqrt(w)``.
-
-    ``cache`` (the solver's) keeps what a level's row pattern decides (which rows are
-    equalities, inequalities, unused or dropped, and their scaling) between calls: a task
-    sends the same pattern every step, with new numbers.
-    """
-
-    __slots__ = ("m", "ineq", "Meq", "beq", "Min", "lo", "hi", "sw_in", "norm_in", "dropped", "lo_tol",
-                 "hi_tol")
-
-    def __init__(self, level: Level, n: int, wq_isqrt: np.ndarray, cache: dict | None = None) -> None:
-        A = level.A if isinstance(level.A, np.ndarray) else np.asarray(level.A, dtype=float)
-        if A.ndim != 2 or A.shape[1] != n:
-            raise ValueError(f"level {level.name!r}: A must be (m, {n}), got {A.shape}")
-        m = A.shape[0]
-        # float vectors (what a task sends) are taken as they are
-        lower, upper, weights = level.lower, level.upper, level.weights
-        if not is_float_vector(lower):
-            lower = np.asarray(lower, dtype=float).reshape(-1)
-        if not is_float_vector(upper):
-            upper = np.asarray(upper, dtype=float).reshape(-1)
-        if not is_float_vector(weights):
-            weights = np.asarray(weights, dtype=float).reshape(-1)
-        if lower.shape[0] != m or upper.shape[0] != m or weights.shape[0] != m:
-            raise ValueError(f"level {level.name!r}: lower/upper/weights need {m} entries, got "
-                             f"{lower.shape[0]}/{upper.shape[0]}/{weights.shape[0]}")
-        self.m = m
-        # a dot product costs ~0.5 us, a reduction ~1.5: NaN and inf propagate into it
-        A_finite = m > 0 and math.isfinite(np.dot(A.ravel(), _ONES[m * n]))
-        if cache is not None and A_finite:
-            key = ((lower == upper).tobytes(), (lower > -np.inf).tobytes(), (upper < np.inf).tobytes(),
-                   (lower <= upper).tobytes(), weights.tobytes())
-            pattern = cache.get(key)
-            if pattern is None:
-                pattern = _remember(cache, key, _Pattern(lower, upper, weights, None, wq_isqrt))
-        else:
-            pattern = _Pattern(lower, upper, weights, np.isfinite(A).all(axis=1) if m else _EMPTY_BOOL, wq_isqrt)
-        if pattern.all_eq and not pattern.general:
-            # a pure equality level with every row usable: the common case, no fancy indexing
-            self.dropped = np.zeros(m, dtype=bool)
-            # unit weights (the common configuration) scale by nothing: no product, the same numbers
-            self.Meq = A if pattern.S is None else A * pattern.S
-            self.beq = lower if pattern.unit_rows else lower * pattern.sw
-            self.ineq = _EMPTY_INT
-            self.Min = _EMPTY_ROWS[n]
-            self.sw_in = self.lo = self.hi = self.norm_in = self.lo_tol = self.hi_tol = _EMPTY
-            return
-        self.dropped = pattern.dropped.copy()
-        M = (A * wq_isqrt) * pattern.sw[:, None] if pattern.general else (A if pattern.S is None else A * pattern.S)
-        rows = self.ineq = pattern.rows
-        self.Meq = M if pattern.all_eq else M[pattern.eq_rows]
-        self.beq = lower if pattern.all_eq else lower[pattern.eq_rows]
-        if not pattern.unit_rows:
-            self.beq = self.beq * pattern.sw_eq
-        self.sw_in = sw_in = pattern.sw_in
-        if rows.shape[0] == 1:
-            # one inequality row (a minimum distance): scalars, the same arithmetic as below
-            r = pattern.single
-            self.Min = M[r:r + 1]
-            s = float(sw_in[0])
-            lo, hi = float(lower[r]) * s, float(upper[r]) * s
-            # the four one-element arrays as views of one
-            b4 = np.array((lo, hi, lo - 1e-9 * (1.0 + abs(lo)), hi + 1e-9 * (1.0 + abs(hi))))
-            self.lo, self.hi, self.lo_tol, self.hi_tol = b4[0:1], b4[1:2], b4[2:3], b4[3:4]
-            self.norm_in = _ONE
-            return
-        self.Min = M[rows]
-        self.lo = lower[rows] * sw_in
-        self.hi = upper[rows] * sw_in
-        # row norms make violations of differently scaled rows comparable; one row needs none
-        self.norm_in = (np.maximum(np.sqrt(np.einsum("ij,ij->i", self.Min, self.Min)), 1e-12)
-                        if rows.shape[0] > 1 else _ONE)
-        # violation thresholds, relative to the bound; an infinite bound stays infinite
-        self.lo_tol = self.lo - 1e-9 * (1.0 + np.abs(self.lo))
-        self.hi_tol = self.hi + 1e-9 * (1.0 + np.abs(self.hi))
-
-
-class _Pattern:
-    """Which rows of a level are equalities, inequalities, unused (weight 0) or dropped, and their
-    scaling: decided by the bounds' kinds and the weights, not by the bounds' values."""
-
-    __slots__ = ("general", "dropped", "sw", "S", "eq_rows", "rows", "all_eq", "sw_eq", "sw_in", "single",
-                 "unit_rows")
-
-    def __init__(self, lower: np.ndarray, upper: np.ndarray, weights: np.ndarray, good_A: np.ndarray | None,
-                 wq_isqrt: np.ndarray) -> None:
-        m = lower.shape[0]
-        if good_A is None and m and math.isfinite(weights @ _ONES[m]) and weights.min() > 0.0 \
-                and (lower <= upper).all():
-            # every row usable, some are inequalities
-            self.general = False
-            self.dropped = np.zeros(m, dtype=bool)
-            sw = np.sqrt(weights)
-            eq = (lower == upper) & (np.abs(lower) < np.inf)
-            ineq = ~eq & ((lower > -np.inf) | (upper < np.inf))
-        else:
-            # NaN compares False, so `lower <= upper` also rejects NaN bounds
-            good = (lower <= upper) & np.isfinite(weights)
-            if good_A is not None:
-                good &= good_A
-            use = good & (weights > 0.0)
-            eq = use & (lower == upper) & (np.abs(lower) < np.inf)
-            self.general = True
-            self.dropped = ~good
-            sw = np.sqrt(np.where(use, weights, 0.0))
-            ineq = use & ~eq & ((lower > -np.inf) | (upper < np.inf))
-        self.sw = sw
-        #: every row's weight 1 (sqrt exactly 1): no scaling of the rows; S None: no scaling at all
-        self.unit_rows = not self.general and not np.any(sw != 1.0)
-        self.S = None if self.unit_rows and not np.any(wq_isqrt != 1.0) else sw[:, None] * wq_isqrt
-        self.eq_rows = eq.nonzero()[0]
-        self.rows = ineq.nonzero()[0]
-        self.all_eq = self.eq_rows.shape[0] == m
-        self.sw_eq = sw[self.eq_rows]
-        self.sw_in = sw[self.rows]
-        self.single = int(self.rows[0]) if self.rows.shape[0] == 1 else -1
-
-
-def _remember(cache: dict, key, value):
-    if len(cache) > 256:  # patterns that never come back (a caller changing weights every step)
-        cache.clear()
-    cache[key] = value
-    return value
-
-
-class _EmptyRows(dict):
-    """(0, n) matrices, one per n, shared by every level without inequality rows."""
-
-    def __missing__(self, n: int) -> np.ndarray:
-        self[n] = np.zeros((0, n))
-        return self[n]
-
-
-_EMPTY = np.zeros(0)
-_ONE = np.ones(1)
-_EMPTY_INT = np.zeros(0, dtype=np.intp)
-_EMPTY_BOOL = np.zeros(0, dtype=bool)
-_EMPTY_ROWS = _EmptyRows()
-_EMPTY_STATE = np.zeros(0, dtype=np.int8)
-
-
-class _Ones(dict):
-    """Vectors of ones by length (for sums as dot products), made once per length."""
-
-    def __missing__(self, size: int) -> np.ndarray:
-        if len(self) > 64:
-            self.clear()
-        v = self[size] = np.ones(size)
-        return v
-
-
-_ONES = _Ones()
-
-
-def _svd(M: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """SVD straight from LAPACK (the numpy wrapper costs more than the factorisation here): ``Vt``
-    always square (its last rows span the null space), ``U`` exactly as wide as ``s``."""
-    U, s, Vt, info = lapack.dgesdd(M, compute_uv=1, full_matrices=1 if M.shape[0] < M.shape[1] else 0)
-    if info != 0:  # divide and conquer rarely fails; the QR-iteration driver is the standard fallback
-        U, s, Vt = np.linalg.svd(M, full_matrices=True)
-        U = U[:, :s.shape[0]]
-    return U, s, Vt
-
-
-class PrioritySolver:
+class PrioritySolver(Saturation):
     """Prioritised weighted damped least squares with inequality rows and joint velocity limits.
 
     Args:
@@ -414,7 +83,7 @@ class PrioritySolver:
     solution (the top level solved alone within the box, from rest). Under an acceleration box
     of half-width ``a dt`` a reach below ``a dt`` means the drives can always return to the top
     level's own motion within one period, so the top level is never cut for the momentum the
-    levels below gave the arms, and the commands do not chatter (see the module docstring).
+    levels below gave the arms, and the commands do not chatter (docs/solver.md).
     The null-space backend only.
     """
 
@@ -459,7 +128,14 @@ class PrioritySolver:
             fast_path.warm_up()
 
     # ------------------------------------------------------------------ set-up helpers
-    def _limits(self, qdot_min, qdot_max) -> tuple[np.ndarray | None, np.ndarray | None]:
+    def _limits(self, qdot_min: np.ndarray | float | None, qdot_max: np.ndarray | float | None
+                ) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The joint velocity limits as ``(n,)`` arrays [rad/s]: ``qdot_min`` defaults to ``-qdot_max``,
+        a missing ``qdot_max`` to +inf; ``(None, None)`` when both are missing.
+
+        Raises:
+            ValueError: a NaN limit or ``qdot_min > qdot_max``.
+        """
         if qdot_max is None and qdot_min is None:
             return None, None
         hi = np.full(self.n, np.inf) if qdot_max is None else np.broadcast_to(
@@ -488,9 +164,22 @@ class PrioritySolver:
               qdot_max: np.ndarray | float | None = None) -> SolveResult:
         """Joint velocities for the levels, highest priority first (eqs. (20)-(22)).
 
-        ``qdot_min``/``qdot_max`` override the constructor's limits for this call.
-        Raises ValueError for wrongly shaped input; rows with NaN are dropped and
-        reported in :attr:`SolveResult.dropped`.
+        The compiled common case where it applies (:meth:`_solve_common`); otherwise the
+        hierarchy with its active set (warm started from the last call with the same level
+        sizes) and, when the result leaves the box, saturation level by level; or DAQP for
+        ``backend="daqp"``.
+
+        Args:
+            levels: the levels, highest priority first.
+            qdot_min, qdot_max: joint velocity limits [rad/s] for this call, overriding the
+                solver's ``qdot_min``/``qdot_max``.
+
+        Returns:
+            The joint velocities [rad/s] and what the solver did (:class:`SolveResult`).
+
+        Raises:
+            ValueError: wrongly shaped input. Rows with NaN are dropped instead and reported in
+                :attr:`SolveResult.dropped`.
         """
         if qdot_min is None and qdot_max is None:
             lo_q, hi_q = self.qdot_min, self.qdot_max
@@ -502,7 +191,7 @@ class PrioritySolver:
             res = self._solve_common(levels, lo_q, hi_q)
             if res is not None:
                 return res
-        prep = [_Prepared(lv, self.n, self._wq_isqrt, self._patterns) for lv in levels]
+        prep = [PreparedLevel(lv, self.n, self._wq_isqrt, self._patterns) for lv in levels]
         signature = tuple(p.m for p in prep)
         if signature != self._signature:
             self._signature = signature
@@ -521,15 +210,15 @@ class PrioritySolver:
             reach = reach if self._unit_wq else reach * self._wq_sqrt
         box = self._box_state
         box[:] = 0  # joint saturation is rebuilt at every call (see _releasable)
-        states = [s[p.ineq] if p.ineq.shape[0] else _EMPTY_STATE for s, p in zip(self._states, prep, strict=True)]
+        states = [s[p.ineq] if p.ineq.shape[0] else EMPTY_STATE for s, p in zip(self._states, prep, strict=True)]
         start = self._solves
         u, diag = self._active_set(prep, states, box, box_lo, box_hi, None)
         scale = 1.0
         level_scale = [1.0] * len(prep)
         # a solution strictly inside the box needs no closer look (the common case)
-        lo_in, hi_in = (box_lo, box_hi) if reach is None else _within(box_lo, box_hi, self._u_top, reach)
+        lo_in, hi_in = (box_lo, box_hi) if reach is None else within(box_lo, box_hi, self._u_top, reach)
         if has_box and (np.count_nonzero(u > hi_in) or np.count_nonzero(u < lo_in)) \
-                and self._box_violation(u, box, lo_in, hi_in) is not None:
+                and box_violation(u, box, lo_in, hi_in) is not None:
             u, diag, scale, level_scale = self._sns(prep, states, box, box_lo, box_hi, reach)
         iters = self._solves - start
         active = []
@@ -541,11 +230,12 @@ class PrioritySolver:
         return SolveResult(qdot=u if self._unit_wq else u * self._wq_isqrt, active=active, saturated=box != 0,
                            scale=scale,
                            feasible=scale >= 1.0, sigma_min=diag[0], damping=diag[1],
-                           residual=self._residuals(prep, u, scale if scale < 1.0 else None),
+                           residual=residuals(prep, u, scale if scale < 1.0 else None),
                            level_scale=level_scale, iterations=iters, dropped=[p.dropped for p in prep],
                            backend="nullspace")
 
-    def _solve_common(self, levels: Sequence[Level], lo_q, hi_q) -> SolveResult | None:
+    def _solve_common(self, levels: Sequence[Level], lo_q: np.ndarray | None, hi_q: np.ndarray | None
+                      ) -> SolveResult | None:
         """The common case in one compiled call (:mod:`fast_path`: the same arithmetic), or None
         where the general path must decide: more than two levels, a row that is not plainly
         usable, an active inequality row kept from the last call, or one violated or a joint
@@ -575,7 +265,7 @@ class PrioritySolver:
         if has_box:
             box_lo, box_hi = (lo_q, hi_q) if self._unit_wq else (lo_q * self._wq_sqrt, hi_q * self._wq_sqrt)
         else:
-            box_lo = box_hi = _EMPTY
+            box_lo = box_hi = EMPTY
         try:
             ok, u, diag = fast_path.solve_common(a.A, a.lower, a.upper, a.weights, b.A, b.lower, b.upper,
                                                  b.weights, L == 2, self._wq_isqrt, self._unit_wq, box_lo,
@@ -595,488 +285,3 @@ class PrioritySolver:
                            scale=1.0, feasible=True, sigma_min=d[0:3 * L:3], damping=d[1:3 * L:3],
                            residual=d[2:3 * L:3], level_scale=[1.0] * L, iterations=1,
                            dropped=[np.zeros(m, dtype=bool) for m in signature], backend="nullspace")
-
-    # ------------------------------------------------------------------ the hierarchy
-    def _stage(self, M: np.ndarray, b: np.ndarray, u: np.ndarray | None, Z: np.ndarray | None,
-               null_space: bool = True) -> tuple[np.ndarray, np.ndarray, float, float]:
-        """One strict level solved in the null space ``Z`` of the levels above it (``u`` None: 0).
-
-        ``null_space=False`` (the last stage) skips the null space that remains: ``Z`` is returned.
-        """
-        MZ = M if Z is None else M @ Z
-        r = b if u is None else b - M @ u
-        U, s, Vt = _svd(MZ)
-        k = s.shape[0]
-        if k == 0:
-            return (np.zeros(self.n) if u is None else u), (Z if Z is not None else self._eye), np.inf, 0.0
-        s_min = float(s[-1])
-        eps = self.eps
-        if s_min >= eps:  # away from singularities: the exact pseudo-inverse
-            inv = 1.0 / s
-            lam = 0.0
-        else:
-            lam2 = (1.0 - (np.minimum(s, eps) / eps) ** 2) * self.lambda_max ** 2
-            denom = s * s + lam2
-            inv = np.divide(s, denom, out=np.zeros_like(s), where=denom > 0.0)
-            lam = float(np.sqrt(lam2[-1]))
-        z = Vt[:k].T @ (inv * (U.T @ r))  # U has k columns (_svd)
-        self._factors = (M, b, Z, U, inv, Vt, k, lam > 0.0, MZ)
-        step = z if Z is None else Z @ z
-        if not null_space:
-            return (step if u is None else u + step), Z, s_min, lam
-        rank = k if s_min > self.rank_tol else int(np.count_nonzero(s > self.rank_tol))
-        return (step if u is None else u + step), (Vt[rank:].T if Z is None else Z @ Vt[rank:].T), s_min, lam
-
-    def _hierarchy(self, prep: list[_Prepared], states: list[np.ndarray], box: np.ndarray,
-                   box_lo, box_hi, scale_top: float | None) -> tuple[np.ndarray, tuple[list, list]]:
-        self._solves += 1
-        n = self.n
-        u: np.ndarray | None = None
-        Z: np.ndarray | None = None
-        if np.count_nonzero(box):
-            fixed = box != 0
-            u = np.zeros(n)
-            u[fixed] = np.where(box[fixed] > 0, box_hi[fixed], box_lo[fixed])
-            Z = self._eye[:, ~fixed]
-        sig, lam = [], []
-        trace = self._trace = []
-        last = len(prep) - 1
-        for k, p in enumerate(prep):
-            if k == 1:
-                self._u_top = np.zeros(n) if u is None else u
-            st = states[k]
-            free_dims = n if Z is None else Z.shape[1]
-            beq = p.beq if (scale_top is None or k != 0) else p.beq * scale_top
-            if not free_dims:
-                # no freedom left: nothing to solve, but its rows still rank the solutions
-                # (see _release_estimate)
-                if st.shape[0] and st.any():
-                    act = st != 0
-                    trace.append((k, act.nonzero()[0], (p.Min[act], np.where(st[act] > 0, p.hi[act], p.lo[act]),
-                                                        None, None, None, None, 0, False, None)))
-                if p.Meq.shape[0]:
-                    trace.append((k, None, (p.Meq, beq, None, None, None, None, 0, False, None)))
-                sig.append(np.inf)
-                lam.append(0.0)
-                continue
-            if st.shape[0] and np.count_nonzero(st):
-                act = st != 0
-                g = np.where(st[act] > 0, p.hi[act], p.lo[act])
-                if p.Meq.shape[0]:
-                    # active rows and equalities together when they do not conflict (the same
-                    # solution and null space as the two sub-levels, one factorisation less)
-                    u2, Z2, smin, lmax = self._stage(np.vstack((p.Min[act], p.Meq)), np.concatenate((g, beq)),
-                                                     u, Z)
-                    if smin >= self.eps:
-                        u, Z = u2, Z2
-                        trace.append((k, act.nonzero()[0], self._factors))
-                        sig.append(smin)
-                        lam.append(0.0)
-                        continue
-                u, Z, _, _ = self._stage(p.Min[act], g, u, Z)
-                trace.append((k, act.nonzero()[0], self._factors))
-                free_dims = Z.shape[1]
-            if p.Meq.shape[0] and free_dims:
-                u, Z, smin, lmax = self._stage(p.Meq, beq, u, Z, null_space=k < last)
-                trace.append((k, None, self._factors))
-            elif p.Meq.shape[0]:
-                trace.append((k, None, (p.Meq, beq, None, None, None, None, 0, False, None)))
-                smin, lmax = np.inf, 0.0
-            else:
-                smin, lmax = np.inf, 0.0
-            sig.append(smin)
-            lam.append(lmax)
-        return (np.zeros(n) if u is None else u), (sig, lam)
-
-    def _errors(self, prep: list[_Prepared], states: list[np.ndarray], u: np.ndarray,
-                scale_top: float | None) -> list[float]:
-        """Per level: equality error plus how far active inequality rows are on the wrong side."""
-        out = self._residuals(prep, u, scale_top)
-        for k, (p, st) in enumerate(zip(prep, states, strict=True)):
-            if st.shape[0] and st.any():
-                act = st != 0
-                val = p.Min[act] @ u
-                wrong = np.where(st[act] > 0, val - p.hi[act], p.lo[act] - val)
-                out[k] += float(np.sqrt(np.sum(np.maximum(wrong, 0.0) ** 2)))
-        return out
-
-    @staticmethod
-    def _residuals(prep: list[_Prepared], u: np.ndarray, scale_top: float | None) -> list[float]:
-        """Weighted norm of each level's equality error (computed only where it is needed)."""
-        out = []
-        for k, p in enumerate(prep):
-            if p.Meq.shape[0]:
-                e = p.Meq @ u - (p.beq if (scale_top is None or k != 0) else p.beq * scale_top)
-                out.append(math.sqrt(float(e @ e)))
-            else:
-                out.append(0.0)
-        return out
-
-    def _most_violated(self, prep, states, u):
-        """(level, row, side) of the worst violated inactive inequality row, or None."""
-        for k, p in enumerate(prep):
-            if not p.ineq.shape[0]:
-                continue
-            if p.ineq.shape[0] == 1:
-                # one row: the same tests on scalars (NaN fails both, as it fails np.maximum's)
-                if states[k][0] != 0:
-                    continue
-                val1 = float(p.Min[0] @ u)
-                below1, above1 = float(p.lo_tol[0]) - val1, val1 - float(p.hi_tol[0])
-                if below1 > 0.0 or above1 > 0.0:
-                    return k, 0, -1 if below1 >= above1 else 1
-                continue
-            val = p.Min @ u
-            below = p.lo_tol - val
-            above = val - p.hi_tol
-            worst = np.maximum(below, above)
-            worst[states[k] != 0] = -np.inf
-            i = int(np.argmax(worst / p.norm_in))
-            if worst[i] > 0.0:
-                return k, i, -1 if below[i] >= above[i] else 1
-        return None
-
-    def _releasable(self, prep, states, box, box_lo, box_hi, scale_top, u):
-        """First active inequality row that the solution without it satisfies by ``hysteresis``.
-
-        Joints in the box are never released within a call: the box starts empty at
-        every call and only grows (SNS), which bounds the work by ``n`` saturations.
-        A row that :meth:`_release_estimate` shows to be needed is kept without solving
-        the hierarchy again; the others are tested by solving without them.
-        """
-        candidates = []
-        for k, st in enumerate(states):
-            if st.shape[0] and np.count_nonzero(st):
-                candidates.extend((k, int(i)) for i in st.nonzero()[0])
-        if not candidates:
-            return None
-        h = self.hysteresis
-        margins = [h * prep[k].sw_in[i] for k, i in candidates]
-        # estimates first: they read the factorisations of the current solution
-        estimates = [self._release_estimate(k, i, u) for k, i in candidates]
-        for (k, i), margin, est in zip(candidates, margins, estimates, strict=True):
-            st = states[k]
-            side = st[i]
-            if est is not None and (est < margin if side < 0 else est > -margin):
-                continue  # needed: without it the row would end up below its bound + margin
-            st[i] = 0
-            u2, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
-            p = prep[k]
-            val = p.Min[i] @ u2
-            ok = (val <= p.hi[i] - margin) if side > 0 else (val >= p.lo[i] + margin)
-            if ok:
-                return u2, diag
-            st[i] = side
-        return None
-
-    def _release_estimate(self, k: int, i: int, u: np.ndarray) -> float | None:
-        """How far row ``i`` of level ``k`` would move off its bound if released, without a re-solve.
-
-        With the active set fixed, the hierarchy's solution is affine in the row's target
-        ``g``: ``u(g) = u + (g - g_0) d``, where ``d`` comes from the stored factorisations
-        (no new SVD). The solution without the row is the member of that family that the
-        levels below like best, so the released value ``g_f`` minimises the first lower
-        stage's residual that depends on ``g`` (or, if none does, the norm of ``u``, the
-        hierarchy's tie-break). Returns ``g_f - g_0`` in scaled row units, or None where
-        that reasoning does not hold exactly (a damped stage, a dependent row).
-        """
-        trace = self._trace
-        start = -1
-        pos = 0
-        for si, (lvl, act, factors) in enumerate(trace):
-            if factors[7]:
-                return None  # damped stages are not exact least squares
-            if start < 0 and act is not None and lvl == k:
-                hit = (act == i).nonzero()[0]
-                if hit.shape[0]:
-                    start, pos = si, int(hit[0])
-        if start < 0:
-            return None
-        d = None
-        d_before = []  # d as it enters each later stage: the direction the release frees there
-        for si in range(start, len(trace)):
-            M, _, Zin, U, inv, Vt, kk, _, _ = trace[si][2]
-            d_before.append(d)
-            if U is None:
-                d_before.extend([d] * (len(trace) - si - 1))
-                break  # no freedom left from here on: d is complete
-            if d is None:
-                r = np.zeros(M.shape[0])
-                r[pos] = 1.0
-            else:
-                r = -(M @ d)
-            z = Vt[:kk].T @ (inv * (U[:, :kk].T @ r))
-            step = z if Zin is None else Zin @ z
-            d = step if d is None else d + step
-        if d is None:
-            return None  # the row sits in a level without freedom left
-        M0 = trace[start][2][0]
-        if abs(float(M0[pos] @ d) - 1.0) > 1e-6:
-            return None
-        for j, si in enumerate(range(start + 1, len(trace)), start=1):
-            M, b, Zin = trace[si][2][0], trace[si][2][1], trace[si][2][2]
-            Md = M @ d
-            nn = float(Md @ Md)
-            if nn > 1e-14:
-                if not self._undamped_when_freed(M, Zin, trace[si][2][8], d_before[j]):
-                    return None
-                return -float(Md @ (M @ u - b)) / nn
-            free_cols = 0 if Zin is None or trace[si][2][3] is None else Zin.shape[1]
-            if M.shape[0] > free_cols:
-                return None  # a tall stage might lose rank with the extra freedom
-        dd = float(d @ d)
-        return -float(d @ u) / dd if dd > 0.0 else None
-
-    def _undamped_when_freed(self, M: np.ndarray, Z: np.ndarray | None, MZ: np.ndarray | None,
-                             d_in: np.ndarray) -> bool:
-        """Would stage ``M`` stay undamped with the released row's direction added to its freedom?"""
-        w = d_in if Z is None else d_in - Z @ (Z.T @ d_in)
-        nw = float(np.sqrt(w @ w))
-        if nw < 1e-9:
-            return False
-        r = 0 if MZ is None else MZ.shape[1]
-        B = np.empty((M.shape[0], r + 1))
-        if r:
-            B[:, :r] = MZ
-        B[:, r] = M @ (w / nw)
-        s = lapack.dgesdd(B, compute_uv=0)[1]
-        return bool(np.all((s >= self.eps) | (s <= self.rank_tol)))
-
-    def _active_set(self, prep, states, box, box_lo, box_hi, scale_top, release: bool = True):
-        """Inequality active set for fixed joint saturation: add the worst violated row and
-        re-solve; when nothing is violated, try releases (hysteresis).
-
-        The saturation passes on partial hierarchies run it with ``release=False``: rows can
-        only be added there; the pass on the whole hierarchy tests releases.
-        """
-        n_rows = sum(p.ineq.shape[0] for p in prep)
-        cap = self.max_iterations or (4 * n_rows + 4)
-        start = self._solves
-        u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
-        while self._solves - start < cap:
-            worst = self._most_violated(prep, states, u)
-            if worst is not None:
-                k, i, side = worst
-                states[k][i] = side
-                u, diag = self._hierarchy(prep, states, box, box_lo, box_hi, scale_top)
-                continue
-            released = self._releasable(prep, states, box, box_lo, box_hi, scale_top, u) if release else None
-            if released is None:
-                break
-            u, diag = released
-        return u, diag
-
-    # ------------------------------------------------------------------ joint velocity limits
-    @staticmethod
-    def _box_violation(u, box, box_lo, box_hi):
-        """(joint, side) of the free joint furthest beyond its limit, relative to the limit."""
-        free = box == 0
-        scale = 1.0 + np.minimum(np.abs(box_lo), np.abs(box_hi))
-        scale[~np.isfinite(scale)] = 1.0  # a joint without limits: its violation is -inf, not NaN
-        over = np.where(free, (u - box_hi) / scale, -np.inf)
-        under = np.where(free, (box_lo - u) / scale, -np.inf)
-        worst = np.maximum(over, under)
-        j = int(np.argmax(worst))
-        if worst[j] > 1e-12:
-            return j, 1 if over[j] >= under[j] else -1
-        return None
-
-    @staticmethod
-    def _box_step(u_from, u_to, box_lo, box_hi) -> float:
-        """Largest alpha in [0, 1] keeping ``u_from + alpha (u_to - u_from)`` inside the box."""
-        d = u_to - u_from
-        with np.errstate(divide="ignore", invalid="ignore"):
-            up = np.where(d > 1e-15, (box_hi - u_from) / d, np.inf)
-            down = np.where(d < -1e-15, (box_lo - u_from) / d, np.inf)
-        return float(np.clip(min(up.min(), down.min(), 1.0), 0.0, 1.0))
-
-    def _saturate(self, prep, states, box, box_lo, box_hi, scale_top):
-        """Levels ``prep`` with joints saturated one at a time until the box holds (SNS)."""
-        u, diag = self._active_set(prep, states, box, box_lo, box_hi, scale_top, release=False)
-        while (worst := self._box_violation(u, box, box_lo, box_hi)) is not None:
-            box[worst[0]] = worst[1]
-            u, diag = self._active_set(prep, states, box, box_lo, box_hi, scale_top, release=False)
-        return u, diag
-
-    def _free_residual(self, top: _Prepared, st: np.ndarray, scale: float) -> float:
-        """The top level alone without the box: what it achieves anyway (damping, conflicts)."""
-        u = np.zeros(self.n)
-        Z = None
-        if st.shape[0] and st.any():
-            act = st != 0
-            g = np.where(st[act] > 0, top.hi[act], top.lo[act])
-            u, Z, _, _ = self._stage(top.Min[act], g, u, Z)
-        if Z is None or Z.shape[1]:
-            u, Z, _, _ = self._stage(top.Meq, top.beq * scale, u, Z)
-        e = top.Meq @ u - top.beq * scale
-        return float(np.sqrt(e @ e))
-
-    def _top_feasible(self, top: _Prepared, st: np.ndarray, residual: float, scale: float,
-                      free: float | None = None) -> bool:
-        tol = 1e-7 * (1.0 + scale * float(np.sqrt(top.beq @ top.beq)))
-        return residual <= (self._free_residual(top, st, scale) if free is None else free) + tol
-
-    def _scale_top(self, prep, states, box, box_lo, box_hi):
-        """Largest factor on the top level's equality targets that the joint box allows.
-
-        The task scaling of SNS (Flacco, De Luca & Khatib 2012): for a saturation set the
-        solution is affine in the factor, ``u(s) = u(0) + s (u(1) - u(0))``, so the largest
-        factor that keeps the free joints in the box is a ratio test; the joint that limits
-        it is saturated next, until the level loses rank. The best factor seen wins.
-        """
-        top, st = prep[:1], states[:1]
-        box[:] = 0
-        best_s, best_box = -1.0, None
-        free_res = self._free_residual(prep[0], states[0], 1.0)
-        for _ in range(self.n + 1):
-            u0, _ = self._hierarchy(top, st, box, box_lo, box_hi, 0.0)
-            # u(1) from the same factorisations: the hierarchy is linear in the targets
-            step = self._target_step(prep[0])
-            u1 = u0 if step is None else u0 + step
-            if not self._top_feasible(prep[0], states[0], self._residuals(top, u1, 1.0)[0], 1.0, free_res):
-                break  # this saturation set leaves the level too few joints at any factor > 0
-            d = u1 - u0
-            free = box == 0
-            with np.errstate(divide="ignore", invalid="ignore"):
-                to_hi = np.where(free & (d > 1e-15), (box_hi - u0) / d, np.inf)
-                to_lo = np.where(free & (d < -1e-15), (box_lo - u0) / d, np.inf)
-                # joints moving away from a bound they already exceed at s = 0 bound s from below
-                from_hi = np.where(free & (d < -1e-15), (box_hi - u0) / d, -np.inf)
-                from_lo = np.where(free & (d > 1e-15), (box_lo - u0) / d, -np.inf)
-            stuck = free & (np.abs(d) <= 1e-15) & ((u0 > box_hi) | (u0 < box_lo))
-            s_low = max(float(from_hi.max()), float(from_lo.max()), 0.0)
-            j_hi, j_lo = int(np.argmin(to_hi)), int(np.argmin(to_lo))
-            s_high = min(float(to_hi[j_hi]), float(to_lo[j_lo]), 1.0)
-            if stuck.any() or s_low > s_high:
-                break
-            if s_high > best_s:
-                best_s, best_box = s_high, box.copy()
-            if s_high >= 1.0:
-                break
-            if to_hi[j_hi] <= to_lo[j_lo]:
-                box[j_hi] = 1
-            else:
-                box[j_lo] = -1
-        if best_box is None:
-            box[:] = 0
-            u, diag = self._saturate(top, st, box, box_lo, box_hi, 0.0)
-            return 0.0, u, diag
-        box[:] = best_box
-        u, diag = self._saturate(top, st, box, box_lo, box_hi, best_s)
-        return best_s, u, diag
-
-    def _target_step(self, top: _Prepared) -> np.ndarray | None:
-        """What the top level's equality targets add to the solution of the last (top-only) hierarchy.
-
-        With the active set and the saturation fixed, the hierarchy is a fixed linear map of its
-        targets (damping included), so ``u(s) = u(0) + s * step``: read from the stored
-        factorisation of the stage that solved the equalities (stacked below the active rows when
-        they were solved together). None when the equalities have no freedom left.
-        """
-        if not top.Meq.shape[0] or not self._trace:
-            return None
-        _, act, (M, _, Z, U, inv, Vt, kk, _, _) = self._trace[-1]
-        if U is None:
-            return None
-        r = top.beq if act is None else np.concatenate((np.zeros(M.shape[0] - top.beq.shape[0]), top.beq))
-        z = Vt[:kk].T @ (inv * (U[:, :kk].T @ r))
-        return z if Z is None else Z @ z
-
-    def _sns(self, prep, states, box, box_lo, box_hi, reach=None):
-        """Saturation in the null space, level by level (after Flacco et al. 2012).
-
-        A joint saturated for level ``k`` is only kept when it costs the levels above
-        ``k`` nothing; otherwise level ``k``'s contribution is scaled down to fit the
-        box and the levels below it get no motion. The top level instead has its
-        targets scaled (``scale``) when it cannot be met within the box. With ``reach``
-        (scaled units) the levels below the top work within ``reach`` of the top level's
-        result (``lower_level_reach``).
-        """
-        box[:] = 0
-        K = len(prep)
-        level_scale = [1.0] * K
-        scale_top: float | None = None
-        top_scale = 1.0
-        u = np.zeros(self.n)
-        diag: tuple[list, list] = ([], [])
-        for k in range(K):
-            sub, sst = prep[: k + 1], states[: k + 1]
-            # rows a partial hierarchy activates may be unnecessary with the levels below it:
-            # releases are tested with the whole hierarchy only
-            last = k == K - 1
-            u_k, diag_k = self._active_set(sub, sst, box, box_lo, box_hi, scale_top, release=last)
-            while (worst := self._box_violation(u_k, box, box_lo, box_hi)) is not None:
-                box[worst[0]] = worst[1]
-                u2, diag2 = self._active_set(sub, sst, box, box_lo, box_hi, scale_top, release=last)
-                if k > 0 and any(r2 > r + 1e-9 * (1.0 + r) for r2, r in zip(
-                        self._errors(sub[:k], sst[:k], u2, scale_top), self._errors(sub[:k], sst[:k], u_k, scale_top),
-                        strict=True)):
-                    box[worst[0]] = 0
-                    alpha = self._box_step(u, u_k, box_lo, box_hi)
-                    level_scale[k] = alpha
-                    for i in range(k + 1, K):
-                        level_scale[i] = 0.0
-                    u = u + alpha * (u_k - u)
-                    return u, self._pad(diag_k, prep), top_scale, level_scale
-                u_k, diag_k = u2, diag2
-            if k == 0 and prep[0].Meq.shape[0] and box.any() and not self._top_feasible(
-                    prep[0], states[0], self._residuals(prep[:1], u_k, None)[0], 1.0):
-                # greedy saturation found no way; before scaling, ask an exact QP whether one exists
-                exact = self._top_saturation_qp(prep[0], states[0], box_lo, box_hi)
-                if exact is not None:
-                    box[:] = exact[0]
-                    states[0][:] = exact[1]
-                    u_k, diag_k = self._active_set(sub, sst, box, box_lo, box_hi, None, release=last)
-                if exact is None or self._box_violation(u_k, box, box_lo, box_hi) is not None or \
-                        not self._top_feasible(prep[0], states[0], self._residuals(prep[:1], u_k, None)[0], 1.0):
-                    top_scale, u_k, diag_k = self._scale_top(sub, sst, box, box_lo, box_hi)
-                    scale_top = top_scale
-                    level_scale[0] = top_scale
-            u, diag = u_k, diag_k
-            if k == 0 and reach is not None:
-                # a joint level 0 holds at the box's edge keeps that edge (u is on it)
-                box_lo, box_hi = _within(box_lo, box_hi, u, reach)
-        return u, diag, top_scale, level_scale
-
-    def _top_saturation_qp(self, top: _Prepared, st: np.ndarray, box_lo, box_hi
-                           ) -> tuple[np.ndarray, np.ndarray] | None:
-        """The joints saturated (and the inequality rows active) in the minimum-norm solution
-        of the top level within the box.
-
-        SNS saturates greedily and can miss a feasible saturation set (about 1 % of random
-        heavily saturated problems). The minimum-norm point of {top level met, box} solves,
-        by its KKT conditions, the same equality problem as the hierarchy with its active
-        bounds fixed, so its active sets make the null-space solver exact. Its inequality rows
-        are all of the level's, as hard constraints. Needs DAQP; None if it is missing or the
-        level is infeasible within the box.
-        """
-        try:
-            import daqp
-        except ImportError:
-            return None
-        n = self.n
-        A = np.vstack((top.Meq, top.Min)) if top.Min.shape[0] else top.Meq
-        upper = np.concatenate((box_hi, top.beq, top.hi))
-        lower = np.concatenate((box_lo, top.beq, top.lo))
-        sense = np.zeros(upper.shape[0], dtype=np.int32)
-        sense[n:n + top.beq.shape[0]] = 5  # equality rows
-        x, _, exitflag, _ = daqp.solve(np.eye(n), np.zeros(n), np.ascontiguousarray(A), upper, lower, sense)
-        if exitflag != 1:
-            return None
-        x = np.asarray(x)
-        tol = 1e-9 * (1.0 + np.minimum(np.abs(box_lo), np.abs(box_hi)))
-        sat = np.zeros(n, dtype=np.int8)
-        sat[x >= box_hi - tol] = 1
-        sat[x <= box_lo + tol] = -1
-        rows = np.zeros(st.shape[0], dtype=np.int8)
-        if st.shape[0]:
-            val = top.Min @ x
-            rows[val >= top.hi - 1e-9 * (1.0 + np.abs(np.nan_to_num(top.hi)))] = 1
-            rows[val <= top.lo + 1e-9 * (1.0 + np.abs(np.nan_to_num(top.lo)))] = -1
-        return sat, rows
-
-    @staticmethod
-    def _pad(diag, prep):
-        """Diagnostics for all levels when the lower ones were cut off."""
-        missing = len(prep) - len(diag[0])
-        return list(diag[0]) + [np.inf] * missing, list(diag[1]) + [0.0] * missing
