@@ -38,7 +38,7 @@ builds the messages it publishes from their packages (``std_msgs.msg`` and the l
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -332,9 +332,3 @@ def describe(runtime: TaskRuntime) -> dict[str, Any]:
         "safety": [{"name": r.name, "condition": r.condition, "action": r.action} for r in runtime.safety],
     }
 
-
-def parameter_values(runtime: TaskRuntime, values: Mapping[str, Any]) -> None:
-    """Set the runtime's own parameters from ``values`` (a node's start-up values)."""
-    for p in runtime.parameters:
-        if p.name in values:
-            runtime.params[p.name] = values[p.name]
