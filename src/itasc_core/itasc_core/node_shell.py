@@ -1,0 +1,229 @@
+"""What every node shell of the project does the same way.
+
+- :func:`qos`: the interface contract's QoS profiles, and :data:`OVERRIDABLE`
+  for the streams whose QoS users may change with ROS 2's standard
+  ``qos_overrides.<topic>.<publisher|subscription>.*`` parameters;
+- :func:`split_ros_args`: a program's own options apart from its ROS arguments;
+- :class:`Throttle`: rate-limited log lines that count every occurrence, for
+  ``/diagnostics``;
+- :func:`run`: the body of a node's ``main()``.
+
+rclpy is imported inside the functions, so importing this module stays cheap
+(``--help`` answers without loading ROS).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile
+    from rclpy.qos_overriding_options import QoSOverridingOptions
+
+#: reliability, durability, history and depth of a stream may be overridden (made on first use)
+OVERRIDABLE: QoSOverridingOptions
+
+#: ``kind -> (best effort, transient local, default depth)`` of :func:`qos`
+_QOS_KINDS: dict[str, tuple[bool, bool, int]] = {
+    "sensor": (True, False, 5),
+    "reliable": (False, False, 10),
+    "latched": (False, True, 1),
+    # best effort as sensors offer it, deep enough that a stalled process delays readings instead of dropping them
+    "sensor_queue": (True, False, 100),
+}
+
+
+def qos(kind: str, depth: int | None = None) -> QoSProfile:
+    """The contract's QoS profile of ``kind`` (keep last ``depth`` messages; ``None``: the kind's own depth).
+
+    ``sensor``: best effort, depth 5. ``reliable``: reliable, depth 10.
+    ``latched``: reliable and transient local, depth 1 (a late subscriber
+    still gets the last message). ``sensor_queue``: best effort, depth 100,
+    for a node that drains every reading at its step. Raises ``ValueError``
+    for any other kind.
+    """
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    try:
+        best_effort, transient_local, default_depth = _QOS_KINDS[kind]
+    except KeyError:
+        raise ValueError(f"unknown QoS kind {kind!r}: one of {', '.join(_QOS_KINDS)}") from None
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=default_depth if depth is None else int(depth),
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient_local else DurabilityPolicy.VOLATILE,
+    )
+
+
+def __getattr__(name: str) -> Any:
+    """``OVERRIDABLE``, made on first use so that importing this module does not import rclpy."""
+    if name == "OVERRIDABLE":
+        from rclpy.qos import QoSPolicyKind
+        from rclpy.qos_overriding_options import QoSOverridingOptions
+
+        value = QoSOverridingOptions([QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY,
+                                      QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH])
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def split_ros_args(argv: Sequence[str]) -> tuple[list[str], list[str]]:
+    """``(own, ros)``: the program's own arguments, and the ROS arguments (without their markers).
+
+    As rcl reads a command line: the ROS arguments run from each
+    ``--ros-args`` to the next ``--`` or the end, and there may be several
+    such sections; everything else is the program's own. ``ros`` is the
+    sections joined, for ``rclpy.init(args=["--ros-args", *ros])``. Only
+    ``own`` is the program's to parse, so an unknown option there is a mistake
+    to report rather than a ROS argument.
+    """
+    own: list[str] = []
+    ros: list[str] = []
+    in_ros = False
+    for a in argv:
+        if a == "--ros-args":
+            in_ros = True
+        elif in_ros and a == "--":
+            in_ros = False
+        elif in_ros:
+            ros.append(a)
+        else:
+            own.append(a)
+    return own, ros
+
+
+class Throttle:
+    """Keyed log lines, each key at most once per ``period``; every call is counted.
+
+    The period runs on the wall clock (``clock``, default
+    :func:`time.monotonic`), so a paused or replayed sim clock neither
+    silences a flood nor lets it through. ``counts[key]`` is how many times
+    ``key`` occurred, logged or not, for a node's ``/diagnostics``.
+    Thread-safe: a node may report from its executor and a worker thread.
+    """
+
+    def __init__(self, logger: Any, period: float = 1.0, clock: Callable[[], float] = time.monotonic):
+        """``logger``: has ``info``, ``warning`` and ``error`` (an rclpy logger); ``period`` in seconds."""
+        self.logger = logger
+        self.period = float(period)
+        self.clock = clock
+        self.counts: dict[str, int] = {}
+        self._last: dict[str, float] = {}
+        self._lock = threading.Lock()
+
+    def _log(self, level: str, key: str, text: str, period: float | None) -> bool:
+        now = self.clock()
+        with self._lock:
+            self.counts[key] = self.counts.get(key, 0) + 1
+            last = self._last.get(key)
+            if last is not None and now - last < (self.period if period is None else period):
+                return False
+            self._last[key] = now
+        getattr(self.logger, level)(text)
+        return True
+
+    def warn(self, key: str, text: str, period: float | None = None) -> bool:
+        """Count ``key`` and log ``text`` as a warning unless ``key`` was logged within ``period`` s
+        (``None``: the throttle's period). True when it was logged."""
+        return self._log("warning", key, text, period)
+
+    def error(self, key: str, text: str, period: float | None = None) -> bool:
+        """As :meth:`warn`, at the error level."""
+        return self._log("error", key, text, period)
+
+    def info(self, key: str, text: str, period: float | None = None) -> bool:
+        """As :meth:`warn`, at the info level."""
+        return self._log("info", key, text, period)
+
+    def diagnostics(self, prefix: str = "warnings.") -> dict[str, str]:
+        """The counts as diagnostic key-values: ``{prefix + key: count}``, keys sorted."""
+        with self._lock:
+            counts = dict(self.counts)
+        return {f"{prefix}{k}": str(n) for k, n in sorted(counts.items())}
+
+
+def _exit_status(e: SystemExit) -> int:
+    """The exit status a ``SystemExit`` asks for; a message goes to stderr and gives 2 (a usage error)."""
+    if e.code is None:
+        return 0
+    if isinstance(e.code, int):
+        return e.code
+    print(e.code, file=sys.stderr)
+    return 2
+
+
+def run(make_node: Callable[[], Node], argv: list[str] | None = None,
+        parser: argparse.ArgumentParser | None = None) -> int:
+    """The body of a node's ``main()``: parse, start ROS, spin, stop cleanly; returns the exit status.
+
+    ``argv``: the command line without the program name (default
+    ``sys.argv[1:]``). ``parser`` parses the program's own options (those
+    outside ``--ros-args ... --``) before ROS starts, so ``--help`` and a
+    mistyped option answer at once. Then ``make_node()`` is spun until Ctrl-C
+    or an external shutdown; a ``SystemExit`` with a message from it (a
+    configuration the node cannot start with) prints the message, without a
+    traceback, and gives 2.
+
+    Optional parts of the node: ``done`` (a ``threading.Event``) ends the
+    spinning when set, for a node that ends its own run; ``shutdown()`` is
+    called after spinning, before ``destroy_node()``, and an int it returns
+    is the exit status (it may still spin ``node.executor``; ``node.context.ok()``
+    tells whether ROS was stopped under it).
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    own, ros = split_ros_args(argv)
+    if parser is not None:
+        try:
+            parser.parse_args(own)
+        except SystemExit as e:  # --help, or argparse has said what is wrong
+            return _exit_status(e)
+
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init(args=["--ros-args", *ros] if ros else [])
+    node = None
+    executor = None
+    status = 0
+    try:
+        node = make_node()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        done = getattr(node, "done", None)
+        timeout = None if done is None else 0.05  # wake up to look at `done`
+        while rclpy.ok() and not (done is not None and done.is_set()):
+            executor.spin_once(timeout_sec=timeout)
+    except SystemExit as e:
+        status = _exit_status(e)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except RuntimeError:
+        # Ctrl-C while a message is being taken: rclpy's wait set is torn down under it; an error only while
+        # the context is still up
+        if rclpy.ok():
+            raise
+    finally:
+        if node is not None:
+            shutdown = getattr(node, "shutdown", None)
+            if callable(shutdown):
+                try:
+                    result = shutdown()
+                except (KeyboardInterrupt, ExternalShutdownException):
+                    result = None  # Ctrl-C while finishing: the node is destroyed all the same
+                if type(result) is int and not status:
+                    status = result
+        if executor is not None:
+            executor.shutdown(timeout_sec=0.0)
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return status

@@ -1,0 +1,226 @@
+"""itasc_core.node_shell: ROS argument splitting, throttled logs, the contract's QoS and run()."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from itasc_core.node_shell import Throttle, qos, split_ros_args
+
+
+# --- split_ros_args -----------------------------------------------------------------------------------------
+def test_split_without_ros_args_keeps_everything_own():
+    assert split_ros_args(["--duration", "5", "-h"]) == (["--duration", "5", "-h"], [])
+    assert split_ros_args([]) == ([], [])
+
+
+def test_split_ros_args_run_to_the_end_without_a_double_dash():
+    assert split_ros_args(["--duration", "5", "--ros-args", "--params-file", "f.yaml", "-p", "a:=1"]) == (
+        ["--duration", "5"], ["--params-file", "f.yaml", "-p", "a:=1"])
+
+
+def test_split_a_double_dash_ends_the_ros_arguments():
+    own, ros = split_ros_args(["--duration", "5", "--ros-args", "--params-file", "f.yaml", "-p", "a:=1", "--", "-h"])
+    assert own == ["--duration", "5", "-h"] and ros == ["--params-file", "f.yaml", "-p", "a:=1"]
+
+
+def test_split_a_double_dash_outside_the_ros_arguments_is_the_programs():
+    assert split_ros_args(["--", "x", "--ros-args", "-p", "a:=1"]) == (["--", "x"], ["-p", "a:=1"])
+    # only the first -- after --ros-args ends them
+    assert split_ros_args(["--ros-args", "-p", "a:=1", "--", "--"]) == (["--"], ["-p", "a:=1"])
+
+
+def test_split_ros_args_twice_joins_the_sections():
+    own, ros = split_ros_args(["a", "--ros-args", "-p", "x:=1", "--", "b", "--ros-args", "-r", "c:=d", "--", "e"])
+    assert own == ["a", "b", "e"] and ros == ["-p", "x:=1", "-r", "c:=d"]
+    assert split_ros_args(["--ros-args", "-p", "x:=1", "--ros-args", "-p", "y:=2"]) == ([], ["-p", "x:=1", "-p",
+                                                                                            "y:=2"])
+
+
+def test_cli_re_exports_split_ros_args():
+    from itasc_core import cli
+
+    assert cli.split_ros_args is split_ros_args
+
+
+# --- Throttle -----------------------------------------------------------------------------------------------
+class FakeLogger:
+    def __init__(self) -> None:
+        self.lines: list[tuple[str, str]] = []
+
+    def info(self, text: str) -> None:
+        self.lines.append(("info", text))
+
+    def warning(self, text: str) -> None:
+        self.lines.append(("warning", text))
+
+    def error(self, text: str) -> None:
+        self.lines.append(("error", text))
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def test_throttle_logs_once_per_period_per_key_and_counts_every_call():
+    log, clock = FakeLogger(), FakeClock()
+    th = Throttle(log, clock=clock)
+    assert th.period == 1.0
+    assert th.warn("scan", "bad scan 1") is True
+    assert th.warn("scan", "bad scan 2") is False
+    assert th.warn("seed", "bad seed") is True  # another key has its own period
+    clock.t += 0.99
+    assert th.warn("scan", "bad scan 3") is False
+    clock.t += 0.01
+    assert th.warn("scan", "bad scan 4") is True
+    assert log.lines == [("warning", "bad scan 1"), ("warning", "bad seed"), ("warning", "bad scan 4")]
+    assert th.counts == {"scan": 4, "seed": 1}
+    assert th.diagnostics() == {"warnings.scan": "4", "warnings.seed": "1"}
+    assert th.diagnostics("errors.") == {"errors.scan": "4", "errors.seed": "1"}
+
+
+def test_throttle_levels_and_a_period_per_call():
+    log, clock = FakeLogger(), FakeClock()
+    th = Throttle(log, period=2.0, clock=clock)
+    th.error("image", "no image")
+    th.info("ready", "ready")
+    clock.t += 2.5
+    assert th.error("image", "no image again") is True
+    assert th.warn("ref", "bad ref", period=5.0) is True
+    clock.t += 4.0
+    assert th.warn("ref", "bad ref", period=5.0) is False
+    assert log.lines == [("error", "no image"), ("info", "ready"), ("error", "no image again"),
+                         ("warning", "bad ref")]
+    assert th.counts == {"image": 2, "ready": 1, "ref": 2}
+
+
+def test_throttle_runs_on_the_wall_clock_by_default():
+    th = Throttle(FakeLogger())
+    assert th.clock is time.monotonic
+
+
+# --- qos ----------------------------------------------------------------------------------------------------
+def test_qos_kinds_are_the_contracts():
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
+
+    want = {
+        "sensor": (ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE, 5),
+        "reliable": (ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE, 10),
+        "latched": (ReliabilityPolicy.RELIABLE, DurabilityPolicy.TRANSIENT_LOCAL, 1),
+        "sensor_queue": (ReliabilityPolicy.BEST_EFFORT, DurabilityPolicy.VOLATILE, 100),
+    }
+    for kind, (reliability, durability, depth) in want.items():
+        p = qos(kind)
+        assert (p.reliability, p.durability, p.depth, p.history) == (
+            reliability, durability, depth, HistoryPolicy.KEEP_LAST), kind
+    assert qos("sensor", depth=1).depth == 1 and qos("reliable", 100).depth == 100
+    with pytest.raises(ValueError, match="unknown QoS kind"):
+        qos("fast")
+
+
+def test_overridable_lists_the_four_policies():
+    from rclpy.qos import QoSPolicyKind
+
+    from itasc_core import node_shell
+
+    assert set(node_shell.OVERRIDABLE.policy_kinds) == {
+        QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY, QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH}
+    with pytest.raises(AttributeError):
+        node_shell.NOT_THERE  # noqa: B018
+
+
+def test_importing_the_module_does_not_import_rclpy():
+    code = "import sys, itasc_core.node_shell; print('rclpy' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and out.stdout.strip() == "False", out.stderr
+
+
+# --- run ----------------------------------------------------------------------------------------------------
+NODE_SCRIPT = textwrap.dedent("""
+    import argparse, sys, threading
+    from itasc_core.node_shell import run
+
+    def make_node():
+        from rclpy.node import Node
+
+        mode = sys.argv[1]
+        if mode == "config_error":
+            raise SystemExit("shell_test: fix the parameter x (got -1)")
+
+        class ShellTest(Node):
+            def __init__(self):
+                super().__init__("shell_test")
+                if mode == "done":
+                    self.done = threading.Event()
+                    self.create_timer(0.2, self.done.set)
+                self.create_timer(0.05, self._ready)
+                self._said = False
+
+            def _ready(self):
+                if not self._said:
+                    print("ready", flush=True)
+                    self._said = True
+
+            def shutdown(self):
+                print(f"shutdown context_ok={self.context.ok()}", flush=True)
+                return 3 if mode == "done" else None
+
+        return ShellTest()
+
+    parser = argparse.ArgumentParser(prog="shell_test")
+    parser.add_argument("mode")
+    sys.exit(run(make_node, sys.argv[1:], parser))
+""")
+
+
+def _run_script(args: list[str], ros_env: dict[str, str], timeout: float = 60.0) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", NODE_SCRIPT, *args], env=ros_env, capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def test_run_a_config_error_exits_non_zero_with_the_message_and_no_traceback(ros_env):
+    out = _run_script(["config_error", "--ros-args", "-p", "x:=-1"], ros_env)
+    assert out.returncode == 2, out.stderr
+    assert "shell_test: fix the parameter x (got -1)" in out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_run_a_bad_own_option_exits_2_before_ros(ros_env):
+    out = _run_script(["config_error", "--frobnicate"], ros_env)
+    assert out.returncode == 2 and "unrecognized arguments: --frobnicate" in out.stderr
+    out = _run_script(["--help"], ros_env)
+    assert out.returncode == 0 and "usage: shell_test" in out.stdout
+
+
+def test_run_a_node_that_ends_its_own_run_returns_its_shutdown_status(ros_env):
+    out = _run_script(["done"], ros_env)
+    assert out.returncode == 3, out.stderr
+    assert "shutdown context_ok=True" in out.stdout
+
+
+def test_run_exits_0_on_sigint_of_a_real_node_process(ros_env):
+    proc = subprocess.Popen([sys.executable, "-c", NODE_SCRIPT, "spin"], env=ros_env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        assert proc.stdout is not None
+        line = proc.stdout.readline()  # blocks until the node spins (or the process ends)
+        assert line.strip() == "ready", proc.stderr.read() if proc.stderr else ""
+        os.killpg(proc.pid, signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 0, stderr
+    assert "shutdown context_ok=False" in stdout  # shutdown() ran after Ctrl-C stopped ROS
+    assert "Traceback" not in stderr, stderr
