@@ -178,6 +178,8 @@ def test_node_tracks_a_walker_and_survives_bad_scans(launch):
         assert text in log, f"no warning containing {text!r} in the node's log:\n{log}"
     keys = {kv.key: kv.value for kv in got["diag"][-1].status[0].values}
     assert int(keys["warnings_total"]) >= 4
+    for key in ("unusable_ranges", "ranges_do_not_match_the_angles", "unusable_scan_angles", "empty_scan"):
+        assert int(keys.get(f"warnings.{key}", 0)) >= 1, keys  # each kind counted, though the log is throttled
     assert got["diag"][-1].status[0].name == "people_tracker"
 
 

@@ -18,7 +18,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import time
 
 import numpy as np
 
@@ -53,42 +52,18 @@ _DEFAULT_IGNORE_REGIONS = [0.0, 0.0, 0.45, 2.3, 0.0, 0.65]
 _UNKNOWN_VARIANCE = 1e6
 
 
-class ConfigError(ValueError):
-    """Start-up parameters that cannot work; the node exits non-zero with what to fix."""
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``people_tracker``: run the node until Ctrl-C; ``argv`` default ``sys.argv[1:]``.
 
+    Returns the exit status: 0, or 2 for an unknown option or parameters the
+    tracker cannot start with (the message says what to fix).
+    """
+    from itasc_core.node_shell import run
 
-def _parse_cli(argv: list[str]) -> None:
-    """Handle --help before anything starts ROS; ROS arguments pass through untouched."""
-    own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
     parser = argparse.ArgumentParser(
         prog="people_tracker", description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.parse_known_args(own)
-
-
-def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    _parse_cli(argv)
-
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
-
-    rclpy.init(args=["people_tracker", *argv])
-    node = None
-    try:
-        node = _make_node()
-        rclpy.spin(node)
-    except ConfigError as e:
-        print(f"people_tracker: {e}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    return run(_make_node, argv, parser)
 
 
 def _make_node():
@@ -98,13 +73,13 @@ def _make_node():
     from nav_msgs.msg import Odometry
     from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
     from rclpy.node import Node
-    from rclpy.qos import HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy
-    from rclpy.qos_overriding_options import QoSOverridingOptions
     from sensor_msgs.msg import LaserScan
     from visualization_msgs.msg import Marker, MarkerArray
 
-    sensor_qos = QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
-    reliable_qos = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+    from itasc_core.node_shell import OVERRIDABLE, Throttle, qos
+
+    sensor_qos = qos("sensor")
+    reliable_qos = qos("reliable")
 
     class PeopleTrackerNode(Node):
         def __init__(self) -> None:
@@ -131,14 +106,14 @@ def _make_node():
             xy = self._xy(g("closest_to"))
             method = str(g("method"))
             if pose is None or xy is None or method not in ("jpdaf", "sjpdaf"):
-                raise ConfigError(
-                    "fix the parameters: scanner_pose = [x, y, z, yaw] (4 finite numbers), "
+                raise SystemExit(
+                    "people_tracker: fix the parameters: scanner_pose = [x, y, z, yaw] (4 finite numbers), "
                     f"closest_to = [x, y] (2 finite numbers), method = 'jpdaf' or 'sjpdaf' (got {method!r})"
                 )
             try:
                 regions = regions_from_flat(_flat(g("ignore_regions")))
             except ValueError as e:
-                raise ConfigError(f"fix the parameter {e}") from None
+                raise SystemExit(f"people_tracker: fix the parameter {e}") from None
             cfg = TrackerConfig(
                 method=method,
                 ignore_regions=regions,
@@ -167,8 +142,7 @@ def _make_node():
             # ROS 2's standard qos_overrides.<topic>.<publisher|subscription>.* parameters on the streams a
             # replay compares: e.g. a reliable /scan that must see every scan, or transient-local outputs a
             # recorder discovered late still receives; the live defaults stay as the contract has them
-            overridable = QoSOverridingOptions([QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY,
-                                                   QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH])
+            overridable = OVERRIDABLE
             self.pub_poses = self.create_publisher(PoseArray, "/people/poses", reliable_qos,
                                                    qos_overriding_options=overridable)
             self.pub_closest = self.create_publisher(Odometry, "/people/closest", reliable_qos,
@@ -185,7 +159,7 @@ def _make_node():
             self.diag_warnings = 0
             self.total_warnings = 0
             self.total_scans = 0
-            self.warned: dict[str, float] = {}
+            self.throttle = Throttle(self.get_logger(), period=2.0)
             self.get_logger().info(
                 f"people tracker ({cfg.method}) with the scanner at {list(cfg.scanner_pose)} in world, "
                 f"ignoring scan points in {len(regions)} circles {[list(c) for c in regions]}"
@@ -228,7 +202,7 @@ def _make_node():
                     try:
                         self.tracker.set_ignore_regions(regions_from_flat(_flat(prm.value)))
                     except ValueError as e:
-                        self._warn(f"{e}; the previous regions stay")
+                        self._warn(f"{e}; the previous regions stay", key="ignore_regions")
                         return SetParametersResult(successful=False, reason=str(e))
                 elif prm.name == "background_threshold":
                     self.tracker.config.background.threshold = float(prm.value)
@@ -236,25 +210,26 @@ def _make_node():
                     self.reference_timeout = float(prm.value)
             return SetParametersResult(successful=True)
 
-        def _warn(self, text: str) -> None:
-            """Throttle per kind of problem (the text before the first colon), so one flood does not hide another."""
-            key = text.split(":")[0]
-            now = time.monotonic()  # log pacing only; the tracker's time is the scans' stamps
-            if now - self.warned.get(key, -math.inf) >= 2.0:
-                self.warned[key] = now
-                self.get_logger().warn(text)
+        def _warn(self, text: str, key: str | None = None) -> None:
+            """Log ``text`` throttled per kind of problem, so one flood does not hide another.
+
+            ``key``: the kind (default: the text before the first colon, spaces as underscores).
+            """
+            self.throttle.warn(key or text.split(":")[0].strip().replace(" ", "_"), text)
 
         # ---------------------------------------------------------------- inputs
         def _on_reference(self, msg: PointStamped) -> None:
             if msg.header.frame_id not in ("", "world"):
-                self.get_logger().warn(
+                self.throttle.warn(
+                    "reference_point_frame",
                     f"/people/reference_point must be in 'world', got '{msg.header.frame_id}': ignored",
-                    throttle_duration_sec=5.0,
+                    period=5.0,
                 )
                 return
             xy = np.array([msg.point.x, msg.point.y])
             if not np.all(np.isfinite(xy)):
-                self.get_logger().warn("/people/reference_point is not finite: ignored", throttle_duration_sec=5.0)
+                self.throttle.warn("reference_point_not_finite", "/people/reference_point is not finite: ignored",
+                                   period=5.0)
                 return
             self.reference = xy
             self.reference_scan_stamp = self.last_scan_stamp
@@ -277,7 +252,7 @@ def _make_node():
                     msg.angle_max,
                 )
             except Exception as e:  # a bad scan must never take the node down
-                self.get_logger().error(f"scan dropped: {type(e).__name__}: {e}", throttle_duration_sec=2.0)
+                self.throttle.error("scan_dropped", f"scan dropped: {type(e).__name__}: {e}")
                 return
             self.total_scans += 1
             for w in out.warnings:
@@ -366,6 +341,7 @@ def _make_node():
                 "learning_background": str(out.learning),
                 "warnings_total": str(self.total_warnings),
                 "scans_total": str(self.total_scans),
+                **self.throttle.diagnostics(),
             }
             st.values = [KeyValue(key=k, value=v) for k, v in values.items()]
             da = DiagnosticArray()
