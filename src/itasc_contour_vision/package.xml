@@ -7,6 +7,8 @@
   <maintainer email="itasc-ros2@users.noreply.github.com">iTASC ROS 2 maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- the node shell: itasc_core.node_shell -->
+  <exec_depend>itasc_core</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
@@ -22,7 +24,6 @@
   <test_depend>python3-pytest</test_depend>
   <!-- the evaluation harness renders camera 2 in the sim's cell -->
   <test_depend>itasc_sim_bridge</test_depend>
-  <test_depend>itasc_core</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

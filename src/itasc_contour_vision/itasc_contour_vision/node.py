@@ -75,8 +75,9 @@ def camera_from_info(k: list[float] | np.ndarray, width: int, height: int) -> Ca
     return CameraModel(int(width), int(height), float(k[0]), float(k[4]), float(k[2]), float(k[5]))
 
 
-def _parse_args(argv: list[str]) -> argparse.Namespace:
-    parser = argparse.ArgumentParser(
+def _parser() -> argparse.ArgumentParser:
+    """The node's own options: ``--help`` only; the rest is ROS parameters."""
+    return argparse.ArgumentParser(
         prog="contour_estimator",
         allow_abbrev=False,
         description="iTASC vision contour estimator (camera 2): tangent and curvature of the workpiece "
@@ -90,33 +91,17 @@ def _parse_args(argv: list[str]) -> argparse.Namespace:
         "process_period (s), image_timeout (s), retry_frames (frames between initialisation attempts "
         "while in contact without a contour).",
     )
-    args, _ = parser.parse_known_args(argv)
-    return args
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = sys.argv[1:] if argv is None else argv
-    # everything after --ros-args belongs to ROS; --help must work without starting ROS
-    _parse_args(argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv)
-    import rclpy
-    from rclpy.executors import ExternalShutdownException
+    """Entry point of ``contour_estimator``: run the node until Ctrl-C; ``argv`` default ``sys.argv[1:]``.
 
-    rclpy.init(args=["contour_estimator", *argv])
-    node = None
-    try:
-        node = _make_node()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ParameterError as exc:
-        print(f"contour_estimator: {exc}", file=sys.stderr)
-        return 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return 0
+    Returns the exit status: 0, or 2 for an unknown option or a parameter the
+    estimator cannot start with (the message says what to fix).
+    """
+    from itasc_core.node_shell import run
+
+    return run(_make_node, argv, _parser())
 
 
 def _make_node():
@@ -124,16 +109,15 @@ def _make_node():
     from geometry_msgs.msg import PointStamped, PoseStamped, Vector3Stamped
     from nav_msgs.msg import Path
     from rclpy.node import Node
-    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy
-    from rclpy.qos_overriding_options import QoSOverridingOptions
     from sensor_msgs.msg import CameraInfo, Image
     from std_msgs.msg import Bool
 
-    sensor_in = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
-    sensor_out = QoSProfile(depth=5, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
-    reliable = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
-    latched = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    from itasc_core.node_shell import OVERRIDABLE, Throttle, qos
+
+    sensor_in = qos("sensor", depth=1)  # only the newest image is kept
+    sensor_out = qos("sensor")
+    reliable = qos("reliable")
+    latched = qos("latched")
 
     class ContourEstimatorNode(Node):
         def __init__(self) -> None:
@@ -153,11 +137,13 @@ def _make_node():
             period = float(d("process_period", 0.01).value)
             self.p_retry = max(1, int(d("retry_frames", 10).value))
             self.p_timeout = float(d("image_timeout", 1.0).value)
-            check_parameters(self.p_contact, self.p_seed, self.p_wd, self.p_axis, self.p_radius, self.p_depths)
+            try:
+                check_parameters(self.p_contact, self.p_seed, self.p_wd, self.p_axis, self.p_radius, self.p_depths)
+            except ParameterError as exc:
+                raise SystemExit(f"contour_estimator: {exc}") from None
             # ROS 2's standard qos_overrides.<topic>.<publisher|subscription>.* parameters, e.g. a
             # transient-local /contour/tangent that a recorder discovered late still receives in full
-            overridable = QoSOverridingOptions([QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY,
-                                                   QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH])
+            overridable = OVERRIDABLE
             self.pub_tangent = self.create_publisher(Vector3Stamped, "/contour/tangent", reliable,
                                                      qos_overriding_options=overridable)
             self.pub_path = self.create_publisher(Path, "/contour/path", reliable)
@@ -184,6 +170,7 @@ def _make_node():
             self._last_quality = 0.0
             self._last_image_wall = None
             self._idle_frames = 0
+            self.throttle = Throttle(self.get_logger(), period=2.0)
             self.get_logger().info("contour estimator ready: waiting for /itasc/contact or /contour/seed")
 
         # -- inputs --------------------------------------------------------------------
@@ -214,18 +201,20 @@ def _make_node():
         def _on_seed(self, msg: PointStamped) -> None:
             u, v = float(msg.point.x), float(msg.point.y)
             if not (np.isfinite(u) and np.isfinite(v)):
-                self._error("seed pixel is not finite; send x = u, y = v in pixels")
+                self._error("seed_not_finite", "seed pixel is not finite; send x = u, y = v in pixels")
                 return
             cam = self._camera
             if cam is not None and not (0 <= u < cam.width and 0 <= v < cam.height):
-                self._error(f"seed ({u:.1f}, {v:.1f}) is outside the {cam.width}x{cam.height} image")
+                self._error("seed_outside_image",
+                            f"seed ({u:.1f}, {v:.1f}) is outside the {cam.width}x{cam.height} image")
                 return
             self.get_logger().info(f"seed ({u:.1f}, {v:.1f}): initialising on the next image")
             self._pending_init = (u, v)
 
-        def _error(self, text: str) -> None:
+        def _error(self, key: str, text: str) -> None:
+            """Log ``text`` throttled per ``key`` (a kind of problem); it is the diagnostics' last error."""
             self._last_error = text
-            self.get_logger().error(text, throttle_duration_sec=2.0)
+            self.throttle.error(key, text)
 
         # -- processing --------------------------------------------------------------
         def _params_for(self, cam: CameraModel) -> EstimatorParams:
@@ -245,16 +234,18 @@ def _make_node():
 
         def _ensure_estimator(self, msg: Image) -> bool:
             if self._info is None:
-                self._error("no /camera2/camera_info received yet: the curvature needs the intrinsics")
+                self._error("no_camera_info",
+                            "no /camera2/camera_info received yet: the curvature needs the intrinsics")
                 return False
             try:
                 cam = camera_from_info(self._info.k, self._info.width or msg.width,
                                        self._info.height or msg.height)
             except ValueError as exc:
-                self._error(str(exc))
+                self._error("bad_camera_info", str(exc))
                 return False
             if (cam.width, cam.height) != (msg.width, msg.height):
-                self._error(f"camera_info is {cam.width}x{cam.height} but the image is {msg.width}x{msg.height}")
+                self._error("camera_info_size",
+                            f"camera_info is {cam.width}x{cam.height} but the image is {msg.width}x{msg.height}")
                 return False
             if self._camera != cam or self.estimator is None:
                 keep = self.estimator is not None and self.estimator.initialised
@@ -273,7 +264,7 @@ def _make_node():
                 image = image_to_array(msg.encoding, msg.height, msg.width, msg.step, bytes(msg.data))
             except ImageError as exc:
                 self.stats["bad_images"] += 1
-                self._error(f"/camera2/image_raw: {exc}")
+                self._error("bad_image", f"/camera2/image_raw: {exc}")
                 return
             if not self._ensure_estimator(msg):
                 return
@@ -291,7 +282,7 @@ def _make_node():
                             f"{len(est.spline.knots)} knots)")
                         estimate = est.current_estimate(reinitialised=True)
                     else:
-                        self._error("initialisation failed (no segment from the seed pixel); "
+                        self._error("init_failed", "initialisation failed (no segment from the seed pixel); "
                                     "send a seed on the workpiece to /contour/seed")
                 elif est.initialised:
                     before = est.reinit_count
@@ -304,7 +295,8 @@ def _make_node():
                     if self._contact and self._idle_frames % self.p_retry == 0:
                         self._pending_init = None
             except Exception as exc:  # noqa: BLE001 - a bad frame must never take the node down
-                self._error(f"contour estimator failed on this frame ({type(exc).__name__}: {exc}); "
+                self._error("estimator_failed",
+                            f"contour estimator failed on this frame ({type(exc).__name__}: {exc}); "
                             "segmenting again on the next one")
                 self._pending_init = None if est.initialised else False
                 est.reset()
@@ -314,7 +306,7 @@ def _make_node():
             if estimate is None:
                 return
             if not np.all(np.isfinite([estimate.angle, estimate.curvature, estimate.confidence])):
-                self._error("non-finite contour estimate dropped")
+                self._error("non_finite_estimate", "non-finite contour estimate dropped")
                 return
             self._last_quality = estimate.quality
             self._publish(msg, image, estimate)
@@ -368,6 +360,7 @@ def _make_node():
             values.update(state="tracking" if tracking else "idle", quality=f"{self._last_quality:.3f}",
                           step_ms_mean=f"{times.mean():.1f}", step_ms_max=f"{times.max():.1f}",
                           last_error=self._last_error)
+            values.update(self.throttle.diagnostics())
             st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
             arr.status = [st]
             self.pub_diag.publish(arr)
