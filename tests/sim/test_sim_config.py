@@ -8,7 +8,7 @@ import pytest
 
 from itasc_core.description.cell import joint_names, load_cell_config
 from itasc_sim_bridge.config import DEFAULTS, config_file, flatten, load_sim_config, merge
-from itasc_sim_bridge.node import command_layout, parse_own_args, period_steps, real_time_pace, split_cli
+from itasc_sim_bridge.node import command_layout, parse_own_args, period_steps, real_time_pace
 
 CONFIG = Path(__file__).resolve().parents[2] / "config"
 CONTRACT = joint_names(load_cell_config())
@@ -66,9 +66,7 @@ def test_command_layout_by_name_renamed_and_per_robot():
         command_layout(CONTRACT, ["x"] * 12, ["/a"])
 
 
-def test_cli_splits_ros_arguments_and_parses_duration():
-    own, ros = split_cli(["--duration", "5", "--ros-args", "--params-file", "f.yaml", "-p", "a:=1", "--", "-h"])
-    assert own == ["--duration", "5", "-h"] and ros == ["--ros-args", "--params-file", "f.yaml", "-p", "a:=1"]
+def test_cli_parses_duration():
     assert parse_own_args(["--duration=2.5"]) == {"help": False, "duration": 2.5}
     assert parse_own_args(["-h"])["help"]
     for bad in (["--duration", "x"], ["--duration", "-1"], ["--frobnicate"]):

@@ -256,9 +256,11 @@ def _series(graph, names, joint):
 
 
 def test_velocity_commands_limits_watchdog_and_bad_commands(launch, graph):
+    from diagnostic_msgs.msg import DiagnosticArray
     from std_msgs.msg import Float64MultiArray
 
     _joint_states(graph)
+    graph.listen("/diagnostics", DiagnosticArray)
     pub = graph.publisher("/joint_velocity_controller/commands", Float64MultiArray)
     sim = launch(SIM + PARAMS + LIGHT, name="sim_cmd")
     wait_for(lambda: _latest_time(graph) > 0.2, 60.0, what="joint states")
@@ -272,6 +274,19 @@ def test_velocity_commands_limits_watchdog_and_bad_commands(launch, graph):
     for m in graph.get("/joint_states"):
         assert np.array(m.position) == pytest.approx(q0, abs=0.0) and not np.any(m.velocity)
     wait_for(lambda: "rejected command" in sim.log(), 5.0, what="a log line about the rejected commands")
+
+    def rejected_counts() -> tuple[str, str] | None:
+        for m in reversed(graph.get("/diagnostics")):
+            if m.status[0].name.startswith("sim_bridge"):
+                values = {kv.key: kv.value for kv in m.status[0].values}
+                return values["commands_rejected"], values.get("warnings.rejected_command")
+        return None
+
+    # every rejected command counted on /diagnostics, though the log line is throttled
+    wait_for(lambda: rejected_counts() is not None and int(rejected_counts()[0]) >= 3, 10.0,
+             what="diagnostics counting the rejected commands")
+    rejected, counted = rejected_counts()
+    assert counted == rejected
 
     # a short burst on one joint, then silence: the watchdog brakes it within 100 ms + braking
     n0 = len(graph.get("/joint_states"))

@@ -6,7 +6,7 @@
 - :func:`split_ros_args`: a program's own options apart from its ROS arguments;
 - :class:`Throttle`: rate-limited log lines that count every occurrence, for
   ``/diagnostics``;
-- :func:`run`: the body of a node's ``main()``.
+- :func:`run`: the body of a node's ``main()``, and :func:`exit_status` of a ``SystemExit``.
 
 rclpy is imported inside the functions, so importing this module stays cheap
 (``--help`` answers without loading ROS).
@@ -150,7 +150,7 @@ class Throttle:
         return {f"{prefix}{k}": str(n) for k, n in sorted(counts.items())}
 
 
-def _exit_status(e: SystemExit) -> int:
+def exit_status(e: SystemExit) -> int:
     """The exit status a ``SystemExit`` asks for; a message goes to stderr and gives 2 (a usage error)."""
     if e.code is None:
         return 0
@@ -184,7 +184,7 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
         try:
             parser.parse_args(own)
         except SystemExit as e:  # --help, or argparse has said what is wrong
-            return _exit_status(e)
+            return exit_status(e)
 
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -202,7 +202,7 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
         while rclpy.ok() and not (done is not None and done.is_set()):
             executor.spin_once(timeout_sec=timeout)
     except SystemExit as e:
-        status = _exit_status(e)
+        status = exit_status(e)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:

@@ -21,6 +21,9 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from rclpy.node import Node
+
+from itasc_core.node_shell import Throttle, exit_status, qos, run, split_ros_args
 
 USAGE = """usage: itasc-sim-bridge [--duration S] [--help] [--ros-args --params-file config/sim.yaml ...]
 
@@ -37,24 +40,6 @@ lockstep, lockstep_timeout, wait_for_subscribers, wait_for_subscribers_timeout, 
 joint_names, command_topics, rates.*, ft.*, laser_distance.*, scan.*, camera.*,
 calibration.robot2_base, calibration.workpiece, people_scenario, workpiece_config, environment_config.
 """
-
-
-def split_cli(argv: Sequence[str]) -> tuple[list[str], list[str]]:
-    """``(own options, ROS arguments)``: the ROS part runs from ``--ros-args`` to ``--`` or the end."""
-    own: list[str] = []
-    ros: list[str] = []
-    in_ros = False
-    for a in argv:
-        if a == "--ros-args":
-            in_ros = True
-            ros.append(a)
-        elif in_ros and a == "--":
-            in_ros = False
-        elif in_ros:
-            ros.append(a)
-        else:
-            own.append(a)
-    return own, ros
 
 
 def parse_own_args(own: Sequence[str]) -> dict[str, Any]:
@@ -109,24 +94,29 @@ def command_layout(
     return idx, [idx[k * m:(k + 1) * m] for k in range(len(topics))]
 
 
-class SimBridge:
-    """The ROS side of the cell: parameters, publishers, subscriptions and the sim thread."""
+class SimBridge(Node):
+    """The ROS side of the cell: a node with the parameters, publishers, subscriptions and the sim thread.
+
+    Run by :func:`itasc_core.node_shell.run`: :meth:`start` starts the sim
+    thread, :attr:`done` is set when the run ends (its ``duration``, or a
+    failure), and :meth:`shutdown` stops the thread and closes the cell.
+    """
 
     def __init__(self, duration: float | None = None):
+        """``duration``: sim seconds to run (overrides the ``duration`` parameter; 0 = until Ctrl-C)."""
         from rcl_interfaces.msg import ParameterDescriptor
-        from rclpy.node import Node
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
         from itasc_sim_bridge.config import DEFAULTS, merge
         from itasc_sim_bridge.scene import Scene
 
-        self.node = node = Node("sim_bridge")
+        super().__init__("sim_bridge")
         dyn = ParameterDescriptor(dynamic_typing=True)
-        values = {k: node.declare_parameter(k, v, dyn).value for k, v in DEFAULTS.items()}
+        values = {k: self.declare_parameter(k, v, dyn).value for k, v in DEFAULTS.items()}
         self.params = prm = merge(values)
         if duration is not None:
             prm["duration"] = duration
-        self.log = node.get_logger()
+        self.log = self.get_logger()
+        self.throttle = Throttle(self.log)
 
         self.scene = Scene(prm)
         self.names = names = list(prm["joint_names"])
@@ -136,11 +126,9 @@ class SimBridge:
         if names in ([""], []):
             self.names = list(self.scene.joint_names)
 
-        self.qos_sensor = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
-        self.qos_reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-        self.qos_latched = QoSProfile(
-            depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
-        )
+        self.qos_sensor = qos("sensor")
+        self.qos_reliable = qos("reliable")
+        self.qos_latched = qos("latched")
         self._make_publishers()
         self._lock = threading.Condition()
         self._pending: dict[int, np.ndarray] = {}
@@ -151,7 +139,7 @@ class SimBridge:
         from std_msgs.msg import Float64MultiArray
 
         for k, topic in enumerate(prm["command_topics"]):
-            node.create_subscription(
+            self.create_subscription(
                 Float64MultiArray, topic, lambda msg, k=k: self._on_command(k, msg), self.qos_reliable
             )
         pr = float(prm["physics_rate"])
@@ -162,6 +150,7 @@ class SimBridge:
             raise ValueError(f"max_lag must be >= 0 (wall seconds behind real time), got {prm['max_lag']}")
         self.done = threading.Event()
         self.failed: BaseException | None = None
+        self._sim: threading.Thread | None = None
         # out of lockstep each camera renders in a process of its own (render_worker: the physics keeps its
         # pace), started when its first frame is due for a subscriber
         self._async_cameras = bool(prm["async_cameras"]) and not prm["lockstep"]
@@ -183,7 +172,7 @@ class SimBridge:
         from sensor_msgs.msg import CameraInfo, Image, JointState, LaserScan, Range
         from std_msgs.msg import String
 
-        n = self.node
+        n = self
         self.pub = {
             "joint_states": n.create_publisher(JointState, "/joint_states", self.qos_reliable),
             "clock": n.create_publisher(Clock, "/clock", self.qos_sensor),
@@ -204,12 +193,8 @@ class SimBridge:
             self.log.warning("tf2_msgs is not installed: /tf and /tf_static are not published (run make setup)")
             self.tf_type = None
         else:
-            from rclpy.qos import QoSProfile, ReliabilityPolicy
-
             self.tf_type = TFMessage
-            self.pub["tf"] = n.create_publisher(
-                TFMessage, "/tf", QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-            )
+            self.pub["tf"] = n.create_publisher(TFMessage, "/tf", qos("reliable", depth=100))
             self.pub["tf_static"] = n.create_publisher(TFMessage, "/tf_static", self.qos_latched)
 
     def _stamp(self, t: float) -> Any:
@@ -270,8 +255,8 @@ class SimBridge:
         if values.shape != (want,) or not np.all(np.isfinite(values)):
             self.stats["rejected"] += 1
             why = f"{values.size} values, expected {want}" if values.shape != (want,) else "NaN or inf values"
-            self.log.warning(f"rejected command on {topic}: {why}; the arms keep their last command",
-                             throttle_duration_sec=1.0)
+            self.throttle.warn("rejected_command",
+                               f"rejected command on {topic}: {why}; the arms keep their last command")
             return
         with self._lock:
             self._pending[k] = values
@@ -298,11 +283,16 @@ class SimBridge:
             self._fresh.clear()
 
     # --- the sim thread ------------------------------------------------------------------------
+    def start(self) -> None:
+        """Start the sim thread (:meth:`run`)."""
+        self._sim = threading.Thread(target=self.run, name="sim", daemon=True)
+        self._sim.start()
+
     def run(self) -> None:
         """The sim loop; returns when ``duration`` is reached or :attr:`done` is set."""
         try:
             self._loop()
-        except BaseException as e:  # noqa: BLE001 - reported by main(), which exits non-zero
+        except BaseException as e:  # noqa: BLE001 - reported by shutdown(), which gives exit status 1
             self.failed = e
         finally:
             self.done.set()
@@ -525,6 +515,7 @@ class SimBridge:
         }
         for cam, worker in self.renderers.items():
             kv[f"frames_dropped.{cam}"] = str(worker.dropped)  # due while the last was still rendering
+        kv.update(self.throttle.diagnostics())
         # publication rates over the last diagnostics period, in sim time
         t0, sent0 = self._sent_at_last_diag
         dt = self.scene.time - t0
@@ -537,11 +528,41 @@ class SimBridge:
         msg.header.stamp = stamp
         self._send("diagnostics", msg)
 
-    def close(self) -> None:
-        for worker in self.renderers.values():
-            worker.close()
-        self.scene.close()
-        self.node.destroy_node()
+    def shutdown(self) -> int:
+        """Stop the sim thread, say how the run ended, let the last messages reach every subscriber (unless
+        interrupted) and close the cell; returns the exit status: 1 when the simulation failed, else 0."""
+        from rclpy.executors import ExternalShutdownException
+
+        # the sim thread sets `done` when its run ends; anything else that stops the spinning is an interrupt
+        interrupted = not self.done.is_set() or not self.context.ok()
+        self.done.set()
+        if self._sim is not None:
+            self._sim.join(timeout=5.0)
+        code = 0
+        try:
+            if self.failed is not None and not interrupted:
+                self.log.error(f"simulation failed: {self.failed!r}")
+                code = 1
+            elif interrupted:
+                # the context is already shut down: /rosout is gone
+                print(f"[sim_bridge] stopped at sim time {self.scene.time:.3f} s (interrupted)", file=sys.stderr)
+            else:
+                self.log.info(f"stopped at sim time {self.scene.time:.3f} s")
+            # let the last messages (and latched topics) reach every subscriber before the node goes
+            if not interrupted:
+                for _ in range(5):
+                    self.executor.spin_once(timeout_sec=0.01)
+                from itasc_core.bag.ros_shell import wait_for_acks
+
+                if not wait_for_acks(self.pub.values(), 1.0):
+                    self.log.warning("not every subscriber acknowledged the last messages within 1 s")
+        except (KeyboardInterrupt, ExternalShutdownException):
+            pass  # Ctrl-C while finishing (a launcher stopping the run as its duration ends): nothing is lost
+        finally:
+            for worker in self.renderers.values():
+                worker.close()
+            self.scene.close()
+        return code
 
 
 def real_time_pace(wall0: float, sim0: float, sim_time: float, rtf: float, now: float, max_lag: float
@@ -565,68 +586,32 @@ def real_time_pace(wall0: float, sim0: float, sim_time: float, rtf: float, now: 
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of ``itasc-sim-bridge`` / ``ros2 run itasc_sim_bridge sim_bridge``."""
-    argv = list(sys.argv if argv is None else argv)
-    own, ros_args = split_cli(argv[1:])
+    """Entry point of ``itasc-sim-bridge`` / ``ros2 run itasc_sim_bridge sim_bridge``: run the cell.
+
+    ``argv``: the command line without the program name (default
+    ``sys.argv[1:]``). Returns the exit status: 0; 1 when the simulation
+    failed; 2 for a bad option or a configuration the cell cannot start with.
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    own, _ = split_ros_args(argv)
     try:
         opts = parse_own_args(own)
     except SystemExit as e:
-        print(e, file=sys.stderr)
-        return 2
+        return exit_status(e)
     if opts["help"]:
         print(USAGE)
         return 0
+    return run(lambda: _make_bridge(opts["duration"]), argv)
 
-    import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-    rclpy.init(args=[argv[0], *ros_args])
-    bridge = None
-    code = 0
+def _make_bridge(duration: float | None) -> SimBridge:
+    """The cell with its sim thread started; a configuration it cannot run raises ``SystemExit`` with why."""
     try:
-        try:
-            bridge = SimBridge(opts["duration"])
-        except (ValueError, FileNotFoundError, KeyError) as e:
-            print(f"itasc-sim-bridge: configuration error: {e}", file=sys.stderr)
-            return 1
-        executor = SingleThreadedExecutor()
-        executor.add_node(bridge.node)
-        sim = threading.Thread(target=bridge.run, name="sim", daemon=True)
-        sim.start()
-        interrupted = False
-        try:
-            while rclpy.ok() and not bridge.done.is_set():
-                executor.spin_once(timeout_sec=0.05)
-        except (KeyboardInterrupt, ExternalShutdownException):
-            interrupted = True
-        interrupted = interrupted or not rclpy.ok()
-        bridge.done.set()
-        sim.join(timeout=5.0)
-        try:
-            if bridge.failed is not None and not interrupted:
-                bridge.log.error(f"simulation failed: {bridge.failed!r}")
-                code = 1
-            elif interrupted:
-                # the context is already shut down: /rosout is gone
-                print(f"[sim_bridge] stopped at sim time {bridge.scene.time:.3f} s (interrupted)", file=sys.stderr)
-            else:
-                bridge.log.info(f"stopped at sim time {bridge.scene.time:.3f} s")
-            # let the last messages (and latched topics) reach every subscriber before the node goes
-            if not interrupted:
-                for _ in range(5):
-                    executor.spin_once(timeout_sec=0.01)
-                from itasc_core.bag.ros_shell import wait_for_acks
-
-                if not wait_for_acks(bridge.pub.values(), 1.0):
-                    bridge.log.warning("not every subscriber acknowledged the last messages within 1 s")
-        except (KeyboardInterrupt, ExternalShutdownException):
-            pass  # Ctrl-C while finishing (a launcher stopping the run as its duration ends): nothing is lost
-    finally:
-        if bridge is not None:
-            bridge.close()
-        if rclpy.ok():
-            rclpy.shutdown()
-    return code
+        bridge = SimBridge(duration)
+    except (ValueError, FileNotFoundError, KeyError) as e:
+        raise SystemExit(f"itasc-sim-bridge: configuration error: {e}") from None
+    bridge.start()
+    return bridge
 
 
 if __name__ == "__main__":
