@@ -54,9 +54,6 @@ class FakeLogger:
     def __init__(self) -> None:
         self.lines: list[tuple[str, str]] = []
 
-    def info(self, text: str) -> None:
-        self.lines.append(("info", text))
-
     def warning(self, text: str) -> None:
         self.lines.append(("warning", text))
 
@@ -64,24 +61,16 @@ class FakeLogger:
         self.lines.append(("error", text))
 
 
-class FakeClock:
-    def __init__(self) -> None:
-        self.t = 100.0
-
-    def __call__(self) -> float:
-        return self.t
-
-
 def test_throttle_logs_once_per_period_per_key_and_counts_every_call():
-    log, clock = FakeLogger(), FakeClock()
-    th = Throttle(log, clock=clock)
+    log, now = FakeLogger(), [100.0]  # wall seconds
+    th = Throttle(log, clock=lambda: now[0])
     assert th.period == 1.0
     assert th.warn("scan", "bad scan 1") is True
     assert th.warn("scan", "bad scan 2") is False
     assert th.warn("seed", "bad seed") is True  # another key has its own period
-    clock.t += 0.99
+    now[0] += 0.99
     assert th.warn("scan", "bad scan 3") is False
-    clock.t += 0.01
+    now[0] += 0.01
     assert th.warn("scan", "bad scan 4") is True
     assert log.lines == [("warning", "bad scan 1"), ("warning", "bad seed"), ("warning", "bad scan 4")]
     assert th.counts == {"scan": 4, "seed": 1}
@@ -90,16 +79,16 @@ def test_throttle_logs_once_per_period_per_key_and_counts_every_call():
 
 
 def test_throttle_levels_and_a_period_per_call():
-    log, clock = FakeLogger(), FakeClock()
-    th = Throttle(log, period=2.0, clock=clock)
+    log, now = FakeLogger(), [100.0]
+    th = Throttle(log, period=2.0, clock=lambda: now[0])
     th.error("image", "no image")
-    th.info("ready", "ready")
-    clock.t += 2.5
+    th.warn("ready", "ready")
+    now[0] += 2.5
     assert th.error("image", "no image again") is True
     assert th.warn("ref", "bad ref", period=5.0) is True
-    clock.t += 4.0
+    now[0] += 4.0
     assert th.warn("ref", "bad ref", period=5.0) is False
-    assert log.lines == [("error", "no image"), ("info", "ready"), ("error", "no image again"),
+    assert log.lines == [("error", "no image"), ("warning", "ready"), ("error", "no image again"),
                          ("warning", "bad ref")]
     assert th.counts == {"image": 2, "ready": 1, "ref": 2}
 

@@ -111,7 +111,7 @@ class Throttle:
     """
 
     def __init__(self, logger: Any, period: float = 1.0, clock: Callable[[], float] = time.monotonic):
-        """``logger``: has ``info``, ``warning`` and ``error`` (an rclpy logger); ``period`` in seconds."""
+        """``logger``: has ``warning`` and ``error`` (an rclpy logger); ``period`` in seconds."""
         self.logger = logger
         self.period = float(period)
         self.clock = clock
@@ -138,10 +138,6 @@ class Throttle:
     def error(self, key: str, text: str, period: float | None = None) -> bool:
         """As :meth:`warn`, at the error level."""
         return self._log("error", key, text, period)
-
-    def info(self, key: str, text: str, period: float | None = None) -> bool:
-        """As :meth:`warn`, at the info level."""
-        return self._log("info", key, text, period)
 
     def diagnostics(self, prefix: str = "warnings.") -> dict[str, str]:
         """The counts as diagnostic key-values: ``{prefix + key: count}``, keys sorted."""
