@@ -22,7 +22,7 @@ import numpy as np
 from rclpy.node import Node
 
 from itasc_core.control.drive_limits import DriveLimits, commanded_acceleration, share_of
-from itasc_core.node_shell import Throttle, overridable, qos, run
+from itasc_core.node_shell import OVERRIDABLE, Throttle, qos, run
 from itasc_core.runtime import StepInputs, stamp_of
 from itasc_core.supervision import JointStateWatchdog
 
@@ -191,7 +191,7 @@ class SolverNode(Node):
         else:
             topics, slices = ["/joint_velocity_controller/commands"], [slice(0, self.n)]
         self._Float64MultiArray = Float64MultiArray
-        self._cmd_pubs = [(self.create_publisher(Float64MultiArray, t, 10, qos_overriding_options=overridable()), sl)
+        self._cmd_pubs = [(self.create_publisher(Float64MultiArray, t, 10, qos_overriding_options=OVERRIDABLE), sl)
                           for t, sl in zip(topics, slices, strict=True)]
         self._pub_outputs = self.create_publisher(Float64MultiArray, "/itasc/outputs", 10)
         self._pub_desired = self.create_publisher(Float64MultiArray, "/itasc/desired", 10)
@@ -204,10 +204,10 @@ class SolverNode(Node):
         # catches up after rendering a camera frame, a stalled network), older than the clock by the burst,
         # and the watchdog would zero the commands for states that are there
         js = self.create_subscription(JointState, "/joint_states", self._on_joint_states, 1,
-                                      qos_overriding_options=overridable())
+                                      qos_overriding_options=OVERRIDABLE)
         self._inputs = [self.create_subscription(
             message_type(inp.msg_type), inp.topic, self._queue_callback(inp.key, inp.order), qos(inp.qos),
-            **({"qos_overriding_options": overridable()} if inp.overridable else {})) for inp in rt.inputs]
+            **({"qos_overriding_options": OVERRIDABLE} if inp.overridable else {})) for inp in rt.inputs]
         self.create_service(SetBool, "/itasc/enable", self._on_enable)
         for sv in rt.services:
             self.create_service(message_type(sv.srv_type), sv.name, self._service_callback(sv.name))
@@ -449,7 +449,7 @@ class SolverNode(Node):
             "faults": "; ".join(self.faults), "acceleration_fraction": round(self.drive.fraction, 4),
             "box_fallbacks": self.drive.fallbacks, "box_recoveries": self.drive.recoveries,
             **task_values,
-            **{f"warnings.{k}": n for k, n in sorted(self.throttle.counts.items())},
+            **self.throttle.diagnostics(),
         }
         sol = res.solve if res is not None else None
         if sol is not None:
