@@ -6,6 +6,10 @@
 # whole loops (0 turns experiment 1 into experiment 2).
 solver:
   ros__parameters:
+    # The task: a registered name (itasc-task-info --list) or package.module:function, and its
+    # configuration file ("" = the task's own, here config/task_contour_following.yaml)
+    task: contour_following
+    task_config: ""
     # Model: the cell URDF (robot_description string or urdf_path; empty = the
     # project's config/cell.yaml). joint_names: the 12 joints in command order.
     robot_description: ""
@@ -20,7 +24,7 @@ solver:
     enabled: true
     start_phase: approach        # approach -> contour (at contact) -> stop (end of contour)
     stop_arc_length: 1.5         # m of contour, then a clean stop
-    # Safety (issue 7 item 3)
+    # Safety: joint states older than this many control periods zero the commands
     joint_state_timeout_periods: 3.0
     ft_timeout: 0.1              # s
     force_limit: 120.0           # N
@@ -60,3 +64,12 @@ solver:
     retreat_speed: 0.005         # m/s: above force_limit the probe backs off at this rate
     use_vision: true             # false: ignore /contour/tangent (a cell without camera 2)
     vision_min_confidence: 0.3   # tangents below this confidence are not used
+    # The paper's task's own (itasc-task-info contour_following lists them all)
+    camera_demote_hold: 1.0      # s the primary level must fit before camera pointing returns to it
+    person_sigma_margin: 2.0     # standard deviations of the person estimate added to the minimum distance (<= 0.2 m)
+    probe_mass: 0.45             # kg below the F/T sensor's measuring frame (config/cell.yaml's probe)
+    tare_on_start: true          # zero the F/T bias from the first readings, before any contact
+    # An estimate whose sensor the innovation gate rejects this many times in a row starts over from its
+    # prior covariance (the sensor is right, the estimate locked off); only for these measurements
+    max_rejections: 15
+    recover_measurements: [z6]

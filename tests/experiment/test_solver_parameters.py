@@ -32,3 +32,30 @@ def test_start_up_parameters_are_refused_while_running_and_task_values_taken() -
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.ros
+def test_every_declared_parameter_is_in_the_config_file() -> None:
+    """config/solver.yaml lists every parameter the node declares for its default task (besides the
+    per-constraint weights.*, gains.*, desired.* and ROS's own), and nothing it does not declare."""
+    import rclpy
+    import yaml
+    from conftest import CONFIG
+
+    from itasc_core.nodes.solver_node import SolverNode
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = None
+    try:
+        node = SolverNode(context=context)
+        ros_own = {"use_sim_time", "start_type_description_service"}
+        declared = {n for n in node._parameters if n not in ros_own
+                    and not n.startswith(("weights.", "gains.", "desired.", "qos_overrides."))}
+        listed = set(yaml.safe_load((CONFIG / "solver.yaml").read_text())["solver"]["ros__parameters"])
+        assert declared - listed == set(), "declared but not in config/solver.yaml"
+        assert listed - declared == set(), "in config/solver.yaml but not declared"
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
