@@ -114,3 +114,19 @@ def wait_for(predicate, timeout: float, period: float = 0.05, what: str = "condi
                                      f"{what}:\n{p.log()[-3000:]}")
         time.sleep(period)
     raise AssertionError(f"timed out after {timeout:.1f} s waiting for {what}")
+
+
+#: a lockstep sim of the paper's cell without people, cameras or scans: the contact and the laser only
+QUIET_CELL = ["-p", "lockstep:=true", "-p", "real_time_factor:=0.0", "-p", "wait_for_subscribers:=2",
+              "-p", "people_scenario:=none", "-p", "rates.camera1:=0.0", "-p", "rates.camera2:=0.0",
+              "-p", "rates.scan:=0.0"]
+
+
+def run_quiet_sim(launch, duration: float, solver: NodeProcess, *params: str) -> None:
+    """Run the sim bridge (config/sim.yaml, :data:`QUIET_CELL`, ``params``) for ``duration`` sim seconds in
+    lockstep with a running ``solver`` and check that both came through."""
+    sim = launch([str(VENV_BIN / "itasc-sim-bridge"), "--duration", str(duration), "--ros-args", "--params-file",
+                  str(CONFIG / "sim.yaml"), *QUIET_CELL, *params], name="sim")
+    wait_for(lambda: not sim.alive(), timeout=600, what=f"the sim to finish its {duration} s", needs=(solver,))
+    assert sim.proc.returncode == 0, sim.log()[-2000:]
+    assert solver.alive(), solver.log()[-2000:]

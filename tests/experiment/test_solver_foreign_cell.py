@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import CONFIG, wait_for
+from conftest import CONFIG, run_quiet_sim, wait_for
 
 from itasc_core.analysis.bag_reader import read_messages
 
@@ -32,13 +32,7 @@ def test_solver_runs_a_foreign_cell_from_parameters_only(launch, tmp_path: Path)
     solver = launch([str(BIN / "itasc-solver"), "--ros-args", "--params-file", str(CONFIG / "solver.yaml"),
                      "-p", "use_sim_time:=true", *CELL], name="solver")
     wait_for(lambda: "solver ready" in solver.log(), timeout=120, what=f"the solver to start\n{solver.log()}")
-    sim = launch([str(BIN / "itasc-sim-bridge"), "--duration", "12", "--ros-args", "--params-file",
-                  str(CONFIG / "sim.yaml"), *CELL, "-p", "lockstep:=true", "-p", "real_time_factor:=0.0",
-                  "-p", "wait_for_subscribers:=2", "-p", "people_scenario:=none", "-p", "rates.camera1:=0.0",
-                  "-p", "rates.camera2:=0.0", "-p", "rates.scan:=0.0"], name="sim")
-    wait_for(lambda: not sim.alive(), timeout=600, what="the sim to finish its 12 s", needs=(solver,))
-    assert sim.proc.returncode == 0, sim.log()[-2000:]
-    assert solver.alive(), solver.log()[-2000:]
+    run_quiet_sim(launch, 12, solver, *CELL)
     time.sleep(1.0)  # the last commands reach the recorder
     assert rec.stop() == 0, rec.log()
     solver.stop()

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import CONFIG, wait_for
+from conftest import run_quiet_sim, wait_for
 
 from itasc_core.analysis.bag_reader import read_messages
 from itasc_core.analysis.tf_tree import TfTree
@@ -54,13 +54,7 @@ def test_a_users_task_holds_the_laser_standoff_from_ground_truth(launch, tmp_pat
                      "-p", "use_sim_time:=true", "-p", "step_on_joint_states:=true"], name="solver")
     wait_for(lambda: "solver ready" in solver.log(), timeout=120, what=f"the solver to start\n{solver.log()}",
              needs=(solver,))
-    sim = launch([str(BIN / "itasc-sim-bridge"), "--duration", str(DURATION), "--ros-args", "--params-file",
-                  str(CONFIG / "sim.yaml"), "-p", "lockstep:=true", "-p", "real_time_factor:=0.0",
-                  "-p", "wait_for_subscribers:=2", "-p", "people_scenario:=none", "-p", "rates.camera1:=0.0",
-                  "-p", "rates.camera2:=0.0", "-p", "rates.scan:=0.0"], name="sim")
-    wait_for(lambda: not sim.alive(), timeout=600, what="the sim to finish", needs=(solver,))
-    assert sim.proc.returncode == 0, sim.log()[-2000:]
-    assert solver.alive(), solver.log()[-2000:]
+    run_quiet_sim(launch, DURATION, solver)
     time.sleep(1.0)  # the last messages reach the recorder
     assert rec.stop() == 0, rec.log()
     solver.stop()
