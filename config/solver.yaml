@@ -68,7 +68,9 @@ solver:
     camera_demote_hold: 1.0      # s the primary level must fit before camera pointing returns to it
     person_sigma_margin: 2.0     # standard deviations of the person estimate added to the minimum distance (<= 0.2 m)
     probe_mass: 0.45             # kg below the F/T sensor's measuring frame (config/cell.yaml's probe)
-    tare_on_start: true          # zero the F/T bias from the first readings, before any contact
+    tare_on_start: true          # zero the F/T bias from the first reading, if it shows no load
+    tare_max_force: 5.0          # N beyond the probe's weight and the kept bias: a load, not a bias (no tare)
+    ft_bias_file: ""             # the bias kept across restarts ("" = $ROS_HOME/itasc/ft_bias.yaml)
     # An estimate whose sensor the innovation gate rejects this many times in a row starts over from its
     # prior covariance (the sensor is right, the estimate locked off); only for these measurements
     max_rejections: 15

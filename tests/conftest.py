@@ -13,6 +13,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -37,6 +38,8 @@ os.environ["ROS_DOMAIN_ID"] = os.environ.get("ITASC_TEST_DOMAIN_ID", str(_domain
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 os.environ.setdefault("ITASC_CONFIG_DIR", str(CONFIG))
+# ROS's own state (logs, the solver's kept F/T bias) in this test run's own folder, not the user's ~/.ros
+os.environ.setdefault("ROS_HOME", tempfile.mkdtemp(prefix="itasc-test-ros-home-"))
 
 
 @pytest.fixture(scope="session")

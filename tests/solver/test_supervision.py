@@ -191,3 +191,16 @@ def test_commanded_acceleration_is_the_share_of_the_drives_limits_and_refuses_ba
     for bad_share in (1.5, -0.1, False, "0"):
         with pytest.raises(ValueError, match=r"lower_level_reach must be a number in \(0, 1\] or 0 \(off\)"):
             share_of("lower_level_reach", bad_share, off=True)
+
+
+def test_the_ft_bias_is_kept_in_a_file_and_a_bad_file_is_named(tmp_path) -> None:
+    from itasc_core.tasks.contour_following.sensors import bias_file, load_bias, save_bias
+
+    path = bias_file(str(tmp_path / "kept" / "ft_bias.yaml"))
+    assert load_bias(path) is None  # nothing kept yet
+    save_bias(path, np.array([0.5, -1.0, 2.0]))
+    np.testing.assert_allclose(load_bias(path), [0.5, -1.0, 2.0])
+    for text in ("bias: [1, 2]\n", "bias: [1, .nan, 2]\n", "nothing: 1\n", "bias: [1, 2, x]\n", ": :\n"):
+        path.write_text(text)
+        with pytest.raises(ValueError, match="ft_bias.yaml"):
+            load_bias(path)

@@ -125,11 +125,11 @@ class SolverNode(Node):
         phase = g("start_phase").value or rt.start_phase
         if phase not in rt.phases:
             raise SystemExit(f"solver: start_phase {phase!r} is not a phase of task {rt.name!r} ({list(rt.phases)})")
+        rt.host = self
         try:
             rt.build(scene, phase)
         except (ValueError, KeyError, OSError) as e:
             raise SystemExit(f"solver: task {rt.name!r}: {e}") from None
-        rt.host = self
         self.task, self.ctl = rt.task, rt.controller
         p("recover_measurements", sorted(self.ctl.recover) or [""])
         self.ctl.recover = {m for m in g("recover_measurements").value if m}

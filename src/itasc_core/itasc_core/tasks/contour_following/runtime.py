@@ -25,10 +25,13 @@ from itasc_core.tasks.contour_following.model import CAMERA_ROWS, build, load_co
 from itasc_core.tasks.contour_following.phases import APPROACH, CONTOUR, CameraPriority, apply_camera_priority
 from itasc_core.tasks.contour_following.safety import Supervisor, SupervisorConfig, distance_bound
 from itasc_core.tasks.contour_following.sensors import (
+    bias_file,
     camera2_rotation,
     camera_theta,
     contact_force,
     force_measurements,
+    load_bias,
+    save_bias,
 )
 
 #: the constraints of loops b (the minimum distance) and c (camera pointing)
@@ -113,8 +116,12 @@ class ContourFollowingRuntime(TaskRuntime):
                       "frame"),
             Parameter("use_vision", True, "false: /contour/tangent is ignored (a cell without camera 2)"),
             Parameter("vision_min_confidence", 0.3, "tangents below this confidence are not used"),
-            Parameter("tare_on_start", True, "zero the F/T bias from the first readings, before any contact",
+            Parameter("tare_on_start", True, "zero the F/T bias from the first reading if it shows no load",
                       read_only=True),
+            Parameter("tare_max_force", 5.0, "N: a first reading further than this from the probe's weight (and "
+                      "the kept bias) is a load, not a bias: no tare at start", read_only=True),
+            Parameter("ft_bias_file", "", "where the F/T bias is kept across restarts ('' = "
+                      "$ROS_HOME/itasc/ft_bias.yaml); a tare writes it", read_only=True),
         )
         super().__init__(config_path)
         self.ft_bias = np.zeros(3)
@@ -161,6 +168,11 @@ class ContourFollowingRuntime(TaskRuntime):
                 raise ValueError(f"distance_frame {self._distance_frame!r} is not a frame of the model") from None
         self._i_person = np.array([self.task.uncertainty.index("x_p"), self.task.uncertainty.index("y_p")])
         self._tare_pending = bool(p["tare_on_start"]) and ctl.phase == APPROACH
+        self._bias_file = bias_file(str(p["ft_bias_file"]))
+        kept = load_bias(self._bias_file)
+        if kept is not None:
+            self.ft_bias = kept
+            self.host.info(f"F/T bias {np.round(kept, 3).tolist()} N from {self._bias_file}")
 
     # ------------------------------------------------------------------ parameters and services
     def set_parameter(self, name: str, value: Any) -> str | None:
@@ -182,11 +194,24 @@ class ContourFollowingRuntime(TaskRuntime):
         self._tare()
         return True, f"F/T bias {np.round(self.ft_bias, 3).tolist()} N"
 
-    def _tare(self) -> None:
-        """The bias is what remains of the reading after the probe's weight, with no contact."""
+    def _tare(self, at_start: bool = False) -> None:
+        """The bias is what remains of the reading after the probe's weight, with no contact; kept in the bias
+        file. ``at_start``: only if the reading shows no load (``tare_max_force``, against the kept bias), so
+        that a solver started again while the probe is in contact does not take the contact for a bias."""
         self.task.scene.update(self.q)
         R = self.task.scene.pose("ft_sensor")[:3, :3]
-        self.ft_bias = contact_force(self._last_force_ft, R, float(self.params["probe_mass"]))
+        bias = contact_force(self._last_force_ft, R, float(self.params["probe_mass"]))
+        load = float(np.linalg.norm(bias - self.ft_bias))
+        if at_start and load > float(self.params["tare_max_force"]):
+            self.host.warn("ft_loaded", f"F/T sensor loaded at start ({load:.1f} N beyond the probe's weight and "
+                           f"the bias {np.round(self.ft_bias, 3).tolist()} N): not tared (in contact?); "
+                           "call /itasc/tare_ft with the probe free")
+            return
+        self.ft_bias = bias
+        try:
+            save_bias(self._bias_file, bias)
+        except OSError as e:
+            self.host.warn("ft_bias_file", f"F/T bias not kept in {self._bias_file}: {e}")
         self.host.info(f"F/T tared: bias {np.round(self.ft_bias, 3).tolist()} N")
 
     # ------------------------------------------------------------------ inputs
@@ -207,7 +232,7 @@ class ContourFollowingRuntime(TaskRuntime):
         self._last_force_ft = f
         if self._tare_pending and stamp == self._tare_at:
             self._tare_pending = False
-            self._tare()
+            self._tare(at_start=True)
         task, p = self.task, self.params
         contact = contact_force(f, task.scene.pose("ft_sensor")[:3, :3], float(p["probe_mass"]), self.ft_bias)
         # sliding along +s while following (y2 = speed > 0); held or approaching: no known direction

@@ -1,15 +1,50 @@
 """The paper's task's sensors as measurements: the F/T sensor's contact force (``z1``, ``z2``) and camera 2's
-tangent angle (``z3``), from the readings the cell gives."""
+tangent angle (``z3``), from the readings the cell gives; the F/T bias kept across restarts."""
 
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 
 from itasc_core.model import chains as ch
 from itasc_core.model.robots import RobotScene
 from itasc_core.tasks.contour_following.model import _rot
+
+
+def bias_file(path: str = "") -> Path:
+    """Where the F/T bias is kept: ``path``, or ``$ROS_HOME/itasc/ft_bias.yaml`` (``ROS_HOME``: ``~/.ros``)."""
+    if path:
+        return Path(path).expanduser()
+    return Path(os.environ.get("ROS_HOME") or Path.home() / ".ros") / "itasc" / "ft_bias.yaml"
+
+
+def load_bias(path: Path) -> np.ndarray | None:
+    """The F/T force bias [N] kept in ``path`` (``bias: [x, y, z]``), or None if there is none. ValueError
+    naming the file for one that is not such a file."""
+    import yaml
+
+    if not path.is_file():
+        return None
+    try:
+        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+        bias = np.asarray(doc["bias"], dtype=float)
+    except (yaml.YAMLError, KeyError, TypeError, ValueError) as e:
+        raise ValueError(f"{path}: not an F/T bias file (bias: [x, y, z] in N): {e}") from None
+    if bias.shape != (3,) or not np.isfinite(bias).all():
+        raise ValueError(f"{path}: bias must be three finite numbers [N], got {bias.tolist()}")
+    return bias
+
+
+def save_bias(path: Path, bias: np.ndarray) -> None:
+    """Keep the F/T force bias [N] in ``path`` for the next start (written whole, then moved into place)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(f"# the F/T sensor's force bias [N], from its last tare\nbias: {[float(b) for b in bias]}\n",
+                   encoding="utf-8")
+    tmp.replace(path)
 
 
 def contact_force(force_ft: np.ndarray, R_world_ft: np.ndarray, mass: float, com_force_bias: np.ndarray | None = None,
