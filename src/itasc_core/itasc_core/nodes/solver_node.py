@@ -50,6 +50,8 @@ Parameters (config/solver.yaml has them all, with units):
   and the task's own (itasc-task-info TASK).
 """
 
+#: how far [s] a joint state's stamp may be ahead of the node's clock (clock steps, transport)
+STAMP_AHEAD = 0.05
 #: the generic parameters read while running (the rest of the node's are read at start-up)
 LIVE = ("joint_limit_margin", "joint_limit_horizon", "acceleration_box", "max_rejections", "recover_measurements")
 
@@ -245,27 +247,45 @@ class SolverNode(Node):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_joint_states(self, msg) -> None:
+        """Take a joint state: every name of ``joint_names`` present, finite positions (and velocities, if
+        any), a stamp newer than the last and not ahead of the node's clock; anything else is refused,
+        named and counted, and the commands go to zero once the last good one is stale."""
         names = tuple(msg.name)
         if names != self._js_names:
+            self._js_names = names
             try:
                 self._js_index = np.array([names.index(n) for n in self.joint_names])
             except ValueError:
-                missing = [n for n in self.joint_names if n not in names]
                 self._js_index = None
-                self.warn("js_names", f"/joint_states lacks joints {missing}: check joint_names")
-            self._js_names = names
         if self._js_index is None:
+            missing = [n for n in self.joint_names if n not in names]
+            self.warn("js_names", f"/joint_states lacks joints {missing}: ignored (check joint_names)")
             return
         pos = np.asarray(msg.position, dtype=float)
-        if len(pos) != len(names) or not np.isfinite(pos[self._js_index]).all():
-            self.warn("js_bad", f"/joint_states with {len(pos)} positions for {len(names)} names or non-finite "
-                      "values: ignored")
-            return
-        self.q = pos[self._js_index]
         vel = np.asarray(msg.velocity, dtype=float)
-        self.qdot = vel[self._js_index] if len(vel) == len(names) and np.isfinite(vel).all() else None
-        self.q_stamp = stamp_of(msg)
-        self.watchdog.joint_state(self.q_stamp)
+        if len(pos) != len(names) or len(vel) not in (0, len(names)):
+            self.warn("js_length", f"/joint_states with {len(pos)} positions and {len(vel)} velocities for "
+                      f"{len(names)} names: ignored")
+            return
+        q = pos[self._js_index]
+        qdot = vel[self._js_index] if len(vel) else None
+        bad = [n for n, v in zip(self.joint_names, q, strict=True) if not math.isfinite(v)]
+        if qdot is not None:
+            bad += [f"{n} (velocity)" for n, v in zip(self.joint_names, qdot, strict=True) if not math.isfinite(v)]
+        if bad:
+            self.warn("js_nonfinite", f"/joint_states: non-finite {', '.join(bad)}: ignored")
+            return
+        stamp, now = stamp_of(msg), self._now()
+        if now > 0.0 and stamp > now + STAMP_AHEAD:
+            self.warn("js_future", f"/joint_states stamped {stamp - now:.3f} s ahead of the clock: ignored")
+            return
+        if self.q_stamp is not None and stamp <= self.q_stamp:
+            self.warn("js_old", f"/joint_states stamped {stamp:.3f} s, not after the last one ({self.q_stamp:.3f} s): "
+                      "ignored")
+            return
+        self.q, self.qdot, self.q_stamp = q, qdot, stamp
+        # its age counts from when it arrived: a stamp ahead of the clock does not make it live longer
+        self.watchdog.joint_state(min(stamp, now) if now > 0.0 else stamp)
         if self.step_on_js:
             self._take_pending()
             self._step(self.q_stamp)

@@ -246,8 +246,12 @@ class ContourFollowingRuntime(TaskRuntime):
 
     def _on_range(self, stamp: float, msg: Any, step: StepInputs) -> None:
         r = float(msg.range)
-        if not math.isfinite(r) or r < msg.min_range or r > msg.max_range:
-            return  # no reading: loop d's coordinates are held at 0 by the controller after its timeout
+        if r == math.inf:
+            return  # no echo (REP 117): loop d's coordinates are held by the controller after its timeout
+        if not (msg.min_range <= r <= msg.max_range):
+            self.host.warn("range_bad", f"/laser_distance/range: range {r} outside [{msg.min_range}, "
+                           f"{msg.max_range}] m: ignored")
+            return
         step.readings.append(Reading("z6", r, stamp=stamp))
 
     def _on_person(self, stamp: float, msg: Any, step: StepInputs) -> None:
@@ -275,15 +279,18 @@ class ContourFollowingRuntime(TaskRuntime):
     def _on_tangent(self, stamp: float, msg: Any, step: StepInputs) -> None:
         angle, kappa, conf = msg.vector.x, msg.vector.y, msg.vector.z
         p = self.params
-        if not p["use_vision"] or not (math.isfinite(angle) and math.isfinite(conf)):
+        if not p["use_vision"]:
+            return
+        if not (math.isfinite(angle) and math.isfinite(kappa) and math.isfinite(conf)):
+            self.host.warn("tangent_bad", f"/contour/tangent: non-finite angle {angle}, curvature {kappa} or "
+                           f"confidence {conf}: ignored")
             return
         if conf < float(p["vision_min_confidence"]) or self.controller.phase != CONTOUR:
             return
         task = self.task
         sigma = float(task.params["noise"]["theta_camera"]) / max(conf, 0.1)
         step.readings.append(Reading("z3", camera_theta(angle, camera2_rotation(task.scene)), sigma**2, stamp))
-        if math.isfinite(kappa):
-            task.contour.set_curvature(kappa)
+        task.contour.set_curvature(kappa)
 
     # ------------------------------------------------------------------ the step
     def supervise(self, now: float) -> list[tuple[str, str]]:
