@@ -11,6 +11,7 @@ its log tail and a non-zero exit.
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import time
@@ -87,7 +88,8 @@ def main(argv: list[str] | None = None) -> int:
     duration = args.duration if args.duration is not None else float(cfg.get("duration", 160.0))
     args.duration = duration
 
-    group = ProcessGroup(out / "logs")
+    # every node finds its files (the task's, the cell's, the workpiece's ...) in the same config folder
+    group = ProcessGroup(out / "logs", {**os.environ, "ITASC_CONFIG_DIR": str(Path(config_dir).resolve())})
     stop = {"reason": None}
 
     def _on_signal(signum, _frame):  # noqa: ANN001 - signal handler signature
