@@ -189,10 +189,17 @@ def build_cell_urdf(cfg: Mapping[str, Any] | None = None, errors: CellErrors | N
     return '<?xml version="1.0"?>\n' + ET.tostring(robot, encoding="unicode") + "\n"
 
 
+def arm_joints(urdf_file: str) -> list[str]:
+    """The movable (non-fixed) joints of an arm URDF in ``urdf/``, unprefixed, in file order (base to tip)."""
+    root = ET.parse(URDF_DIR / urdf_file).getroot()
+    return [el.get("name") for el in root.iter("joint") if el.get("type") != "fixed"]
+
+
 def joint_names(cfg: Mapping[str, Any] | None = None) -> list[str]:
-    """The 12 joint names in contract order (robot 1 then robot 2, joints 1..6)."""
+    """The cell's joint names in contract order: the robots in ``cfg`` order, each arm's joints base to tip
+    (the paper's cell: robot1_joint_1..6, robot2_joint_1..6)."""
     cfg = load_cell_config() if cfg is None else cfg
-    return [f"{rc['prefix']}joint_{i}" for rc in cfg["robots"].values() for i in range(1, 7)]
+    return [rc["prefix"] + j for rc in cfg["robots"].values() for j in arm_joints(rc["urdf"])]
 
 
 def nominal_posture(cfg: Mapping[str, Any] | None = None) -> np.ndarray:
