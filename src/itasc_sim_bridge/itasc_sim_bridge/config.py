@@ -76,6 +76,32 @@ DEFAULTS: dict[str, Any] = {
 #: Rate keys and the topic each one drives.
 RATE_KEYS = [k for k in DEFAULTS if k.startswith("rates.")]
 
+#: Rate [Hz] of a camera the cell names beyond camera1 and camera2 (its ``rates.<camera>`` default).
+CAMERA_RATE = 10.0
+OPTICAL_SUFFIX = "_optical_frame"
+
+
+def cell_cameras(cell_cfg: Mapping[str, Any]) -> list[str]:
+    """The cameras of a cell: one per frame ``<name>_optical_frame`` (tools, then fixed frames), by ``<name>``.
+
+    Each publishes ``/<name>/image_raw`` and ``/<name>/camera_info`` at ``rates.<name>`` Hz.
+    """
+    frames = [*(cell_cfg.get("tools") or {}), *(cell_cfg.get("fixed_frames") or {})]
+    return [f[: -len(OPTICAL_SUFFIX)] for f in frames if f.endswith(OPTICAL_SUFFIX) and len(f) > len(OPTICAL_SUFFIX)]
+
+
+def camera_rates(cell_cfg: Mapping[str, Any]) -> dict[str, float]:
+    """The parameters a cell adds to :data:`DEFAULTS`: ``rates.<camera>`` of its cameras not already there."""
+    keys = (f"rates.{cam}" for cam in cell_cameras(cell_cfg))
+    return {k: CAMERA_RATE for k in keys if k not in DEFAULTS}
+
+
+def cell_parameters(cell_config: str) -> dict[str, float]:
+    """:func:`camera_rates` of the cell the ``cell_config`` parameter names (``""``: config/cell.yaml)."""
+    from itasc_core.description.cell import load_cell_config
+
+    return camera_rates(load_cell_config(config_file(cell_config, "cell.yaml")))
+
 
 def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     """Nested mappings to dotted keys, as ROS 2 reads a parameter file."""
@@ -89,13 +115,15 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def merge(values: Mapping[str, Any]) -> dict[str, Any]:
-    """``DEFAULTS`` overridden by ``values``; unknown keys and wrong types raise ``ValueError``."""
-    cfg = dict(DEFAULTS)
+def merge(values: Mapping[str, Any], extra: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """``DEFAULTS`` (and the ``extra`` defaults of a cell, :func:`cell_parameters`) overridden by ``values``;
+    unknown keys and wrong types raise ``ValueError``."""
+    defaults = {**DEFAULTS, **(extra or {})}
+    cfg = dict(defaults)
     for k, v in values.items():
-        if k not in DEFAULTS:
-            raise ValueError(f"unknown sim parameter {k!r} (known: {', '.join(sorted(DEFAULTS))})")
-        d = DEFAULTS[k]
+        if k not in defaults:
+            raise ValueError(f"unknown sim parameter {k!r} (known: {', '.join(sorted(defaults))})")
+        d = defaults[k]
         if isinstance(d, bool):
             if not isinstance(v, bool):
                 raise ValueError(f"sim parameter {k!r} must be true or false, got {v!r}")
@@ -121,7 +149,8 @@ def load_sim_config(path: str | Path | None = None, node_name: str = "sim_bridge
         doc = yaml.safe_load(f) or {}
     for key in (node_name, f"/{node_name}", "/**"):
         if key in doc and "ros__parameters" in doc[key]:
-            return merge(flatten(doc[key]["ros__parameters"]))
+            values = flatten(doc[key]["ros__parameters"])
+            return merge(values, cell_parameters(str(values.get("cell_config", DEFAULTS["cell_config"]))))
     raise ValueError(f"{path}: no '{node_name}: ros__parameters:' section")
 
 

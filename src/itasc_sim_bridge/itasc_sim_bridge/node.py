@@ -24,9 +24,9 @@ import numpy as np
 
 USAGE = """usage: itasc-sim-bridge [--duration S] [--help] [--ros-args --params-file config/sim.yaml ...]
 
-The simulated iTASC robot cell (PyBullet): two 6-DOF arms, the workpiece, people,
-F/T sensor, laser distance sensor, laser scanner and two cameras, published as
-ROS 2 topics in sim time (/clock).
+The simulated iTASC robot cell (PyBullet): by default the paper's two 6-DOF arms, the workpiece,
+people, F/T sensor, laser distance sensor, laser scanner and two cameras, published as ROS 2
+topics in sim time (/clock); another cell_config has the parts its description names.
 
 options:
   --duration S   stop after S seconds of sim time (overrides the `duration` parameter; 0 = run until Ctrl-C)
@@ -35,7 +35,8 @@ options:
 Parameters (see config/sim.yaml): real_time_factor (1.0; 0 = as fast as possible), max_lag,
 lockstep, lockstep_timeout, wait_for_subscribers, wait_for_subscribers_timeout, wait_for_subscribers_settle, seed,
 joint_names, command_topics, rates.*, ft.*, laser_distance.*, scan.*, camera.*,
-calibration.robot2_base, calibration.workpiece, people_scenario, workpiece_config, environment_config.
+calibration.robot2_base, calibration.workpiece, people_scenario, cell_config, workpiece_config,
+environment_config.
 """
 
 
@@ -117,13 +118,16 @@ class SimBridge:
         from rclpy.node import Node
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
-        from itasc_sim_bridge.config import DEFAULTS, merge
+        from itasc_sim_bridge.config import DEFAULTS, cell_parameters, merge
         from itasc_sim_bridge.scene import Scene
 
         self.node = node = Node("sim_bridge")
         dyn = ParameterDescriptor(dynamic_typing=True)
         values = {k: node.declare_parameter(k, v, dyn).value for k, v in DEFAULTS.items()}
-        self.params = prm = merge(values)
+        # the cell's own parameters (the rates of cameras other than camera1 and camera2)
+        extra = cell_parameters(str(values["cell_config"]))
+        values.update({k: node.declare_parameter(k, v, dyn).value for k, v in extra.items()})
+        self.params = prm = merge(values, extra)
         if duration is not None:
             prm["duration"] = duration
         self.log = node.get_logger()
@@ -156,6 +160,9 @@ class SimBridge:
             )
         pr = float(prm["physics_rate"])
         self.periods = {key[6:]: period_steps(float(prm[key]), pr, key) for key in prm if key.startswith("rates.")}
+        for key in self.ABSENT_OFF:
+            if key not in self.pub:
+                self.periods[key] = 0  # the cell has no such sensor
         if self.periods["joint_states"] == 0:
             raise ValueError("rates.joint_states must be > 0: it is the control period")
         if not float(prm["max_lag"]) >= 0.0:
@@ -184,17 +191,24 @@ class SimBridge:
         from std_msgs.msg import String
 
         n = self.node
+        sc = self.scene
         self.pub = {
             "joint_states": n.create_publisher(JointState, "/joint_states", self.qos_reliable),
             "clock": n.create_publisher(Clock, "/clock", self.qos_sensor),
-            "ft_sensor": n.create_publisher(WrenchStamped, "/ft_sensor/wrench", self.qos_sensor),
-            "laser_distance": n.create_publisher(Range, "/laser_distance/range", self.qos_sensor),
-            "scan": n.create_publisher(LaserScan, "/scan", self.qos_sensor),
             "robot_description": n.create_publisher(String, "/robot_description", self.qos_latched),
             "ground_truth_people": n.create_publisher(PoseArray, "/sim/ground_truth/people", self.qos_reliable),
-            "ground_truth_contour": n.create_publisher(Path, "/sim/ground_truth/contour", self.qos_latched),
             "diagnostics": n.create_publisher(DiagnosticArray, "/diagnostics", self.qos_reliable),
         }
+        # the optional parts: a publisher only for what the cell has
+        if sc.ft is not None:
+            self.pub["ft_sensor"] = n.create_publisher(WrenchStamped, "/ft_sensor/wrench", self.qos_sensor)
+        if sc.laser is not None:
+            self.pub["laser_distance"] = n.create_publisher(Range, "/laser_distance/range", self.qos_sensor)
+        if sc.scanner is not None:
+            self.pub["scan"] = n.create_publisher(LaserScan, "/scan", self.qos_sensor)
+        if sc.workpiece is not None:
+            self.pub["ground_truth_contour"] = n.create_publisher(Path, "/sim/ground_truth/contour",
+                                                                  self.qos_latched)
         for cam in self.scene.cameras:
             self.pub[f"{cam}/image"] = n.create_publisher(Image, f"/{cam}/image_raw", self.qos_sensor)
             self.pub[f"{cam}/info"] = n.create_publisher(CameraInfo, f"/{cam}/camera_info", self.qos_sensor)
@@ -219,13 +233,23 @@ class SimBridge:
         return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
     def _publish_latched(self) -> None:
-        from geometry_msgs.msg import PoseStamped
-        from nav_msgs.msg import Path
         from std_msgs.msg import String
 
         self._send("robot_description", String(data=self.scene.nominal_urdf))
-        c = self.scene.workpiece.contour
         stamp = self._stamp(self.scene.time)
+        if self.scene.workpiece is not None:
+            self._send("ground_truth_contour", self._contour_path(stamp))
+        if self.tf_type is not None:
+            self._send("tf_static", self.tf_type(transforms=[
+                self._transform(par, ch, stamp) for par, ch, fixed in self.scene.frames() if fixed
+            ]))
+
+    def _contour_path(self, stamp: Any) -> Any:
+        """The workpiece's true contour as a Path in ``workpiece``, a pose every 5 mm of arc."""
+        from geometry_msgs.msg import PoseStamped
+        from nav_msgs.msg import Path
+
+        c = self.scene.workpiece.contour
         path = Path()
         path.header.frame_id = "workpiece"
         path.header.stamp = stamp
@@ -239,11 +263,7 @@ class SimBridge:
             yaw = math.atan2(t[1], t[0])
             ps.pose.orientation.z, ps.pose.orientation.w = math.sin(yaw / 2), math.cos(yaw / 2)
             path.poses.append(ps)
-        self._send("ground_truth_contour", path)
-        if self.tf_type is not None:
-            self._send("tf_static", self.tf_type(transforms=[
-                self._transform(par, ch, stamp) for par, ch, fixed in self.scene.frames() if fixed
-            ]))
+        return path
 
     def _transform(self, parent: str, child: str, stamp: Any) -> Any:
         from geometry_msgs.msg import TransformStamped
@@ -307,8 +327,10 @@ class SimBridge:
         finally:
             self.done.set()
 
-    #: what a controller needs from the cell: the topics ``wait_for_subscribers`` counts on
+    #: what a controller needs from the cell: the topics ``wait_for_subscribers`` counts on (those the cell has)
     CONTROLLER_INPUTS = ("joint_states", "ft_sensor", "laser_distance")
+    #: sensors whose rate is 0 in a cell without them
+    ABSENT_OFF = ("ft_sensor", "laser_distance", "scan")
 
     def _wait_for_subscribers(self) -> None:
         """Hold time 0 until the controller (and a recorder) are matched on every controller input.
@@ -321,7 +343,7 @@ class SimBridge:
         if need <= 0:
             return
         deadline = time.monotonic() + float(self.params["wait_for_subscribers_timeout"])
-        pubs = [self.pub[k] for k in self.CONTROLLER_INPUTS]
+        pubs = [self.pub[k] for k in self.CONTROLLER_INPUTS if k in self.pub]
         while not self.done.is_set():
             counts = {p.topic_name: p.get_subscription_count() for p in pubs}
             short = {t: n for t, n in counts.items() if n < need}
@@ -502,7 +524,7 @@ class SimBridge:
 
         s = self.stats
         j = self.scene.joints
-        contact = self.scene.ft.contact
+        contact = self.scene.ft.contact if self.scene.ft is not None else None
         status = DiagnosticStatus(name="sim_bridge: cell", hardware_id="itasc_sim")
         faults = []
         if s["lockstep_timeouts"]:

@@ -3,7 +3,11 @@
 :class:`Scene` loads the *true* cell URDF (``build_cell_urdf`` with the
 calibration errors of ``config/sim.yaml``) into a DIRECT-mode PyBullet client,
 adds the workpiece plate (a concave triangle mesh carried by robot 1), the room
-and the people, and owns the sensors. Time advances in physics steps of
+and the people, and owns the sensors. Each part is there only if the cell
+description (``cell_config``) has its frame: the workpiece (``workpiece``), the
+F/T sensor on its probe (``ft_sensor`` and ``probe``), the laser distance sensor
+(``laser_distance``), the laser scanner (``laser_scanner``) and one camera per
+``<name>_optical_frame``. Time advances in physics steps of
 ``1 / physics_rate`` (1 kHz): each step integrates the commanded joint
 velocities (:mod:`itasc_sim_bridge.robots`).
 
@@ -32,7 +36,7 @@ from itasc_core.description.cell import (
     nominal_posture,
 )
 from itasc_sim_bridge.bullet import load_urdf_text
-from itasc_sim_bridge.config import DEFAULTS, config_file, merge
+from itasc_sim_bridge.config import DEFAULTS, camera_rates, cell_cameras, config_file, merge
 from itasc_sim_bridge.robots import JointLimits, VelocityControlledJoints, solve_frame_ik
 from itasc_sim_bridge.sensors.ft_sensor import FTSensor
 from itasc_sim_bridge.sensors.laser_distance import LaserDistance
@@ -40,6 +44,11 @@ from itasc_sim_bridge.workpiece import Workpiece, plate_mesh
 
 # seed offsets: each sensor gets its own noise stream from the one `seed` parameter
 _SEED_FT, _SEED_LASER, _SEED_SCAN, _SEED_CAM1, _SEED_CAM2, _SEED_PEOPLE = range(6)
+
+
+def _camera_seed(i: int) -> int:
+    """Seed offset of the cell's ``i``-th camera: the first two as ever, further ones after the people's."""
+    return _SEED_CAM1 + i if i < 2 else _SEED_PEOPLE + i - 1
 
 
 def _matrix(pos: Sequence[float], quat: Sequence[float]) -> np.ndarray:
@@ -54,7 +63,9 @@ class Scene:
 
     ``params`` are the sim parameters (:data:`itasc_sim_bridge.config.DEFAULTS`
     names); ``people``, ``environment`` and ``cameras`` switch those parts
-    off for tests that do not need them.
+    off for tests that do not need them. Parts the cell does not describe are
+    ``None`` (:attr:`workpiece`, :attr:`ft`, :attr:`laser`, :attr:`scanner`);
+    :attr:`cameras` holds the cell's cameras by name.
     """
 
     def __init__(
@@ -65,15 +76,20 @@ class Scene:
         environment: bool = True,
         cameras: bool = True,
     ):
-        self.params = merge(params or {})
+        params = dict(params or {})
+        self.cell_cfg = load_cell_config(
+            config_file(str(params.get("cell_config", DEFAULTS["cell_config"])), "cell.yaml")
+        )
+        self.camera_names = cell_cameras(self.cell_cfg)
+        self.params = merge(params, camera_rates(self.cell_cfg))
         prm = self.params
         self.dt = 1.0 / float(prm["physics_rate"])
         self.step_count = 0
-        self.cell_cfg = load_cell_config(config_file(prm["cell_config"], "cell.yaml"))
         self.errors = CellErrors(
             robot2_base=tuple(float(v) for v in prm["calibration.robot2_base"]),
             workpiece=tuple(float(v) for v in prm["calibration.workpiece"]),
         )
+        self._check_calibration()
         self.true_urdf = build_cell_urdf(self.cell_cfg, self.errors)
         self.nominal_urdf = build_cell_urdf(self.cell_cfg)
         self.joint_names = joint_names(self.cell_cfg)
@@ -82,10 +98,13 @@ class Scene:
         self._poses: dict = {}
         self._people_t: float | None = None
         self.people = None
+        self.workpiece: Workpiece | None = None
+        self.workpiece_body: int | None = None
         self.client = p.connect(p.DIRECT)
         try:
             self._load_cell()
-            self._load_workpiece(config_file(prm["workpiece_config"], "workpiece.yaml"))
+            if self.has_frame("workpiece"):
+                self._load_workpiece(config_file(prm["workpiece_config"], "workpiece.yaml"))
             self.environment_ids: list[int] = []
             env_path = config_file(prm["environment_config"], "environment.yaml")
             if environment and env_path is not None:
@@ -106,6 +125,17 @@ class Scene:
         self.sync(people=True)
 
     # --- construction -----------------------------------------------------------------
+    def has_frame(self, name: str) -> bool:
+        """Whether the cell description has a tool or fixed frame ``name`` (a part of the cell)."""
+        return name in (self.cell_cfg.get("tools") or {}) or name in (self.cell_cfg.get("fixed_frames") or {})
+
+    def _check_calibration(self) -> None:
+        """Refuse calibration errors for parts the cell does not have: they would silently do nothing."""
+        for key, part, present in (("robot2_base", "robot 2", "robot2" in self.cell_cfg["robots"]),
+                                   ("workpiece", "workpiece", self.has_frame("workpiece"))):
+            if not present and any(float(v) != 0.0 for v in self.params[f"calibration.{key}"]):
+                raise ValueError(f"calibration.{key} is set but the cell has no {part}: set it to zeros")
+
     def _load_cell(self) -> None:
         prm = self.params
         self.body = load_urdf_text(self.client, self.true_urdf)
@@ -163,37 +193,48 @@ class Scene:
     def _make_sensors(self, cameras: bool) -> None:
         prm = self.params
         seed = int(prm["seed"]) * 10
-        probe = self.cell_cfg["probe"]
-        self.probe_radius = float(probe["radius"])
-        self.ft = FTSensor(
-            self.workpiece.contour, self.workpiece.thickness, self.probe_radius,
-            float(probe["mass"]), probe["com"],
-            stiffness=float(prm["ft.stiffness"]), friction=float(prm["ft.friction"]),
-            bias=prm["ft.bias"], noise_force_std=float(prm["ft.noise_force_std"]),
-            noise_torque_std=float(prm["ft.noise_torque_std"]), seed=seed + _SEED_FT,
-        )
-        self.laser = LaserDistance(
-            self.client, float(prm["laser_distance.range_min"]), float(prm["laser_distance.range_max"]),
-            float(prm["laser_distance.noise_std"]), seed + _SEED_LASER,
-            float(prm["laser_distance.field_of_view"]),
-        )
-        from itasc_sim_bridge.sensors.laser_scanner import LaserScanner
+        self.ft: FTSensor | None = None
+        self.probe_radius: float | None = None
+        if self.has_frame("probe") or self.has_frame("ft_sensor"):
+            missing = [n for n in ("probe", "ft_sensor", "workpiece") if not self.has_frame(n)]
+            if missing or "probe" not in self.cell_cfg:
+                raise ValueError("the F/T sensor needs the frames probe, ft_sensor and workpiece (the contact it "
+                                 f"measures) and a 'probe' section; the cell lacks {missing or ['probe section']}")
+            probe = self.cell_cfg["probe"]
+            self.probe_radius = float(probe["radius"])
+            self.ft = FTSensor(
+                self.workpiece.contour, self.workpiece.thickness, self.probe_radius,
+                float(probe["mass"]), probe["com"],
+                stiffness=float(prm["ft.stiffness"]), friction=float(prm["ft.friction"]),
+                bias=prm["ft.bias"], noise_force_std=float(prm["ft.noise_force_std"]),
+                noise_torque_std=float(prm["ft.noise_torque_std"]), seed=seed + _SEED_FT,
+            )
+        self.laser: LaserDistance | None = None
+        if self.has_frame("laser_distance"):
+            self.laser = LaserDistance(
+                self.client, float(prm["laser_distance.range_min"]), float(prm["laser_distance.range_max"]),
+                float(prm["laser_distance.noise_std"]), seed + _SEED_LASER,
+                float(prm["laser_distance.field_of_view"]),
+            )
+        self.scanner = None
+        if self.has_frame("laser_scanner"):
+            from itasc_sim_bridge.sensors.laser_scanner import LaserScanner
 
-        self.scanner = LaserScanner(
-            self.client, self.frame_pose_static("laser_scanner"), n_beams=int(prm["scan.n_beams"]),
-            fov=np.deg2rad(float(prm["scan.fov_deg"])), range_min=float(prm["scan.range_min"]),
-            range_max=float(prm["scan.range_max"]), noise_std=float(prm["scan.noise_std"]),
-            seed=seed + _SEED_SCAN,
-        )
+            self.scanner = LaserScanner(
+                self.client, self.frame_pose_static("laser_scanner"), n_beams=int(prm["scan.n_beams"]),
+                fov=np.deg2rad(float(prm["scan.fov_deg"])), range_min=float(prm["scan.range_min"]),
+                range_max=float(prm["scan.range_max"]), noise_std=float(prm["scan.noise_std"]),
+                seed=seed + _SEED_SCAN,
+            )
         self.cameras: dict[str, Any] = {}
         if cameras:
             from itasc_sim_bridge.sensors.camera import Camera
 
-            for i, name in enumerate(("camera1", "camera2")):
+            for i, name in enumerate(self.camera_names):
                 self.cameras[name] = Camera(
                     self.client, int(prm["camera.width"]), int(prm["camera.height"]),
                     float(prm["camera.fov_y_deg"]), float(prm["camera.near"]), float(prm["camera.far"]),
-                    noise_std=float(prm["camera.noise_std"]), seed=seed + _SEED_CAM1 + i,
+                    noise_std=float(prm["camera.noise_std"]), seed=seed + _camera_seed(i),
                 )
 
     def frame_pose_static(self, name: str) -> np.ndarray:
@@ -233,8 +274,9 @@ class Scene:
             # matrices are built on demand: most syncs need only a few frames
             self._raw_states = dict(zip(self._links, states, strict=True))
             self._poses = {}
-            st = states[self._links.index(self.link_index["workpiece"])]
-            p.resetBasePositionAndOrientation(self.workpiece_body, st[4], st[5], physicsClientId=self.client)
+            if self.workpiece_body is not None:
+                st = self._raw_states[self.link_index["workpiece"]]
+                p.resetBasePositionAndOrientation(self.workpiece_body, st[4], st[5], physicsClientId=self.client)
             self._dirty = False
         if people and self.people is not None and self._people_t != self.time:
             self.people.update(self.time)
@@ -264,24 +306,32 @@ class Scene:
         return np.linalg.inv(self.frame_pose(parent)) @ self.frame_pose(child)
 
     # --- sensors ------------------------------------------------------------------------------
+    def _sensor(self, sensor: Any, what: str) -> Any:
+        """``sensor``, or ``LookupError`` saying the cell has no ``what``."""
+        if sensor is None:
+            raise LookupError(f"the cell ({self.params['cell_config'] or 'cell.yaml'}) has no {what}")
+        return sensor
+
     def ft_wrench(self) -> np.ndarray:
         """The F/T reading ``[f, tau]`` in ``ft_sensor`` (see :mod:`sensors.ft_sensor`)."""
-        return self.ft.measure(
+        return self._sensor(self.ft, "F/T sensor").measure(
             self.time, self.frame_pose("ft_sensor"), self.frame_pose("probe"), self.frame_pose("workpiece")
         )
 
     def laser_range(self) -> float:
         """The laser distance reading [m] (``inf``: no return)."""
+        laser = self._sensor(self.laser, "laser distance sensor")
         self.sync(people=True)
-        return self.laser.measure(self.frame_pose("laser_distance"))
+        return laser.measure(self.frame_pose("laser_distance"))
 
     def scan(self) -> np.ndarray:
         """One laser scan (ranges, ``inf``: no return)."""
+        scanner = self._sensor(self.scanner, "laser scanner")
         self.sync(people=True)
-        return self.scanner.scan()
+        return scanner.scan()
 
     def render(self, camera: str) -> np.ndarray:
-        """``(H, W, 3)`` uint8 rgb image of ``camera1`` or ``camera2``."""
+        """``(H, W, 3)`` uint8 rgb image of one of :attr:`cameras` (``camera1``, ``camera2`` in the paper's cell)."""
         self.sync(people=True)
         return self.cameras[camera].render(self.frame_pose(f"{camera}_optical_frame"))
 
@@ -301,7 +351,7 @@ class Scene:
         if q.shape != (len(self.joint_names),):
             raise ValueError(f"need {len(self.joint_names)} joint values")
         self.joints.reset(q)
-        if not slide:
+        if not slide and self.ft is not None:
             self.ft.forget_motion()
         self._dirty = True
 
