@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from itasc_core.control.solver import Level, PrioritySolver
-from itasc_core.controller import Controller, Reading, make_ekf
+from itasc_core.controller import ExternalEstimate, Reading, make_ekf
 from itasc_core.description import cell
 from itasc_core.estimation.measurements import MeasurementModel
 from itasc_core.tasks import camera_pointing as cp
@@ -328,46 +328,69 @@ def test_joint_weights_give_the_contour_motion_to_robot_2():
         cf.make_controller(task)
 
 
-def _simulate_camera_task(task, q, target, duration=6.0, dt=0.01, solver=None):
-    ekf = make_ekf(task, 0.5, np.eye(3) * 1.0, np.eye(3) * 0.1)
-    ekf.reset(np.array(target(0.0)[0]) + 0.1)
-    ctl = Controller(task, ekf, solver)
-    rng = np.random.default_rng(0)
+CAMERA_CELL = cp.load_cell(cp.load_config())
+CAMERA_NOMINAL = cell.nominal_posture(CAMERA_CELL)
+
+
+def _simulate_camera_task(task, q, person, duration=6.0, dt=0.01, solver=None):
+    """The camera task fed the person's true floor position and velocity as the tracker's estimate; joint
+    velocities integrated. Returns (t, head in the camera frame, q, step result) per step."""
+    ctl = cp.make_controller(task, solver)
     log = []
     t = 0.0
+    head = float(task.params["head_height"])
     while t < duration:
-        pos, _ = target(t)
-        task.scene.update(q)
-        C = task.scene.pose("camera")
-        p_cam = np.linalg.inv(C) @ np.array([*pos, 1.0])
-        readings = [Reading(f"target_{n}", float(p_cam[i]) + rng.normal(0, 0.002)) for i, n in enumerate("xyz")]
-        res = ctl.step(t, q, readings)
+        xy, v = person(t)
+        res = ctl.step(t, q, (), [ExternalEstimate(["x_t", "y_t"], xy, v, np.eye(2) * 1e-4, np.eye(2) * 1e-4, t)])
         assert not res.fault
-        log.append((t, p_cam[:3].copy(), q.copy(), res))
+        task.scene.update(q)
+        p_cam = np.linalg.solve(task.scene.pose("camera_optical_frame"), np.array([*xy, head, 1.0]))[:3]
+        log.append((t, p_cam, q.copy(), res))
         q = q + dt * res.qdot
         t += dt
     return log
 
 
+def test_second_task_is_built_from_the_camera_cell():
+    task = cp.build()
+    assert task.scene.joint_names == [f"arm_joint_{i}" for i in range(1, 8)]
+    assert task.uncertainty == ["x_t", "y_t"]
+    assert [m.external for m in task.measurements] == [True, True]
+    nominal = [c.desired for c in task.constraints if c.name.startswith("posture")]
+    assert np.allclose(nominal, CAMERA_NOMINAL)
+    # a person whose head (head_height above the floor) is on the nominal camera's optical axis, s ahead
+    task.scene.update(CAMERA_NOMINAL)
+    cam = task.scene.pose("camera_optical_frame")
+    head_height = float(task.params["head_height"])
+    s_axis = (head_height - cam[2, 3]) / cam[2, 2]
+    task.initialise(CAMERA_NOMINAL, cam[:2, 3] + s_axis * cam[:2, 2])
+    assert s_axis > 1.0 and np.allclose(task.y[:3], [0.0, 0.0, s_axis], atol=1e-9)
+    task.initialise(CAMERA_NOMINAL, np.array([0.3, -2.5]))
+    expected = np.linalg.solve(cam, np.array([0.3, -2.5, head_height, 1.0]))[:3]
+    assert np.allclose(task.y[:3], expected, atol=1e-9)
+
+
 def test_second_task_keeps_the_target_centred_at_a_minimum_distance():
-    task = cp.build(min_distance=0.8)
+    task = cp.build()
+    d_min = float(task.params["min_distance"])
 
-    def target(t):  # walks towards the arm, closer than the minimum distance, and sideways
-        return np.array([1.6 - 0.12 * min(t, 7.0), 0.3 * np.sin(0.5 * t), 0.6]), None
+    def person(t):  # walks towards the camera, closer than the minimum distance, and sideways
+        return np.array([0.4 * math.sin(0.5 * t), -2.6 + 0.15 * min(t, 7.0)]), \
+            np.array([0.2 * math.cos(0.5 * t), 0.15 if t < 7.0 else 0.0])
 
-    log = _simulate_camera_task(task, cp.NOMINAL.copy(), target, duration=9.0)
-    late = [p for t, p, _, _ in log if t > 3.0]
-    late = np.array(late)
+    log = _simulate_camera_task(task, CAMERA_NOMINAL.copy(), person, duration=9.0)
+    late = np.array([p for t, p, _, _ in log if t > 3.0])
     assert np.abs(late[:, 0]).max() < 0.02 and np.abs(late[:, 1]).max() < 0.02
-    assert min(p[2] for _, p, _, _ in log) >= 0.8 - 0.01
-    # without the limit the target (at 0.76 m from the base at the end) would come much closer
-    assert log[-1][1][2] < 0.85
+    assert min(p[2] for _, p, _, _ in log) >= d_min - 0.01
+    # the head ends 1.55 m in front of the nominal camera's position: the limit holds it at its distance
+    assert log[-1][1][2] < d_min + 0.05
 
 
 def test_second_task_loop_and_A_B_against_finite_differences():
     task = cp.build()
-    u = np.array([1.5, 0.2, 0.5])
-    task.initialise(cp.NOMINAL + 0.1, u)
+    u = np.array([0.5, -2.2])
+    q = CAMERA_NOMINAL + 0.1
+    task.initialise(q, u)
     A, B = task.A.copy(), task.B.copy()
     c0 = task.models[0].chi_f.copy()
 
@@ -376,31 +399,43 @@ def test_second_task_loop_and_A_B_against_finite_differences():
         task.chi_f[:] = task.models[0].close(uu, chi_f0=c0, tol=1e-14)
         return task.C_q @ q + task.C_f @ task.chi_f + task.c
 
-    q = cp.NOMINAL + 0.1
     fdA = np.array([(y(q + H * e, u) - y(q - H * e, u)) / (2 * H) for e in np.eye(7)]).T
-    fdB = np.array([(y(q, u + H * e) - y(q, u - H * e)) / (2 * H) for e in np.eye(3)]).T
+    fdB = np.array([(y(q, u + H * e) - y(q, u - H * e)) / (2 * H) for e in np.eye(2)]).T
     assert np.linalg.norm(A - fdA) <= 1e-6 * np.linalg.norm(A)
     assert np.linalg.norm(B - fdB) <= 1e-6 * np.linalg.norm(B)
 
 
 def test_secondary_constraints_drive_the_free_joints_to_the_nominal_posture():
     task = cp.build()
-    q0 = cp.NOMINAL + np.array([0.3, -0.1, 0.4, 0.1, -0.3, 0.1, 0.5])
-    log = _simulate_camera_task(task, q0, lambda t: (np.array([1.6, 0.0, 0.6]), None), duration=10.0)
+    q0 = CAMERA_NOMINAL + np.array([0.3, -0.1, 0.4, 0.1, -0.3, 0.1, 0.5])
+    log = _simulate_camera_task(task, q0, lambda t: (np.array([0.3, -2.5]), np.zeros(2)), duration=10.0)
     q_end = log[-1][2]
     # the primaries are met; the posture error left is only what they need
     assert np.abs(log[-1][1][:2]).max() < 0.01
-    assert np.linalg.norm(q_end - cp.NOMINAL) < 0.5 * np.linalg.norm(q0 - cp.NOMINAL)
+    assert np.linalg.norm(q_end - CAMERA_NOMINAL) < 0.5 * np.linalg.norm(q0 - CAMERA_NOMINAL)
 
 
 def test_joint_speeds_stay_bounded_near_a_singular_configuration():
     task = cp.build()
     q = np.zeros(7)  # arm straight up: shoulder, elbow and wrist aligned
     q[3] = 1e-3
-    task.initialise(q, np.array([1.2, 0.0, 2.0]))
+    task.initialise(q, np.array([0.5, -2.0]))
     solver = PrioritySolver(7)  # no joint limits: the damping alone must bound the speeds
     qdot = solver.solve(task.levels(0.0)).qdot
     assert np.isfinite(qdot).all() and np.abs(qdot).max() < 50.0
+
+
+def test_second_task_rows_wait_for_the_person():
+    """Before the tracker's first estimate (and once it is older than person_timeout) the camera rows are off:
+    the estimator's prior person is no person."""
+    task = cp.build()
+    ctl = cp.make_controller(task)
+    res = ctl.step(0.0, CAMERA_NOMINAL)
+    assert set(res.switched_off) == set(cp.PERSON_CONSTRAINTS)
+    est = ExternalEstimate(["x_t", "y_t"], np.array([0.5, -2.5]), np.zeros(2))
+    assert not ctl.step(0.01, CAMERA_NOMINAL, (), [est]).switched_off
+    late = ctl.step(0.02 + float(task.params["person_timeout"]), CAMERA_NOMINAL)
+    assert set(late.switched_off) == set(cp.PERSON_CONSTRAINTS)
 
 
 def test_controller_survives_bad_input_and_stops_on_request():

@@ -60,7 +60,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from scipy.spatial.transform import Rotation
 
 from itasc_core.description import cell
@@ -72,6 +71,8 @@ from itasc_core.model.loop import Attachment, Loop
 from itasc_core.model.robots import RobotScene
 from itasc_core.model.task import Task
 from itasc_core.supervision import CameraPriority
+from itasc_core.tasks.config import estimator_and_solver, load_task_config
+from itasc_core.tasks.config import per_joint as _per_joint
 
 UNCERTAINTY = ["y_u", "theta_u", "x_p", "y_p", "h_u", "alpha_u", "beta_u"]
 PLANE = ["h_u", "alpha_u", "beta_u"]
@@ -91,12 +92,7 @@ SECONDARY_LEVEL = 2
 
 def load_config(path: str | Path | None = None) -> dict[str, Any]:
     """``config/task_contour_following.yaml`` (the ``contour_following`` section)."""
-    path = Path(path) if path is not None else cell.find_config_dir() / "task_contour_following.yaml"
-    with open(path, encoding="utf-8") as f:
-        doc = yaml.safe_load(f)
-    if not isinstance(doc, dict) or "contour_following" not in doc:
-        raise ValueError(f"{path}: no 'contour_following' section")
-    return doc["contour_following"]
+    return load_task_config(path, "task_contour_following.yaml", "contour_following")
 
 
 def _trans(x: float = 0.0, y: float = 0.0, z: float = 0.0) -> np.ndarray:
@@ -232,14 +228,6 @@ class ContourModel:
             # chi_f relative to the (unchanged) real f1 stays valid
             task.chi_u = chi_u
         self._record()
-
-
-def _per_joint(value, n: int, name: str) -> list[float]:
-    """One number for every joint, or a list of ``n`` numbers (in the scene's joint order)."""
-    values = [float(value)] * n if np.isscalar(value) else [float(v) for v in value]
-    if len(values) != n or not all(math.isfinite(v) and v >= 0.0 for v in values):
-        raise ValueError(f"{name}: one number >= 0 or {n} of them (one per joint), got {value!r}")
-    return values
 
 
 def _guess_b(scene: RobotScene, chi_u: np.ndarray) -> np.ndarray:
@@ -515,16 +503,11 @@ def apply_camera_priority(camera: CameraPriority, task: Task, solver, t: float, 
 
 def make_controller(task: ContourFollowingTask, solver=None, phase: str = APPROACH):
     """The controller of the paper's task: estimator from the config, gates, holds and phases."""
-    from itasc_core.control.solver import PrioritySolver
-    from itasc_core.controller import Controller, Drift, Gate, Hold, make_ekf
+    from itasc_core.controller import Controller, Drift, Gate, Hold
 
     p = task.params
     e = p["ekf"]
-    ekf = make_ekf(task, e["accel_noise"], np.diag(e["P0_pos"]), np.diag(e["P0_vel"]))
-    if solver is None:
-        # one per joint (named in the error); the solver refuses weights that are not > 0
-        wq = _per_joint(p.get("joint_weights", 1.0), task.scene.n, "joint_weights")
-        solver = PrioritySolver(task.scene.n, joint_weights=wq, qdot_max=task.scene.velocity_limit)
+    ekf, solver = estimator_and_solver(task, p, solver)
     phases = ContourPhases(task)
     ctl = Controller(
         task, ekf, solver,
