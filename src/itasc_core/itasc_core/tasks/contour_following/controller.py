@@ -2,17 +2,10 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from itasc_core.control.solver import PrioritySolver
-from itasc_core.controller import Controller, Drift, Gate, Hold, make_ekf
-from itasc_core.tasks.contour_following.model import (
-    PERSON_CONSTRAINTS,
-    PLANE,
-    UNCERTAINTY,
-    ContourFollowingTask,
-    _per_joint,
-)
+from itasc_core.controller import Controller, Drift, Gate, Hold
+from itasc_core.tasks.config import estimator_and_solver
+from itasc_core.tasks.contour_following.model import PERSON_CONSTRAINTS, PLANE, UNCERTAINTY, ContourFollowingTask
 from itasc_core.tasks.contour_following.phases import APPROACH, ContourPhases
 
 
@@ -21,11 +14,7 @@ def make_controller(task: ContourFollowingTask, solver: PrioritySolver | None = 
     """The controller of the paper's task: estimator from the config, gates, holds and phases."""
     p = task.params
     e = p["ekf"]
-    ekf = make_ekf(task, e["accel_noise"], np.diag(e["P0_pos"]), np.diag(e["P0_vel"]))
-    if solver is None:
-        # one per joint (named in the error); the solver refuses weights that are not > 0
-        wq = _per_joint(p.get("joint_weights", 1.0), task.scene.n, "joint_weights")
-        solver = PrioritySolver(task.scene.n, joint_weights=wq, qdot_max=task.scene.velocity_limit)
+    ekf, solver = estimator_and_solver(task, p, solver)
     phases = ContourPhases(task)
     ctl = Controller(
         task, ekf, solver,

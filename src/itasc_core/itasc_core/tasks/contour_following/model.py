@@ -60,7 +60,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 from scipy.spatial.transform import Rotation
 
 from itasc_core.description import cell
@@ -71,6 +70,8 @@ from itasc_core.model.constraints import Constraint, Output
 from itasc_core.model.loop import Attachment, Loop
 from itasc_core.model.robots import RobotScene
 from itasc_core.model.task import Task
+from itasc_core.tasks.config import load_task_config
+from itasc_core.tasks.config import per_joint as _per_joint
 
 UNCERTAINTY = ["y_u", "theta_u", "x_p", "y_p", "h_u", "alpha_u", "beta_u"]
 PLANE = ["h_u", "alpha_u", "beta_u"]
@@ -90,12 +91,7 @@ SECONDARY_LEVEL = 2
 
 def load_config(path: str | Path | None = None) -> dict[str, Any]:
     """``config/task_contour_following.yaml`` (the ``contour_following`` section)."""
-    path = Path(path) if path is not None else cell.find_config_dir() / "task_contour_following.yaml"
-    with open(path, encoding="utf-8") as f:
-        doc = yaml.safe_load(f)
-    if not isinstance(doc, dict) or "contour_following" not in doc:
-        raise ValueError(f"{path}: no 'contour_following' section")
-    return doc["contour_following"]
+    return load_task_config(path, "task_contour_following.yaml", "contour_following")
 
 
 def _trans(x: float = 0.0, y: float = 0.0, z: float = 0.0) -> np.ndarray:
@@ -231,14 +227,6 @@ class ContourModel:
             # chi_f relative to the (unchanged) real f1 stays valid
             task.chi_u = chi_u
         self._record()
-
-
-def _per_joint(value, n: int, name: str) -> list[float]:
-    """One number for every joint, or a list of ``n`` numbers (in the scene's joint order)."""
-    values = [float(value)] * n if np.isscalar(value) else [float(v) for v in value]
-    if len(values) != n or not all(math.isfinite(v) and v >= 0.0 for v in values):
-        raise ValueError(f"{name}: one number >= 0 or {n} of them (one per joint), got {value!r}")
-    return values
 
 
 def _guess_b(scene: RobotScene, chi_u: np.ndarray) -> np.ndarray:
