@@ -22,9 +22,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from itasc_core.control.drive_limits import DriveLimits, commanded_acceleration
 from itasc_core.controller import ExternalEstimate
 from itasc_core.description.cell import find_config_dir, pose_matrix
-from itasc_core.supervision import acceleration_box, commanded_acceleration, drive_command, joint_velocity_bounds
 from itasc_core.tasks import camera_pointing as cp
 from itasc_people_tracker.tracker import PeopleTracker, TrackerConfig, regions_from_flat
 from itasc_sim_bridge.config import load_sim_config
@@ -83,8 +83,9 @@ def run_closed_loop(scenario: str, duration: float, truth: bool = False, task_cf
     sim_prm = {**load_sim_config(CONFIG / "sim_camera_cell.yaml"), "people_scenario": scenario}
     tracker = PeopleTracker(tracker_config())
     accel = commanded_acceleration(sim_prm["acceleration_limits"], solver_prm["acceleration_share"], task.scene.n)
-    horizon, margin = float(solver_prm["joint_limit_horizon"]), float(solver_prm["joint_limit_margin"])
-    sc = task.scene
+    drive = ctl.drive_limits = DriveLimits.for_scene(
+        task.scene, accel, margin=float(solver_prm["joint_limit_margin"]),
+        horizon=float(solver_prm["joint_limit_horizon"]), period=PERIOD)
     log, errors, pending = [], [], []
     recoveries, first = 0, None
     with Scene(sim_prm, cameras=False) as sim:
@@ -114,12 +115,11 @@ def run_closed_loop(scenario: str, duration: float, truth: bool = False, task_cf
             externals = [e for due, e in pending if due <= k]
             pending = [(due, e) for due, e in pending if due > k]
             q, qdot_now = sim.joints.q.copy(), sim.joints.qdot.copy()
-            lo, hi = joint_velocity_bounds(q, sc.lower, sc.upper, sc.velocity_limit, horizon, margin)
-            ctl.set_joint_limits(lo, hi, acceleration_box(lo, hi, qdot_now, accel, PERIOD))
+            drive.prepare(q, qdot_now, t)
             res = ctl.step(t, q, (), externals)
             assert not res.fault, res.fault
             recoveries += res.box_recovery
-            cmd, _ = drive_command(res.qdot, ctl.limits_of(res), qdot_now, accel, PERIOD, lo, hi)
+            cmd = drive.command(res.qdot, ctl.last_solved)
             sim.command(cmd)
             if first is None and externals:
                 first = t
