@@ -59,3 +59,35 @@ def test_every_declared_parameter_is_in_the_config_file() -> None:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.ros
+def test_every_listed_task_runs_in_the_node() -> None:
+    """Each task ``itasc-task-info --list`` shows is one the node builds, with its inputs subscribed and its
+    publications and services offered; the node names an unknown one and exits."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from itasc_core import tasks
+    from itasc_core.nodes.solver_node import SolverNode
+
+    names = sorted(tasks.registered())
+    assert {"contour_following", "camera_pointing", "laser_standoff"} <= set(names)
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        for name in names:
+            node = SolverNode(context=context, parameter_overrides=[Parameter("task", value=name)])
+            try:
+                rt = node.runtime
+                assert rt.name == name and node.ctl is rt.controller
+                subscribed = {s.topic_name for s in node.subscriptions}
+                assert {i.topic for i in rt.inputs} | {"/joint_states"} <= subscribed, name
+                assert {p.topic for p in rt.publications} <= {p.topic_name for p in node.publishers}, name
+                assert node.n == rt.task.scene.n
+            finally:
+                node.destroy_node()
+        with pytest.raises(SystemExit, match="unknown task 'no_such_task'.*contour_following"):
+            SolverNode(context=context, parameter_overrides=[Parameter("task", value="no_such_task")])
+    finally:
+        rclpy.try_shutdown(context=context)

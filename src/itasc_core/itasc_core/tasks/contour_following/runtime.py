@@ -221,7 +221,8 @@ class ContourFollowingRuntime(TaskRuntime):
         super().on_inputs(batch, step)
 
     def on_input(self, key: str, stamp: float, msg: Any, step: StepInputs) -> None:
-        getattr(self, f"_on_{key}")(stamp, msg, step)
+        handler = {"ft": self._on_ft, "range": self._on_range, "person": self._on_person, "tangent": self._on_tangent}
+        handler[key](stamp, msg, step)
 
     def _on_ft(self, stamp: float, msg: Any, step: StepInputs) -> None:
         w = msg.wrench.force
