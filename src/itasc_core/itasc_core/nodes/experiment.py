@@ -79,17 +79,46 @@ def child_specs(cfg: dict[str, Any], args: argparse.Namespace, config_dir: Path,
     return specs
 
 
+def check_task(cfg: dict[str, Any], config_dir: Path) -> None:
+    """Load the solver's task with its configuration (from the solver node's parameter files and
+    overrides) before anything starts: SystemExit naming the file, the key and what is expected."""
+    from itasc_core import tasks
+
+    node = cfg["nodes"].get(cfg.get("solver_node", "solver"))
+    if node is None:
+        return
+    prm: dict[str, Any] = {}
+    for f in node.get("params_files", []):
+        try:
+            doc = yaml.safe_load((config_dir / f).read_text(encoding="utf-8")) or {}
+        except (OSError, yaml.YAMLError) as e:
+            raise SystemExit(f"itasc-experiment: cannot read {config_dir / f}: {e}") from None
+        for section in doc.values():
+            if isinstance(section, dict):
+                prm.update(section.get("ros__parameters", {}))
+    prm.update(node.get("parameters", {}))
+    task_config = str(prm.get("task_config", "") or "")
+    if task_config and not Path(task_config).is_absolute():
+        task_config = str(config_dir / task_config)
+    try:
+        tasks.load(str(prm.get("task", "contour_following")), task_config or None)
+    except ValueError as e:
+        raise SystemExit(f"itasc-experiment: the solver's task: {e}") from None
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     config_dir = args.config_dir or find_config_dir()
     cfg = load_experiment(config_dir, args.experiment)
+    # every node finds its files in the same config folder; the task's checked before anything starts
+    os.environ["ITASC_CONFIG_DIR"] = str(Path(config_dir).resolve())
+    check_task(cfg, Path(config_dir))
     out = args.output or Path("output") / args.experiment
     out.mkdir(parents=True, exist_ok=True)
     duration = args.duration if args.duration is not None else float(cfg.get("duration", 160.0))
     args.duration = duration
 
-    # every node finds its files (the task's, the cell's, the workpiece's ...) in the same config folder
-    group = ProcessGroup(out / "logs", {**os.environ, "ITASC_CONFIG_DIR": str(Path(config_dir).resolve())})
+    group = ProcessGroup(out / "logs")
     stop = {"reason": None}
 
     def _on_signal(signum, _frame):  # noqa: ANN001 - signal handler signature

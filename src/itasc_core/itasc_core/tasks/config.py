@@ -18,14 +18,70 @@ if TYPE_CHECKING:
     from itasc_core.model.task import Task
 
 
-def load_task_config(path: str | Path | None, default_name: str, section: str) -> dict[str, Any]:
-    """The ``section`` mapping of a task's settings file: ``path``, or ``config/<default_name>``."""
+#: a setting's kind in a :data:`Schema`: a number, a string, numbers (a list; ``(n,)``: of that length),
+#: a number or numbers, or a nested schema; a ``?`` after the key's name makes it optional
+Schema = dict[str, Any]
+NUMBER, TEXT, NUMBERS, NUMBER_OR_NUMBERS = "a number", "a string", "a list of numbers", "a number or a list of numbers"
+
+
+def load_task_config(path: str | Path | None, default_name: str, section: str,
+                     schema: Schema | None = None) -> dict[str, Any]:
+    """The ``section`` mapping of a task's settings file: ``path``, or ``config/<default_name>``, checked
+    against ``schema`` (:func:`check`). ValueError naming the file, the key and what is expected."""
     path = Path(path) if path is not None else cell.find_config_dir() / default_name
-    with open(path, encoding="utf-8") as f:
-        doc = yaml.safe_load(f)
-    if not isinstance(doc, dict) or section not in doc:
+    try:
+        with open(path, encoding="utf-8") as f:
+            doc = yaml.safe_load(f)
+    except OSError as e:
+        raise ValueError(f"{path}: {e.strerror}") from None
+    except yaml.YAMLError as e:
+        raise ValueError(f"{path}: not YAML: {e}") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get(section), dict):
         raise ValueError(f"{path}: no '{section}' section")
+    if schema is not None:
+        problems = check(doc[section], schema)
+        if problems:
+            raise ValueError(f"{path}: " + "; ".join(f"{section}.{p}" for p in problems))
     return doc[section]
+
+
+def check(values: Any, schema: Schema, prefix: str = "") -> list[str]:
+    """What is wrong with ``values`` against ``schema``: each missing, unknown or mistyped key as
+    ``"key: what is expected"`` (empty: nothing)."""
+    if not isinstance(values, dict):
+        return [f"{prefix.rstrip('.') or 'section'}: a mapping expected, got {values!r}"]
+    problems = []
+    keys = {k.rstrip("?"): k.endswith("?") for k in schema}
+    for key, optional in keys.items():
+        kind = schema[key + "?" if optional else key]
+        if key not in values:
+            if not optional:
+                problems.append(f"{prefix}{key}: missing ({kind if isinstance(kind, str) else 'a mapping'})")
+            continue
+        v = values[key]
+        if isinstance(kind, dict):
+            problems += check(v, kind, f"{prefix}{key}.")
+        elif not _is(v, kind):
+            problems.append(f"{prefix}{key}: {kind} expected, got {v!r}")
+    problems += [f"{prefix}{k}: unknown (known: {', '.join(sorted(keys))})" for k in values if k not in keys]
+    return problems
+
+
+def _is(value: Any, kind: Any) -> bool:
+    def number(v: Any) -> bool:
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+    if kind == NUMBER:
+        return number(value)
+    if kind == TEXT:
+        return isinstance(value, str)
+    if kind == NUMBERS:
+        return isinstance(value, list) and all(number(v) for v in value)
+    if kind == NUMBER_OR_NUMBERS:
+        return number(value) or _is(value, NUMBERS)
+    if isinstance(kind, tuple):  # (n,): n numbers
+        return _is(value, NUMBERS) and len(value) == kind[0]
+    raise ValueError(f"unknown kind {kind!r} in a schema")
 
 
 def per_joint(value: Any, n: int, name: str) -> list[float]:

@@ -35,7 +35,14 @@ from itasc_core.model.constraints import Constraint, Output
 from itasc_core.model.loop import Attachment, Loop
 from itasc_core.model.robots import RobotScene
 from itasc_core.model.task import Task
-from itasc_core.tasks.config import estimator_and_solver, load_task_config, per_joint
+from itasc_core.tasks.config import (
+    NUMBER,
+    NUMBER_OR_NUMBERS,
+    TEXT,
+    estimator_and_solver,
+    load_task_config,
+    per_joint,
+)
 
 if TYPE_CHECKING:
     from itasc_core.control.solver import PrioritySolver
@@ -54,9 +61,23 @@ class CameraPointingTask(Task):
     params: dict
 
 
+_ROWS = {"centre_x?": NUMBER, "centre_y?": NUMBER, "min_distance?": NUMBER}
+#: what config/task_camera_pointing.yaml holds (:func:`itasc_core.tasks.config.check`)
+SCHEMA = {
+    "cell": TEXT, "camera_frame": TEXT, "head_height": NUMBER, "min_distance": NUMBER,
+    "gains": {"centre_x": NUMBER, "centre_y": NUMBER, "min_distance": NUMBER, "posture": NUMBER},
+    "max_feedback?": _ROWS, "max_rate?": _ROWS, "deceleration?": _ROWS,
+    "weights": {"centre_x": NUMBER, "centre_y": NUMBER, "min_distance": NUMBER, "posture": NUMBER_OR_NUMBERS},
+    "joint_weights?": NUMBER_OR_NUMBERS,
+    "ekf": {"accel_noise": (2,), "P0_pos": (2,), "P0_vel": (2,), "gate": NUMBER},
+    "person_timeout": NUMBER,
+}
+
+
 def load_config(path: str | Path | None = None) -> dict[str, Any]:
-    """``config/task_camera_pointing.yaml`` (its ``camera_pointing`` section)."""
-    return load_task_config(path, "task_camera_pointing.yaml", "camera_pointing")
+    """``config/task_camera_pointing.yaml`` (its ``camera_pointing`` section), checked against
+    :data:`SCHEMA`; ValueError naming the file, the key and what is expected."""
+    return load_task_config(path, "task_camera_pointing.yaml", "camera_pointing", SCHEMA)
 
 
 def load_cell(cfg: Mapping[str, Any]) -> dict[str, Any]:

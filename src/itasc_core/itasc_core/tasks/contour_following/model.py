@@ -70,7 +70,7 @@ from itasc_core.model.constraints import Constraint, Output
 from itasc_core.model.loop import Attachment, Loop
 from itasc_core.model.robots import RobotScene
 from itasc_core.model.task import Task
-from itasc_core.tasks.config import load_task_config
+from itasc_core.tasks.config import NUMBER, NUMBER_OR_NUMBERS, load_task_config
 from itasc_core.tasks.config import per_joint as _per_joint
 
 UNCERTAINTY = ["y_u", "theta_u", "x_p", "y_p", "h_u", "alpha_u", "beta_u"]
@@ -89,9 +89,25 @@ CAMERA_DEMOTED_LEVEL = 1
 SECONDARY_LEVEL = 2
 
 
+_ROWS = {f"y{i}?": NUMBER for i in range(1, 11)}
+#: what config/task_contour_following.yaml holds (:func:`itasc_core.tasks.config.check`)
+SCHEMA = {
+    "speed": NUMBER, "force": NUMBER, "stiffness": NUMBER, "friction?": NUMBER, "depth": NUMBER,
+    "min_distance": NUMBER, "head_height": NUMBER,
+    "gains": {**_ROWS, "secondary": NUMBER}, "max_feedback?": _ROWS, "max_rate?": _ROWS, "deceleration?": _ROWS,
+    "weights": {**{f"y{i}": NUMBER for i in range(1, 11)}, "secondary": NUMBER_OR_NUMBERS},
+    "joint_weights?": NUMBER_OR_NUMBERS,
+    "noise": {"force": NUMBER, "theta_force": NUMBER, "theta_camera": NUMBER, "laser": NUMBER},
+    "ekf": {"accel_noise": (7,), "P0_pos": (7,), "P0_vel": (7,), "gate": NUMBER, "rotation_drift?": (7,)},
+    "approach": {"speed": NUMBER, "contact_force": NUMBER, "lost_contact_time?": NUMBER},
+    "person_timeout": NUMBER, "laser_timeout": NUMBER,
+}
+
+
 def load_config(path: str | Path | None = None) -> dict[str, Any]:
-    """``config/task_contour_following.yaml`` (the ``contour_following`` section)."""
-    return load_task_config(path, "task_contour_following.yaml", "contour_following")
+    """``config/task_contour_following.yaml`` (the ``contour_following`` section), checked against
+    :data:`SCHEMA`; ValueError naming the file, the key and what is expected."""
+    return load_task_config(path, "task_contour_following.yaml", "contour_following", SCHEMA)
 
 
 def _trans(x: float = 0.0, y: float = 0.0, z: float = 0.0) -> np.ndarray:

@@ -124,6 +124,7 @@ class ContourFollowingRuntime(TaskRuntime):
                       "$ROS_HOME/itasc/ft_bias.yaml); a tare writes it", read_only=True),
         )
         super().__init__(config_path)
+        self.cfg = load_config(self.config_path)  # checked now: a bad file is named before anything moves
         self.ft_bias = np.zeros(3)
         self.contact = False
         self.t_contact: float | None = None
@@ -147,7 +148,7 @@ class ContourFollowingRuntime(TaskRuntime):
 
     def build(self, scene: RobotScene, phase: str | None = None) -> None:
         p = self.params
-        self.task = build(load_config(self.config_path), self.cell_cfg, scene)
+        self.task = build(self.cfg, self.cell_cfg, scene)
         self.controller = ctl = make_controller(self.task, phase=phase or self.start_phase)
         # the runtime supervises the person itself (carried, then the fallback): no gate on z4
         ctl.gates = [gt for gt in ctl.gates if gt.measurement != "z4"]
