@@ -3,7 +3,7 @@
     .venv/bin/python benchmarks/bags.py [--duration 10] [--compression zstd]
 
 A synthetic publisher process publishes every topic of the experiment
-(DESIGN.md section 4; images 320x240 rgb8) at twice the default rates; a
+(docs/design.md; images 320x240 rgb8) at twice the default rates; a
 real ``itasc-record`` process records it. Printed: published vs recorded per
 topic (drops), record messages/s and MB/s, then ``itasc-play`` of that bag at
 rate 1 into a second recorder (replay drops, schedule lateness) and at a high

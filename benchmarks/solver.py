@@ -83,7 +83,7 @@ class ItascRun:
         from itasc_core.controller import Reading
 
         task, ctl, rng, dt = self.task, self.ctl, self.rng, self.dt
-        # sensors at the contract's rates for a 250 Hz solver (shared/DESIGN.md section 4): F/T 250 Hz,
+        # sensors at the contract's rates for a 250 Hz solver (docs/design.md): F/T 250 Hz,
         # laser 50 Hz, tracker 25 Hz, camera 2 10 Hz
         for _ in range(steps):
             k = self.k

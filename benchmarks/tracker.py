@@ -1,4 +1,4 @@
-"""People tracker benchmark (issue 4, item 8): speed and accuracy figures, printed; not a test.
+"""People tracker benchmark: speed and accuracy figures, printed; not a test.
 
     .venv/bin/python benchmarks/tracker.py [--duration 30] [--no-plots]
 
@@ -14,10 +14,10 @@
    track management: what Stone Soup does) and the whole pipeline.
 3. scikit-learn's BayesianGaussianMixture against our VBC on the same
    foreground points (same priors, 10 components for scikit-learn).
-4. The real recording shared/data/leg_tracker_demo (1265 scans of a real
-   scanner): processing speed, confirmed tracks, and a plot of the tracks in
-   docs/tracker_real_recording.png; a plot of the experiment-1 tracks against
-   the truth in docs/tracker_experiment1.png.
+4. A real scanner's recording kept outside the repository (1265 scans,
+   --recording DIR): processing speed, confirmed tracks, and a plot of the tracks in
+   docs/results/tracker_real_recording.png; a plot of the experiment-1 tracks against
+   the truth in docs/results/tracker_experiment1.png.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from itasc_people_tracker.tracker import PeopleTracker, TrackerConfig
 from itasc_people_tracker.vbc import VariationalClustering, VBCConfig
 
 ROOT = Path(__file__).resolve().parents[1]
-# shared/ lies beside the project (as in tests/conftest.py); ITASC_SHARED_DIR or --recording override it
+# kept outside the repository, found as in tests/conftest.py; ITASC_SHARED_DIR or --recording override it
 RECORDING = (
     Path(os.environ.get("ITASC_SHARED_DIR", ROOT.parent / "shared"))
     / "data" / "leg_tracker_demo" / "stationary_simple_environment.mcap"
@@ -241,7 +241,7 @@ def real_recording(path: Path, plot: bool) -> None:
         a0.legend(loc="lower right")
         a1.set(xlabel="time [s]", ylabel="track id", title=f"{len(paths)} confirmed tracks over {span:.0f} s")
         fig.tight_layout()
-        out = ROOT / "docs" / "tracker_real_recording.png"
+        out = ROOT / "docs" / "results" / "tracker_real_recording.png"
         out.parent.mkdir(exist_ok=True)
         fig.savefig(out, dpi=90)
         print(f"  plot: {out.relative_to(ROOT)}")
@@ -277,7 +277,7 @@ def experiment1_plot(duration: float) -> None:
            title=f"experiment 1: tracks (JPDAF) vs truth, {duration:.0f} s")
     ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
-    out = ROOT / "docs" / "tracker_experiment1.png"
+    out = ROOT / "docs" / "results" / "tracker_experiment1.png"
     fig.savefig(out, dpi=90)
     print(f"  plot: {out.relative_to(ROOT)}")
 
@@ -285,7 +285,7 @@ def experiment1_plot(duration: float) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--duration", type=float, default=30.0, help="simulated seconds per scene (default 30)")
-    ap.add_argument("--no-plots", action="store_true", help="do not write docs/tracker_*.png")
+    ap.add_argument("--no-plots", action="store_true", help="do not write docs/results/tracker_*.png")
     ap.add_argument("--recording", type=Path, default=RECORDING, help=f"real scans (default {RECORDING})")
     args = ap.parse_args(argv)
     try:

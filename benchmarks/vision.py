@@ -1,7 +1,7 @@
 """Speed of the vision contour estimator on camera-2 images rendered by the sim (not a test).
 
 Prints, for 320x240 and 640x480: the tracking-step time (one frame of knot
-tracking: cues, ISEF, votes, spline fits, output) against the goals of issue 5
+tracking: cues, ISEF, votes, spline fits, output) against the goals
 (>= 30 fps and >= 15 fps), and the initialisation time (cue integration,
 flood-fill threshold vote, mask, spline, first refinement). The machine is
 shared: the load average is printed with the figures, and CPU time of this

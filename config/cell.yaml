@@ -1,4 +1,4 @@
-# The robot cell of shared/TASK.md section 2: one source of truth for the
+# The robot cell of docs/reference_task.md (the cell): one source of truth for the
 # simulated cell (itasc_sim_bridge) and the solver's model (itasc_core).
 # itasc_core.description.cell builds the cell URDF from this file:
 #   world -> robotN_base_link -> robotN_link_1..6 -> robotN_flange -> robotN_tool0

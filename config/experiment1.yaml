@@ -1,4 +1,4 @@
-# Experiment 1 of the paper (shared/TASK.md section 5): three people (one
+# Experiment 1 of the paper (docs/reference_task.md, the two experiments): three people (one
 # standing, two walking), all constraints on. `itasc-experiment experiment1`.
 duration: 160.0          # sim s: the whole contour (about 1.5 m at 0.01 m/s) after the approach
 ready_timeout: 90.0      # wall s for every node to show up

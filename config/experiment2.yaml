@@ -1,4 +1,4 @@
-# Experiment 2 of the paper (shared/TASK.md section 5): contour following only;
+# Experiment 2 of the paper (docs/reference_task.md, the two experiments): contour following only;
 # the weights of loops b and c are 0, and robot 1 holds the workpiece still (below). `itasc-experiment experiment2`.
 duration: 160.0          # sim s: the whole contour (about 1.5 m at 0.01 m/s) after the approach
 ready_timeout: 90.0      # wall s for every node to show up

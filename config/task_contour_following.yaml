@@ -1,10 +1,10 @@
-# The paper's task (shared/TASK.md section 3): contour following among people.
+# The paper's task (docs/reference_task.md): contour following among people.
 # Read by itasc_core.tasks.contour_following.build(); the solver node passes
 # the same values as ROS parameters (weights, gains, desired values may change
 # while running). Units: m, rad, s, N.
 contour_following:
-  speed: 0.01            # y2 = s: desired sdot along the contour [m/s] (chosen, TASK.md 5)
-  force: 30.0            # desired contact force [N] (chosen, TASK.md 5)
+  speed: 0.01            # y2 = s: desired sdot along the contour [m/s] (chosen: docs/readings.md)
+  force: 30.0            # desired contact force [N] (chosen: docs/readings.md)
   stiffness: 5000.0      # K, contact stiffness [N/m]: y3 = force / K = 0.006 m
   friction: 0.02         # Coulomb coefficient probe/workpiece (materials, like K): turns the force direction z2 by atan(mu)
   depth: 0.01            # y1 = z: contact point below the front plane [m] (chosen)
@@ -38,8 +38,8 @@ contour_following:
   # Inequalities: the deceleration [unit/s^2] the robots can keep the bound with. y7 >= 0.7 m is then
   # approached no faster than sqrt(2 a (y7 - 0.7)) as well as K_p (y7 - 0.7): robot 1 starts to retreat
   # from a person walking up while it can still reach the person's speed. With the linear feedback alone
-  # a person at 0.5 m/s asked robot 1 for K_p x 0.5 = 1 m/s^2 when the bound began to bind; robot 1,
-  # with robot 2 following it, reaches about 0.35 m/s^2 at the flange (experiment 1).
+  # a person at 0.5 m/s would ask robot 1 for K_p x 0.5 = 1 m/s^2 when the bound begins to bind, more
+  # than robot 1's flange reaches with robot 2 following it.
   deceleration:
     y7: 0.3
   # W_y diagonal. Experiment 2 sets y7..y10 (loops b and c) to 0.
@@ -55,14 +55,11 @@ contour_following:
     y9: 1.0
     y10: 1.0
     secondary: 1.0
-  # W_q of the weighted pseudo-inverse (TASK.md section 1), one per joint in the scene's order (robot 1, then
+  # W_q of the weighted pseudo-inverse (docs/method.md), one per joint in the scene's order (robot 1, then
   # robot 2) or one number: the cost of moving a joint. Robot 1 holds the workpiece and camera 1, so its
   # joints cost more: the contour's motion relative to the workpiece (its in-plane rotation a full round)
-  # goes to robot 2, and robot 1 moves where camera pointing and the minimum distance need it. With equal
-  # weights robot 1's last joint took 160 deg of it in experiment 1: camera 1 tilted away from the people
-  # (its level cannot hold robot 1's orientation against the contact), and the turning workpiece turned the
-  # robots' calibration error in the frame where the contour is estimated. Experiment 1, 160 s: contour
-  # 4.28 -> 0.70 mm, camera 1 head offset 1.84 -> 1.44 m; experiment 2 (robot 1 held still) unchanged.
+  # goes to robot 2, and robot 1 moves where camera pointing and the minimum distance need it
+  # (docs/results.md, notes).
   joint_weights: [10.0, 10.0, 10.0, 10.0, 10.0, 10.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
   # Measurement noise (standard deviations) per reading.
   noise:
@@ -70,29 +67,24 @@ contour_following:
     theta_force: 0.05    # z2 [rad] (friction biases it: kept larger than the camera's)
     theta_camera: 0.03   # z3 [rad] at confidence 1
     # z6 [m]: the sensor's noise is 0.5 mm, but the one laser on the poorly calibrated robot 2 sees the plane
-    # relative to robot 1's flange through robot 2's base error, which shifts by millimetres as robot 1 moves
-    # (against the sim's ground truth: 6 -> 9 mm in 2 s while robot 1 kept clear of a person); read with
-    # 0.5 mm, that drift became a plane tilt (0.13 rad estimated, 0.01 true). Experiment 1, 30 s, tilt phi
-    # RMS: 7.0 deg at 0.5 mm, 6.4 at 1 mm, 2.5 at 2 mm; 2 mm converges too slowly on a constant plane
-    # (test_closed_loop: h_u 2.7 mm for 2.0 +- 0.5)
+    # relative to robot 1's flange through robot 2's base error, which shifts by millimetres as robot 1
+    # moves: read at 0.5 mm, that drift becomes a plane tilt; 2 mm converges too slowly on a still plane
     laser: 0.001
   # Constant-velocity motion model of the uncertainty coordinates:
   # order y_u, theta_u, x_p, y_p, h_u, alpha_u, beta_u.
   ekf:
     accel_noise: [0.002, 0.05, 1.0, 1.0, 1.0e-6, 1.0e-6, 1.0e-6]   # [unit/s^2] spectral std
     # Prior of loop d's plane (h_u, alpha_u, beta_u): the poorly calibrated robots' relative pose shows
-    # mostly as an offset (2 cm std), a clamped workpiece tilts little (0.01 rad std); with equal tilt
-    # and height priors one laser reading near the edge made the estimate explain a height error as a
-    # 10 deg tilt, and the probe followed the wrong plane.
+    # mostly as an offset (2 cm std), a clamped workpiece tilts little (0.01 rad std), so a height error
+    # is not explained as a tilt.
     P0_pos: [1.0e-4, 0.01, 4.0, 4.0, 4.0e-4, 1.0e-4, 1.0e-4]
     P0_vel: [1.0e-6, 1.0e-4, 1.0, 1.0, 1.0e-8, 1.0e-8, 1.0e-8]
     gate: 0.999          # innovation gate: chi-square acceptance probability
     # The coordinates live in robot 1's flange frame, but the robots' relative calibration error is fixed
     # in the world: as robot 1 turns the workpiece (experiment 1: camera pointing, keeping clear of people)
     # that error turns in the flange frame and the plane and the contour seem to move. Variance std^2 per
-    # radian robot 1 turns [unit/sqrt(rad)], about the size of the calibration error (cm, 0.01 rad). Without
-    # it the plane's height drift under the one laser became a tilt (alpha_u -0.08 rad for 0.005: phi
-    # 4.1 deg RMS in a 60 s experiment 1); robot 1 still (experiment 2) adds nothing.
+    # radian robot 1 turns [unit/sqrt(rad)], about the size of the calibration error (cm, 0.01 rad); 0 for
+    # a cell calibrated to a fraction of a millimetre. Robot 1 still (experiment 2) adds nothing.
     rotation_drift: [0.01, 0.0, 0.0, 0.0, 0.01, 0.0, 0.0]
   approach:
     speed: 0.005         # guarded approach: penetration rate until contact [m/s]

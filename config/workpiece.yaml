@@ -1,4 +1,4 @@
-# The workpiece of shared/TASK.md section 3 (itasc_sim_bridge.workpiece): a
+# The workpiece of docs/reference_task.md (itasc_sim_bridge.workpiece): a
 # 30 mm plate held by robot 1; front plane z = 0 of the `workpiece` frame,
 # material at z in [-thickness, 0]. Its outline is the polar curve
 #   r(phi) = r0 (1 + sum_k cos[k-1] cos(k phi) + sin[k-1] sin(k phi))

@@ -12,7 +12,7 @@
 # colcon-ros identifies it from package.xml. A colcon without colcon-ros (or
 # one run from another Python) builds the same setup.py as a plain `python`
 # package, whose install/setup.bash sets only PYTHONPATH, and `ros2 run` then
-# cannot find the package. That is what ROS_NOTES saw; fail loudly instead.
+# cannot find the package. Fail loudly instead.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="${ITASC_VENV:-$root/.venv}"

@@ -64,6 +64,7 @@ def draw(out: Path) -> None:
 
 
 if __name__ == "__main__":
-    target = Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).resolve().parent.parent / "docs" / "node_graph.svg"
+    default = Path(__file__).resolve().parent.parent / "docs" / "node_graph.svg"
+    target = Path(sys.argv[1]) if len(sys.argv) > 1 else default
     draw(target)
     print(f"node graph: wrote {target}")

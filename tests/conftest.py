@@ -1,7 +1,7 @@
 """Shared fixtures: an isolated DDS domain per test session and real node
 processes that are always cleaned up, even when a test fails.
 
-Node-graph tests (shared/DESIGN.md, DEVELOPERS.md): each pytest process gets
+Node-graph tests: each pytest process gets
 its own ``ROS_DOMAIN_ID`` and localhost-only discovery, so concurrent test
 runs on the same machine never hear each other. Child nodes are started in
 their own process group and killed as a group at teardown.
@@ -22,7 +22,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
-# shared/ lies beside the project (the developers' checkout and CI's fresh clone alike)
+# data kept outside the repository (a real scanner's recording): ITASC_SHARED_DIR, else the folder CI
+# provides beside the checkout; the tests that need it skip without it
 SHARED = Path(os.environ.get("ITASC_SHARED_DIR", ROOT.parent / "shared"))
 LEG_TRACKER_DEMO = SHARED / "data" / "leg_tracker_demo" / "stationary_simple_environment.mcap"
 VENV_BIN = Path(sys.executable).parent

@@ -1,4 +1,4 @@
-"""The cell description: one URDF for the sim and the solver (issue 2 item 5)."""
+"""The cell description: one URDF for the sim and the solver."""
 
 from __future__ import annotations
 

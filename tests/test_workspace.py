@@ -1,4 +1,4 @@
-"""`ros2 run` compatibility of the colcon workspace ros2_ws/ (issue 2, item 3).
+"""`ros2 run` compatibility of the colcon workspace ros2_ws/.
 
 ``ros2 run PKG EXE`` on a Jazzy install does three things: find PKG's prefix
 through the ament index (the marker
@@ -7,8 +7,8 @@ look for an executable file EXE in ``<prefix>/lib/PKG/``, and exec it with the
 environment the user sourced from ``install/setup.bash``. These tests build
 ros2_ws with colcon (scripts/build_ws.sh) into a temporary build/install base,
 so nothing of the developer's own ros2_ws/ is touched, and check exactly those
-three steps for every executable of the contract table (shared/DESIGN.md,
-section 4), plus the ``itasc-`` names on the venv's PATH and the package
+three steps for every executable of the contract table (docs/design.md,
+executables), plus the ``itasc-`` names on the venv's PATH and the package
 manifests colcon-ros and rosdep read.
 """
 
@@ -25,7 +25,7 @@ from pathlib import Path
 import pytest
 from conftest import ROOT, VENV_BIN
 
-# shared/DESIGN.md section 4, "Executables": package -> (`ros2 run` name, venv name).
+# docs/design.md, "Executables": package -> (`ros2 run` name, venv name).
 CONTRACT = {
     "itasc_sim_bridge": [("sim_bridge", "itasc-sim-bridge")],
     "itasc_people_tracker": [("people_tracker", "itasc-people-tracker")],
@@ -125,7 +125,7 @@ def test_install_setup_bash_puts_every_package_on_ament_prefix_path(ws_install: 
 
 
 def test_build_ws_refuses_packages_built_without_colcon_ros(tmp_path: Path) -> None:
-    """Why ROS_NOTES once saw no AMENT_PREFIX_PATH: without colcon-ros's package.xml
+    """Why a workspace once had no AMENT_PREFIX_PATH: without colcon-ros's package.xml
     identification colcon builds setup.py as a plain `python` package (PYTHONPATH hook
     only). build_ws.sh must fail then instead of leaving a workspace `ros2 run` cannot use."""
     env = dict(os.environ, COLCON_EXTENSION_BLOCKLIST="colcon_core.package_identification.ros")

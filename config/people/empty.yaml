@@ -1,5 +1,5 @@
 # No people: the bare room and cell, e.g. for learning the scanner's per-beam
-# background model (shared/TASK.md section 4, people tracker step 1) or for
+# background model (docs/reference_task.md, the people tracker) or for
 # runs that should not see anybody.
 duration: 10.0
 persons: []

@@ -1,4 +1,4 @@
-# Experiment 1 of shared/TASK.md (section 4): three people around the cell while
+# Experiment 1 of docs/reference_task.md: three people around the cell while
 # the robots follow the contour. World frame of config/cell.yaml; the scanner
 # is at (1.0, -3.5) looking along +y, robot 1's flange at about (0.87, 0, 1.0).
 #  * person 1 stands (the whole run) to the right of the walking area;

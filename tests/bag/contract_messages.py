@@ -1,4 +1,4 @@
-"""One message of every contract type (DESIGN.md section 4), varied by a counter.
+"""One message of every contract type (docs/design.md), varied by a counter.
 
 Used by the bag tests and benchmarks/bags.py; run as a script it publishes them
 (``python contract_messages.py RATE_HZ DURATION_S``) from its own process.

@@ -1,4 +1,4 @@
-"""Deterministic replay of the solver (issue 6 item 4), in its mode that steps once per /joint_states.
+"""Deterministic replay of the solver , in its mode that steps once per /joint_states.
 
 "Live": the sim bridge (lockstep) and the solver run together while ``record``
 captures everything. "Replay": the recorded joint states and sensor messages

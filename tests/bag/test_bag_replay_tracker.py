@@ -1,4 +1,4 @@
-"""Deterministic replay (issue 6, item 4): the people tracker rerun on a recorded experiment
+"""Deterministic replay: the people tracker rerun on a recorded experiment
 gives the same outputs as live, per scan stamp.
 
 "Live": the shared leg_tracker_demo scans are played into a tracker while

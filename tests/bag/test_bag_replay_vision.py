@@ -1,4 +1,4 @@
-"""Deterministic replay (issue 6, item 4): the contour estimator rerun on a recorded experiment
+"""Deterministic replay: the contour estimator rerun on a recorded experiment
 gives the same /contour/tangent as live, per image stamp.
 
 Live: the sim bridge's camera 2 feeds the estimator while ``record`` captures

@@ -1,4 +1,4 @@
-"""Closed-loop kinematic simulation of the paper's task in pure Python (issue 3 item 9).
+"""Closed-loop kinematic simulation of the paper's task in pure Python.
 
 The "true" cell is the cell URDF with calibration errors (robot 2's base,
 the workpiece plane: the latter is loop d's uncertainty). The true contour is

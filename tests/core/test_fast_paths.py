@@ -1,4 +1,4 @@
-"""The control step's shortcuts compute what the plain computations compute (issue 3 item 10).
+"""The control step's shortcuts compute what the plain computations compute.
 
 Each shortcut is compared with a reference written out here or with the
 unshortened code path: the solver's per-pattern cache against a solver that

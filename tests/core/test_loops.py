@@ -2,7 +2,7 @@
 
 Every loop at random configurations near the nominal working pose (random
 joints, random uncertainty coordinates, a person in front of the cell);
-relative error <= 1e-6 (shared/TASK.md, issue 3 item 9).
+relative error <= 1e-6 (docs/method.md, loop closure).
 """
 
 from __future__ import annotations

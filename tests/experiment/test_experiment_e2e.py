@@ -1,4 +1,4 @@
-"""Experiment 1 end to end, short enough for CI (issue 7 item 7).
+"""Experiment 1 end to end, short enough for CI.
 
 The real launcher starts the real nodes (sim bridge, tracker, vision, solver,
 recorder) over DDS in an isolated domain, in lockstep so the result does not

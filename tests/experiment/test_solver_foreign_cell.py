@@ -1,4 +1,4 @@
-"""The solver drops into a cell that is not ours with only parameters changed (issue 7 item 6).
+"""The solver drops into a cell that is not ours with only parameters changed.
 
 The sim bridge plays a foreign cell: other joint names, one velocity controller per robot
 (``/robot1/commands``, ``/robot2/commands``, 6 values each). The solver gets the same

@@ -1,4 +1,4 @@
-"""The solver's fallback when the people tracker dies, and its recovery (issue 7 items 3 and 7).
+"""The solver's fallback when the people tracker dies, and its recovery.
 
 Real processes over DDS: sim bridge (lockstep), people tracker, solver and
 recorder. The tracker is killed mid-run and started again; robot 1's flange

@@ -1,4 +1,4 @@
-"""Tracking quality on the sim bridge's PyBullet scans with ground truth (issue 4, item 7).
+"""Tracking quality on the sim bridge's PyBullet scans with ground truth.
 
 Metrics (itasc_people_tracker.evaluation): CLEAR-MOT with a 0.5 m match
 threshold, the count estimator's accuracy, and the closest person's error

@@ -1,4 +1,4 @@
-"""The tracker on a real scanner's recording (shared/data/leg_tracker_demo, no ground truth).
+"""The tracker on a real scanner's recording (kept outside the repository, no ground truth).
 
 All 1265 scans (512 beams, 10 Hz, NaN where the scanner had no reading) must go
 through without any problem other than the NaN ranges, and the number of

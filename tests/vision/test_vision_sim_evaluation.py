@@ -3,7 +3,7 @@
 The sequences are rendered once (the sim's IK takes ~0.3 s a frame) and shared
 by the accuracy tests (clean and degraded images) and the node test.
 
-Issue 5's figures: tangent angle RMS <= 1 deg on clean images and <= 2 deg on
+The goals: tangent angle RMS <= 1 deg on clean images and <= 2 deg on
 degraded ones (noise, blur, lighting change, probe occlusion); curvature median
 relative error <= 25 % where |curvature| > 2 1/m and absolute error <= 0.5 1/m
 elsewhere; an output for >= 95 % of the frames after initialisation.
@@ -47,7 +47,7 @@ def sim_sequences(sim_scene):
 
 
 def _run(scene, sequences, degrade=None):
-    """Initialise on each sequence's first frame, track the rest; the scores of issue 5 over all of them."""
+    """Initialise on each sequence's first frame, track the rest; the scores over all of them."""
     from itasc_contour_vision.estimator import ContourEstimator, EstimatorParams
     from itasc_contour_vision.evaluation import score
 

@@ -1,4 +1,4 @@
-"""Visual cues and their integration (shared/TASK.md section 4, step 1).
+"""Visual cues and their integration (docs/reference_task.md, step 1).
 
 The paper gathers information on the foreground (the workpiece, given by a seed
 pixel) and the background through *cue integration* of motion, defocus, hue

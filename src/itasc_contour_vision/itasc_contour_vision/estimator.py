@@ -1,4 +1,4 @@
-"""The vision contour estimator (shared/TASK.md section 4, "Vision contour estimator").
+"""The vision contour estimator (docs/reference_task.md, the external estimators).
 
 State machine of camera 2's contour estimate:
 
@@ -13,7 +13,7 @@ State machine of camera 2's contour estimate:
   [-pi/2, pi/2), from +u towards +v), the curvature in 1/m (positive where the
   workpiece is locally convex) and a confidence in [0, 1]; this is the external
   estimate the solver turns into the measurement ``z3 = theta`` and the contour
-  extension (TASK.md section 3, loop a).
+  extension (docs/reference_task.md, loop a).
 
 Metric scale: a fronto-parallel plane at depth ``Z`` (``working_distance``) maps
 lengths by ``f / Z`` px/m, so ``kappa [1/m] = kappa [1/px] * f / Z`` with

@@ -64,7 +64,7 @@ class CameraTwoScene:
         self.camera = CameraModel(int(cam.width), int(cam.height), K[0, 0], K[1, 1], K[0, 2], K[1, 2])
         self.contour = sc.workpiece.contour
         self.probe_radius = float(sc.probe_radius)
-        self.tip_depth = 0.01  # the probe's tip below the front plane (TASK.md section 3)
+        self.tip_depth = 0.01  # the probe's tip below the front plane (docs/reference_task.md)
         self.T_world_wp = sc.frame_pose("workpiece")
         # camera 2 in the probe frame (fixed on robot 2's tool)
         self.T_probe_optical = np.linalg.inv(sc.frame_pose("probe")) @ sc.frame_pose("camera2_optical_frame")
@@ -179,7 +179,8 @@ class Scores:
 
 
 def score(estimates: list, frames: list[Frame], high: float = 2.0) -> Scores:
-    """Angle RMS, curvature errors as issue 5 defines them, fraction of frames with output."""
+    """Angle RMS, curvature errors (median relative where |curvature| > 2 1/m, absolute elsewhere),
+    fraction of frames with output."""
     pairs = [(e, f) for e, f in zip(estimates, frames, strict=True) if e is not None]
     if not pairs:
         return Scores(float("nan"), float("nan"), float("nan"), float("nan"), 0.0, len(frames))

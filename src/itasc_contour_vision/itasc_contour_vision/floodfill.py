@@ -1,4 +1,4 @@
-"""Flood-fill segmentation with an automatically chosen threshold (shared/TASK.md section 4, step 1).
+"""Flood-fill segmentation with an automatically chosen threshold (docs/reference_task.md, step 1).
 
 From the seed pixel the region of the integrated cue map ``M >= t`` connected to
 the seed is grown for a ladder of thresholds ``t_1 > t_2 > ...``. The paper
@@ -139,7 +139,7 @@ def smooth_mask(mask: np.ndarray, seed: tuple[float, float], radius: int = 3) ->
     """Morphological opening/closing, hole filling and a blur-and-threshold pass.
 
     Keeps only the component containing ``seed``; the result's boundary is the
-    edge the spline is fitted to (shared/TASK.md section 4, step 2).
+    edge the spline is fitted to (docs/reference_task.md, step 2).
     """
     m = mask.astype(np.uint8)
     k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))

@@ -1,4 +1,4 @@
-"""ISEF edge detector of Shen and Castan (shared/TASK.md section 4, step 3).
+"""ISEF edge detector of Shen and Castan (docs/reference_task.md, step 3).
 
 J. Shen, S. Castan, "An optimal linear operator for step edge detection",
 CVGIP: Graphical Models and Image Processing 54(2), 1992.

@@ -1,4 +1,4 @@
-"""Knot tracking along normals of the spline (shared/TASK.md section 4, step 3).
+"""Knot tracking along normals of the spline (docs/reference_task.md, step 3).
 
 During motion the contour is not re-segmented: each knot of the spline is
 corrected along a short line segment perpendicular to the spline, choosing its

@@ -1,4 +1,4 @@
-"""ROS 2 node of the vision contour estimator (shared/DESIGN.md section 4).
+"""ROS 2 node of the vision contour estimator (docs/design.md).
 
 In: ``/camera2/image_raw`` (rgb8, bgr8; mono8 degraded), ``/camera2/camera_info``,
 ``/itasc/contact`` (latched Bool: initialise on its rising edge, stop on its

@@ -1,4 +1,4 @@
-"""Parametric natural cubic spline of the contour in the image (shared/TASK.md section 4, steps 2-4).
+"""Parametric natural cubic spline of the contour in the image (docs/reference_task.md, step 2-4).
 
 The contour is ``r(t) = (u(t), v(t))``, each coordinate a natural cubic spline
 (zero second derivative at both ends) through the knots ``r_k`` at parameters

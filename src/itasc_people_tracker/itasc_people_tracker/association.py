@@ -1,4 +1,4 @@
-"""Joint probabilistic data association: marginal association probabilities beta (shared/TASK.md section 4, step 3).
+"""Joint probabilistic data association: marginal association probabilities beta (docs/reference_task.md, step 3).
 
 Shared by the JPDAF (:mod:`.jpdaf`) and the sample-based JPDAF (:mod:`.sjpdaf`);
 only the per-pair likelihoods differ (Gaussian innovation vs. particle average).

@@ -1,4 +1,4 @@
-"""Probabilistic background subtraction on a 2D laser scan (shared/TASK.md section 4, step 1).
+"""Probabilistic background subtraction on a 2D laser scan (docs/reference_task.md, step 1).
 
 Each beam ``b`` keeps a histogram over range bins (plus one "no return" bin) that
 approximates the density ``p(r | environment, b)`` of the static scene. A reading

@@ -1,4 +1,4 @@
-"""JPDAF: one Kalman filter per person (filterpy), constant-velocity model (shared/TASK.md section 4, step 3).
+"""JPDAF: one Kalman filter per person (filterpy), constant-velocity model (docs/reference_task.md, step 3).
 
 Per scan: predict every filter, compute innovations ``nu_tj = z_j - H x_t`` and
 ``S_t = H P_t H^T + R``, gate on ``nu^T S^-1 nu < gamma`` (chi-square, 2 dof),

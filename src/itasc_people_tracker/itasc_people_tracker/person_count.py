@@ -1,4 +1,4 @@
-"""Discrete Bayes estimator of the number of persons (shared/TASK.md section 4, step 4).
+"""Discrete Bayes estimator of the number of persons (docs/reference_task.md, step 4).
 
 State ``n in {0, ..., n_max}``. Prediction with a birth/death chain: per second a
 person appears with rate ``birth_rate`` and each present one leaves with rate

@@ -1,4 +1,4 @@
-"""The people-tracking pipeline (shared/TASK.md section 4): scan -> background -> VBC -> (S)JPDAF -> tracks.
+"""The people-tracking pipeline (docs/reference_task.md): scan -> background -> VBC -> (S)JPDAF -> tracks.
 
 :class:`PeopleTracker` is pure (no ROS): :meth:`PeopleTracker.step` takes one
 scan as arrays with its stamp and returns a :class:`TrackerOutput`. Steps:

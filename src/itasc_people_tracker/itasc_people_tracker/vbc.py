@@ -1,4 +1,4 @@
-"""Variational Bayesian clustering of foreground points (shared/TASK.md section 4, step 2).
+"""Variational Bayesian clustering of foreground points (docs/reference_task.md, step 2).
 
 A Gaussian mixture with conjugate priors (Bishop, *Pattern Recognition and
 Machine Learning*, section 10.2):

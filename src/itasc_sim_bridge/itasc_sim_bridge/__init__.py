@@ -1,5 +1,5 @@
 """Simulated robot cell (PyBullet).
 
 Two 6-DOF arms, workpiece, people, F/T sensor, laser distance sensor, laser scanner and
-two cameras, as ROS 2 topics (shared/TASK.md section 2).
+two cameras, as ROS 2 topics (docs/reference_task.md, the cell).
 """

@@ -1,8 +1,8 @@
 """The static room around the robot cell: floor, walls, furniture and posts.
 
-shared/TASK.md section 2 puts a fixed laser scanner in front of the cell; what
+docs/reference_task.md (the cell) puts a fixed laser scanner in front of the cell; what
 it sees besides the people (walls, a table's legs, a cabinet, posts) is the
-background the people tracker has to learn (TASK.md section 3, people
+background the people tracker has to learn (docs/reference_task.md, people
 tracker step 1). The geometry lives in ``config/environment.yaml``; this module
 only turns it into static PyBullet bodies.
 """

@@ -1,6 +1,6 @@
 """Scripted people walking around the cell, as PyBullet bodies.
 
-shared/TASK.md section 3 (people tracker) and experiment 1: persons who stand
+docs/reference_task.md (people tracker) and experiment 1: persons who stand
 or walk between the laser scanner and the robots. Each person is two legs
 (cylinders hinged at the hip that swing in anti-phase with the gait, so a
 scanner at shin height sees two separate legs that move like a real walker's),

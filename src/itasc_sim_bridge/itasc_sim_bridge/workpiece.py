@@ -1,4 +1,4 @@
-"""The workpiece of shared/TASK.md section 3: a 2.5D plate with an unknown contour.
+"""The workpiece of docs/reference_task.md: a 2.5D plate with an unknown contour.
 
 The plate is ``thickness`` thick; its front plane is ``z = 0`` of the
 ``workpiece`` frame and the material lies at ``z`` in ``[-thickness, 0]``.

@@ -1,4 +1,4 @@
-"""Figures of a run measured against ground truth (issue 7 item 5), on plain arrays.
+"""Figures of a run measured against ground truth, on plain arrays.
 
 Everything here compares what really happened in the simulated cell (its
 ``/tf`` and ``/sim/ground_truth/*``) with what the task asked for; nothing
@@ -87,7 +87,7 @@ def slewed_axis_offsets(t: np.ndarray, eye: np.ndarray, target: np.ndarray, omeg
     axis turns straight towards the target at up to ``omega`` rad/s, starting on the first one.
 
     A camera without lag or acceleration limit, only a slew rate: what following the closest person costs
-    in a scenario whatever the robot (issue 7 item 5, camera 1). When the closest person changes, the axis
+    in a scenario whatever the robot (camera 1's goal). When the closest person changes, the axis
     needs the angle between them over ``omega`` to arrive; meanwhile the head is off it by its distance
     times the sine of the angle still to turn (measured like ``hypot(x_c, y_c)`` in the camera's frame).
     """

@@ -1,6 +1,6 @@
 """Plots and ``metrics.json`` of a recorded experiment, measured against the sim's ground truth.
 
-Figures (paper numbering, shared/TASK.md section 5): Fig. 6a estimated
+Figures (paper numbering, docs/reference_task.md): Fig. 6a estimated
 contour against the true one (both experiments when both are in the output
 root), Fig. 6b curvature along the arc length, Fig. 7 estimated people
 positions against ground truth, Fig. 8 outputs y2..y10 against their desired
@@ -128,7 +128,7 @@ def gather(bag: Path) -> Series:
 
 def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0, speed: float = 0.01,
              force: float = 30.0, depth: float = 0.01, thickness: float = np.inf) -> dict[str, Any]:
-    """The figures of issue 7 item 5 from 5 s after first contact."""
+    """The run's figures (docs/reference_task.md, the two experiments) from ``settle`` [s] after first contact."""
     if s.contour_true is None or not s.t:
         raise ValueError("the bag lacks /tf with the probe and workpiece or the true contour")
     curve = Polyline(s.contour_true)
@@ -176,7 +176,7 @@ def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0, sp
 
 def speed_metrics(t: np.ndarray, arc: np.ndarray, speed: float) -> dict[str, Any]:
     """Speed along the contour from the arc length ``arc`` at times ``t``: the mean, and the 1 s windows'
-    least, greatest and share within 5 % of ``speed`` (issue 7 item 5: 0.01 m/s +-5 %)."""
+    least, greatest and share within 5 % of ``speed`` (the goal: 0.01 m/s +-5 %)."""
     speeds = np.abs(window_speeds(t, arc))
     if not speeds.size:
         return {}
@@ -216,8 +216,8 @@ def command_metrics(s: Series, t_from: float = -np.inf, reversal: float = 0.5) -
 
 def following_end(s: Series, still: float = 1e-4, after: float = 1.0) -> float:
     """Sim time from which the solver's arc length ``y2`` no longer grew (within ``still`` metres) when that
-    is at least ``after`` seconds before its last sample: the clean stop at the end of the contour (issue 7
-    item 2). ``inf`` for a run that ended while following. Only the end of the evaluation comes from the
+    is at least ``after`` seconds before its last sample: the clean stop at the end of the
+    contour. ``inf`` for a run that ended while following. Only the end of the evaluation comes from the
     solver's own output; the speed itself is measured along the true contour."""
     if "y2" not in s.labels or len(s.outputs) < 2:
         return np.inf

@@ -1,6 +1,6 @@
 """A minimal transform tree for evaluating recorded runs.
 
-tf2_ros is not installable here (shared/ROS_NOTES.md); evaluation needs only
+tf2_ros has no wheel on the package registry; evaluation needs only
 "the latest pose of frame A in frame B" while replaying ``/tf`` and
 ``/tf_static`` in order, which this does by composing parent links.
 """

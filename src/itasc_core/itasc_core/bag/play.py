@@ -188,7 +188,7 @@ def _run(args, reader: BagReader, topics: dict, overrides: dict[str, QosProfile]
     node.create_service(SetBool, "~/pause", on_pause)
     clock_pub = None
     if args.clock > 0:
-        # the contract's "sensor" QoS for /clock (DESIGN.md section 4)
+        # the contract's "sensor" QoS for /clock (docs/design.md)
         clock_pub = node.create_publisher(
             Clock, "/clock", QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT)
         )

@@ -1,6 +1,6 @@
 """The robot cell's URDF, built from the arm URDFs and ``config/cell.yaml``.
 
-One source of truth (shared/TASK.md section 2): the simulated cell loads the
+One source of truth (docs/reference_task.md, the cell): the simulated cell loads the
 URDF built here with its calibration errors applied, the solver loads the
 nominal one, and the sim publishes the nominal one on ``/robot_description``
 as a real cell would.

@@ -1,6 +1,6 @@
 """Extended Kalman filter on the uncertainty coordinates (the model update and estimation block).
 
-shared/TASK.md section 1 (the paper's section VI): the state is the vector of
+docs/method.md (the paper's section VI): the state is the vector of
 uncertainty coordinates and their velocities,
 
 .. math::
@@ -438,8 +438,8 @@ class UncertaintyEKF:
 
     # ------------------------------------------------------------------ external estimators, hold
     def set_external(self, idx: Index, value, velocity=None, cov_pos=None, cov_vel=None) -> None:
-        """Take an external estimator's own estimate for some coordinates (TASK.md: the people
-        tracker's position and velocity, the vision's contour tangent).
+        """Take an external estimator's own estimate for some coordinates (docs/method.md, external
+        estimates: the people tracker's position and velocity, the vision's contour tangent).
 
         The estimate replaces the filter's, with its covariance; its cross-covariance with the
         other coordinates is set to zero (the external estimator is independent of them). This

@@ -1,6 +1,6 @@
 """Virtual kinematic chains: elementary motions and their analytic Jacobians.
 
-A feature chain ``o1 -> f1 -> f2 -> o2`` (shared/TASK.md section 1, paper eq. (1))
+A feature chain ``o1 -> f1 -> f2 -> o2`` (docs/method.md, eq. (1))
 is a product of six *elementary motions*, each a translation along or a rotation
 about one axis of the frame reached so far, driven by one feature coordinate.
 Uncertainty chains (paper eq. (2)) are built from the same pieces, and fixed
@@ -335,7 +335,7 @@ def chain_jacobian(items: Sequence[Item], coordinates: Sequence[str], values: di
                    T0: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Pose and spatial Jacobian (6 x len(coordinates)) of a chain; the convenient, slower form.
 
-    For a six-motion feature chain this is ``J_f`` of shared/TASK.md section 1.
+    For a six-motion feature chain this is ``J_f`` of docs/method.md.
     """
     index = {c: (0, i) for i, c in enumerate(coordinates)}
     cc = CompiledChain(items, index)

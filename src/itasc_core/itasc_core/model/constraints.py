@@ -1,4 +1,4 @@
-"""Outputs and constraints (shared/TASK.md section 1, paper eqs. (7), (13), (18)-(21)).
+"""Outputs and constraints (docs/method.md, eqs. (7), (13), (18)-(21)).
 
 An :class:`Output` is a feature coordinate of a loop or a joint, scaled and
 offset: ``y = gain * coordinate + offset`` (so ``y = C_q q + C_f chi_f + c``).

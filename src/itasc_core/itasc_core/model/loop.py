@@ -1,4 +1,4 @@
-"""Kinematic loops ``o1 -> f1 -> f2 -> o2`` and their loop closure (shared/TASK.md section 1).
+"""Kinematic loops ``o1 -> f1 -> f2 -> o2`` and their loop closure (docs/method.md).
 
 A :class:`Loop` is written as two paths that must end at the same pose:
 

@@ -1,4 +1,4 @@
-"""Several URDF robots in one scene, through Pinocchio (shared/TASK.md section 1).
+"""Several URDF robots in one scene, through Pinocchio (docs/method.md).
 
 The scene is one Pinocchio model built from one URDF rooted at ``world``: the
 cell URDF of :mod:`itasc_core.description.cell` (both arms with their base
@@ -14,7 +14,7 @@ Conventions (used by every module of :mod:`itasc_core.model`):
   points one looks at, which is what lets the loop closure add the twists of
   all the pieces of a kinematic loop without moving reference points.
 * Joint vectors use the order given at construction (the contract order of
-  shared/DESIGN.md section 4 for the cell), not Pinocchio's internal order.
+  docs/design.md for the cell), not Pinocchio's internal order.
 """
 
 from __future__ import annotations

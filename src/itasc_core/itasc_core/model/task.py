@@ -5,7 +5,7 @@ For every loop (:mod:`itasc_core.model.loop`) the closure gives
 loops (``chi_f`` = all loops' feature coordinates, loop after loop) and with
 the outputs ``y = C_q q + C_f chi_f + c`` (:class:`~itasc_core.model.constraints.Output`):
 
-    A = C_q - C_f J_f^-1 J_q,        B = -C_f J_f^-1 J_u       (shared/TASK.md section 1)
+    A = C_q - C_f J_f^-1 J_q,        B = -C_f J_f^-1 J_u       (docs/method.md)
 
 so that ``ydot = A qdot + B chidot_u``. :meth:`Task.levels` turns the
 constraints into the solver's priority levels with right-hand side
@@ -35,7 +35,8 @@ if TYPE_CHECKING:
 
 @dataclass
 class TaskCounts:
-    """The sizes that shared/TASK.md's "Totals" talk about."""
+    """The task's sizes: loops, joints, constraints, uncertainty coordinates, measurements
+    (docs/reference_task.md, totals)."""
 
     loops: int
     joints: int

@@ -1,6 +1,6 @@
 """A pinhole RGB camera rendered by PyBullet's software renderer.
 
-Cameras 1 and 2 of shared/TASK.md section 2: camera 1 (on robot 1's flange)
+Cameras 1 and 2 of docs/reference_task.md (the cell): camera 1 (on robot 1's flange)
 looks at the people, camera 2 (on robot 2) at the workpiece's contour. Poses are
 given as REP-103 optical frames (z forward, x right, y down), as in the
 interface contract's ``camera1_optical_frame`` / ``camera2_optical_frame``.

@@ -1,6 +1,6 @@
 """The 6-axis force/torque sensor between robot 2's flange and the probe.
 
-Contact model (shared/TASK.md section 3, loop a): the probe is a cylinder of
+Contact model (docs/reference_task.md, loop a): the probe is a cylinder of
 radius ``R`` whose axis is the ``probe`` frame's z (tip at its origin). Where
 the probe tip is below the workpiece's front plane, the plate pushes it out
 with a linear spring along the true contour's outward normal ``n``::

@@ -1,4 +1,4 @@
-"""The laser distance sensor on robot 2 (shared/TASK.md loop d, measurement z6).
+"""The laser distance sensor on robot 2 (docs/reference_task.md, loop d, measurement z6).
 
 The beam leaves the ``laser_distance`` frame along its +z, parallel to the
 probe axis. :class:`LaserDistance` casts it as a PyBullet ray through the

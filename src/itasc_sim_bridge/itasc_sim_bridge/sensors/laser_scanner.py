@@ -1,7 +1,7 @@
 """A fixed, horizontal 2-D laser scanner (SICK-type) emulated by ray casting.
 
-shared/TASK.md section 2: a 180 degree scanner in front of the cell that sees
-the people's legs; its scans feed the people tracker (TASK.md section 3). The
+docs/reference_task.md (the cell): a 180 degree scanner in front of the cell that sees
+the people's legs; its scans feed the people tracker (docs/reference_task.md). The
 beams follow ``sensor_msgs/LaserScan`` conventions so that the node can copy the
 attributes into the message: beam ``i`` points at
 ``angle_min + i * angle_increment``, counter-clockwise about the scanner's z
@@ -105,7 +105,7 @@ class LaserScanner:
             "range_max": self.range_max,
             "n_beams": self.n_beams,
             "T_world_scanner": T.copy(),
-            # people_tracker's `scanner_pose` parameter (shared/DESIGN.md section 4)
+            # people_tracker's `scanner_pose` parameter (docs/design.md)
             "scanner_pose": [float(T[0, 3]), float(T[1, 3]), float(T[2, 3]), float(np.arctan2(T[1, 0], T[0, 0]))],
             "frame_id": "laser_scanner",
         }
