@@ -23,9 +23,9 @@ That box binds at almost every step of the task (97 % of experiment 1's solves),
 solver then saturates joints level by level (SNS), several hierarchy solves per step: the
 figure a cell running the node sees. The Pink comparison is the unboxed run's.
 
-Run: ``.venv/bin/python benchmarks/solver.py [--steps N] [--blocks B]``. For figures on
-this machine, ``env -u OPENBLAS_CORETYPE -u OPENBLAS_L2_SIZE`` may be put in
-front (see /work/.library/env/README.md); tests never change them.
+Run: ``.venv/bin/python benchmarks/solver.py [--steps N] [--blocks B]``. Where the
+environment tunes OpenBLAS (``OPENBLAS_CORETYPE``, ``OPENBLAS_L2_SIZE``), unset them
+for figures of the machine itself; tests never change them.
 The last line printed is JSON: ``{"itasc_step_us", "pink_step_us", "ratio", ...}``.
 """
 

@@ -1,4 +1,5 @@
-# Parameters of the vision contour estimator (itasc_contour_vision), loaded with
+# Parameters of the vision contour estimator (itasc_contour_vision): every one it declares (units and
+# defaults: itasc-contour-estimator --help), loaded with
 #   itasc-contour-estimator --ros-args --params-file config/vision.yaml
 # Values for the simulated cell: camera 2 of config/sim.yaml (320 x 240,
 # 50 deg vertical field of view: fx = fy = 120 / tan(25 deg) = 257.34 px,
@@ -8,9 +9,9 @@ contour_estimator:
     # The contact point seen by camera 2: on the probe's +y side (tool (0, 0.01))
     # in the front plane, i.e. (0, -0.045, 0.175) in camera2_optical_frame: u = cx, v = cy - fy * 0.045 / 0.175 = 119.5 - 66.17.
     # Recompute both pixels when the camera's resolution or field of view changes.
-    contact_pixel: [159.5, 53.33]
+    contact_pixel: [159.5, 53.33]   # px; node default [-1, -1] = the image centre
     # a point on the workpiece (the material is on the +v side of the contact point)
-    seed_pixel: [159.5, 110.0]
+    seed_pixel: [159.5, 110.0]      # px; node default [-1, -1] = below the contact pixel
     working_distance: 0.175     # m, camera 2 to the front plane (metric scale of the curvature)
     # The probe hides part of the image near the contact point: its axis crosses
     # the front plane at (0, -0.055) in camera2_optical_frame (the camera sits

@@ -1,4 +1,4 @@
-"""``itasc-task-info``: the counts of shared/TASK.md's "Totals", as a real console script."""
+"""``itasc-task-info``: the paper's task's totals (docs/reference_task.md), as a real console script."""
 
 from __future__ import annotations
 

@@ -75,6 +75,34 @@ def camera_from_info(k: list[float] | np.ndarray, width: int, height: int) -> Ca
     return CameraModel(int(width), int(height), float(k[0]), float(k[4]), float(k[2]), float(k[5]))
 
 
+#: every ROS parameter the node declares: name -> (default, unit, what it is); ``--help`` prints this table
+#: and config/vision.yaml lists every name (a test checks both)
+PARAMETERS: dict[str, tuple[object, str, str]] = {
+    "contact_pixel": ([-1.0, -1.0], "px", "[u, v] of the contact point in camera 2's image ([-1, -1]: the centre)"),
+    "seed_pixel": ([-1.0, -1.0], "px", "[u, v] of a point on the workpiece to initialise from "
+                   "([-1, -1]: below the contact pixel)"),
+    "working_distance": (0.175, "m", "camera 2 to the front plane: the curvature's metric scale"),
+    "probe_axis": ([0.0, -0.055], "m", "[x, y] where the probe axis crosses the front plane, optical frame"),
+    "probe_radius": (0.01, "m", "the probe's radius for its image mask (0: no probe mask)"),
+    "probe_depth_range": ([0.02, 0.175], "m", "[near, far] depths over which the probe is seen"),
+    "knot_spacing_fraction": (0.1, "image widths", "spacing of the tracking knots"),
+    "curvature_knot_fraction": (0.2, "image widths", "spacing of the curvature spline's knots"),
+    "min_quality": (0.35, "0..1", "tracking quality below which a frame counts as lost (3 lost: re-initialise)"),
+    "publish_debug_image": (True, "bool", "draw /contour/debug_image while someone subscribes"),
+    "process_period": (0.01, "s", "how often the newest image is looked at (older ones are dropped)"),
+    "retry_frames": (10, "frames", "in contact without a contour: try to initialise again this often"),
+    "image_timeout": (1.0, "s", "without an image this long /diagnostics warns"),
+}
+
+
+def parameter_help() -> str:
+    """The ``--help`` table of :data:`PARAMETERS`: name, default, unit, meaning."""
+    lines = ["ROS parameters (--ros-args -p NAME:=VALUE, or --params-file config/vision.yaml):"]
+    for name, (default, unit, text) in PARAMETERS.items():
+        lines.append(f"  {name:24s} {default!s:14s} [{unit}] {text}")
+    return "\n".join(lines)
+
+
 def _parser() -> argparse.ArgumentParser:
     """The node's own options: ``--help`` only; the rest is ROS parameters."""
     return argparse.ArgumentParser(
@@ -83,13 +111,8 @@ def _parser() -> argparse.ArgumentParser:
         description="iTASC vision contour estimator (camera 2): tangent and curvature of the workpiece "
         "contour at the contact pixel, from cue integration, flood fill, a natural cubic spline and "
         "knot tracking with an ISEF edge detector.",
-        epilog="ROS parameters (--ros-args -p NAME:=VALUE or --params-file config/vision.yaml): "
-        "contact_pixel [u, v] (default: image centre), seed_pixel [u, v] (default: below the contact "
-        "pixel), working_distance (m, camera to front plane), probe_axis [x, y] (m, optical frame), "
-        "probe_radius (m), probe_depth_range [near, far] (m; probe_radius 0 disables the probe mask), "
-        "knot_spacing_fraction, curvature_knot_fraction, min_quality, publish_debug_image, "
-        "process_period (s), image_timeout (s), retry_frames (frames between initialisation attempts "
-        "while in contact without a contour).",
+        epilog=parameter_help(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
 
 
@@ -122,21 +145,22 @@ def _make_node():
     class ContourEstimatorNode(Node):
         def __init__(self) -> None:
             super().__init__("contour_estimator")
-            d = self.declare_parameter
-            # [-1, -1] = the defaults (image centre; below the contact pixel)
-            self.p_contact = d("contact_pixel", [-1.0, -1.0]).value
-            self.p_seed = d("seed_pixel", [-1.0, -1.0]).value
-            self.p_wd = float(d("working_distance", 0.175).value)
-            self.p_axis = d("probe_axis", [0.0, -0.055]).value
-            self.p_radius = float(d("probe_radius", 0.01).value)
-            self.p_depths = d("probe_depth_range", [0.02, 0.175]).value
-            self.p_knots = float(d("knot_spacing_fraction", 0.1).value)
-            self.p_curv = float(d("curvature_knot_fraction", 0.2).value)
-            self.p_minq = float(d("min_quality", 0.35).value)
-            self.p_debug = bool(d("publish_debug_image", True).value)
-            period = float(d("process_period", 0.01).value)
-            self.p_retry = max(1, int(d("retry_frames", 10).value))
-            self.p_timeout = float(d("image_timeout", 1.0).value)
+            def d(name: str):
+                return self.declare_parameter(name, PARAMETERS[name][0])
+
+            self.p_contact = d("contact_pixel").value
+            self.p_seed = d("seed_pixel").value
+            self.p_wd = float(d("working_distance").value)
+            self.p_axis = d("probe_axis").value
+            self.p_radius = float(d("probe_radius").value)
+            self.p_depths = d("probe_depth_range").value
+            self.p_knots = float(d("knot_spacing_fraction").value)
+            self.p_curv = float(d("curvature_knot_fraction").value)
+            self.p_minq = float(d("min_quality").value)
+            self.p_debug = bool(d("publish_debug_image").value)
+            period = float(d("process_period").value)
+            self.p_retry = max(1, int(d("retry_frames").value))
+            self.p_timeout = float(d("image_timeout").value)
             try:
                 check_parameters(self.p_contact, self.p_seed, self.p_wd, self.p_axis, self.p_radius, self.p_depths)
             except ParameterError as exc:
