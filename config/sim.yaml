@@ -70,6 +70,11 @@ sim_bridge:
       range_min: 0.05
       range_max: 8.0
       noise_std: 0.01           # m (SICK LMS class)
+      # isolated spurious returns per scan (dust, mixed pixels, reflections; uniform over the field,
+      # in front of the beam's surface) and the probability per beam of no echo, both on their own
+      # seeded stream. 0 = an ideal scanner.
+      spurious_rate: 0.0
+      dropout_probability: 0.0
     camera:                     # both cameras
       width: 320
       height: 240

@@ -129,6 +129,34 @@ def test_noise_is_seeded_gaussian_and_reproducible(client: int, env_cfg: dict) -
     assert np.all(np.isposinf(scans_a[:, ~hit]))
 
 
+def test_spurious_returns_and_dropouts_are_seeded_and_leave_the_noise_alone(client: int, env_cfg: dict) -> None:
+    build_environment(client, env_cfg)
+    clean = LaserScanner(client, scanner_pose(), noise_std=0.0).scan()
+    plain = LaserScanner(client, scanner_pose(), noise_std=0.01, seed=3)
+    make = lambda seed: LaserScanner(  # noqa: E731
+        client, scanner_pose(), noise_std=0.01, seed=seed, spurious_rate=2.0, dropout_probability=0.01
+    )
+    a, b, c = make(3), make(3), make(4)
+    n = 400
+    scans_plain = np.array([plain.scan() for _ in range(n)])
+    scans_a = np.array([a.scan() for _ in range(n)])
+    np.testing.assert_array_equal(scans_a, np.array([b.scan() for _ in range(n)]))
+    assert not np.array_equal(scans_a, np.array([c.scan() for _ in range(n)]))
+    changed = scans_a != scans_plain
+    # the range noise is the same stream: only the clutter's beams differ from the plain scanner's
+    dropped = changed & np.isposinf(scans_a)
+    spurious = changed & np.isfinite(scans_a)
+    assert dropped.sum() / dropped.size == pytest.approx(0.01, rel=0.15)
+    assert spurious.sum(axis=1).mean() == pytest.approx(2.0, rel=0.15)
+    # a spurious return lies in front of what the beam would have hit, anywhere in the field of view
+    far = np.where(np.isfinite(clean), clean, a.range_max)[None, :].repeat(n, axis=0)
+    assert np.all(scans_a[spurious] >= a.range_min) and np.all(scans_a[spurious] <= far[spurious] + 0.05)
+    beams = np.flatnonzero(spurious.any(axis=0))
+    assert beams.min() < 0.1 * a.n_beams and beams.max() > 0.9 * a.n_beams
+    # off by default: the scanner is as it was
+    assert LaserScanner(client, scanner_pose()).spurious_rate == 0.0
+
+
 def test_scanner_rejects_bad_configuration(client: int) -> None:
     with pytest.raises(ValueError, match="4x4"):
         LaserScanner(client, np.eye(3))
@@ -138,3 +166,16 @@ def test_scanner_rejects_bad_configuration(client: int) -> None:
         LaserScanner(client, np.eye(4), n_beams=1)
     with pytest.raises(ValueError, match="range_min"):
         LaserScanner(client, np.eye(4), range_min=9.0, range_max=8.0)
+    with pytest.raises(ValueError, match="spurious_rate"):
+        LaserScanner(client, np.eye(4), spurious_rate=-1.0)
+    with pytest.raises(ValueError, match="dropout_probability"):
+        LaserScanner(client, np.eye(4), dropout_probability=1.5)
+
+
+def test_scene_passes_the_clutter_parameters_to_its_scanner() -> None:
+    from itasc_sim_bridge.scene import Scene
+
+    prm = {"people_scenario": "none", "scan.spurious_rate": 1.5, "scan.dropout_probability": 0.02}
+    with Scene(prm, cameras=False, environment=False) as scene:
+        assert scene.scanner.spurious_rate == 1.5
+        assert scene.scanner.dropout_probability == 0.02

@@ -65,6 +65,8 @@ DEFAULTS: dict[str, Any] = {
     "scan.range_min": 0.05,
     "scan.range_max": 8.0,
     "scan.noise_std": 0.01,
+    "scan.spurious_rate": 0.0,         # isolated false returns per scan (dust, mixed pixels, reflections)
+    "scan.dropout_probability": 0.0,   # per beam: no echo
     "camera.width": 320,
     "camera.height": 240,
     "camera.fov_y_deg": 50.0,

@@ -183,7 +183,8 @@ class Scene:
             self.client, self.frame_pose_static("laser_scanner"), n_beams=int(prm["scan.n_beams"]),
             fov=np.deg2rad(float(prm["scan.fov_deg"])), range_min=float(prm["scan.range_min"]),
             range_max=float(prm["scan.range_max"]), noise_std=float(prm["scan.noise_std"]),
-            seed=seed + _SEED_SCAN,
+            seed=seed + _SEED_SCAN, spurious_rate=float(prm["scan.spurious_rate"]),
+            dropout_probability=float(prm["scan.dropout_probability"]),
         )
         self.cameras: dict[str, Any] = {}
         if cameras:

@@ -6,6 +6,12 @@ beams follow ``sensor_msgs/LaserScan`` conventions so that the node can copy the
 attributes into the message: beam ``i`` points at
 ``angle_min + i * angle_increment``, counter-clockwise about the scanner's z
 axis, measured from its x axis; no return is ``+inf``.
+
+Besides Gaussian range noise, a real scanner's scan has isolated spurious
+returns (dust in the beam, mixed pixels at edges, specular reflections) and
+dropouts (beams with no echo from a dark or glancing surface); both are
+optional here, seeded, and drawn from a stream of their own so switching them
+on does not change the range noise.
 """
 
 from __future__ import annotations
@@ -30,8 +36,15 @@ class LaserScanner:
         Measurable interval [m]; a beam that hits nothing inside it returns ``+inf``.
     noise_std:
         Standard deviation [m] of the Gaussian range noise (a SICK LMS is about 0.01 m).
+    spurious_rate:
+        Expected number of isolated spurious returns per scan (Poisson). Each lands on a beam drawn
+        uniformly over the field of view, at a range uniform between ``range_min`` and the beam's
+        true range (``range_max`` if it hits nothing): what scatters the light lies in front of the
+        surface the beam would reach.
+    dropout_probability:
+        Probability that a beam returns no echo (``+inf``), independently per beam and scan.
     seed:
-        Seed of the noise generator: the same seed and scene give the same scans.
+        Seed of the noise generators: the same seed and scene give the same scans.
     """
 
     def __init__(
@@ -44,6 +57,8 @@ class LaserScanner:
         range_max: float = 8.0,
         noise_std: float = 0.01,
         seed: int = 0,
+        spurious_rate: float = 0.0,
+        dropout_probability: float = 0.0,
     ) -> None:
         if int(n_beams) < 2:
             raise ValueError(f"n_beams must be at least 2, got {n_beams}")
@@ -53,6 +68,10 @@ class LaserScanner:
             raise ValueError(f"need 0 <= range_min < range_max < inf, got {range_min}, {range_max}")
         if not (noise_std >= 0.0):
             raise ValueError(f"noise_std must be >= 0, got {noise_std}")
+        if not (0.0 <= spurious_rate < n_beams):
+            raise ValueError(f"spurious_rate must be in [0, n_beams) returns per scan, got {spurious_rate}")
+        if not (0.0 <= dropout_probability <= 1.0):
+            raise ValueError(f"dropout_probability must be in [0, 1], got {dropout_probability}")
         self.client = client
         self.n_beams = int(n_beams)
         self.fov = float(fov)
@@ -62,7 +81,11 @@ class LaserScanner:
         self.range_min = float(range_min)
         self.range_max = float(range_max)
         self.noise_std = float(noise_std)
+        self.spurious_rate = float(spurious_rate)
+        self.dropout_probability = float(dropout_probability)
         self._rng = np.random.default_rng(seed)
+        # a stream of its own: clutter on or off leaves the range noise of every beam as it was
+        self._clutter_rng = np.random.default_rng([int(seed), 1])
         self.angles = self.angle_min + self.angle_increment * np.arange(self.n_beams)
         self.last_hit_bodies = np.full(self.n_beams, -1, dtype=int)
         self.set_pose(T_world_scanner)
@@ -92,6 +115,21 @@ class LaserScanner:
             ranges = ranges + self._rng.normal(0.0, self.noise_std, self.n_beams)
         hit = np.isfinite(ranges)
         ranges[hit] = np.clip(ranges[hit], self.range_min, self.range_max)
+        return self._add_clutter(ranges)
+
+    def _add_clutter(self, ranges: np.ndarray) -> np.ndarray:
+        """Dropouts (``+inf``) and isolated spurious returns on ``ranges`` [m], in place; returns them."""
+        rng = self._clutter_rng
+        spurious = np.zeros(self.n_beams, dtype=bool)
+        if self.spurious_rate > 0.0:
+            k = min(int(rng.poisson(self.spurious_rate)), self.n_beams)
+            beams = rng.choice(self.n_beams, size=k, replace=False)
+            far = np.minimum(ranges[beams], self.range_max)
+            ranges[beams] = self.range_min + rng.random(k) * (far - self.range_min)
+            spurious[beams] = True
+        if self.dropout_probability > 0.0:
+            # a spurious echo is an echo: it is not dropped
+            ranges[(rng.random(self.n_beams) < self.dropout_probability) & ~spurious] = np.inf
         return ranges
 
     def params(self) -> dict:
