@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
-from tracker_synthetic import Walker, room, simulate  # noqa: E402
+from tracker_synthetic import Scene, Walker, room, simulate  # noqa: E402
 
 from itasc_people_tracker.association import association_probabilities, gate_groups  # noqa: E402
 from itasc_people_tracker.background import (  # noqa: E402
@@ -351,3 +351,49 @@ def test_a_track_that_walks_into_an_ignore_region_ends_and_is_not_reborn_there()
         elif t > t_inside + trk.config.max_coast + 0.5:
             assert not out.tracks, f"track still alive at {t:.1f} s inside the region"
     assert tracked_before
+
+
+# --------------------------------------------------------------------------- spurious returns
+def _with_spurious_returns(R: np.ndarray, rate: float, seed: int, range_max: float) -> np.ndarray:
+    """``rate`` isolated false returns a scan (Poisson), on uniform beams, in front of what each beam hits."""
+    rng = np.random.default_rng(seed)
+    out = R.copy()
+    for r in out:
+        b = rng.choice(len(r), rng.poisson(rate), replace=False)
+        r[b] = 0.05 + rng.random(len(b)) * (np.minimum(r[b], range_max) - 0.05)
+    return out
+
+
+def test_isolated_points_are_found_at_any_spacing():
+    from itasc_people_tracker.tracker import accompanied
+
+    pts = np.array([[0.0, 0.0], [0.3, 0.0], [5.0, 5.0], [9.0, 0.0]])
+    assert accompanied(pts, 0.4).tolist() == [True, True, False, False]
+    assert accompanied(pts, 0.0).all()
+    assert accompanied(pts[:1], 0.4).tolist() == [False]
+    assert accompanied(np.zeros((0, 2)), 0.4).shape == (0,)
+
+
+@pytest.mark.parametrize("distance", [3.0, 7.0, 11.0])
+def test_spurious_returns_make_no_track_and_a_far_walker_is_still_tracked(distance):
+    """Two isolated false returns a scan: no phantom, and a walker is tracked out to 11 m (one beam a leg)."""
+    walls = [((-0.5, -6.5), (13.5, -6.5)), ((13.5, -6.5), (13.5, 6.5)), ((13.5, 6.5), (-0.5, 6.5))]
+    scene = Scene(walls=walls, walkers=[Walker([(distance, -4.0), (distance, 4.0)], speed=1.0, start=1.5)])
+    times, R, angles, truth = simulate(scene, duration=9.0, range_max=14.0)
+    R = _with_spurious_returns(R, 2.0, seed=int(distance), range_max=14.0)
+
+    def mot(cfg: TrackerConfig):
+        trk = PeopleTracker(cfg)
+        T, H = [], []
+        for k, t in enumerate(times):
+            out = _step(trk, float(t), R[k], angles, range_max=14.0)
+            if t >= 3.0:
+                T.append(truth[k])
+                H.append({tr.track_id: tuple(tr.position) for tr in out.tracks})
+        return clear_mot(T, H)
+
+    m = mot(TrackerConfig())
+    assert m.false_positives == 0 and m.id_switches == 0
+    assert m.mota >= 0.95, m
+    # without the rule the same scans make phantoms or lose the walker: the test has teeth
+    assert mot(TrackerConfig(isolation_radius=0.0)).mota < 0.9

@@ -6,11 +6,14 @@ scan as arrays with its stamp and returns a :class:`TrackerOutput`. Steps:
 1. clean the ranges (``nan``/``-inf``/below ``range_min`` = unusable,
    ``+inf``/above ``range_max`` = no return) and check the scan geometry;
 2. foreground beams from the :class:`~.background.BackgroundModel`;
-3. foreground points to ``world`` through ``scanner_pose``; points inside the
-   ``ignore_regions`` (world circles where no person can be, e.g. a robot's
-   footprint and the reach of its links at the scanner's height: a moving arm
-   is foreground but never background) are dropped, so no track is born there,
-   while the beams still count as occluders in step 4; the rest are clustered by
+3. foreground points to ``world`` through ``scanner_pose``; points on the
+   robots' links at their current pose (:class:`~.robot_mask.RobotMask`, set
+   with :meth:`PeopleTracker.set_robot_mask`: a moving arm is foreground but
+   never background) and inside the optional ``ignore_regions`` (world circles
+   of fixed objects) are dropped, so no track is born there, while the beams
+   still count as occluders in step 4; so are isolated points, those with no
+   other foreground point within ``isolation_radius`` (a spurious return of
+   the scanner: dust, a mixed pixel, a reflection); the rest are clustered by
    :class:`~.vbc.VariationalClustering`, warm-started from the tracks'
    predictions; a cluster centre is moved away from the scanner by
    ``surface_offset`` because the scanner sees the front of the legs, while a
@@ -33,8 +36,10 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+from scipy.spatial import cKDTree
 from scipy.stats import chi2
 
 from .background import BackgroundConfig, BackgroundModel, looks_like_leg_pair
@@ -42,6 +47,9 @@ from .jpdaf import KalmanBank, jpdaf_step
 from .person_count import CountConfig, PersonCount
 from .sjpdaf import ParticleBank, sjpdaf_step
 from .vbc import VariationalClustering, VBCConfig
+
+if TYPE_CHECKING:
+    from .robot_mask import RobotMask
 
 
 @dataclass
@@ -68,9 +76,15 @@ class TrackerConfig:
     point_spacing: foreground points closer than this along the scan are thinned out [m], so a
         person close to the scanner (hundreds of points) weighs as much evidence as one far away
         and the VBC prior on a person's size keeps both legs in one cluster at every range.
+    isolation_radius: a foreground point with no other foreground point within this is a spurious
+        return and dropped [m]. A person is two legs 0.1-0.5 m apart, each hit by
+        ``2 r_leg / (R dtheta)`` beams at range R (at 0.5 degree steps still one per leg at 12 m),
+        so a person always has a neighbour within 0.4 m, while the scanner's isolated false
+        returns (about 2 a scan over 100 m^2) rarely do. 0 keeps every point.
     ignore_regions: circles (x, y, r) in world [m] whose foreground points are not persons
-        (robots' links at the scanner's height); a track that walks in coasts and dies as when
-        occluded. See :func:`regions_from_flat` for the ROS parameter's flat form.
+        (fixed objects; the robots are masked by their links, :meth:`PeopleTracker.set_robot_mask`);
+        a track that walks in coasts and dies as when occluded. See :func:`regions_from_flat`
+        for the ROS parameter's flat form.
     """
 
     method: str = "jpdaf"
@@ -100,6 +114,7 @@ class TrackerConfig:
     k_best: int = 64
     max_gap: float = 2.0
     point_spacing: float = 0.03
+    isolation_radius: float = 0.4
     count_deletion: bool = False
     ignore_regions: tuple[tuple[float, float, float], ...] = ()
     background: BackgroundConfig = field(default_factory=BackgroundConfig)
@@ -175,6 +190,7 @@ class PeopleTracker:
             raise ValueError(f"method must be 'jpdaf' or 'sjpdaf', got {self.config.method!r}")
         self.config.ignore_regions = _checked_regions(self.config.ignore_regions)
         self.reference = np.array(self.config.scanner_pose[:2], dtype=float)
+        self.robot_mask: RobotMask | None = None
         self.gate = float(chi2.ppf(self.config.gate_probability, df=2))
         self._reset()
 
@@ -205,6 +221,10 @@ class PeopleTracker:
     def set_ignore_regions(self, regions: tuple[tuple[float, float, float], ...]) -> None:
         """Replace the ignore regions (checked as by :func:`regions_from_flat`); tracks are kept."""
         self.config.ignore_regions = _checked_regions(regions)
+
+    def set_robot_mask(self, mask: RobotMask | None) -> None:
+        """Drop the scan points on the robots' links (``mask``'s current joint positions); None: none."""
+        self.robot_mask = mask
 
     def _scanner_transform(self) -> tuple[np.ndarray, np.ndarray]:
         x, y, _, yaw = self.config.scanner_pose
@@ -353,6 +373,14 @@ class PeopleTracker:
         n_in_fg = len(pts_w)
         pts_w = pts_w[outside_regions(pts_w, c.ignore_regions)]
         n_ignored = n_in_fg - len(pts_w)
+        n_robot = 0
+        if self.robot_mask is not None and len(pts_w):
+            on_robot = self.robot_mask.covers(pts_w, c.scanner_pose[2])
+            pts_w = pts_w[~on_robot]
+            n_robot = int(on_robot.sum())
+        n_before = len(pts_w)
+        pts_w = pts_w[accompanied(pts_w, c.isolation_radius)]
+        n_isolated = n_before - len(pts_w)
         Z = np.zeros((0, 2))
         counts = np.zeros(0)
         wide = np.zeros(0, dtype=bool)
@@ -461,6 +489,8 @@ class PeopleTracker:
         t_end = time.perf_counter()
         stats = dict(stats)
         stats["ignored_points"] = n_ignored
+        stats["robot_points"] = n_robot
+        stats["isolated_points"] = n_isolated
         # where the time goes [s]: foreground + clustering, association + track management, learning
         stats["time_detection"] = t_assoc - t_fg
         stats["time_tracking"] = t_learn - t_assoc
@@ -535,6 +565,19 @@ def thin_points(points: np.ndarray, spacing: float) -> np.ndarray:
             keep.append(i)
             last = points[i]
     return points[keep]
+
+
+def accompanied(points: np.ndarray, radius: float) -> np.ndarray:
+    """Mask of the ``points`` (N x 2) [m] with at least one other point within ``radius`` [m].
+
+    ``radius <= 0`` keeps every point.
+    """
+    if radius <= 0.0 or len(points) == 0:
+        return np.ones(len(points), dtype=bool)
+    if len(points) == 1:
+        return np.zeros(1, dtype=bool)
+    d, _ = cKDTree(points).query(points, k=2, distance_upper_bound=radius)
+    return np.isfinite(d[:, 1])
 
 
 def outside_regions(points: np.ndarray, regions: tuple[tuple[float, float, float], ...]) -> np.ndarray:
