@@ -27,20 +27,14 @@ people_tracker:
     max_coast: 3.0
     # expected spread of one person's leg points [m] (VBC Wishart prior)
     person_std: 0.12
-    # world circles [x, y, r, x, y, r, ...] whose scan points are never persons: robot 1's base
-    # (0, 0) and robot 2's (2.3, 0) (config/cell.yaml). A moving arm is foreground the background
-    # never absorbs; folded (joint 3 near its limit) robot 1's wrist and workpiece come down to the
-    # scanner's 0.3 m height about 0.3 m from its base and made a phantom person there.
-    # The full reach of the links at 0.3 m height (sampled over the joint limits: 1.57 m for
-    # robot 1, 2.25 m for robot 2) is where people work, and a person must never be masked, so each
-    # radius is the largest that keeps 0.05 m between it and the nearest scripted leg surface
-    # (config/people, checked by tests/tracker/test_tracker_evaluation.py): robot 1 0.45 m
-    # (experiment1.yaml person 3 passes 0.69 m from its base, legs 0.11 m beside the centre,
-    # radius 0.06 m) covers its column (0.144 m) and the folded arm's phantom about 0.3 m out;
-    # robot 2 0.65 m (many.yaml person 1 along y = -0.9) its column (0.192 m) and lower links.
-    # Links reaching down to 0.3 m outside these circles can still look like a person: in two
-    # earlier experiment-1 runs whose contact failed, the arms' non-person scan points lay 0.2 m to
-    # 1.6 m from the bases (median 0.9 m), so these circles removed only part of those phantoms;
-    # in a run that keeps contact the scanner sees no robot part outside them. A mask from the
-    # robots' current link poses would be the complete answer. [] for none.
-    ignore_regions: [0.0, 0.0, 0.45, 2.3, 0.0, 0.65]
+    # a foreground return with no other within this [m] is a spurious one (dust, mixed pixel,
+    # reflection), not a leg: a person's two legs are always closer together
+    isolation_radius: 0.4
+    # the robots' URDF ("" = the latched /robot_description topic); with /joint_states it places each
+    # link's collision geometry, and scan points within robot_mask_margin [m] of a link's surface are
+    # not persons (range noise, joint-state latency of a moving arm, calibration error)
+    robot_description: ""
+    robot_mask_margin: 0.1
+    # extra world circles [x, y, r, x, y, r, ...] whose scan points are never persons (fixed objects
+    # the background cannot learn); the robots need none. [] for none.
+    ignore_regions: []

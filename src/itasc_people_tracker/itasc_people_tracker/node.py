@@ -31,7 +31,9 @@ People tracker on a 2D laser scanner (shared/TASK.md section 4): per-beam
 probabilistic background subtraction, variational Bayesian clustering, JPDAF
 (Kalman) or sample-based JPDAF (particles), discrete person-count estimator.
 
-Subscribes: /scan (sensor_msgs/LaserScan), /people/reference_point (geometry_msgs/PointStamped, world)
+Subscribes: /scan (sensor_msgs/LaserScan), /people/reference_point (geometry_msgs/PointStamped, world),
+            /robot_description (std_msgs/String, latched; unless the parameter gives the URDF),
+            /joint_states (sensor_msgs/JointState): scan points on the robots' links are not persons
 Publishes:  /people/poses (PoseArray), /people/closest (nav_msgs/Odometry), /people/markers
             (MarkerArray, ns 'tracks'), /diagnostics (DiagnosticArray, once per second of scan time)
 
@@ -39,16 +41,18 @@ Parameters (ROS, e.g. --ros-args --params-file config/tracker.yaml):
   scanner_pose [x, y, z, yaw]  pose of the scanner in world (default: config/cell.yaml's laser_scanner)
   closest_to [x, y]            point the closest person is measured from until /people/reference_point arrives
   method                       'jpdaf' or 'sjpdaf'
-  ignore_regions [x, y, r, ...] world circles whose scan points are never persons (robots' links at the
-                               scanner's height), flat triples; [] for none (default: config/tracker.yaml's)
+  robot_description            the robots' URDF ('' = from the /robot_description topic); its collision
+                               geometry at the /joint_states positions masks the scan points on the robots
+  robot_mask_margin            scan points this close to a link's surface are on the robot [m]
+  ignore_regions [x, y, r, ...] extra world circles whose scan points are never persons (fixed objects),
+                               flat triples; [] for none (the default)
   background_threshold         a beam is foreground when P(environment) is below this
   startup_scans, adaptation_time, n_particles, process_noise, measurement_std, detection_probability,
-  clutter_density, max_coast, reference_timeout (see config/tracker.yaml)
+  clutter_density, max_coast, isolation_radius, reference_timeout (see config/tracker.yaml)
 """
 
 _DEFAULT_SCANNER_POSE = [1.0, -3.5, 0.30, math.pi / 2.0]  # config/cell.yaml fixed_frames.laser_scanner
-# config/tracker.yaml's robot-base circles (the reasoning for the radius is there)
-_DEFAULT_IGNORE_REGIONS = [0.0, 0.0, 0.45, 2.3, 0.0, 0.65]
+_DEFAULT_ROBOT_MASK_MARGIN = 0.1  # m, the reason is in config/tracker.yaml
 _UNKNOWN_VARIANCE = 1e6
 
 
@@ -73,13 +77,15 @@ def _make_node():
     from nav_msgs.msg import Odometry
     from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
     from rclpy.node import Node
-    from sensor_msgs.msg import LaserScan
+    from sensor_msgs.msg import JointState, LaserScan
+    from std_msgs.msg import String
     from visualization_msgs.msg import Marker, MarkerArray
 
     from itasc_core.node_shell import OVERRIDABLE, Throttle, qos
 
     sensor_qos = qos("sensor")
     reliable_qos = qos("reliable")
+    latched_qos = qos("latched")
 
     class PeopleTrackerNode(Node):
         def __init__(self) -> None:
@@ -100,7 +106,10 @@ def _make_node():
             p("person_std", VBCConfig.person_std)
             p("reference_timeout", 2.0)
             # dynamic typing: an empty list (no regions) has no element type to infer a DOUBLE_ARRAY from
-            p("ignore_regions", _DEFAULT_IGNORE_REGIONS, ParameterDescriptor(dynamic_typing=True))
+            p("ignore_regions", [], ParameterDescriptor(dynamic_typing=True))
+            p("robot_description", "")
+            p("robot_mask_margin", _DEFAULT_ROBOT_MASK_MARGIN)
+            p("isolation_radius", TrackerConfig.isolation_radius)
             g = lambda name: self.get_parameter(name).value  # noqa: E731
             pose = self._pose(g("scanner_pose"))
             xy = self._xy(g("closest_to"))
@@ -114,6 +123,12 @@ def _make_node():
                 regions = regions_from_flat(_flat(g("ignore_regions")))
             except ValueError as e:
                 raise SystemExit(f"people_tracker: fix the parameter {e}") from None
+            self.robot_mask_margin = float(g("robot_mask_margin"))
+            if not (math.isfinite(self.robot_mask_margin) and self.robot_mask_margin >= 0.0):
+                raise SystemExit(
+                    f"people_tracker: fix the parameter robot_mask_margin = {self.robot_mask_margin}: "
+                    "a finite distance >= 0 m"
+                )
             cfg = TrackerConfig(
                 method=method,
                 ignore_regions=regions,
@@ -123,6 +138,7 @@ def _make_node():
                 detection_probability=float(g("detection_probability")),
                 clutter_density=float(g("clutter_density")),
                 max_coast=float(g("max_coast")),
+                isolation_radius=float(g("isolation_radius")),
                 n_particles=int(g("n_particles")),
                 background=BackgroundConfig(
                     threshold=float(g("background_threshold")),
@@ -151,6 +167,15 @@ def _make_node():
             self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", reliable_qos)
             self.create_subscription(LaserScan, "/scan", self._on_scan, sensor_qos, qos_overriding_options=overridable)
             self.create_subscription(PointStamped, "/people/reference_point", self._on_reference, reliable_qos)
+            # the robots' geometry: URDF once, joint positions as they come (only the latest matters)
+            self.robot_mask = None
+            self.joint_state: tuple[list[str], list[float]] | None = None
+            self.create_subscription(JointState, "/joint_states", self._on_joint_states, sensor_qos)
+            urdf = str(g("robot_description") or "")
+            if urdf:
+                self._set_urdf(urdf, "the robot_description parameter")
+            else:
+                self.create_subscription(String, "/robot_description", self._on_robot_description, latched_qos)
 
             self.last_scan_stamp = -math.inf
             self.diag_stamp: float | None = None
@@ -162,7 +187,9 @@ def _make_node():
             self.throttle = Throttle(self.get_logger(), period=2.0)
             self.get_logger().info(
                 f"people tracker ({cfg.method}) with the scanner at {list(cfg.scanner_pose)} in world, "
-                f"ignoring scan points in {len(regions)} circles {[list(c) for c in regions]}"
+                f"ignoring scan points on the robots (margin {self.robot_mask_margin} m, URDF "
+                f"{'from the parameter' if urdf else 'from /robot_description'}) and in {len(regions)} "
+                f"circles {[list(c) for c in regions]}"
             )
 
         # ---------------------------------------------------------------- parameters
@@ -218,6 +245,38 @@ def _make_node():
             self.throttle.warn(key or text.split(":")[0].strip().replace(" ", "_"), text)
 
         # ---------------------------------------------------------------- inputs
+        def _set_urdf(self, urdf: str, source: str) -> None:
+            from .robot_mask import RobotMask
+
+            try:
+                mask = RobotMask(urdf, self.robot_mask_margin)
+            except Exception as e:  # a bad URDF must not take the node down: no mask, say so
+                self.throttle.error("robot_description", f"robot mask: cannot use the URDF from {source}: "
+                                    f"{type(e).__name__}: {e}; scan points on the robots are not masked")
+                return
+            if mask.unsupported:
+                self._warn(f"robot mask: links without a box, cylinder or sphere collision shape are not "
+                           f"masked: {mask.unsupported}", key="robot_mask_geometry")
+            self.robot_mask = mask
+            if self.joint_state is not None:
+                mask.set_joint_positions(*self.joint_state)
+            self.tracker.set_robot_mask(mask)
+            self.get_logger().info(f"robot mask: {len(mask.shapes)} collision shapes of {len(mask.joint_names)} "
+                                   f"joints from {source}")
+
+        def _on_robot_description(self, msg: String) -> None:
+            self._set_urdf(msg.data, "/robot_description")
+
+        def _on_joint_states(self, msg: JointState) -> None:
+            if len(msg.position) != len(msg.name):
+                self._warn(f"/joint_states: {len(msg.name)} names but {len(msg.position)} positions: ignored",
+                           key="joint_states")
+                return
+            self.joint_state = (list(msg.name), list(msg.position))
+            if self.robot_mask is not None and self.robot_mask.set_joint_positions(*self.joint_state) == 0:
+                self._warn(f"/joint_states: none of {list(msg.name)[:3]}.. is a joint of the URDF; the robot "
+                           "mask keeps the last known positions", key="joint_states")
+
         def _on_reference(self, msg: PointStamped) -> None:
             if msg.header.frame_id not in ("", "world"):
                 self.throttle.warn(
@@ -338,6 +397,10 @@ def _make_node():
                 "person_count": str(out.person_count),
                 "foreground_beams": str(out.n_foreground),
                 "clusters": str(len(out.clusters)),
+                "robot_mask": "none" if self.robot_mask is None else (
+                    "joints known" if self.robot_mask.known else "bases only (no /joint_states yet)"),
+                "robot_points": str(out.stats.get("robot_points", 0)),
+                "isolated_points": str(out.stats.get("isolated_points", 0)),
                 "learning_background": str(out.learning),
                 "warnings_total": str(self.total_warnings),
                 "scans_total": str(self.total_scans),
