@@ -72,9 +72,11 @@ sim_bridge:
       noise_std: 0.01           # m (SICK LMS class)
       # isolated spurious returns per scan (dust, mixed pixels, reflections; uniform over the field,
       # in front of the beam's surface) and the probability per beam of no echo, both on their own
-      # seeded stream. 0 = an ideal scanner.
-      spurious_rate: 0.0
-      dropout_probability: 0.0
+      # seeded stream; 0 and 0 = an ideal scanner. A SICK LMS1xx-class scanner indoors: about 2 lone
+      # false echoes a scan (0.5 % of 361 beams) and 0.5 % of beams without echo (dark or glancing
+      # surfaces), the order a real indoor recording of such a scanner shows.
+      spurious_rate: 2.0
+      dropout_probability: 0.005
     camera:                     # both cameras
       width: 320
       height: 240
