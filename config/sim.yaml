@@ -54,7 +54,7 @@ sim_bridge:
       ground_truth_people: 25.0
       diagnostics: 1.0
     ft:
-      stiffness: 5000.0         # N/m, contact spring on the probe's penetration (TASK.md: K)
+      stiffness: 5000.0         # N/m, contact spring on the probe's penetration (the task's K, docs/reference_task.md)
       friction: 0.02            # Coulomb coefficient along the sliding direction
       bias: [0.8, -0.5, 1.2, 0.02, -0.01, 0.005]   # N, N m: a constant offset, as a real sensor's
       noise_force_std: 0.2      # N

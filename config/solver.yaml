@@ -38,27 +38,11 @@ solver:
     # rad/s^2 per joint in command order: the drives' acceleration limits (the URDF has none);
     # commands stay within what the joints reach in one control period. Set them to the real cell's.
     acceleration_limits: [4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0]
-    # share of those limits a command may change by from one period to the next. Each drive ramps to its
-    # new command at its own limit, so a change of a whole period's reach takes the whole period on some
-    # joints and a moment on others: the robots' relative motion (the contact) is off what was commanded
-    # until the slowest drive arrives. Experiment 1, 160 s lockstep, share 1 / 0.7 / 0.5: force error
-    # 0.85-0.95 / 0.41-0.47 / 0.31 N RMS, 1 s speed windows within 5 % 85 / 98-99 / 100 %, contour
-    # 0.86-1.20 / 1.50-1.64 / 1.99-2.05 mm, camera 1 1.46 / 1.52 / 1.61 m (robot 1 turns slower, and in
-    # other ways); experiment 2 (robot 1 still) the same at each.
+    # share of those limits a command may change by from one period to the next (each drive ramps to its
+    # new command at its own limit; the figures behind the value: docs/results_notes.md)
     acceleration_share: 0.7
-    # share of one period's reach (acceleration_share x acceleration_limits x period) the levels below the
-    # top (camera pointing while demoted, the posture) may take each joint away from the top level's own
-    # motion; 0: no such bound. Without it a joint the lower levels pushed to the box's edge is pulled back
-    # to the edge nearest the top level's motion in the next period and out again in the one after: in
-    # experiment 1 the commands alternate between two values at the drives' acceleration limit in nearly
-    # every period (metrics.json command_reversal_share 0.97, commanded acceleration 3.8 rad/s^2 RMS; see
-    # docs/solver.md), a 125 Hz buzz a real drive would pass on. At 0.5 (160 s lockstep, two runs):
-    # reversal share 0.008, 0.48 rad/s^2, force error 0.16-0.31 N RMS (0.40-0.45 without), but robot 1
-    # takes another path through its redundancy (its flange turned 12 deg further late in the run, the
-    # robots' calibration error with it) and the estimated contour came out 2.25-2.32 mm off (0.93-1.03
-    # without; weighting robot 1's last joint 3x or 10x dearer did not change that: 2.14-2.35), camera 1
-    # 1.61 m (1.49-1.52). Off here so that experiment 1 keeps its contour figure; on a real cell set 0.5
-    # unless the drives filter the alternation out.
+    # share of one period's reach the levels below the top may take each joint away from the top level's
+    # own motion (0: no such bound); it removes the commands' two-period cycle (docs/solver.md)
     lower_level_reach: 0.0
     acceleration_box: true       # the solver's joint box also holds what the drives reach in one period
     retreat_speed: 0.005         # m/s: above force_limit the probe backs off at this rate

@@ -1,4 +1,4 @@
-# Parameters of the people tracker node (itasc_people_tracker, shared/TASK.md section 4).
+# Parameters of the people tracker node (itasc_people_tracker; docs/design.md).
 #   itasc-people-tracker --ros-args --params-file config/tracker.yaml
 #   ros2 run itasc_people_tracker people_tracker --ros-args --params-file config/tracker.yaml
 people_tracker:

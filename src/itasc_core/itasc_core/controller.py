@@ -1,6 +1,6 @@
 """One full iTASC control step: estimation, model update, derivation of ``A`` and ``B``, prioritised solve.
 
-shared/TASK.md section 1 and the paper's Fig. 1 (controller ``C`` + model
+docs/method.md and the paper's Fig. 1 (controller ``C`` + model
 update and estimation ``M+E``). Per step (:meth:`Controller.step`):
 
 1. predict the uncertainty estimate to the step's time (constant velocity);

@@ -1,4 +1,4 @@
-"""ROS 2 node ``people_tracker``: /scan in, /people/* out (shared/DESIGN.md section 4).
+"""ROS 2 node ``people_tracker``: /scan in, /people/* out (docs/design.md).
 
 A thin shell around :class:`~itasc_people_tracker.tracker.PeopleTracker`: it
 converts messages, declares parameters and publishes. Every output carries the
@@ -7,7 +7,7 @@ scan stamps' time (no wall clock), so replaying a bag gives the same tracks.
 
 Frames: positions are in ``world``. ``/people/closest`` is a nav_msgs/Odometry
 whose ``child_frame_id`` ``person_<id>`` is the person's frame, *oriented as
-world* (shared/TASK.md, loop b: ``o2b`` is oriented as the world frame), so
+world* (docs/reference_task.md, loop b: ``o2b`` is oriented as the world frame), so
 its twist (which Odometry expresses in the child frame) is the person's
 velocity in world axes. Unknown pose/twist components (z, rotations) get a
 variance of 1e6.
@@ -27,7 +27,7 @@ from .tracker import PeopleTracker, TrackerConfig, TrackerOutput, regions_from_f
 from .vbc import VBCConfig
 
 HELP = """\
-People tracker on a 2D laser scanner (shared/TASK.md section 4): per-beam
+People tracker on a 2D laser scanner (docs/reference_task.md): per-beam
 probabilistic background subtraction, variational Bayesian clustering, JPDAF
 (Kalman) or sample-based JPDAF (particles), discrete person-count estimator.
 

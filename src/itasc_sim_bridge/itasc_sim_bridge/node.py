@@ -1,7 +1,7 @@
 """The sim bridge node: the simulated robot cell (:class:`Scene`) on the ROS 2 graph.
 
-Publishes the cell's topics of the interface contract (shared/DESIGN.md
-section 4) with sim-time stamps and accepts joint velocity commands. The
+Publishes the cell's topics of the interface contract (docs/design.md)
+with sim-time stamps and accepts joint velocity commands. The
 simulation runs in its own thread, in control periods of one ``/joint_states``
 period (4 physics steps at the defaults); the executor runs in the main
 thread and only stores the commands, which the sim thread applies at the next

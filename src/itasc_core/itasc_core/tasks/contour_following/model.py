@@ -1,4 +1,4 @@
-"""The paper's task: contour following among people (shared/TASK.md section 3).
+"""The paper's task: contour following among people (docs/reference_task.md).
 
 Four loops, written with the task API of :mod:`itasc_core.model`:
 
@@ -36,7 +36,7 @@ Four loops, written with the task API of :mod:`itasc_core.model`:
   i.e. the moving-axes chain ``Rz(psi_c) Ry(theta_c) Rx(phi_c)``: ``psi_c`` is
   the roll about the optical axis (the person upright in the image at
   ``psi_c = 0``); the singular ``theta_c = +-pi/2`` would need the camera's
-  x axis vertical. ``f2c`` = head = ``o2c Tz(head_height) Ry(pi)``: TASK.md's
+  x axis vertical. ``f2c`` = head = ``o2c Tz(head_height) Ry(pi)``: the paper's
   "rotated pi about x" is for a camera looking along +y of the world; camera
   1 of this cell looks along -y (config/cell.yaml), where a rotation pi about
   y gives the same frame relative to the camera (``phi_c = -pi/2``,
@@ -363,7 +363,7 @@ def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | No
     task = ContourFollowingTask(
         name="contour_following", scene=scene, loops=[loop_a, loop_b, loop_c, loop_d],
         uncertainty=list(UNCERTAINTY), outputs=outputs, constraints=constraints, measurements=measurements,
-        description="contour following among people (shared/TASK.md section 3)")
+        description="contour following among people (docs/reference_task.md)")
     task.contour = contour
     task.params = {**cfg, "radius": Rp}
     task.model_updates.append(contour.model_update)
