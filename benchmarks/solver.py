@@ -236,13 +236,6 @@ class PinkRun:
         return {"median_us": med, "p99_us": p99, "qp_solver": self.solver}
 
 
-def bench_pink(steps: int, dt: float = 0.004) -> dict:
-    """Median and p99 of one Pink step (``Configuration.update`` + ``solve_ik``) over ``steps`` steps."""
-    run = PinkRun(dt)
-    run.run(steps)
-    return run.stats()
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=3000)

@@ -133,23 +133,6 @@ def render_sequence(scene: CameraTwoScene, s0: float, n: int, ds: float, penetra
             for i in range(n)]
 
 
-def _camera_from_intrinsics(k, width: int, height: int, fallback: CameraModel) -> CameraModel:
-    """Accept a mapping with ``K``, a 3x3 K, a (fx, fy, cx, cy) tuple, or an object with those attributes."""
-    if isinstance(k, dict) and "K" in k:
-        k = k["K"]
-    try:
-        K = np.asarray(k, dtype=np.float64)
-        if K.shape == (3, 3):
-            return CameraModel(width, height, K[0, 0], K[1, 1], K[0, 2], K[1, 2])
-        if K.shape == (4,):
-            return CameraModel(width, height, *K.tolist())
-    except (TypeError, ValueError):
-        pass
-    if all(hasattr(k, a) for a in ("fx", "fy", "cx", "cy")):
-        return CameraModel(width, height, float(k.fx), float(k.fy), float(k.cx), float(k.cy))
-    return fallback
-
-
 # -- degradations (tests: noise, blur, lighting change) ---------------------------------
 def add_noise(image: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
     return np.clip(image.astype(np.float32) + rng.normal(0.0, sigma, image.shape), 0, 255).astype(np.uint8)

@@ -221,12 +221,6 @@ class BackgroundModel:
         beams, bins = np.nonzero(self._cand >= thr)
         return [(int(b), int(b), (k + 0.5) * self.config.bin_size) for b, k in zip(beams, bins, strict=True)]
 
-    def mode_ranges(self) -> np.ndarray:
-        """The most probable background range per beam (inf where "no return" dominates)."""
-        k = np.argmax(self.hist, axis=1)
-        r = (k + 0.5) * self.config.bin_size
-        return np.where(k == self.n_bins, np.inf, r)
-
     def release(self, objects: list[tuple[int, int, float]]) -> None:
         """Forget the given objects (first beam, last beam, range [m]): their ranges become foreground."""
         cfg = self.config

@@ -280,9 +280,6 @@ class BagWriter:
             except OSError as e:
                 raise self._fail(f"cannot write topic {name}: {e.strerror}") from e
 
-    def has_topic(self, name: str) -> bool:
-        return name in self._topics
-
     def write(self, topic: str, data: bytes, log_time_ns: int, publish_time_ns: int) -> None:
         """Append one message's serialized bytes; splits and closes chunks as configured."""
         if self.failed:

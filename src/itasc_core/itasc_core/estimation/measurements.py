@@ -109,12 +109,6 @@ class MeasurementModel:
         su = self._sel_u if rows is None else self._sel_u[rows]
         return su + sf @ self.task.dchi_f_du
 
-    def H_q(self, rows: np.ndarray | None = None) -> np.ndarray:
-        """``dh/dq`` through the loop closure (for completeness and tests)."""
-        sf = self._sel_f if rows is None else self._sel_f[rows]
-        sq = self._sel_q if rows is None else self._sel_q[rows]
-        return sq + sf @ self.task.dchi_f_dq
-
     def predict(self, rows: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
         """``(h, H_u)`` for the measurements ``rows`` (a tuple of row indices), as :meth:`h` and
         :meth:`H_u` compute them, with the selections for that subset prepared once: the

@@ -218,19 +218,6 @@ class LoopModel:
             "check the initial guess, the frames and that the chain is not singular here"
         )
 
-    def correct(self, chi_u: np.ndarray) -> float:
-        """One evaluation + one Newton step (drift correction at each control step); returns |error| before it.
-
-        The Jacobians stay those of the evaluation point: the step is of the
-        order of the (already small, predicted-away) drift, so their change is
-        second order.
-        """
-        e = self.evaluate(chi_u)
-        self.derivatives()
-        # dchi_f = -J_f^-1 e, reusing the derivative solve's structure
-        self.chi_f -= np.linalg.solve(self.J_f, e)
-        return float(np.linalg.norm(e))
-
 
 _EYE4 = np.eye(4)
 

@@ -15,7 +15,7 @@ inequalities as one-sided bounds.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -247,12 +247,6 @@ class Task:
         self.constraint(name).level = int(level)
         self.refresh()
 
-    def set_kind(self, name: str, kind: str) -> None:
-        c = self.constraint(name)
-        c.kind = kind
-        c.__post_init__()
-        self.refresh()
-
     # ------------------------------------------------------------------ the model
     def loop_model(self, name: str) -> LoopModel:
         return self.models[self.loop_index[name]]
@@ -361,11 +355,6 @@ class Task:
         self._y_q = self.C_q @ self.q + self.c
         self.y = self._y_q + self.C_f @ self.chi_f
 
-    @property
-    def output_names(self) -> list[str]:
-        """Names of the outputs in ``y`` order (``/itasc/outputs`` labels)."""
-        return [o.name for o in self.outputs]
-
     def feature(self, loop: str, coordinate: str) -> float:
         """Current value of one feature coordinate."""
         li = self.loop_index[loop]
@@ -455,8 +444,3 @@ class Task:
                 for c in self.constraints],
             "measurement_list": [m.describe() for m in self.measurements],
         }
-
-
-def stack_levels(levels: Sequence[Level]) -> Level:
-    """All levels as one (for a single-level comparison)."""
-    return Level.stack(levels)
