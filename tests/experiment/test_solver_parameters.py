@@ -37,7 +37,8 @@ def test_start_up_parameters_are_refused_while_running_and_task_values_taken() -
 @pytest.mark.ros
 def test_every_declared_parameter_is_in_the_config_file() -> None:
     """config/solver.yaml lists every parameter the node declares for its default task (besides the
-    per-constraint weights.*, gains.*, desired.* and ROS's own), and nothing it does not declare."""
+    per-constraint weights.*, gains.*, desired.* and ROS's own), and nothing it does not declare; --help
+    lists each with its default."""
     import rclpy
     import yaml
     from conftest import CONFIG
@@ -55,6 +56,10 @@ def test_every_declared_parameter_is_in_the_config_file() -> None:
         listed = set(yaml.safe_load((CONFIG / "solver.yaml").read_text())["solver"]["ros__parameters"])
         assert declared - listed == set(), "declared but not in config/solver.yaml"
         assert listed - declared == set(), "in config/solver.yaml but not declared"
+        from itasc_core.nodes.solver_node import help_text
+
+        shown = {line.split(" = ")[0].strip() for line in help_text().splitlines() if " = " in line}
+        assert declared - shown == set(), "declared but not in --help"
     finally:
         if node is not None:
             node.destroy_node()

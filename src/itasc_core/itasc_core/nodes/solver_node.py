@@ -26,38 +26,72 @@ from itasc_core.node_shell import OVERRIDABLE, Throttle, qos, run
 from itasc_core.runtime import StepInputs, stamp_of
 from itasc_core.supervision import JointStateWatchdog
 
-USAGE = """solver [--help] [--ros-args -p task:=NAME ...]
+USAGE = "solver [--help] [--ros-args -p task:=NAME ...]"
 
-The iTASC solver node: runs the task named by the parameter `task` (a registered name, or
+DESCRIPTION = """The iTASC solver node: runs the task named by the parameter `task` (a registered name, or
 package.module:function; `itasc-task-info --list` lists them, `itasc-task-info TASK` shows a task's
-inputs, outputs, phases, safety rules and parameters).
+inputs, outputs, phases, safety rules and parameters). Subscribes /joint_states and the task's inputs;
+publishes /joint_velocity_controller/commands (or one topic per robot: command_topics), /itasc/outputs,
+/itasc/desired, /itasc/uncertainty, /diagnostics and the task's own topics; service /itasc/enable
+(SetBool) and the task's services. config/solver.yaml sets every parameter below."""
 
-Subscribes /joint_states and the task's inputs; publishes /joint_velocity_controller/commands (or one
-topic per robot: parameter command_topics), /itasc/outputs, /itasc/desired, /itasc/uncertainty,
-/diagnostics and the task's own topics. Service /itasc/enable (SetBool) and the task's services.
+#: the node's own parameters: name -> (default, unit, meaning, read only); None: the task's value
+PARAMETERS: dict[str, tuple[Any, str, str, bool]] = {
+    "task": ("contour_following", "", "the task: a registered name or package.module:function", True),
+    "task_config": ("", "path", "the task's settings file ('' = the task's own)", True),
+    "robot_description": ("", "URDF", "the cell's model ('' = urdf_path, or the task's own cell)", True),
+    "urdf_path": ("", "path", "a file with the cell's URDF", True),
+    "joint_names": (None, "", "the joints in command order (default: the task's cell's)", True),
+    "command_topics": ([""], "", "one topic per robot, each its share of joint_names ([''] = one topic)", True),
+    "rate": (250.0, "Hz", "control steps per second, on the latest inputs", True),
+    "step_on_joint_states": (False, "bool", "one step per /joint_states message instead (lockstep, replay)", True),
+    "enabled": (True, "bool", "start moving (/itasc/enable switches it)", True),
+    "start_phase": (None, "", "the task's first phase (default: the task's)", True),
+    "joint_state_timeout_periods": (3.0, "periods", "older joint states zero the commands", True),
+    "joint_limit_margin": (0.02, "rad", "the joints stay this far inside their position limits", False),
+    "joint_limit_horizon": (0.2, "s", "a joint moves towards a limit only as fast as it stops within this",
+                            False),
+    "acceleration_limits": (None, "rad/s^2", "the drives' limits per joint in command order ([0] = none; "
+                            "default: the task's cell's)", True),
+    "acceleration_share": (0.7, "0..1", "share of those limits a command may change by per period", True),
+    "lower_level_reach": (0.0, "0..1", "share of a period's reach the lower levels may add to the top's "
+                          "motion (0 = off)", True),
+    "acceleration_box": (True, "bool", "the solve holds what the drives reach in one period", False),
+    "max_rejections": (15, "readings", "rejections in a row after which an estimate starts over", False),
+    "recover_measurements": (None, "", "the measurements that may re-open their estimate (default: the task's)",
+                             False),
+}
 
-Parameters (config/solver.yaml has them all, with units):
-  task, task_config                the task and its configuration file ('' = the task's default)
-  robot_description, urdf_path     the cell's model ('' = the task's own cell)
-  joint_names, command_topics      the joints in command order; the command topics
-  rate, step_on_joint_states       Hz; or one step per /joint_states message (lockstep, replay)
-  enabled, start_phase             start moving; the task's first phase ('' = the task's)
-  joint_state_timeout_periods      older joint states (in control periods): zero commands
-  joint_limit_margin, joint_limit_horizon    rad and s of the position limits' velocity bounds
-  acceleration_limits, acceleration_share, acceleration_box, lower_level_reach    the drives' limits
-  max_rejections, recover_measurements       estimates re-opened after rejections in a row
-  weights.<constraint>, gains.<constraint>, desired.<constraint>, weights.loop_<loop>
-  and the task's own (itasc-task-info TASK).
-"""
+
+def help_text() -> str:
+    """``--help``'s parameter list: the node's own (:data:`PARAMETERS`) and the default task's, each with its
+    default and unit; the per-constraint ``weights.*``, ``gains.*``, ``desired.*`` and ``weights.loop_*``."""
+    from itasc_core import tasks
+
+    lines = ["parameters (name = default [unit]: meaning):"]
+    for name, (default, unit, text, _) in PARAMETERS.items():
+        shown = "(the task's)" if default is None else repr(default)
+        lines.append(f"  {name} = {shown}{f' [{unit}]' if unit else ''}: {text}")
+    task = str(PARAMETERS["task"][0])
+    try:
+        rt = tasks.load(task)
+        lines.append(f"task {task}'s (other tasks: itasc-task-info TASK):")
+        lines += [f"  {p.name} = {p.default!r}: {p.description}" for p in rt.parameters]
+    except ValueError as e:
+        lines.append(f"task {task}: {e}")
+    lines.append("  weights.<constraint>, gains.<constraint>, desired.<constraint>: the task's constraints' "
+                 "W_y, K_p and y_d; weights.loop_<loop>: a factor on a whole loop's constraints")
+    return "\n".join(lines)
+
 
 #: how far [s] a joint state's stamp may be ahead of the node's clock (clock steps, transport)
 STAMP_AHEAD = 0.05
-#: the generic parameters read while running (the rest of the node's are read at start-up)
-LIVE = ("joint_limit_margin", "joint_limit_horizon", "acceleration_box", "max_rejections", "recover_measurements")
 
 
 def main(argv: list[str] | None = None) -> int:
-    return run(SolverNode, argv, argparse.ArgumentParser(prog="solver", usage=USAGE))
+    parser = argparse.ArgumentParser(prog="solver", usage=USAGE, description=DESCRIPTION, epilog=help_text(),
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    return run(SolverNode, argv, parser)
 
 
 def message_type(name: str) -> type:
@@ -86,9 +120,13 @@ class SolverNode(Node):
         def p(name: str, value: Any, read_only: bool = False):
             return self.declare_parameter(name, value, fixed if read_only else None)
 
+        def own(name: str, default: Any = None):
+            value, _, _, read_only = PARAMETERS[name]
+            return p(name, value if default is None else default, read_only)
+
         g = self.get_parameter
-        p("task", "contour_following", True)
-        p("task_config", "", True)
+        own("task")
+        own("task_config")
         try:
             self.runtime = rt = tasks.load(g("task").value, g("task_config").value)
         except (ValueError, OSError) as e:
@@ -97,23 +135,11 @@ class SolverNode(Node):
             p(prm.name, prm.default, prm.read_only)
             rt.params[prm.name] = g(prm.name).value
         urdf_default, joints_default = rt.default_cell()
-        p("robot_description", "", True)
-        p("urdf_path", "", True)
-        p("joint_names", list(joints_default), True)
-        p("command_topics", [""], True)
-        p("rate", 250.0, True)
-        p("step_on_joint_states", False, True)
-        p("enabled", True, True)
-        p("start_phase", rt.start_phase, True)
-        p("joint_limit_margin", 0.02)
-        p("joint_limit_horizon", 0.2)
-        # rad/s^2 per joint in command order (the drives' limits; the URDF has none); [] : velocity limits only
-        p("acceleration_limits", [float(a) for a in rt.acceleration_limits()] or [0.0], True)
-        p("acceleration_share", 0.7, True)
-        p("lower_level_reach", 0.0, True)
-        p("acceleration_box", True)
-        p("joint_state_timeout_periods", 3.0, True)
-        p("max_rejections", 15)
+        task_defaults = {"joint_names": list(joints_default), "start_phase": rt.start_phase,
+                         "acceleration_limits": [float(a) for a in rt.acceleration_limits()] or [0.0]}
+        for name in PARAMETERS:
+            if name not in ("task", "task_config", "recover_measurements"):
+                own(name, task_defaults.get(name))
 
         urdf = g("robot_description").value or ""
         if not urdf and g("urdf_path").value:
@@ -133,7 +159,7 @@ class SolverNode(Node):
         except (ValueError, KeyError, OSError) as e:
             raise SystemExit(f"solver: task {rt.name!r}: {e}") from None
         self.task, self.ctl = rt.task, rt.controller
-        p("recover_measurements", sorted(self.ctl.recover) or [""])
+        own("recover_measurements", sorted(self.ctl.recover) or [""])
         self.ctl.recover = {m for m in g("recover_measurements").value if m}
         self.ctl.max_rejections = int(g("max_rejections").value)
         self.n = scene.n
