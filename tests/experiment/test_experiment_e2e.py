@@ -66,12 +66,18 @@ def test_experiment1_runs_every_node_and_records_every_topic(experiment1_run) ->
 
 @pytest.mark.slow
 @pytest.mark.ros
-def test_experiment1_force_settles_near_30_newton(experiment1_run) -> None:
+def test_experiment1_meets_the_goals_over_the_stretch_it_runs(experiment1_run) -> None:
+    """From 5 s after the first contact to the end, against the sim's ground truth: the contact force
+    (K x the true penetration) within 2 N RMS of 30 N, the depth within 1 mm RMS, the probe's tilts within
+    1 deg RMS, robot 1's flange at least 0.68 m from every person, the estimated contour within 2 mm of
+    the true one after rigid alignment."""
     out, proc = experiment1_run
-    metrics = json.loads((out / "metrics.json").read_text())
-    # K x the true penetration (sim geometry, not the solver's estimate), from 5 s after first contact
-    assert abs(metrics["contact_force_mean_N"] - 30.0) < 8.0, metrics
-    assert metrics["contact_force_rms_error_N"] < 10.0, metrics
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["contact_force_rms_error_N"] <= 2.0, m
+    assert m["depth_rms_error_mm"] <= 1.0, m
+    assert max(m["orientation_rms_deg"].values()) <= 1.0, m
+    assert m["min_person_distance_m"] >= 0.68, m
+    assert m["contour_max_error_mm"] <= 2.0, m
 
 
 @pytest.mark.slow
