@@ -126,8 +126,8 @@ class Drift:
     Coordinates expressed in a moving frame (the paper's front plane relative to robot 1's flange) are
     constant only up to what the model leaves out: the robots' relative calibration error is fixed in
     the world, so when robot 1 turns the workpiece it shows in the flange frame as a plane that moves.
-    Without this, a constant-coordinate model explains that motion with the wrong coordinates (experiment
-    1: the plane's height drift under the one laser became a 4.6 deg tilt, alpha_u -0.08 rad for 0.005).
+    Without this, a constant-coordinate model explains that motion with the wrong coordinates (a height
+    drift under a single laser taken for a tilt).
     """
 
     frame: str
