@@ -134,3 +134,34 @@ def run_quiet_sim(launch, duration: float, solver: NodeProcess, *params: str) ->
     wait_for(lambda: not sim.alive(), timeout=600, what=f"the sim to finish its {duration} s", needs=(solver,))
     assert sim.proc.returncode == 0, sim.log()[-2000:]
     assert solver.alive(), solver.log()[-2000:]
+
+
+def declared_parameters(make_node) -> set[str]:
+    """The names of the ROS parameters the node ``make_node()`` declares, besides ROS's own (``use_sim_time``,
+    ``qos_overrides.*``); the node is made in a context of its own and destroyed again (with its ``close()``
+    or ``scene.close()``, if it has one)."""
+    import rclpy
+    import rclpy.node
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    init = rclpy.node.Node.__init__
+    node = None
+    try:
+        rclpy.node.Node.__init__ = lambda self, name, **kw: init(self, name, context=context, **kw)
+        node = make_node()
+        ros_own = {"use_sim_time", "start_type_description_service"}
+        return {n for n in node._parameters if n not in ros_own and not n.startswith("qos_overrides.")}
+    finally:
+        rclpy.node.Node.__init__ = init
+        if node is not None:
+            scene = getattr(node, "scene", None)
+            if scene is not None:
+                scene.close()
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def help_line_of(help_text: str, name: str) -> str | None:
+    """The line of a ``--help`` parameter table that starts with ``name``, or ``None``."""
+    return next((li for li in help_text.splitlines() if li.split()[:1] == [name]), None)

@@ -6,6 +6,9 @@
 - :func:`split_ros_args`: a program's own options apart from its ROS arguments;
 - :class:`Throttle`: rate-limited log lines that count every occurrence, for
   ``/diagnostics``;
+- :func:`stamp_fault`: whether a message's stamp is ahead of the clock, a
+  duplicate or older than the last one taken;
+- :func:`parameter_help`: the ``--help`` table of a node's parameters;
 - :func:`run`: the body of a node's ``main()``, and :func:`exit_status` of a ``SystemExit``.
 
 rclpy is imported inside the functions, so importing this module stays cheap
@@ -15,6 +18,7 @@ rclpy is imported inside the functions, so importing this module stays cheap
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import threading
 import time
@@ -144,6 +148,43 @@ class Throttle:
         with self._lock:
             counts = dict(self.counts)
         return {f"{prefix}{k}": str(n) for k, n in sorted(counts.items())}
+
+
+#: a stamp this much [s] older than the last one taken is a restarted clock (a sim or a bag started again):
+#: taken, so the node follows it
+CLOCK_RESTART = 1.0
+
+
+def stamp_fault(stamp: float, last: float | None, now: float, max_ahead: float) -> tuple[str, str] | None:
+    """What is wrong with a message stamped ``stamp`` [s]: ``None``, or ``(kind, text)``.
+
+    ``kind`` is ``"stamp_ahead"`` (more than ``max_ahead`` s ahead of the
+    node's clock ``now`` [s]; not checked while ``now`` is 0, a sim clock
+    before its first ``/clock``), ``"stamp_duplicate"`` (equal to ``last``,
+    the stamp of the last message taken) or ``"stamp_old"`` (older than
+    ``last`` by at most :data:`CLOCK_RESTART` s; further back is a restarted
+    clock and taken). A non-finite stamp is ``"stamp_ahead"``.
+    """
+    if not math.isfinite(stamp):
+        return "stamp_ahead", f"stamp {stamp}"
+    if now > 0.0 and stamp > now + max_ahead:
+        return "stamp_ahead", f"stamp {stamp:.3f} s is {stamp - now:.3f} s ahead of the clock"
+    if last is not None and stamp == last:
+        return "stamp_duplicate", f"stamp {stamp:.3f} s again (a duplicate)"
+    if last is not None and last - CLOCK_RESTART <= stamp < last:
+        return "stamp_old", f"stamp {stamp:.3f} s before the last one taken ({last:.3f} s)"
+    return None
+
+
+def parameter_help(table: dict[str, tuple[Any, str, str]], title: str) -> str:
+    """The ``--help`` lines of a parameter table ``name -> (default, unit, meaning)`` under ``title``:
+    one line per parameter, ``name  default  [unit]  meaning``."""
+    width = max(len(n) for n in table) + 1
+    lines = [title]
+    for name, (default, unit, text) in table.items():
+        shown = repr(default) if isinstance(default, str) else str(default)  # '' stays visible
+        lines.append(f"  {name:{width}s} {shown:14s} [{unit}] {text}")
+    return "\n".join(lines)
 
 
 def exit_status(e: SystemExit) -> int:
