@@ -1,15 +1,18 @@
-# Parameters of the people tracker node (itasc_people_tracker; docs/design.md).
+# Parameters of the people tracker node (itasc_people_tracker; docs/design.md): every one it declares
+# (units and defaults: itasc-people-tracker --help), loaded with
 #   itasc-people-tracker --ros-args --params-file config/tracker.yaml
 #   ros2 run itasc_people_tracker people_tracker --ros-args --params-file config/tracker.yaml
 people_tracker:
   ros__parameters:
     # pose of the laser_scanner frame in world: [x, y, z, yaw] (config/cell.yaml fixed_frames)
     scanner_pose: [1.0, -3.5, 0.30, 1.5707963267948966]
+    # the scans' frame_id: a scan in another frame is refused ("" = whatever the first scan has)
+    scanner_frame: laser_scanner
     # the closest person is measured from here until /people/reference_point arrives (robot 1's base)
     closest_to: [0.0, 0.0]
     # seconds (of scan time) a /people/reference_point stays valid
     reference_timeout: 2.0
-    # "jpdaf": one Kalman filter per person; "sjpdaf": one particle filter per person
+    # "jpdaf": one Kalman filter per person; "sjpdaf": one particle filter per person (n_particles each)
     method: jpdaf
     n_particles: 200
     # background: foreground when P(beam from environment) < threshold; start-up phase in scans;
@@ -38,3 +41,5 @@ people_tracker:
     # extra world circles [x, y, r, x, y, r, ...] whose scan points are never persons (fixed objects
     # the background cannot learn); the robots need none. [] for none.
     ignore_regions: []
+    # a scan stamped more than this [s] ahead of the node's clock is refused (a wrong clock or stamp)
+    max_stamp_ahead: 0.5

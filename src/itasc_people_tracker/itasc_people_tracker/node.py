@@ -37,23 +37,49 @@ Subscribes: /scan (sensor_msgs/LaserScan), /people/reference_point (geometry_msg
 Publishes:  /people/poses (PoseArray), /people/closest (nav_msgs/Odometry), /people/markers
             (MarkerArray, ns 'tracks'), /diagnostics (DiagnosticArray, once per second of scan time)
 
-Parameters (ROS, e.g. --ros-args --params-file config/tracker.yaml):
-  scanner_pose [x, y, z, yaw]  pose of the scanner in world (default: config/cell.yaml's laser_scanner)
-  closest_to [x, y]            point the closest person is measured from until /people/reference_point arrives
-  method                       'jpdaf' or 'sjpdaf'
-  robot_description            the robots' URDF ('' = from the /robot_description topic); its collision
-                               geometry at the /joint_states positions masks the scan points on the robots
-  robot_mask_margin            scan points this close to a link's surface are on the robot [m]
-  ignore_regions [x, y, r, ...] extra world circles whose scan points are never persons (fixed objects),
-                               flat triples; [] for none (the default)
-  background_threshold         a beam is foreground when P(environment) is below this
-  startup_scans, adaptation_time, n_particles, process_noise, measurement_std, detection_probability,
-  clutter_density, max_coast, isolation_radius, reference_timeout (see config/tracker.yaml)
 """
 
-_DEFAULT_SCANNER_POSE = [1.0, -3.5, 0.30, math.pi / 2.0]  # config/cell.yaml fixed_frames.laser_scanner
-_DEFAULT_ROBOT_MASK_MARGIN = 0.1  # m, the reason is in config/tracker.yaml
 _UNKNOWN_VARIANCE = 1e6
+
+#: every ROS parameter the node declares: name -> (default, unit, what it is); ``--help`` prints this table
+#: and config/tracker.yaml lists every name (a test checks both)
+PARAMETERS: dict[str, tuple[object, str, str]] = {
+    # config/cell.yaml fixed_frames.laser_scanner
+    "scanner_pose": ([1.0, -3.5, 0.30, math.pi / 2.0], "m, rad", "[x, y, z, yaw] of the scanner in world"),
+    "scanner_frame": ("", "frame", "the scans' frame_id; a scan in another frame is refused ('': the first "
+                      "scan's)"),
+    "closest_to": ([0.0, 0.0], "m", "[x, y] in world the closest person is measured from until "
+                   "/people/reference_point arrives"),
+    "reference_timeout": (2.0, "s", "of scan time a /people/reference_point stays valid"),
+    "method": ("jpdaf", "-", "'jpdaf' (a Kalman filter per person) or 'sjpdaf' (a particle filter per person)"),
+    "n_particles": (TrackerConfig.n_particles, "particles", "per person with sjpdaf"),
+    "background_threshold": (BackgroundConfig.threshold, "probability",
+                             "a beam is foreground when P(environment) is below this"),
+    "startup_scans": (BackgroundConfig.startup_scans, "scans", "length of the background's start-up phase"),
+    "adaptation_time": (BackgroundConfig.adaptation_time, "s", "time constant of the background's slow "
+                        "adaptation after start-up"),
+    "process_noise": (TrackerConfig.process_noise, "m^2/s^3", "white-acceleration density of the "
+                      "constant-velocity model"),
+    "measurement_std": (TrackerConfig.measurement_std, "m", "noise of a person cluster's centre"),
+    "detection_probability": (TrackerConfig.detection_probability, "probability", "P_D of a visible person"),
+    "clutter_density": (TrackerConfig.clutter_density, "1/m^2", "false clusters per square metre per scan"),
+    "max_coast": (TrackerConfig.max_coast, "s", "a confirmed track coasts this long unseen while occluded"),
+    "person_std": (VBCConfig.person_std, "m", "expected spread of one person's leg points (clustering prior)"),
+    "isolation_radius": (TrackerConfig.isolation_radius, "m", "a foreground return with no other within this "
+                         "is spurious, not a leg"),
+    "robot_description": ("", "URDF", "the robots' URDF ('': the /robot_description topic); its collision "
+                          "geometry at the /joint_states positions masks scan points on the robots"),
+    "robot_mask_margin": (0.1, "m", "scan points this close to a link's surface are on the robot"),
+    "ignore_regions": ([], "m", "[x, y, r, ...] world circles whose scan points are never persons ([]: none)"),
+    "max_stamp_ahead": (0.5, "s", "a scan stamped further ahead of the node's clock is refused"),
+}
+
+
+def parameter_help() -> str:
+    """The ``--help`` table of :data:`PARAMETERS`: name, default, unit, meaning."""
+    from itasc_core.node_shell import parameter_help as table
+
+    return table(PARAMETERS, "ROS parameters (--ros-args -p NAME:=VALUE, or --params-file config/tracker.yaml):")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -65,7 +91,8 @@ def main(argv: list[str] | None = None) -> int:
     from itasc_core.node_shell import run
 
     parser = argparse.ArgumentParser(
-        prog="people_tracker", description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter
+        prog="people_tracker", description=HELP, epilog=parameter_help(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     return run(_make_node, argv, parser)
 
@@ -81,7 +108,7 @@ def _make_node():
     from std_msgs.msg import String
     from visualization_msgs.msg import Marker, MarkerArray
 
-    from itasc_core.node_shell import OVERRIDABLE, Throttle, qos
+    from itasc_core.node_shell import OVERRIDABLE, Throttle, qos, stamp_fault
 
     sensor_qos = qos("sensor")
     reliable_qos = qos("reliable")
@@ -90,26 +117,10 @@ def _make_node():
     class PeopleTrackerNode(Node):
         def __init__(self) -> None:
             super().__init__("people_tracker")
-            p = self.declare_parameter
-            p("scanner_pose", _DEFAULT_SCANNER_POSE)
-            p("closest_to", [0.0, 0.0])
-            p("method", "jpdaf")
-            p("background_threshold", BackgroundConfig.threshold)
-            p("startup_scans", BackgroundConfig.startup_scans)
-            p("adaptation_time", BackgroundConfig.adaptation_time)
-            p("n_particles", TrackerConfig.n_particles)
-            p("process_noise", TrackerConfig.process_noise)
-            p("measurement_std", TrackerConfig.measurement_std)
-            p("detection_probability", TrackerConfig.detection_probability)
-            p("clutter_density", TrackerConfig.clutter_density)
-            p("max_coast", TrackerConfig.max_coast)
-            p("person_std", VBCConfig.person_std)
-            p("reference_timeout", 2.0)
-            # dynamic typing: an empty list (no regions) has no element type to infer a DOUBLE_ARRAY from
-            p("ignore_regions", [], ParameterDescriptor(dynamic_typing=True))
-            p("robot_description", "")
-            p("robot_mask_margin", _DEFAULT_ROBOT_MASK_MARGIN)
-            p("isolation_radius", TrackerConfig.isolation_radius)
+            for name, (default, _, _) in PARAMETERS.items():
+                # dynamic typing: an empty list (no regions) has no element type to infer a DOUBLE_ARRAY from
+                self.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True)
+                                       if name == "ignore_regions" else ParameterDescriptor())
             g = lambda name: self.get_parameter(name).value  # noqa: E731
             pose = self._pose(g("scanner_pose"))
             xy = self._xy(g("closest_to"))
@@ -153,6 +164,8 @@ def _make_node():
             self.reference: np.ndarray | None = None
             self.reference_scan_stamp = -math.inf
             self.reference_timeout = float(g("reference_timeout"))
+            self.scanner_frame = str(g("scanner_frame") or "")
+            self.max_stamp_ahead = float(g("max_stamp_ahead"))
             self.add_on_set_parameters_callback(self._on_parameters)
 
             # ROS 2's standard qos_overrides.<topic>.<publisher|subscription>.* parameters on the streams a
@@ -268,14 +281,27 @@ def _make_node():
             self._set_urdf(msg.data, "/robot_description")
 
         def _on_joint_states(self, msg: JointState) -> None:
-            if len(msg.position) != len(msg.name):
-                self._warn(f"/joint_states: {len(msg.name)} names but {len(msg.position)} positions: ignored",
-                           key="joint_states")
+            names, positions = list(msg.name), list(msg.position)
+            if len(positions) != len(names):
+                self._warn(f"/joint_states: {len(names)} names but {len(positions)} positions: ignored",
+                           key="joint_states_length")
                 return
-            self.joint_state = (list(msg.name), list(msg.position))
-            if self.robot_mask is not None and self.robot_mask.set_joint_positions(*self.joint_state) == 0:
-                self._warn(f"/joint_states: none of {list(msg.name)[:3]}.. is a joint of the URDF; the robot "
-                           "mask keeps the last known positions", key="joint_states")
+            bad = [f"{n} = {v}" for n, v in zip(names, positions, strict=True) if not math.isfinite(v)]
+            if bad:
+                self._warn(f"/joint_states: non-finite position {', '.join(bad[:3])}: ignored",
+                           key="joint_states_nonfinite")
+                return
+            if len(set(names)) != len(names):
+                self._warn(f"/joint_states: duplicate names {sorted({n for n in names if names.count(n) > 1})}: "
+                           "ignored", key="joint_states_names")
+                return
+            if self.robot_mask is not None and not set(names) & set(self.robot_mask.joint_names):
+                self._warn(f"/joint_states: none of {names[:3]}.. is a joint of the URDF: ignored, the robot "
+                           "mask keeps the last known positions", key="joint_states_names")
+                return
+            self.joint_state = (names, positions)
+            if self.robot_mask is not None:
+                self.robot_mask.set_joint_positions(names, positions)
 
         def _on_reference(self, msg: PointStamped) -> None:
             if msg.header.frame_id not in ("", "world"):
@@ -287,14 +313,34 @@ def _make_node():
                 return
             xy = np.array([msg.point.x, msg.point.y])
             if not np.all(np.isfinite(xy)):
-                self.throttle.warn("reference_point_not_finite", "/people/reference_point is not finite: ignored",
-                                   period=5.0)
+                self.throttle.warn("reference_point_not_finite", f"/people/reference_point x = {msg.point.x}, "
+                                   f"y = {msg.point.y}: not finite, ignored", period=5.0)
                 return
             self.reference = xy
             self.reference_scan_stamp = self.last_scan_stamp
 
+        def _scan_fault(self, msg: LaserScan, stamp: float) -> tuple[str, str] | None:
+            """``(key, text)`` when the scan is refused before the tracker sees it: in another frame than the
+            scanner's, stamped ahead of the clock, a duplicate or older than the last one; else ``None``."""
+            frame = msg.header.frame_id
+            if not self.scanner_frame:
+                self.scanner_frame = frame  # '': the first scan names the scanner's frame
+            if frame != self.scanner_frame:
+                return "scan_frame", f"/scan in frame '{frame}', the scanner's is '{self.scanner_frame}': ignored"
+            last = self.last_scan_stamp if math.isfinite(self.last_scan_stamp) else None
+            fault = stamp_fault(stamp, last, self.get_clock().now().nanoseconds * 1e-9, self.max_stamp_ahead)
+            if fault is not None:
+                return f"scan_{fault[0]}", f"/scan {fault[1]}: ignored"
+            return None
+
         def _on_scan(self, msg: LaserScan) -> None:
             stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            fault = self._scan_fault(msg, stamp)
+            if fault is not None:
+                self._warn(fault[1], key=fault[0])
+                self.total_warnings += 1
+                self.diag_warnings += 1
+                return
             ref_fresh = self.reference is not None and (
                 not math.isfinite(self.reference_scan_stamp)
                 or stamp - self.reference_scan_stamp <= self.reference_timeout

@@ -282,7 +282,10 @@ class PeopleTracker:
                 f"unusable scan angles: angle_increment {angle_increment}, angle_min {angle_min}; scan ignored"
             )
             return None
-        if angle_max is not None and np.isfinite(angle_max):
+        if angle_max is not None and not np.isfinite(angle_max):
+            warnings.append(f"unusable scan angles: angle_max {angle_max}; scan ignored")
+            return None
+        if angle_max is not None:
             expected = int(round((angle_max - angle_min) / angle_increment)) + 1
             if abs(expected - r.size) > 1:
                 warnings.append(
@@ -300,8 +303,10 @@ class PeopleTracker:
         out = np.where(r > range_max, np.inf, r)
         out[bad] = np.nan
         if n_bad:
+            first = int(np.flatnonzero(bad)[0])
             warnings.append(
-                f"unusable ranges: {n_bad} of {r.size} (NaN, negative or below range_min), treated as missing"
+                f"unusable ranges: {n_bad} of {r.size} (NaN, negative or below range_min; first ranges[{first}] = "
+                f"{r[first]}), treated as missing"
             )
         return out, ScanGeometry(r.size, float(angle_min), float(angle_increment), float(range_max))
 
