@@ -27,3 +27,4 @@ contour_estimator:
     process_period: 0.01            # s, how often the newest image is looked at (older ones are dropped)
     retry_frames: 10                # in contact but no contour (segmentation failed): retry this often
     image_timeout: 1.0              # s without an image before /diagnostics warns
+    max_stamp_ahead: 0.5            # s: an image stamped further ahead of the node's clock is refused

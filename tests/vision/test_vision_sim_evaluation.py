@@ -277,7 +277,8 @@ def test_node_publishes_tangent_with_image_stamp_and_survives_bad_images(launch,
         st = [d.status[0] for d in diags if d.status and d.status[0].name == "contour_estimator"][-1]
         values = {kv.key: kv.value for kv in st.values}
         assert int(values["bad_images"]) >= 2, values
-        assert int(values["warnings.bad_image"]) >= 2, values  # every bad image counted, though the log is throttled
+        # every bad image counted, though the log is throttled
+        assert int(values["warnings.image_encoding"]) >= 1 and int(values["warnings.image_data"]) >= 1, values
         assert values["state"] == "tracking", values
 
         # the falling edge of contact stops the output

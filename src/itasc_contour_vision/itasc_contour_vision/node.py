@@ -21,13 +21,21 @@ import time
 
 import numpy as np
 
+from itasc_core.node_shell import parameter_help as shell_parameter_help
+from itasc_core.node_shell import stamp_fault
+
 from .estimator import CameraModel, ContourEstimate, ContourEstimator, EstimatorParams, ProbeOcclusion
 
 ENCODINGS = {"rgb8": 3, "bgr8": 3, "mono8": 1}
 
 
 class ImageError(ValueError):
-    """An image message that cannot be used (the text says what to fix)."""
+    """An image message that cannot be used: ``key`` names the kind of fault, the text says what to fix."""
+
+    def __init__(self, key: str, text: str):
+        """``key``: the fault's name on /diagnostics (``image_encoding``, ``image_size``, ``image_data``)."""
+        super().__init__(text)
+        self.key = key
 
 
 class ParameterError(ValueError):
@@ -50,17 +58,25 @@ def check_parameters(contact_pixel: list[float], seed_pixel: list[float], workin
                                  f"got {list(probe_depth_range)}")
 
 
-def image_to_array(encoding: str, height: int, width: int, step: int, data: bytes) -> np.ndarray:
-    """A sensor_msgs/Image's fields -> RGB (HxWx3) or intensity (HxW) uint8 array."""
+def check_image(encoding: str, height: int, width: int, step: int, n_bytes: int) -> None:
+    """Raise :class:`ImageError` unless an image's fields (``n_bytes``: the data's length) describe a usable
+    image."""
     if encoding not in ENCODINGS:
-        raise ImageError(f"unsupported encoding {encoding!r}: publish rgb8, bgr8 or mono8")
+        raise ImageError("image_encoding", f"unsupported encoding {encoding!r}: publish rgb8, bgr8 or mono8")
     ch = ENCODINGS[encoding]
     if height <= 0 or width <= 0:
-        raise ImageError(f"empty image {width}x{height}")
+        raise ImageError("image_size", f"empty image {width}x{height}")
     if step < width * ch:
-        raise ImageError(f"step {step} < width {width} x {ch} bytes per pixel")
-    if len(data) != height * step:
-        raise ImageError(f"data length {len(data)} != height {height} x step {step}")
+        raise ImageError("image_size", f"step {step} < width {width} x {ch} bytes per pixel")
+    if n_bytes != height * step:
+        raise ImageError("image_data", f"data length {n_bytes} != height {height} x step {step}")
+
+
+def image_to_array(encoding: str, height: int, width: int, step: int, data: bytes) -> np.ndarray:
+    """A sensor_msgs/Image's fields -> RGB (HxWx3) or intensity (HxW) uint8 array; :class:`ImageError` when
+    :func:`check_image` refuses them."""
+    check_image(encoding, height, width, step, len(data))
+    ch = ENCODINGS[encoding]
     buf = np.frombuffer(data, dtype=np.uint8).reshape(height, step)[:, : width * ch]
     if ch == 1:
         return np.ascontiguousarray(buf)
@@ -69,9 +85,18 @@ def image_to_array(encoding: str, height: int, width: int, step: int, data: byte
 
 
 def camera_from_info(k: list[float] | np.ndarray, width: int, height: int) -> CameraModel:
+    """The camera model of a camera_info's ``k`` (row-major 3x3 intrinsics, px) and image size [px];
+    ``ValueError`` naming the field and value when they are unusable."""
     k = np.asarray(k, dtype=np.float64).reshape(-1)
-    if k.size != 9 or not np.all(np.isfinite(k)) or k[0] <= 0 or k[4] <= 0 or width <= 0 or height <= 0:
-        raise ValueError("camera_info has no valid K (fx, fy > 0) or image size")
+    if k.size != 9:
+        raise ValueError(f"camera_info k has {k.size} values, not 9")
+    bad = [f"k[{i}] = {v}" for i, v in enumerate(k) if not np.isfinite(v)]
+    if bad:
+        raise ValueError(f"camera_info non-finite {', '.join(bad)}")
+    if k[0] <= 0 or k[4] <= 0:
+        raise ValueError(f"camera_info focal lengths fx = k[0] = {k[0]}, fy = k[4] = {k[4]}: both must be > 0 px")
+    if width <= 0 or height <= 0:
+        raise ValueError(f"camera_info image size {width}x{height}")
     return CameraModel(int(width), int(height), float(k[0]), float(k[4]), float(k[2]), float(k[5]))
 
 
@@ -92,15 +117,14 @@ PARAMETERS: dict[str, tuple[object, str, str]] = {
     "process_period": (0.01, "s", "how often the newest image is looked at (older ones are dropped)"),
     "retry_frames": (10, "frames", "in contact without a contour: try to initialise again this often"),
     "image_timeout": (1.0, "s", "without an image this long /diagnostics warns"),
+    "max_stamp_ahead": (0.5, "s", "an image stamped further ahead of the node's clock is refused"),
 }
 
 
 def parameter_help() -> str:
     """The ``--help`` table of :data:`PARAMETERS`: name, default, unit, meaning."""
-    lines = ["ROS parameters (--ros-args -p NAME:=VALUE, or --params-file config/vision.yaml):"]
-    for name, (default, unit, text) in PARAMETERS.items():
-        lines.append(f"  {name:24s} {default!s:14s} [{unit}] {text}")
-    return "\n".join(lines)
+    return shell_parameter_help(
+        PARAMETERS, "ROS parameters (--ros-args -p NAME:=VALUE, or --params-file config/vision.yaml):")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -161,6 +185,7 @@ def _make_node():
             period = float(d("process_period").value)
             self.p_retry = max(1, int(d("retry_frames").value))
             self.p_timeout = float(d("image_timeout").value)
+            self.p_ahead = float(d("max_stamp_ahead").value)
             try:
                 check_parameters(self.p_contact, self.p_seed, self.p_wd, self.p_axis, self.p_radius, self.p_depths)
             except ParameterError as exc:
@@ -193,6 +218,8 @@ def _make_node():
             self._last_error = ""
             self._last_quality = 0.0
             self._last_image_wall = None
+            self._last_image_stamp: float | None = None  # of the last image taken [s]
+            self._image_frame = "camera2_optical_frame"  # of the last image taken: a seed's frame
             self._idle_frames = 0
             self.throttle = Throttle(self.get_logger(), period=2.0)
             self.get_logger().info("contour estimator ready: waiting for /itasc/contact or /contour/seed")
@@ -200,6 +227,25 @@ def _make_node():
         # -- inputs --------------------------------------------------------------------
         def _on_image(self, msg: Image) -> None:
             self.stats["received"] += 1
+            try:
+                check_image(msg.encoding, msg.height, msg.width, msg.step, len(msg.data))
+            except ImageError as exc:
+                self._refuse_image(exc.key, str(exc))
+                return
+            info = self._camera_info_size()
+            if info is not None and info != (msg.width, msg.height):
+                self._refuse_image("camera_info_size", f"image is {msg.width}x{msg.height} but camera_info is "
+                                   f"{info[0]}x{info[1]}")
+                return
+            stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            fault = stamp_fault(stamp, self._last_image_stamp, self.get_clock().now().nanoseconds * 1e-9,
+                                self.p_ahead)
+            if fault is not None:
+                self._refuse_image(f"image_{fault[0]}", fault[1])
+                return
+            self._last_image_stamp = stamp
+            if msg.header.frame_id:
+                self._image_frame = msg.header.frame_id
             if self._latest is not None:
                 # never processed: a newer frame replaced it (frames the depth-1 DDS reader itself
                 # overwrote while a callback ran are not seen here at all)
@@ -207,7 +253,23 @@ def _make_node():
             self._latest = msg
             self._last_image_wall = time.monotonic()
 
+        def _refuse_image(self, key: str, text: str) -> None:
+            """Count and log (throttled per ``key``) an image that is not taken."""
+            self.stats["bad_images"] += 1
+            self._error(key, f"/camera2/image_raw: {text}: ignored")
+
+        def _camera_info_size(self) -> tuple[int, int] | None:
+            """``(width, height)`` [px] of the last camera_info taken, if it gives one."""
+            if self._info is None or not (self._info.width and self._info.height):
+                return None
+            return int(self._info.width), int(self._info.height)
+
         def _on_info(self, msg: CameraInfo) -> None:
+            try:
+                camera_from_info(msg.k, msg.width or 1, msg.height or 1)  # 0 x 0: the images' own size
+            except ValueError as exc:
+                self._error("camera_info_bad", f"/camera2/camera_info: {exc}: ignored, the last good one stays")
+                return
             self._info = msg
 
         def _on_contact(self, msg: Bool) -> None:
@@ -225,7 +287,12 @@ def _make_node():
         def _on_seed(self, msg: PointStamped) -> None:
             u, v = float(msg.point.x), float(msg.point.y)
             if not (np.isfinite(u) and np.isfinite(v)):
-                self._error("seed_not_finite", "seed pixel is not finite; send x = u, y = v in pixels")
+                self._error("seed_not_finite", f"/contour/seed x = {u}, y = {v}: not finite; ignored (send x = u, "
+                            "y = v in pixels)")
+                return
+            if msg.header.frame_id not in ("", self._image_frame):
+                self._error("seed_frame", f"/contour/seed frame '{msg.header.frame_id}': pixels of "
+                            f"'{self._image_frame}' expected; ignored")
                 return
             cam = self._camera
             if cam is not None and not (0 <= u < cam.width and 0 <= v < cam.height):
@@ -286,9 +353,8 @@ def _make_node():
             self._latest = None
             try:
                 image = image_to_array(msg.encoding, msg.height, msg.width, msg.step, bytes(msg.data))
-            except ImageError as exc:
-                self.stats["bad_images"] += 1
-                self._error("bad_image", f"/camera2/image_raw: {exc}")
+            except ImageError as exc:  # checked on arrival already
+                self._refuse_image(exc.key, str(exc))
                 return
             if not self._ensure_estimator(msg):
                 return
