@@ -1,9 +1,10 @@
 # Parameters of the simulated robot cell (itasc_sim_bridge), loaded with
 #   itasc-sim-bridge --ros-args --params-file config/sim.yaml
 # and read by itasc_sim_bridge.config.load_sim_config() for a Scene built
-# without ROS (tests, benchmarks). Every name and its default:
-# itasc_sim_bridge/config.py DEFAULTS. Rates are Hz of sim time and must divide
-# physics_rate; 0 switches a topic off.
+# without ROS (tests, benchmarks). Every name with its unit and default:
+# itasc-sim-bridge --help (itasc_sim_bridge/config.py DEFAULTS). Rates are Hz of
+# sim time and must divide physics_rate; 0 switches a topic off. A cell with
+# further cameras adds rates.<camera> (10 Hz) for each.
 sim_bridge:
   ros__parameters:
     physics_rate: 1000.0        # joint integration steps per sim second

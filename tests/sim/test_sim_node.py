@@ -279,7 +279,8 @@ def test_velocity_commands_limits_watchdog_and_bad_commands(launch, graph):
         for m in reversed(graph.get("/diagnostics")):
             if m.status[0].name.startswith("sim_bridge"):
                 values = {kv.key: kv.value for kv in m.status[0].values}
-                return values["commands_rejected"], values.get("warnings.rejected_command")
+                counted = sum(int(values.get(f"warnings.command_{kind}", 0)) for kind in ("length", "nonfinite"))
+                return values["commands_rejected"], str(counted)
         return None
 
     # every rejected command counted on /diagnostics, though the log line is throttled

@@ -75,6 +75,71 @@ DEFAULTS: dict[str, Any] = {
     "camera.noise_std": 2.0,
 }
 
+#: Unit and meaning of each of :data:`DEFAULTS`, for ``--help`` (a test checks that every key has one).
+DOCS: dict[str, tuple[str, str]] = {
+    "physics_rate": ("Hz", "joint integration steps per sim second"),
+    "real_time_factor": ("-", "sim seconds per wall second; 0: as fast as possible"),
+    "max_lag": ("wall s", "behind real time by more, the sim runs on slower instead of catching up"),
+    "lockstep": ("bool", "after each /joint_states wait for the next command"),
+    "lockstep_timeout": ("wall s", "how long to wait for it before stepping on"),
+    "wait_for_subscribers": ("count", "hold sim time 0 until each controller input has this many subscribers"),
+    "wait_for_subscribers_timeout": ("wall s", "then start anyway"),
+    "wait_for_subscribers_settle": ("wall s", "after they matched, for the readers' side to match too"),
+    "duration": ("s", "stop after this much sim time (0: until Ctrl-C); --duration overrides it"),
+    "seed": ("-", "one seed for every noise stream"),
+    "lazy_cameras": ("bool", "render a camera only while its image or camera_info has a subscriber"),
+    "async_cameras": ("bool", "out of lockstep, render each camera in a process of its own"),
+    "command_timeout": ("s", "sim time without a good command before the arms brake to rest"),
+    "joint_names": ("names", "command order and JointState names ([\"\"]: the contract's)"),
+    "command_topics": ("topics", "one Float64MultiArray topic for all joints, or one per robot"),
+    "acceleration_limits": ("rad/s^2", "per joint, robot 1 then robot 2"),
+    "initial_posture": ("rad", "12 values ([0.0]: the nominal posture of config/cell.yaml)"),
+    "cell_config": ("file", "the cell description (\"\": config/cell.yaml)"),
+    "workpiece_config": ("file", "the workpiece (\"\": config/workpiece.yaml)"),
+    "environment_config": ("file", "the room (\"\": config/environment.yaml, \"none\": empty)"),
+    "people_scenario": ("name", "a scenario in config/people/, a path, or \"none\""),
+    "calibration.robot2_base": ("m, rad", "[dx, dy, dz, droll, dpitch, dyaw]: true base = nominal * error"),
+    "calibration.workpiece": ("m, rad", "[dx, dy, dz, droll, dpitch, dyaw]: true workpiece = nominal * error"),
+    "rates.joint_states": ("Hz", "/joint_states; also the control period"),
+    "rates.clock": ("Hz", "/clock"),
+    "rates.ft_sensor": ("Hz", "/ft_sensor/wrench"),
+    "rates.laser_distance": ("Hz", "/laser_distance/range"),
+    "rates.scan": ("Hz", "/scan"),
+    "rates.camera1": ("Hz", "/camera1/image_raw and camera_info"),
+    "rates.camera2": ("Hz", "/camera2/image_raw and camera_info"),
+    "rates.tf": ("Hz", "/tf"),
+    "rates.ground_truth_people": ("Hz", "/sim/ground_truth/people"),
+    "rates.diagnostics": ("Hz", "/diagnostics"),
+    "ft.stiffness": ("N/m", "contact spring on the probe's penetration"),
+    "ft.friction": ("-", "Coulomb coefficient along the sliding direction"),
+    "ft.bias": ("N, N m", "constant offset [fx, fy, fz, tx, ty, tz]"),
+    "ft.noise_force_std": ("N", "force noise"),
+    "ft.noise_torque_std": ("N m", "torque noise"),
+    "laser_distance.range_min": ("m", "shortest range"),
+    "laser_distance.range_max": ("m", "longest range"),
+    "laser_distance.noise_std": ("m", "range noise"),
+    "laser_distance.field_of_view": ("rad", "spot size"),
+    "scan.n_beams": ("beams", "per scan"),
+    "scan.fov_deg": ("deg", "field of view"),
+    "scan.range_min": ("m", "shortest range"),
+    "scan.range_max": ("m", "longest range"),
+    "scan.noise_std": ("m", "range noise"),
+    "scan.spurious_rate": ("1/scan", "isolated false returns per scan (dust, mixed pixels, reflections)"),
+    "scan.dropout_probability": ("probability", "per beam: no echo"),
+    "camera.width": ("px", "image width, both cameras"),
+    "camera.height": ("px", "image height"),
+    "camera.fov_y_deg": ("deg", "vertical field of view"),
+    "camera.near": ("m", "near clipping plane"),
+    "camera.far": ("m", "far clipping plane"),
+    "camera.noise_std": ("grey levels", "image noise"),
+}
+
+
+def parameter_table() -> dict[str, tuple[Any, str, str]]:
+    """``name -> (default, unit, meaning)`` of every parameter of :data:`DEFAULTS`, for ``--help``."""
+    return {k: (v, *DOCS[k]) for k, v in DEFAULTS.items()}
+
+
 #: Rate keys and the topic each one drives.
 RATE_KEYS = [k for k in DEFAULTS if k.startswith("rates.")]
 

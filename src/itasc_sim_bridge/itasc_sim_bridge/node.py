@@ -23,7 +23,8 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 
-from itasc_core.node_shell import Throttle, exit_status, qos, run, split_ros_args
+from itasc_core.node_shell import Throttle, exit_status, parameter_help, qos, run, split_ros_args
+from itasc_sim_bridge.config import CAMERA_RATE, parameter_table
 
 USAGE = """usage: itasc-sim-bridge [--duration S] [--help] [--ros-args --params-file config/sim.yaml ...]
 
@@ -35,12 +36,20 @@ options:
   --duration S   stop after S seconds of sim time (overrides the `duration` parameter; 0 = run until Ctrl-C)
   -h, --help     print this help and exit
 
-Parameters (see config/sim.yaml): real_time_factor (1.0; 0 = as fast as possible), max_lag,
-lockstep, lockstep_timeout, wait_for_subscribers, wait_for_subscribers_timeout, wait_for_subscribers_settle, seed,
-joint_names, command_topics, rates.*, ft.*, laser_distance.*, scan.*, camera.*,
-calibration.robot2_base, calibration.workpiece, people_scenario, cell_config, workpiece_config,
-environment_config.
 """
+
+#: after the table: the parameters a cell adds
+CELL_PARAMETERS = f"""\
+  rates.<camera>  {CAMERA_RATE:<14}  [Hz] each further camera of the cell (a frame <camera>_optical_frame in
+                  its cell_config): /<camera>/image_raw and camera_info
+Rates are in sim time and must divide physics_rate; 0 switches a topic off."""
+
+
+def usage() -> str:
+    """The ``--help`` text: options, then every parameter with default, unit and meaning."""
+    table = parameter_help(parameter_table(), "ROS parameters (--ros-args -p NAME:=VALUE, or --params-file "
+                                              "config/sim.yaml):")
+    return f"{USAGE.rstrip()}\n\n{table}\n{CELL_PARAMETERS}"
 
 
 def parse_own_args(own: Sequence[str]) -> dict[str, Any]:
@@ -71,6 +80,17 @@ def period_steps(rate: float, physics_rate: float, name: str) -> int:
     if abs(n - round(n)) > 1e-9 or round(n) < 1:
         raise ValueError(f"{name} = {rate} Hz does not divide physics_rate = {physics_rate} Hz")
     return int(round(n))
+
+
+def command_fault(values: np.ndarray, want: int) -> tuple[str, str] | None:
+    """``(key, text)`` naming what is wrong with a command of ``values`` for ``want`` joints, or ``None``:
+    ``command_length`` for a wrong number of values, ``command_nonfinite`` for NaN or inf ones."""
+    if values.shape != (want,):
+        return "command_length", f"{values.size} values, expected {want}"
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        return "command_nonfinite", ", ".join(f"data[{i}] = {values[i]}" for i in bad[:3])
+    return None
 
 
 def command_layout(
@@ -269,14 +289,16 @@ class SimBridge(Node):
 
     # --- commands ---------------------------------------------------------------------------
     def _on_command(self, k: int, msg: Any) -> None:
+        """Store a velocity command [rad/s] of topic ``k`` for the next control period; one of the wrong
+        length or with a non-finite value is refused (counted, logged once a second per kind): the drives
+        then go on as without a command, braking to rest ``command_timeout`` after the last good one."""
         values = np.asarray(msg.data, dtype=float)
-        want = len(self.topic_index[k])
-        topic = self.params["command_topics"][k]
-        if values.shape != (want,) or not np.all(np.isfinite(values)):
+        fault = command_fault(values, len(self.topic_index[k]))
+        if fault is not None:
             self.stats["rejected"] += 1
-            why = f"{values.size} values, expected {want}" if values.shape != (want,) else "NaN or inf values"
-            self.throttle.warn("rejected_command",
-                               f"rejected command on {topic}: {why}; the arms keep their last command")
+            topic = self.params["command_topics"][k]
+            self.throttle.warn(fault[0], f"rejected command on {topic}: {fault[1]}; the arms brake to rest "
+                               f"{self.params['command_timeout']} s after the last good one")
             return
         with self._lock:
             self._pending[k] = values
@@ -621,7 +643,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as e:
         return exit_status(e)
     if opts["help"]:
-        print(USAGE)
+        print(usage())
         return 0
     return run(lambda: _make_bridge(opts["duration"]), argv)
 
