@@ -131,7 +131,12 @@ class Throttle:
             if last is not None and now - last < (self.period if period is None else period):
                 return False
             self._last[key] = now
-        getattr(self.logger, level)(text)
+        # one call site per level: rclpy's logger fixes a call site's severity on its first call, and raises
+        # ValueError when the same line logs at another
+        if level == "error":
+            self.logger.error(text)
+        else:
+            self.logger.warning(text)
         return True
 
     def warn(self, key: str, text: str, period: float | None = None) -> bool:
