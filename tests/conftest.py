@@ -165,3 +165,31 @@ def declared_parameters(make_node) -> set[str]:
 def help_line_of(help_text: str, name: str) -> str | None:
     """The line of a ``--help`` parameter table that starts with ``name``, or ``None``."""
     return next((li for li in help_text.splitlines() if li.split()[:1] == [name]), None)
+
+
+def assert_config_lists_declared(make_node, config_name: str, node_name: str, table) -> None:
+    """``config/<config_name>`` lists (nested mappings as dotted names) every parameter ``make_node()``
+    declares, and nothing else, and the node's ``--help`` ``table`` has the same names."""
+    import yaml
+
+    def flat(tree, prefix=""):
+        return {n for k, v in tree.items() for n in (flat(v, f"{prefix}{k}.") if isinstance(v, dict)
+                                                     else {f"{prefix}{k}"})}
+
+    declared = declared_parameters(make_node)
+    listed = flat(yaml.safe_load((CONFIG / config_name).read_text())[node_name]["ros__parameters"])
+    assert declared - listed == set(), f"declared but not in config/{config_name}"
+    assert listed - declared == set(), f"in config/{config_name} but not declared"
+    assert declared == set(table), "declared but not in the --help table"
+
+
+def assert_help_lists(executable: str, table) -> str:
+    """``executable --help`` has a line per parameter of ``table`` (``name -> (default, unit, meaning)``) with
+    its unit and default; returns the help text."""
+    out = subprocess.run([str(VENV_BIN / executable), "--help"], capture_output=True, text=True, timeout=60,
+                         check=True).stdout
+    for name, (default, unit, _) in table.items():
+        line = help_line_of(out, name)
+        assert line is not None, name
+        assert f"[{unit}]" in line and str(default) in line, line
+    return out

@@ -30,8 +30,9 @@ class Row:
 class FaultPlayer:
     """Publishes a node's inputs and keeps the last /diagnostics values of its status, in its own context."""
 
-    def __init__(self, status_name: str):
-        """``status_name``: the node's DiagnosticStatus name whose values :attr:`diagnostics` keeps."""
+    def __init__(self, status_name: str, publishers: dict[str, tuple[type, str]]):
+        """``status_name``: the node's DiagnosticStatus name whose values :attr:`diagnostics` keeps;
+        ``publishers``: ``topic -> (message type, QoS kind)`` of the node's inputs (:meth:`publisher`)."""
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.executors import SingleThreadedExecutor
@@ -49,6 +50,24 @@ class FaultPlayer:
         self._spin = threading.Thread(target=self.executor.spin, daemon=True)
         self._spin.start()
         self.lock = threading.Lock()
+        for topic, (msg_type, kind) in publishers.items():
+            self.publisher(topic, msg_type, kind)
+        self._streaming = threading.Event()
+        self._stop = threading.Event()
+        self._stream: threading.Thread | None = None
+
+    def stream(self, send_good: Callable[[], None], period: float) -> None:
+        """Call ``send_good()`` every ``period`` s in a thread of its own (a sensor's good messages), except
+        while :meth:`play` sends a row: a good message in between would make a refused stamp look good."""
+        def loop() -> None:
+            while not self._stop.is_set():
+                if self._streaming.is_set():
+                    send_good()
+                time.sleep(period)
+
+        self._streaming.set()
+        self._stream = threading.Thread(target=loop, daemon=True)
+        self._stream.start()
 
     def _on_diag(self, msg: Any) -> None:
         for st in msg.status:
@@ -67,17 +86,19 @@ class FaultPlayer:
         with self.lock:
             self.pub[topic].publish(msg)
 
-    def play(self, rows: list[Row], before: Callable[[Row], None] | None = None,
-             after: Callable[[Row], None] | None = None) -> None:
-        """Publish each row's message :data:`REPEATS` times, 20 ms apart; ``before``/``after`` run around each."""
+    def play(self, rows: list[Row], before: Callable[[Row], None] | None = None) -> None:
+        """Publish each row's message :data:`REPEATS` times, 20 ms apart, the :meth:`stream` paused;
+        ``before(row)`` runs first (e.g. to send the good message a duplicate repeats)."""
         for row in rows:
+            self._streaming.clear()
+            time.sleep(0.15)
             if before is not None:
                 before(row)
             for _ in range(REPEATS):
                 self.send(row.topic, row.make())
                 time.sleep(0.02)
-            if after is not None:
-                after(row)
+            if self._stream is not None:
+                self._streaming.set()
 
     def missing_counts(self, rows: list[Row]) -> dict[str, tuple[int, int]]:
         """``key -> (expected, counted)`` for each key counted less often than its rows were sent."""
@@ -89,7 +110,18 @@ class FaultPlayer:
                 out[key] = (expected, counted)
         return out
 
+    def wait_counted(self, rows: list[Row], needs: tuple = ()) -> None:
+        """Wait (10 s at most) for two more /diagnostics and every row counted :data:`REPEATS` times."""
+        from conftest import wait_for
+
+        n0 = self.n_diagnostics
+        wait_for(lambda: self.n_diagnostics >= n0 + 2 and not self.missing_counts(rows), 10,
+                 what=f"every fault counted: {self.missing_counts(rows)}", needs=needs)
+
     def close(self) -> None:
+        self._stop.set()
+        if self._stream is not None:
+            self._stream.join(timeout=2)
         self.executor.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()
@@ -101,3 +133,14 @@ def stamp_msg(t: float) -> Any:
 
     sec = int(t // 1)
     return Time(sec=sec, nanosec=min(int(round((t - sec) * 1e9)), 999_999_999))
+
+
+def point(x: float, y: float, frame: str, stamp: float = 0.0) -> Any:
+    """A geometry_msgs/PointStamped (x, y, 0) in ``frame``, stamped ``stamp`` s."""
+    from geometry_msgs.msg import PointStamped
+
+    m = PointStamped()
+    m.header.stamp = stamp_msg(stamp)
+    m.header.frame_id = frame
+    m.point.x, m.point.y = x, y
+    return m

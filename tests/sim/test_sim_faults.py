@@ -31,8 +31,7 @@ def test_every_malformed_command_is_refused_counted_and_the_drives_brake(launch)
     from std_msgs.msg import Float64MultiArray
 
     sim = launch(SIM, name="sim_faults")
-    player = FaultPlayer("sim_bridge: cell")
-    player.publisher(TOPIC, Float64MultiArray)
+    player = FaultPlayer("sim_bridge: cell", {TOPIC: (Float64MultiArray, "reliable")})
     states: list[tuple[float, JointState]] = []
     player.node.create_subscription(JointState, "/joint_states", lambda m: states.append((time.monotonic(), m)), 100)
     try:
@@ -50,9 +49,7 @@ def test_every_malformed_command_is_refused_counted_and_the_drives_brake(launch)
         player.play(rows)
         time.sleep(0.2)
         assert list(states[-1][1].position) == q0, "a refused command moved a joint"
-        n0 = player.n_diagnostics
-        wait_for(lambda: player.n_diagnostics >= n0 + 2 and not player.missing_counts(rows), 10,
-                 what=f"every fault counted: {player.missing_counts(rows)}", needs=(sim,))
+        player.wait_counted(rows, needs=(sim,))
         assert int(player.diagnostics["commands_rejected"]) == 3 * len(rows)
         log = sim.log()
         for text in ("5 values, expected 12", "data[11] = nan"):

@@ -8,12 +8,11 @@ and, the stream paused, sends each malformed scan, reference point, joint state 
 from __future__ import annotations
 
 import math
-import threading
 import time
 
 import pytest
 from conftest import CONFIG, VENV_BIN, wait_for
-from fault_player import FaultPlayer, Row, stamp_msg
+from fault_player import FaultPlayer, Row, point, stamp_msg
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -41,16 +40,6 @@ def _joint_state(names, positions):
     return m
 
 
-def _point(x: float, frame: str = "world"):
-    from geometry_msgs.msg import PointStamped
-
-    m = PointStamped()
-    m.header.stamp = stamp_msg(time.time())
-    m.header.frame_id = frame
-    m.point.x, m.point.y = x, 0.0
-    return m
-
-
 def test_every_malformed_input_is_refused_counted_and_logged_once(launch) -> None:
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState, LaserScan
@@ -60,23 +49,13 @@ def test_every_malformed_input_is_refused_counted_and_logged_once(launch) -> Non
 
     tracker = launch([str(VENV_BIN / "itasc-people-tracker"), "--ros-args", "--params-file",
                       str(CONFIG / "tracker.yaml")], name="people_tracker")
-    player = FaultPlayer("people_tracker")
-    player.publisher("/scan", LaserScan, "sensor")
-    player.publisher("/people/reference_point", PointStamped)
-    player.publisher("/joint_states", JointState, "sensor")
-    player.publisher("/robot_description", String, "latched")
-    stop, good = threading.Event(), {"on": True}
-
-    def stream() -> None:  # the scanner at 25 Hz while good["on"]
-        while not stop.is_set():
-            if good["on"]:
-                player.send("/scan", _scan(time.time()))
-            time.sleep(0.04)
-
-    thread = threading.Thread(target=stream, daemon=True)
+    player = FaultPlayer("people_tracker", {"/scan": (LaserScan, "sensor"),
+                                            "/people/reference_point": (PointStamped, "reliable"),
+                                            "/joint_states": (JointState, "sensor"),
+                                            "/robot_description": (String, "latched")})
     try:
         wait_for(lambda: player.node.count_subscribers("/scan") > 0, 30, what="the tracker's /scan", needs=(tracker,))
-        thread.start()
+        player.stream(lambda: player.send("/scan", _scan(time.time())), 0.04)  # the scanner at 25 Hz
         player.send("/robot_description", String(data=build_cell_urdf()))
         wait_for(lambda: "robot mask:" in tracker.log(), 30, what="the robot mask", needs=(tracker,))
         names, q = joint_names(), list(nominal_posture())
@@ -90,7 +69,7 @@ def test_every_malformed_input_is_refused_counted_and_logged_once(launch) -> Non
             time.sleep(0.2)
             return t_last["t"]
 
-        nan = math.nan
+        nan, ref = math.nan, "/people/reference_point"
         rows = [
             Row("scan_frame", "/scan", lambda: _scan(time.time(), frame="base_link")),
             Row("scan_stamp_ahead", "/scan", lambda: _scan(time.time() + 5.0)),
@@ -104,8 +83,8 @@ def test_every_malformed_input_is_refused_counted_and_logged_once(launch) -> Non
             # single beams: NaN (invalid) and negative are missing beams, the scan is used
             Row("unusable_ranges", "/scan", lambda: _scan(time.time(), ranges=[5.0] * 360 + [nan])),
             Row("unusable_ranges", "/scan", lambda: _scan(time.time(), ranges=[-1.0] + [5.0] * 360)),
-            Row("reference_point_not_finite", "/people/reference_point", lambda: _point(nan)),
-            Row("reference_point_frame", "/people/reference_point", lambda: _point(1.0, "laser_scanner")),
+            Row("reference_point_not_finite", ref, lambda: point(nan, 0.0, "world", time.time())),
+            Row("reference_point_frame", ref, lambda: point(1.0, 0.0, "laser_scanner", time.time())),
             Row("joint_states_length", "/joint_states", lambda: _joint_state(names, q[:-1])),
             Row("joint_states_nonfinite", "/joint_states", lambda: _joint_state(names, [nan] + q[1:])),
             Row("joint_states_names", "/joint_states", lambda: _joint_state([f"other_{n}" for n in names], q)),
@@ -113,16 +92,8 @@ def test_every_malformed_input_is_refused_counted_and_logged_once(launch) -> Non
             Row("robot_description", "/robot_description", lambda: String(data="<robot name='broken'>")),
         ]
 
-        def before(row: Row) -> None:
-            good["on"] = False  # the stream's next scan would make a refused stamp look good, or the reverse
-            time.sleep(0.1)
-            if row.key in ("scan_stamp_duplicate", "scan_stamp_old"):
-                last_good()
-
-        player.play(rows, before=before, after=lambda row: good.update(on=True))
-        n0 = player.n_diagnostics
-        wait_for(lambda: player.n_diagnostics >= n0 + 2 and not player.missing_counts(rows), 10,
-                 what=f"every fault counted: {player.missing_counts(rows)}", needs=(tracker,))
+        player.play(rows, before=lambda row: row.key in ("scan_stamp_duplicate", "scan_stamp_old") and last_good())
+        player.wait_counted(rows, needs=(tracker,))
         log = tracker.log()
         for text in ("in frame 'base_link'", "ahead of the clock", "(a duplicate)", "before the last one taken",
                      "first ranges[360] = nan", "unusable scan angles: angle_increment nan",
@@ -134,7 +105,4 @@ def test_every_malformed_input_is_refused_counted_and_logged_once(launch) -> Non
         total = int(player.diagnostics["scans_total"])
         wait_for(lambda: int(player.diagnostics["scans_total"]) > total, 5, what="more scans taken")
     finally:
-        stop.set()
-        if thread.is_alive():
-            thread.join(timeout=2)
         player.close()

@@ -2,35 +2,17 @@
 
 from __future__ import annotations
 
-import subprocess
-
 import pytest
+from conftest import assert_config_lists_declared, assert_help_lists
+
+from itasc_people_tracker import node as tracker_node
 
 
 @pytest.mark.ros
 def test_every_declared_parameter_is_in_the_config_file() -> None:
     """config/tracker.yaml lists every parameter the node declares (besides ROS's own), and nothing else."""
-    import yaml
-    from conftest import CONFIG, declared_parameters
-
-    from itasc_people_tracker import node as tracker_node
-
-    declared = declared_parameters(tracker_node._make_node)
-    listed = set(yaml.safe_load((CONFIG / "tracker.yaml").read_text())["people_tracker"]["ros__parameters"])
-    assert declared - listed == set(), "declared but not in config/tracker.yaml"
-    assert listed - declared == set(), "in config/tracker.yaml but not declared"
-    assert declared == set(tracker_node.PARAMETERS), "declared but not in PARAMETERS (--help)"
+    assert_config_lists_declared(tracker_node._make_node, "tracker.yaml", "people_tracker", tracker_node.PARAMETERS)
 
 
 def test_help_lists_every_parameter_with_unit_and_default() -> None:
-    from conftest import VENV_BIN, help_line_of
-
-    from itasc_people_tracker.node import PARAMETERS
-
-    out = subprocess.run([str(VENV_BIN / "itasc-people-tracker"), "--help"], capture_output=True, text=True,
-                         timeout=60, check=True).stdout
-    assert "/people/closest" in out
-    for name, (default, unit, _) in PARAMETERS.items():
-        line = help_line_of(out, name)
-        assert line is not None, name
-        assert f"[{unit}]" in line and str(default) in line, line
+    assert "/people/closest" in assert_help_lists("itasc-people-tracker", tracker_node.PARAMETERS)

@@ -9,12 +9,11 @@ times. ``/itasc/contact`` is a Bool: nothing in it can be malformed (a repeated 
 from __future__ import annotations
 
 import math
-import threading
 import time
 
 import pytest
 from conftest import CONFIG, VENV_BIN, wait_for
-from fault_player import FaultPlayer, Row, stamp_msg
+from fault_player import FaultPlayer, Row, point, stamp_msg
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 W, H = 320, 240
@@ -44,40 +43,22 @@ def _info(k0: float = 257.34, k4: float = 257.34):
     return m
 
 
-def _seed(u: float, frame: str = "camera2_optical_frame"):
-    from geometry_msgs.msg import PointStamped
-
-    m = PointStamped()
-    m.header.frame_id = frame
-    m.point.x, m.point.y = u, 110.0
-    return m
-
-
 def test_every_malformed_input_is_refused_counted_and_logged_once(launch) -> None:
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import CameraInfo, Image
 
     vision = launch([str(VENV_BIN / "itasc-contour-estimator"), "--ros-args", "--params-file",
                      str(CONFIG / "vision.yaml")], name="contour_estimator")
-    player = FaultPlayer("contour_estimator")
-    player.publisher("/camera2/image_raw", Image, "sensor")
-    player.publisher("/camera2/camera_info", CameraInfo, "sensor")
-    player.publisher("/contour/seed", PointStamped)
-    stop, good = threading.Event(), {"on": True}
-
-    def stream() -> None:  # camera 2 at 10 Hz while good["on"]
-        while not stop.is_set():
-            if good["on"]:
-                player.send("/camera2/camera_info", _info())
-                player.send("/camera2/image_raw", _image(time.time()))
-            time.sleep(0.1)
-
-    thread = threading.Thread(target=stream, daemon=True)
+    player = FaultPlayer("contour_estimator", {"/camera2/image_raw": (Image, "sensor"),
+                                               "/camera2/camera_info": (CameraInfo, "sensor"),
+                                               "/contour/seed": (PointStamped, "reliable")})
     try:
         wait_for(lambda: player.node.count_subscribers("/camera2/image_raw") > 0
                  and player.node.count_subscribers("/contour/seed") > 0, 30,
                  what="the node's subscriptions", needs=(vision,))
-        thread.start()
+        # camera 2 at 10 Hz
+        player.stream(lambda: (player.send("/camera2/camera_info", _info()),
+                               player.send("/camera2/image_raw", _image(time.time()))), 0.1)
         wait_for(lambda: int(player.diagnostics.get("processed", 0)) > 0, 30, what="a good image processed",
                  needs=(vision,))
         t_last = {}
@@ -99,20 +80,12 @@ def test_every_malformed_input_is_refused_counted_and_logged_once(launch) -> Non
             Row("image_stamp_old", image, lambda: _image(t_last["t"] - 0.3)),
             Row("camera_info_bad", "/camera2/camera_info", lambda: _info(k0=nan)),
             Row("camera_info_bad", "/camera2/camera_info", lambda: _info(k4=0.0)),
-            Row("seed_not_finite", "/contour/seed", lambda: _seed(nan)),
-            Row("seed_frame", "/contour/seed", lambda: _seed(159.5, "world")),
+            Row("seed_not_finite", "/contour/seed", lambda: point(nan, 110.0, "camera2_optical_frame")),
+            Row("seed_frame", "/contour/seed", lambda: point(159.5, 110.0, "world")),
         ]
 
-        def before(row: Row) -> None:
-            good["on"] = False
-            time.sleep(0.15)
-            if row.key in ("image_stamp_duplicate", "image_stamp_old"):
-                last_good()
-
-        player.play(rows, before=before, after=lambda row: good.update(on=True))
-        n0 = player.n_diagnostics
-        wait_for(lambda: player.n_diagnostics >= n0 + 2 and not player.missing_counts(rows), 10,
-                 what=f"every fault counted: {player.missing_counts(rows)}", needs=(vision,))
+        player.play(rows, before=lambda row: row.key in ("image_stamp_duplicate", "image_stamp_old") and last_good())
+        player.wait_counted(rows, needs=(vision,))
         log = vision.log()
         for text in ("unsupported encoding 'yuv422'", "step 10 < width 320", "data length 230393",
                      "image is 160x120 but camera_info is 320x240", "ahead of the clock", "(a duplicate)",
@@ -124,7 +97,4 @@ def test_every_malformed_input_is_refused_counted_and_logged_once(launch) -> Non
         processed = int(player.diagnostics["processed"])
         wait_for(lambda: int(player.diagnostics["processed"]) > processed, 5, what="more images taken")
     finally:
-        stop.set()
-        if thread.is_alive():
-            thread.join(timeout=2)
         player.close()
