@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from itasc_core.node_shell import Throttle, qos, split_ros_args
+from itasc_core.node_shell import Throttle, qos, split_ros_args, stamp_fault
 
 
 # --- split_ros_args -----------------------------------------------------------------------------------------
@@ -47,6 +47,26 @@ def test_cli_re_exports_split_ros_args():
     from itasc_core import cli
 
     assert cli.split_ros_args is split_ros_args
+
+
+# --- stamp_fault --------------------------------------------------------------------------------------------
+def test_stamp_fault_names_ahead_duplicate_and_older_stamps():
+    assert stamp_fault(10.0, 9.9, 10.0, 0.5) is None
+    assert stamp_fault(10.6, 9.9, 10.0, 0.5)[0] == "stamp_ahead"
+    assert stamp_fault(float("nan"), None, 10.0, 0.5)[0] == "stamp_ahead"
+    assert stamp_fault(99.0, None, 0.0, 0.5) is None  # a sim clock before its first /clock: not checked
+    assert stamp_fault(9.9, 9.9, 10.0, 0.5)[0] == "stamp_duplicate"
+    assert stamp_fault(9.5, 9.9, 10.0, 0.5)[0] == "stamp_old"
+    assert stamp_fault(2.0, 9.9, 10.0, 0.5) is None  # more than a second back: a restarted clock
+
+
+@pytest.mark.ros
+def test_throttle_warns_and_errors_on_one_rclpy_logger():
+    """rclpy fixes a call site's severity: a warning and then an error through one Throttle must both log."""
+    from rclpy.logging import get_logger
+
+    th = Throttle(get_logger("throttle_test"))
+    assert th.warn("a", "a warning") and th.error("b", "an error")
 
 
 # --- Throttle -----------------------------------------------------------------------------------------------
