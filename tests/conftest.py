@@ -134,3 +134,62 @@ def run_quiet_sim(launch, duration: float, solver: NodeProcess, *params: str) ->
     wait_for(lambda: not sim.alive(), timeout=600, what=f"the sim to finish its {duration} s", needs=(solver,))
     assert sim.proc.returncode == 0, sim.log()[-2000:]
     assert solver.alive(), solver.log()[-2000:]
+
+
+def declared_parameters(make_node) -> set[str]:
+    """The names of the ROS parameters the node ``make_node()`` declares, besides ROS's own (``use_sim_time``,
+    ``qos_overrides.*``); the node is made in a context of its own and destroyed again (with its ``close()``
+    or ``scene.close()``, if it has one)."""
+    import rclpy
+    import rclpy.node
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    init = rclpy.node.Node.__init__
+    node = None
+    try:
+        rclpy.node.Node.__init__ = lambda self, name, **kw: init(self, name, context=context, **kw)
+        node = make_node()
+        ros_own = {"use_sim_time", "start_type_description_service"}
+        return {n for n in node._parameters if n not in ros_own and not n.startswith("qos_overrides.")}
+    finally:
+        rclpy.node.Node.__init__ = init
+        if node is not None:
+            scene = getattr(node, "scene", None)
+            if scene is not None:
+                scene.close()
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
+def help_line_of(help_text: str, name: str) -> str | None:
+    """The line of a ``--help`` parameter table that starts with ``name``, or ``None``."""
+    return next((li for li in help_text.splitlines() if li.split()[:1] == [name]), None)
+
+
+def assert_config_lists_declared(make_node, config_name: str, node_name: str, table) -> None:
+    """``config/<config_name>`` lists (nested mappings as dotted names) every parameter ``make_node()``
+    declares, and nothing else, and the node's ``--help`` ``table`` has the same names."""
+    import yaml
+
+    def flat(tree, prefix=""):
+        return {n for k, v in tree.items() for n in (flat(v, f"{prefix}{k}.") if isinstance(v, dict)
+                                                     else {f"{prefix}{k}"})}
+
+    declared = declared_parameters(make_node)
+    listed = flat(yaml.safe_load((CONFIG / config_name).read_text())[node_name]["ros__parameters"])
+    assert declared - listed == set(), f"declared but not in config/{config_name}"
+    assert listed - declared == set(), f"in config/{config_name} but not declared"
+    assert declared == set(table), "declared but not in the --help table"
+
+
+def assert_help_lists(executable: str, table) -> str:
+    """``executable --help`` has a line per parameter of ``table`` (``name -> (default, unit, meaning)``) with
+    its unit and default; returns the help text."""
+    out = subprocess.run([str(VENV_BIN / executable), "--help"], capture_output=True, text=True, timeout=60,
+                         check=True).stdout
+    for name, (default, unit, _) in table.items():
+        line = help_line_of(out, name)
+        assert line is not None, name
+        assert f"[{unit}]" in line and str(default) in line, line
+    return out

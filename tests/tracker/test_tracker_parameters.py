@@ -1,0 +1,18 @@
+"""The tracker node's parameters: config/tracker.yaml and ``--help`` list every one it declares."""
+
+from __future__ import annotations
+
+import pytest
+from conftest import assert_config_lists_declared, assert_help_lists
+
+from itasc_people_tracker import node as tracker_node
+
+
+@pytest.mark.ros
+def test_every_declared_parameter_is_in_the_config_file() -> None:
+    """config/tracker.yaml lists every parameter the node declares (besides ROS's own), and nothing else."""
+    assert_config_lists_declared(tracker_node._make_node, "tracker.yaml", "people_tracker", tracker_node.PARAMETERS)
+
+
+def test_help_lists_every_parameter_with_unit_and_default() -> None:
+    assert "/people/closest" in assert_help_lists("itasc-people-tracker", tracker_node.PARAMETERS)
