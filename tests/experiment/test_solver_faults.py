@@ -106,7 +106,7 @@ def _malformed(player: CellPlayer) -> list[tuple[str, str, object]]:
     rows.append(("js_nonfinite", "js", player.joint_state(velocity=[0.0] * (n - 1) + [nan])))
     rows.append(("js_length", "js", player.joint_state(position=player.q[:-1])))
     rows.append(("js_names", "js", player.joint_state(names=[f"other_{i}" for i in range(n)])))
-    rows.append(("js_future", "js", player.joint_state(ahead=2.0)))
+    rows.append(("js_stamp_ahead", "js", player.joint_state(ahead=2.0)))
     ft = _stamped(player, "ft")
     ft.header.frame_id = "ft_sensor"
     ft.wrench.force.x = nan
@@ -165,7 +165,7 @@ def test_every_malformed_input_is_refused_counted_and_the_robot_kept_safe(launch
             expected = 3 * sum(1 for k, _, _ in rows if k == key)
             assert int(counts.get(f"warnings.{key}", 0)) >= expected, (key, counts)
         log = solver.log()
-        for key, text in (("js_future", "ahead of the clock"), ("ft_bad", "non-finite force"),
+        for key, text in (("js_stamp_ahead", "ahead of the clock"), ("ft_bad", "non-finite force"),
                           ("range_bad", "range nan outside"), ("person_bad", "non-finite position, velocity or "
                                                                             "covariance")):
             assert log.count(text) == 1, (key, text)  # logged once, though it came three times

@@ -22,7 +22,7 @@ import numpy as np
 from rclpy.node import Node
 
 from itasc_core.control.drive_limits import DriveLimits, commanded_acceleration, share_of
-from itasc_core.node_shell import OVERRIDABLE, Throttle, qos, run
+from itasc_core.node_shell import OVERRIDABLE, Throttle, qos, run, stamp_fault
 from itasc_core.runtime import StepInputs, stamp_of
 from itasc_core.supervision import JointStateWatchdog
 
@@ -302,12 +302,13 @@ class SolverNode(Node):
             self.warn("js_nonfinite", f"/joint_states: non-finite {', '.join(bad)}: ignored")
             return
         stamp, now = stamp_of(msg), self._now()
-        if now > 0.0 and stamp > now + STAMP_AHEAD:
-            self.warn("js_future", f"/joint_states stamped {stamp - now:.3f} s ahead of the clock: ignored")
-            return
-        if self.q_stamp is not None and stamp <= self.q_stamp:
-            self.warn("js_old", f"/joint_states stamped {stamp:.3f} s, not after the last one ({self.q_stamp:.3f} s): "
-                      "ignored")
+        fault = stamp_fault(stamp, self.q_stamp, now, STAMP_AHEAD)
+        if fault is None and self.q_stamp is not None and stamp < self.q_stamp:
+            # a clock that went back (a restarted cell): the task's state is not for it
+            fault = ("stamp_old", f"stamp {stamp:.3f} s, before the last one taken ({self.q_stamp:.3f} s): "
+                     "restart the solver with the cell")
+        if fault is not None:
+            self.warn(f"js_{fault[0]}", f"/joint_states: {fault[1]}: ignored")
             return
         self.q, self.qdot, self.q_stamp = q, qdot, stamp
         # its age counts from when it arrived: a stamp ahead of the clock does not make it live longer
