@@ -170,16 +170,19 @@ def provenance(root: Path) -> dict[str, Any]:
 
 
 def copy_plots(root: Path, plots_dir: Path) -> list[tuple[str, str, str]]:
-    """Copy each experiment's plots to ``plots_dir`` as ``<experiment>_<plot>``; (experiment, file, caption)."""
+    """Copy each experiment's plots to ``plots_dir`` as ``<experiment>_<plot>`` (a plot the runs folder lacks
+    but ``plots_dir`` has from an earlier generation of the same runs is kept); (experiment, file, caption)."""
     shown = []
     plots_dir.mkdir(parents=True, exist_ok=True)
     for name in EXPERIMENTS:
         for plot, caption in PLOTS.items():
-            src = root / name / plot
-            if not src.is_file() or (plot == "fig6a_contour.png" and name != "experiment1"):
+            if plot == "fig6a_contour.png" and name != "experiment1":
                 continue  # Fig. 6a holds both experiments: shown once
-            dst = plots_dir / f"{name}_{plot}"
-            shutil.copyfile(src, dst)
+            src, dst = root / name / plot, plots_dir / f"{name}_{plot}"
+            if src.is_file():
+                shutil.copyfile(src, dst)
+            elif not dst.is_file():
+                continue
             shown.append((name, dst.name, caption))
     return shown
 
@@ -237,12 +240,12 @@ def results_markdown(root: Path, docs: Path) -> str:
     return "\n".join(parts)
 
 
-def readme_block(root: Path) -> str:
+def readme_block(root: Path, docs: Path) -> str:
     """What goes between the README's markers: one plot, the figure table, the provenance, a link."""
     runs, prov = load_runs(root), provenance(root)
     name, plot = README_PLOT
     lines = []
-    if (root / name / plot).is_file():
+    if (root / name / plot).is_file() or (docs / "results" / f"{name}_{plot}").is_file():
         lines += [f"![{PLOTS[plot]} ({name})](docs/results/{name}_{plot})", ""]
     short = {k: v for k, v in prov.items() if k != "note"}
     kind = " (a sample, until the reference runs are regenerated)" if prov.get("sample") else ""
@@ -274,8 +277,8 @@ def main(argv: list[str] | None = None) -> int:
     args.docs.mkdir(parents=True, exist_ok=True)
     (args.docs / "results.md").write_text(results_markdown(args.runs, args.docs), encoding="utf-8")
     if args.readme.is_file():
-        args.readme.write_text(rewrite_block(args.readme.read_text(encoding="utf-8"), readme_block(args.runs)),
-                               encoding="utf-8")
+        block = readme_block(args.runs, args.docs)
+        args.readme.write_text(rewrite_block(args.readme.read_text(encoding="utf-8"), block), encoding="utf-8")
     print(f"results: wrote {args.docs / 'results.md'} and the README's table")
     return 0
 

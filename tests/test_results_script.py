@@ -71,14 +71,14 @@ def test_no_runs_is_an_error(tmp_path: Path, out: Path) -> None:
     assert _script().main([str(tmp_path / "empty"), "--docs", str(out / "docs")]) == 2
 
 
-def test_committed_results_page_is_the_scripts_output_of_the_sample(out: Path) -> None:
-    """docs/results.md and the README's block are what the script makes of the committed sample (until
-    the reference runs replace it): nobody edited them by hand."""
+def test_committed_results_page_is_the_scripts_output_of_the_reference_runs(out: Path) -> None:
+    """docs/results.md and the README's block are what the script makes of the reference runs' committed
+    figures (docs/results/runs: metrics.json, the benchmarks' output, provenance): nobody edited them by
+    hand."""
     shutil.copy(ROOT / "docs" / "results_notes.md", out / "docs" / "results_notes.md")
+    shutil.copytree(ROOT / "docs" / "results", out / "docs" / "results", dirs_exist_ok=True)
     shutil.copy(ROOT / "README.md", out / "README.md")
-    assert _script().main([str(SAMPLE), "--docs", str(out / "docs"), "--readme", str(out / "README.md")]) == 0
-    committed = (ROOT / "docs" / "results.md").read_text()
-    if "Sample:" not in committed:
-        pytest.skip("docs/results.md comes from reference runs, not from the sample")
-    assert (out / "docs" / "results.md").read_text() == committed
+    runs = ROOT / "docs" / "results" / "runs"
+    assert _script().main([str(runs), "--docs", str(out / "docs"), "--readme", str(out / "README.md")]) == 0
+    assert (out / "docs" / "results.md").read_text() == (ROOT / "docs" / "results.md").read_text()
     assert (out / "README.md").read_text() == (ROOT / "README.md").read_text()
