@@ -1,0 +1,297 @@
+"""What the solver node's shell costs on top of its control step: the real process, over DDS (not a test).
+
+Replays experiment 1's solver inputs into a running ``itasc-solver`` with ``step_on_joint_states:=true``
+(one step per ``/joint_states``), one period at a time: the sensor messages stamped before the period's
+joint state (``/ft_sensor/wrench``, ``/laser_distance/range``, ``/people/closest``, ``/contour/tangent``,
+as recorded), then the joint state, then it waits for the command. Measured:
+
+* the solver process's CPU time per control period (all its threads: ``/proc/PID/stat`` utime + stime,
+  and the scheduler's nanosecond count ``/proc/PID/task/*/schedstat``), over the periods after a
+  warm-up, the 1 Hz diagnostics included;
+* the input-to-command latency: from just before the joint state is published to the command's
+  arrival in this process (DDS's reception stamp, so this process's executor does not count);
+* for comparison, ``benchmarks/solver.py``'s step with the node's acceleration box
+  (:class:`ItascRun` with ``acceleration_box=True``, the same number of steps, in this process after the
+  node has stopped) and the node's own step time from its ``/diagnostics``.
+
+The inputs: a bag (``--bag``) with those topics, e.g. ``make run``'s ``output/experiment1/bag``; without
+one, the first run records ``--record-duration`` sim seconds of experiment 1 in lockstep into
+``output/benchmarks/solver_node_inputs/`` and later runs reuse it.
+
+    .venv/bin/python benchmarks/solver_node.py [--bag DIR] [--steps N] [--warmup W]
+        [--solver-cmd "CMD ..."] [--profile FILE]
+
+``--solver-cmd`` runs another build of the node (it gets the same ``--ros-args``); ``--profile`` samples
+the node with py-spy (if installed) into a collapsed-stack file. The last line printed is JSON:
+``{"node_cpu_per_period_us", "node_step_us", "cpu_ratio", "latency_median_us", "latency_p99_us", ...}``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shlex
+import shutil
+import signal
+import struct
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+VENV_BIN = Path(sys.executable).parent
+INPUTS = ROOT / "output" / "benchmarks" / "solver_node_inputs"
+JOINT_STATES = "/joint_states"
+SENSORS = ("/ft_sensor/wrench", "/laser_distance/range", "/people/closest", "/contour/tangent")
+COMMANDS = "/joint_velocity_controller/commands"
+TICKS = os.sysconf("SC_CLK_TCK")
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+def _env() -> dict[str, str]:
+    """``benchmarks/bags.py``'s isolated domain (localhost discovery: never hear, or disturb, another run)."""
+    from bags import _env as isolated
+
+    env = isolated()
+    env["PATH"] = f"{VENV_BIN}{os.pathsep}{env.get('PATH', '')}"
+    return env
+
+
+def record_inputs(out: Path, duration: float) -> Path:
+    """Experiment 1 in lockstep for ``duration`` sim seconds; the bag of it."""
+    print(f"recording {duration:.0f} s of experiment 1 into {out.relative_to(ROOT)} (once) ...", flush=True)
+    subprocess.run([str(VENV_BIN / "itasc-experiment"), "experiment1", "--lockstep", "--rtf", "0",
+                    "--duration", str(duration), "--output", str(out)], env=_env(), check=True,
+                   stdout=subprocess.DEVNULL)
+    return out / "bag"
+
+
+def _stamp(data: bytes) -> float:
+    """The header stamp of a CDR message whose first field is a std_msgs/Header."""
+    if data[1] != 1:
+        raise ValueError("not little-endian CDR")
+    sec, nsec = struct.unpack_from("<iI", data, 4)
+    return sec + 1e-9 * nsec
+
+
+def load_periods(bag: Path) -> tuple[dict[str, str], list[tuple[bytes, list[tuple[str, bytes]]]]]:
+    """The topics' types and, per recorded joint state, the sensor messages to send before it (those stamped
+    before it not sent yet, in stamp order)."""
+    from itasc_core.bag.storage import BagReader
+
+    reader = BagReader(bag)
+    types = {name: t.type for name, t in reader.topics().items() if name in (JOINT_STATES, *SENSORS)}
+    if JOINT_STATES not in types:
+        raise SystemExit(f"{bag}: no {JOINT_STATES}")
+    states, sensors = [], []
+    for m in reader.messages(set(types)):
+        (states if m.topic == JOINT_STATES else sensors).append((_stamp(m.data), m.topic, m.data))
+    sensors.sort(key=lambda x: x[0])
+    periods, i = [], 0
+    for t, _, data in states:
+        batch = []
+        while i < len(sensors) and sensors[i][0] < t:
+            batch.append(sensors[i][1:])
+            i += 1
+        periods.append((data, batch))
+    return types, periods
+
+
+def _cpu(pid: int) -> tuple[float, float, float]:
+    """CPU seconds of process ``pid``: utime + stime of all threads (/proc/PID/stat), the scheduler's sum over
+    its threads (schedstat) and its main thread's alone (the Python side; the rest is DDS's threads)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    ticks = (int(fields[11]) + int(fields[12])) / TICKS
+    ns = main = 0
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        try:
+            t = int((task / "schedstat").read_text().split()[0])
+        except (OSError, ValueError):
+            continue  # a thread that ended meanwhile
+        ns += t
+        main += t if task.name == str(pid) else 0
+    return ticks, ns * 1e-9, main * 1e-9
+
+
+class Driver:
+    """This benchmark's node: publishes the inputs, receives the commands and the solver's diagnostics."""
+
+    def __init__(self, types: dict[str, str]) -> None:
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import Float64MultiArray
+
+        from itasc_core.bag.ros_shell import message_class
+
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node("solver_node_benchmark", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        qos = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)  # matches reliable and best effort
+        self.pubs = {t: self.node.create_publisher(message_class(ty), t, qos) for t, ty in types.items()}
+        self.received: list[int] = []  # reception stamps [ns, system clock]
+        self.diagnostics: dict[str, str] = {}
+
+        def on_command(_msg, info) -> None:
+            self.received.append(int(info["received_timestamp"]))
+
+        def on_diagnostics(msg) -> None:
+            for st in msg.status:
+                if st.name == "itasc/solver":
+                    self.diagnostics = {kv.key: kv.value for kv in st.values}
+
+        self.node.create_subscription(Float64MultiArray, COMMANDS, on_command, QoSProfile(depth=50))
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", on_diagnostics, QoSProfile(depth=10))
+
+    def matched(self) -> bool:
+        self.executor.spin_once(timeout_sec=0.05)
+        return all(p.get_subscription_count() > 0 for p in self.pubs.values())
+
+    def period(self, state: bytes, batch: list[tuple[str, bytes]], timeout: float = 1.0) -> float | None:
+        """Send one period's inputs; the latency [s] of its command, or None if none came."""
+        for topic, data in batch:
+            self.pubs[topic].publish(data)
+        n = len(self.received)
+        t0 = time.time_ns()
+        self.pubs[JOINT_STATES].publish(state)
+        deadline = time.monotonic() + timeout
+        while len(self.received) == n and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=timeout)
+        return (self.received[n] - t0) * 1e-9 if len(self.received) > n else None
+
+    def spin(self, seconds: float) -> None:
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def run_node(periods, types, solver_cmd: list[str], warmup: int, profile: Path | None) -> dict:
+    from bags import _stop
+
+    env = _env()
+    cmd = [*solver_cmd, "--ros-args", "--params-file", str(ROOT / "config" / "solver.yaml"),
+           "-p", "step_on_joint_states:=true"]
+    log = tempfile.TemporaryFile()
+    proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def output() -> str:
+        log.seek(0)
+        return log.read().decode(errors="replace")
+
+    while "solver ready" not in output():
+        if proc.poll() is not None:
+            raise SystemExit(f"the solver did not start: {' '.join(cmd)}\n{output()[-2000:]}")
+        time.sleep(0.1)
+    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE")})
+    driver = Driver(types)
+    spy = None
+    try:
+        deadline = time.monotonic() + 30
+        while not driver.matched():
+            if time.monotonic() > deadline:
+                raise SystemExit("the solver's subscriptions did not match")
+        driver.spin(1.0)  # the readers' side matches too
+        latencies, missing = [], 0
+        cpu0 = wall0 = None
+        for k, (state, batch) in enumerate(periods):
+            if k == warmup:
+                cpu0, wall0 = _cpu(proc.pid), time.monotonic()
+                if profile is not None and shutil.which("py-spy"):
+                    spy = subprocess.Popen(["py-spy", "record", "-p", str(proc.pid), "-r", "500", "-f", "raw",
+                                            "--nonblocking", "-o", str(profile)], stdout=subprocess.DEVNULL,
+                                           stderr=subprocess.DEVNULL)
+            lat = driver.period(state, batch)
+            if lat is None:
+                missing += 1
+                if missing >= 5 and not driver.received:  # it never answers (a node that does not step)
+                    raise SystemExit(f"no command for {missing} joint states:\n{output()[-2000:]}")
+            elif k >= warmup:
+                latencies.append(lat)
+        cpu1, wall1 = _cpu(proc.pid), time.monotonic()
+        if spy is not None:
+            spy.send_signal(signal.SIGINT)
+            spy.wait(timeout=30)
+        driver.spin(1.5)  # one more /diagnostics with the steps' times
+        n = len(periods) - warmup
+        return {"periods": n, "missing_commands": missing,
+                "cpu_per_period_us": 1e6 * (cpu1[0] - cpu0[0]) / n,
+                "cpu_per_period_schedstat_us": 1e6 * (cpu1[1] - cpu0[1]) / n,
+                "main_thread_cpu_per_period_us": 1e6 * (cpu1[2] - cpu0[2]) / n,
+                "wall_per_period_us": 1e6 * (wall1 - wall0) / n,
+                "latency_us": np.array(latencies) * 1e6,
+                "node_step_time_median_us": float(driver.diagnostics.get("step_time_median_us", "nan"))}
+    finally:
+        driver.close()
+        if proc.poll() is not None:  # it died under the run: say why
+            print(output()[-2000:], file=sys.stderr)
+        _stop(proc)
+
+
+def bench_step(steps: int) -> float:
+    """``benchmarks/solver.py``'s step with the node's acceleration box: median [us]."""
+    from solver import ItascRun
+
+    run = ItascRun(acceleration_box=True)
+    run.run(steps)
+    return run.stats()["median_us"]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--bag", type=Path, default=None, help="a bag with the solver's inputs")
+    parser.add_argument("--record-duration", type=float, default=16.0,
+                        help="sim seconds of experiment 1 to record when there is no bag yet")
+    parser.add_argument("--steps", type=int, default=0, help="control periods to replay (0: the whole bag)")
+    parser.add_argument("--warmup", type=int, default=250, help="periods before the measurement starts")
+    parser.add_argument("--solver-cmd", default=str(VENV_BIN / "itasc-solver"), help="the node's command")
+    parser.add_argument("--profile", type=Path, default=None, help="py-spy's collapsed stacks of the node here")
+    args = parser.parse_args()
+
+    bag = args.bag or INPUTS / "bag"
+    if not bag.exists():
+        bag = record_inputs(INPUTS, args.record_duration)
+    types, periods = load_periods(bag)
+    if args.steps:
+        periods = periods[: args.warmup + args.steps]
+    if len(periods) <= args.warmup:
+        raise SystemExit(f"{bag}: {len(periods)} joint states, not more than the warm-up ({args.warmup})")
+    node = run_node(periods, types, shlex.split(args.solver_cmd), args.warmup, args.profile)
+    step_us = bench_step(node["periods"])
+    lat = node["latency_us"]
+    med, p99 = (float(np.median(lat)), float(np.percentile(lat, 99))) if lat.size else (float("nan"),) * 2
+    cpu = node["cpu_per_period_us"]
+    print(f"{node['periods']} control periods replayed ({node['missing_commands']} without a command), "
+          f"{node['wall_per_period_us']:.0f} us of wall time each")
+    print(f"solver process CPU per period: {cpu:.0f} us (utime+stime; schedstat "
+          f"{node['cpu_per_period_schedstat_us']:.0f} us, of which the main thread "
+          f"{node['main_thread_cpu_per_period_us']:.0f} us); the node's own step time (its /diagnostics): "
+          f"median {node['node_step_time_median_us']:.0f} us")
+    print(f"benchmarks/solver.py step with the acceleration box: median {step_us:.0f} us; "
+          f"CPU ratio {cpu / step_us:.2f} (required <= 1.5)")
+    print(f"input-to-command latency: median {med:.0f} us, p99 {p99:.0f} us, max {float(np.max(lat)):.0f} us "
+          "(required p99 <= 2000 us)")
+    print(json.dumps({"node_cpu_per_period_us": round(cpu, 1), "node_step_us": round(step_us, 1),
+                      "cpu_ratio": round(cpu / step_us, 3), "latency_median_us": round(med, 1),
+                      "latency_p99_us": round(p99, 1),
+                      "node_cpu_per_period_schedstat_us": round(node["cpu_per_period_schedstat_us"], 1),
+                      "node_main_thread_cpu_per_period_us": round(node["main_thread_cpu_per_period_us"], 1),
+                      "node_inner_step_us": round(node["node_step_time_median_us"], 1),
+                      "periods": node["periods"], "missing_commands": node["missing_commands"]}))
+
+
+if __name__ == "__main__":
+    main()
