@@ -168,6 +168,30 @@ class _Quiet:
         pass
 
 
+def to_stamp(t: float) -> Any:
+    """``t`` [s] as a ``builtin_interfaces/Time``."""
+    from builtin_interfaces.msg import Time
+
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def point_message(t: float, xyz: Sequence[float], frame: str = "world") -> Any:
+    """A ``geometry_msgs/PointStamped`` at ``xyz`` [m] in ``frame``, stamped ``t`` [s] (e.g. the people
+    tracker's ``/people/reference_point``)."""
+    from geometry_msgs.msg import PointStamped
+
+    msg = PointStamped()
+    msg.header.stamp = to_stamp(t)
+    msg.header.frame_id = frame
+    msg.point.x, msg.point.y, msg.point.z = (float(v) for v in xyz)
+    return msg
+
+
+#: every how many control steps a task publishes the tracker's reference point (10 Hz at 250 Hz)
+REFERENCE_EVERY = 25
+
+
 def stamp_of(msg: Any) -> float | None:
     """``msg.header.stamp`` in seconds, or None for a message without a header."""
     header = getattr(msg, "header", None)

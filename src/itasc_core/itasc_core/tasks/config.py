@@ -93,6 +93,21 @@ def per_joint(value: Any, n: int, name: str) -> list[float]:
     return values
 
 
+def joint_rows(joint_names: list[str], nominal: Any, gain: float, weights: list[float], level: int,
+               output: str, constraint: str) -> tuple[list[Any], list[Any]]:
+    """One output ``<output><i> = q_i`` and one equality ``<constraint><i>`` per joint, holding it at
+    ``nominal[i]`` [rad] with feedback ``gain`` [1/s] and weight ``weights[i]`` at priority ``level``
+    (a task's posture rows; ``i`` counts from 1)."""
+    from itasc_core.model.constraints import Constraint, Output
+
+    outputs, constraints = [], []
+    for i, jn in enumerate(joint_names):
+        outputs.append(Output(f"{output}{i + 1}", None, jn, unit="rad"))
+        constraints.append(Constraint(f"{constraint}{i + 1}", f"{output}{i + 1}", "eq", float(nominal[i]),
+                                      float(gain), weights[i], level))
+    return outputs, constraints
+
+
 def estimator_and_solver(task: Task, params: dict[str, Any], solver: PrioritySolver | None = None
                          ) -> tuple[UncertaintyEKF, PrioritySolver]:
     """The estimator of ``task``'s uncertainty coordinates from ``params["ekf"]`` (constant velocity:

@@ -40,6 +40,7 @@ from itasc_core.tasks.config import (
     NUMBER_OR_NUMBERS,
     TEXT,
     estimator_and_solver,
+    joint_rows,
     load_task_config,
     per_joint,
 )
@@ -125,12 +126,10 @@ def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | No
     constraints = [Constraint(name, out, kind, desired, float(g[name]), float(w[name]), 0, clip.get(name),
                               rate.get(name), None if decel.get(name) is None else float(decel[name]))
                    for name, out, kind, desired in rows]
-    nominal = cell.nominal_posture(cell_cfg)
-    posture_w = per_joint(w["posture"], scene.n, "weights.posture")
-    for i, jn in enumerate(scene.joint_names):
-        outputs.append(Output(f"q{i + 1}", None, jn, unit="rad"))
-        constraints.append(Constraint(f"posture{i + 1}", f"q{i + 1}", "eq", float(nominal[i]),
-                                      float(g["posture"]), posture_w[i], POSTURE_LEVEL))
+    posture = joint_rows(scene.joint_names, cell.nominal_posture(cell_cfg), g["posture"],
+                         per_joint(w["posture"], scene.n, "weights.posture"), POSTURE_LEVEL, "q", "posture")
+    outputs += posture[0]
+    constraints += posture[1]
     measurements = [Measurement("person_x", "uncertainty", "x_t", unit="m", external=True),
                     Measurement("person_y", "uncertainty", "y_t", unit="m", external=True)]
     task = CameraPointingTask("camera_pointing", scene, [loop], list(UNCERTAINTY), outputs, constraints,

@@ -9,7 +9,6 @@ gate switches loop ``t``'s rows off and the arm holds its posture.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -17,11 +16,8 @@ import numpy as np
 from itasc_core.controller import ExternalEstimate, StepResult
 from itasc_core.description import cell
 from itasc_core.model.robots import RobotScene
-from itasc_core.runtime import Input, Publication, SafetyRule, TaskRuntime
+from itasc_core.runtime import REFERENCE_EVERY, Input, Publication, SafetyRule, TaskRuntime, point_message
 from itasc_core.tasks.camera_pointing.model import build, load_cell, load_config, make_controller
-
-#: every how many steps the tracker's reference point (the camera) is published
-REFERENCE_EVERY = 25
 
 
 def person_estimate(msg: Any) -> ExternalEstimate | None:
@@ -33,13 +29,6 @@ def person_estimate(msg: Any) -> ExternalEstimate | None:
     cv = np.asarray(msg.twist.covariance, dtype=float).reshape(6, 6)[:2, :2]
     return ExternalEstimate(["x_t", "y_t"], np.array([msg.pose.pose.position.x, msg.pose.pose.position.y]),
                             np.array([msg.twist.twist.linear.x, msg.twist.twist.linear.y]), cp, cv)
-
-
-def _to_stamp(t: float):
-    from builtin_interfaces.msg import Time
-
-    sec = math.floor(t)
-    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
 
 
 class CameraPointingRuntime(TaskRuntime):
@@ -78,18 +67,10 @@ class CameraPointingRuntime(TaskRuntime):
         self.controller = make_controller(self.task, phase=phase or self.start_phase)
 
     def after_step(self, t: float, result: StepResult) -> None:
-        from geometry_msgs.msg import PointStamped
-
         self._steps += 1
-        if self._steps % REFERENCE_EVERY != 1:
-            return
-        ref = PointStamped()
-        ref.header.stamp = _to_stamp(t)
-        ref.header.frame_id = "world"
-        camera = self.task.scene.pose(str(self.cfg["camera_frame"]))[:3, 3]
-        ref.point.x, ref.point.y, ref.point.z = (float(v) for v in camera)
-        self.host.publish("/people/reference_point", ref)
-
+        if self._steps % REFERENCE_EVERY == 1:  # the tracker's closest person: the one closest to the camera
+            camera = self.task.scene.pose(str(self.cfg["camera_frame"]))[:3, 3]
+            self.host.publish("/people/reference_point", point_message(t, camera))
 
 def runtime(config_path: str | None = None) -> CameraPointingRuntime:
     """The registered entry of the camera pointing task (:mod:`itasc_core.tasks`)."""

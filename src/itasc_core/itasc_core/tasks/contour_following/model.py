@@ -70,7 +70,7 @@ from itasc_core.model.constraints import Constraint, Output
 from itasc_core.model.loop import Attachment, Loop
 from itasc_core.model.robots import RobotScene
 from itasc_core.model.task import Task
-from itasc_core.tasks.config import NUMBER, NUMBER_OR_NUMBERS, load_task_config
+from itasc_core.tasks.config import NUMBER, NUMBER_OR_NUMBERS, joint_rows, load_task_config
 from itasc_core.tasks.config import per_joint as _per_joint
 
 UNCERTAINTY = ["y_u", "theta_u", "x_p", "y_p", "h_u", "alpha_u", "beta_u"]
@@ -345,12 +345,10 @@ def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | No
     constraints = [Constraint(n, n, kinds.get(n, "eq"), desired.get(n, 0.0), float(g.get(n, 0.0)),
                               float(w[n]), 0, clip.get(n), rate.get(n),
                               None if decel.get(n) is None else float(decel[n])) for n in PRIMARY]
-    nominal = cell.nominal_posture(cell_cfg)
-    secondary = _per_joint(w["secondary"], scene.n, "weights.secondary")
-    for i, jn in enumerate(scene.joint_names):
-        outputs.append(Output(f"ys{i + 1}", None, jn, unit="rad"))
-        constraints.append(Constraint(f"ys{i + 1}", f"ys{i + 1}", "eq", float(nominal[i]),
-                                      float(g["secondary"]), secondary[i], SECONDARY_LEVEL))
+    secondary = joint_rows(scene.joint_names, cell.nominal_posture(cell_cfg), g["secondary"],
+                           _per_joint(w["secondary"], scene.n, "weights.secondary"), SECONDARY_LEVEL, "ys", "ys")
+    outputs += secondary[0]
+    constraints += secondary[1]
     noise = cfg["noise"]
     measurements = [
         Measurement("z1", "feature", "y", "a", gain=K, offset=-K * Rp, variance=noise["force"] ** 2, unit="N"),

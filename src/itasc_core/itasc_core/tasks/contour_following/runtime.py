@@ -19,7 +19,18 @@ import numpy as np
 from itasc_core.controller import ExternalEstimate, Reading, StepResult
 from itasc_core.description import cell
 from itasc_core.model.robots import RobotScene
-from itasc_core.runtime import Input, Parameter, Publication, SafetyRule, Service, StepInputs, TaskRuntime
+from itasc_core.runtime import (
+    REFERENCE_EVERY,
+    Input,
+    Parameter,
+    Publication,
+    SafetyRule,
+    Service,
+    StepInputs,
+    TaskRuntime,
+    point_message,
+    to_stamp,
+)
 from itasc_core.tasks.contour_following.controller import make_controller
 from itasc_core.tasks.contour_following.model import CAMERA_ROWS, build, load_config
 from itasc_core.tasks.contour_following.phases import APPROACH, CONTOUR, CameraPriority, apply_camera_priority
@@ -38,19 +49,6 @@ from itasc_core.tasks.contour_following.sensors import (
 LOOP_OF = {"y7": "b", "y8": "c", "y9": "c", "y10": "c"}
 #: the drives' acceleration limits [rad/s^2] of the paper's cell, robot 1's joints then robot 2's
 ACCELERATION_LIMITS = (4.0, 4.0, 4.0, 8.0, 8.0, 10.0, 3.0, 3.0, 3.0, 6.0, 6.0, 8.0)
-#: every how many steps the tracker's reference point (the workpiece) is published
-REFERENCE_EVERY = 25
-
-
-def _stamp(msg: Any) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-
-
-def _to_stamp(t: float):
-    from builtin_interfaces.msg import Time
-
-    sec = math.floor(t)
-    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
 
 
 class ContourFollowingRuntime(TaskRuntime):
@@ -361,7 +359,8 @@ class ContourFollowingRuntime(TaskRuntime):
             ctl.set_phase("stop")
             self.host.info(f"end of the contour ({task.contour.s_total:.3f} m): stopping")
         if self._steps % REFERENCE_EVERY == 1:
-            self._publish_reference(t)
+            # the tracker's closest person is the one closest to the workpiece
+            self.host.publish("/people/reference_point", point_message(t, self.task.scene.pose("workpiece")[:3, 3]))
 
     def published_outputs(self, t: float, result: StepResult) -> tuple[np.ndarray, np.ndarray]:
         y, yd = super().published_outputs(t, result)
@@ -376,7 +375,7 @@ class ContourFollowingRuntime(TaskRuntime):
         from nav_msgs.msg import Path
 
         path = Path()
-        path.header.stamp = _to_stamp(t)
+        path.header.stamp = to_stamp(t)
         path.header.frame_id = "workpiece"
         for _, x, y, angle in self.task.contour.path:
             ps = PoseStamped()
@@ -395,15 +394,6 @@ class ContourFollowingRuntime(TaskRuntime):
         self.host.publish("/itasc/contact", Bool(data=False))
 
     # ------------------------------------------------------------------ helpers
-    def _publish_reference(self, t: float) -> None:
-        from geometry_msgs.msg import PointStamped
-
-        ref = PointStamped()
-        ref.header.stamp = _to_stamp(t)
-        ref.header.frame_id = "world"
-        ref.point.x, ref.point.y, ref.point.z = (float(v) for v in self.task.scene.pose("workpiece")[:3, 3])
-        self.host.publish("/people/reference_point", ref)
-
     def _reclose_person(self, ext: ExternalEstimate) -> None:
         """Another person became the closest: loops b and c jump, so close them anew from their guesses."""
         task, ctl = self.task, self.controller
