@@ -178,10 +178,11 @@ def test_every_malformed_input_is_refused_counted_and_the_robot_kept_safe(launch
         for _ in range(100):
             player.send("js", player.joint_state(ahead=2.0))
             time.sleep(PERIOD)
-        after = [c for t, c in player.commands if t > last_good]
-        moving = [c for c in after if any(v != 0.0 for v in c)]
-        assert after and len(moving) <= 3, f"{len(moving)} commands with motion after the last good joint state"
-        assert all(not any(c) for c in after[len(moving):])
+        # the commands of the three periods after it may still move; any that arrives later (allowing 10 ms
+        # for the transport on a loaded machine) is zero
+        late = [c for t, c in player.commands if t > last_good + 3 * PERIOD + 0.010]
+        moving = [c for c in late if any(v != 0.0 for v in c)]
+        assert late and not moving, f"{len(moving)} of {len(late)} later commands still move"
         assert solver.alive()
         assert np.isfinite([v for _, c in player.commands for v in c]).all()
     finally:

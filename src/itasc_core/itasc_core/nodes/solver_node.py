@@ -14,6 +14,7 @@ import argparse
 import math
 import sys
 import time
+from array import array
 from collections import deque
 from importlib import import_module
 from typing import Any
@@ -219,6 +220,9 @@ class SolverNode(Node):
         else:
             topics, slices = ["/joint_velocity_controller/commands"], [slice(0, self.n)]
         self._Float64MultiArray = Float64MultiArray
+        self._layouts: dict[tuple[str, ...], list] = {}
+        self._output_names = tuple(o.name for o in self.task.outputs)
+        self._uncertainty_names = tuple(self.task.uncertainty)
         self._cmd_pubs = [(self.create_publisher(Float64MultiArray, t, 10, qos_overriding_options=OVERRIDABLE), sl)
                           for t, sl in zip(topics, slices, strict=True)]
         self._pub_outputs = self.create_publisher(Float64MultiArray, "/itasc/outputs", 10)
@@ -453,22 +457,25 @@ class SolverNode(Node):
     # ------------------------------------------------------------------ outputs
     def _publish_commands(self, qdot: np.ndarray) -> None:
         for pub, sl in self._cmd_pubs:
-            pub.publish(self._Float64MultiArray(data=[float(v) for v in qdot[sl]]))
+            pub.publish(self._Float64MultiArray(data=_doubles(qdot[sl])))
 
-    def _array(self, labels, values):
-        from std_msgs.msg import MultiArrayDimension
+    def _array(self, labels: tuple[str, ...], values) -> Any:
+        """A Float64MultiArray of ``values`` named ``labels`` (``layout.dim[0].label``, made once per names)."""
+        layout = self._layouts.get(labels)
+        if layout is None:
+            from std_msgs.msg import MultiArrayDimension
 
-        msg = self._Float64MultiArray()
-        msg.layout.dim = [MultiArrayDimension(label=",".join(labels), size=len(values), stride=len(values))]
-        msg.data = [float(v) for v in values]
+            layout = self._layouts[labels] = [MultiArrayDimension(label=",".join(labels), size=len(labels),
+                                                                  stride=len(labels))]
+        msg = self._Float64MultiArray(data=_doubles(values))
+        msg.layout.dim = layout
         return msg
 
     def _publish_step(self, res, t: float) -> None:
         y, yd = self.runtime.published_outputs(t, res)
-        names = [o.name for o in self.task.outputs]
-        self._pub_outputs.publish(self._array(names, y))
-        self._pub_desired.publish(self._array(names, yd))
-        self._pub_uncertainty.publish(self._array(self.task.uncertainty, res.chi_u))
+        self._pub_outputs.publish(self._array(self._output_names, y))
+        self._pub_desired.publish(self._array(self._output_names, yd))
+        self._pub_uncertainty.publish(self._array(self._uncertainty_names, res.chi_u))
 
     def _publish_slow(self) -> None:
         from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -517,6 +524,13 @@ class SolverNode(Node):
             self._publish_commands(np.zeros(self.n))
         except Exception:  # noqa: BLE001 - the context may already be gone at Ctrl-C
             pass
+
+
+def _doubles(values) -> array:
+    """``values`` as the ``array('d')`` a float64[] message field takes without converting each element."""
+    out = array("d")
+    out.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return out
 
 
 def _scene(RobotScene, urdf: str, joint_names: list[str], default: list[str]):
