@@ -109,7 +109,7 @@ class ItascRun:
             qdot = res.qdot
             if self.box is not None:
                 # what the node sends; the next step's box is around it
-                qdot = ctl.drive_limits.command(qdot, ctl.last_solved)
+                qdot = ctl.drive_limits.command(qdot, res.solved)
                 self.qdot = qdot
                 self.saturated_steps += bool(res.solve.saturated.any()) or min(res.solve.level_scale) < 1.0
                 self._cf.apply_camera_priority(self.camera, task, ctl.solver, self.t, res.solve)

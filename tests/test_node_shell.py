@@ -58,6 +58,7 @@ def test_stamp_fault_names_ahead_duplicate_and_older_stamps():
     assert stamp_fault(9.9, 9.9, 10.0, 0.5)[0] == "stamp_duplicate"
     assert stamp_fault(9.5, 9.9, 10.0, 0.5)[0] == "stamp_old"
     assert stamp_fault(2.0, 9.9, 10.0, 0.5) is None  # more than a second back: a restarted clock
+    assert stamp_fault(2.0, 9.9, 10.0, 0.5, restarts=False)[0] == "stamp_old"  # unless restarts are refused
 
 
 @pytest.mark.ros

@@ -119,7 +119,7 @@ def run_closed_loop(scenario: str, duration: float, truth: bool = False, task_cf
             res = ctl.step(t, q, (), externals)
             assert not res.fault, res.fault
             recoveries += res.box_recovery
-            cmd = drive.command(res.qdot, ctl.last_solved)
+            cmd = drive.command(res.qdot, res.solved)
             sim.command(cmd)
             if first is None and externals:
                 first = t

@@ -280,7 +280,7 @@ def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the
     res = ctl.step(0.008, q, [], seen(0.008))
     assert res.box_recovery and not res.box_fallback
     assert np.all(res.qdot >= box[0] - 1e-9) and np.all(res.qdot <= box[1] + 1e-9)
-    lo, hi = drive.solved_within(ctl.last_solved)  # the node clips to the box: nothing to blend
+    lo, hi = drive.solved_within(res.solved)  # the node clips to the box: nothing to blend
     assert np.array_equal(lo, box[0]) and np.array_equal(hi, box[1])
     top = task.levels(0.008, ctl.ekf.x[task.nu:])[0]
     i7 = [c.name for c in task.constraints if c.level == 0].index("y7")
@@ -300,11 +300,11 @@ def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the
     old = ctl.step(0.012, q, [], seen(0.012))
     assert old.box_fallback and not old.box_recovery and len(old.solve.residual) == 1
     assert np.all(np.abs(old.qdot) <= v + 1e-12)
-    assert np.array_equal(drive.solved_within(ctl.last_solved)[1], v)
+    assert np.array_equal(drive.solved_within(old.solved)[1], v)
     drive.set(-v, v, box=(-0.5 * v, 0.5 * v))  # a box that holds the task: neither
     ok = ctl.step(0.016, q, [], seen(0.016))
     assert not ok.box_fallback and not ok.box_recovery
-    assert np.array_equal(drive.solved_within(ctl.last_solved)[1], 0.5 * v)
+    assert np.array_equal(drive.solved_within(ok.solved)[1], 0.5 * v)
     assert (drive.recoveries, drive.fallbacks) == (1, 1)
 
 

@@ -36,7 +36,7 @@ from typing import Protocol
 
 import numpy as np
 
-from itasc_core.control.drive_limits import DriveLimits
+from itasc_core.control.drive_limits import DriveLimits, Solved
 from itasc_core.control.solver import PrioritySolver, SolveResult
 from itasc_core.estimation.ekf import UncertaintyEKF
 from itasc_core.estimation.measurements import MeasurementModel
@@ -82,14 +82,21 @@ class StepResult:
     switched_off: list[str] = field(default_factory=list)
     solve: SolveResult | None = None
     fault: str = ""
-    #: the drives' box left the top level nothing and its least squares within the box failed: the top level
-    #: alone solved within the joint limits (:meth:`DriveLimits.solve`)
-    box_fallback: bool = False
-    #: the drives' box left the top level nothing, not even holding still: the hierarchy in the least-squares
-    #: sense within the box instead (:meth:`DriveLimits.solve`)
-    box_recovery: bool = False
+    #: the solve within the drives' limits (:meth:`DriveLimits.solve`; None without them or without a solve)
+    solved: Solved | None = None
     #: measurements whose coordinates were re-opened after too many rejections in a row (:attr:`Controller.recover`)
     reopened: list[str] = field(default_factory=list)
+
+    @property
+    def box_recovery(self) -> bool:
+        """The drives' box left the top level nothing, not even holding still: the hierarchy in the
+        least-squares sense within the box instead."""
+        return self.solved is not None and self.solved.recovery
+
+    @property
+    def box_fallback(self) -> bool:
+        """And that least squares failed: the top level alone solved within the joint limits."""
+        return self.solved is not None and self.solved.fallback
 
 
 class PhaseLogic(Protocol):
@@ -149,8 +156,6 @@ class Controller:
         self.solver = solver or PrioritySolver(task.scene.n, qdot_max=task.scene.velocity_limit)
         #: the drives' limits the solve respects (set by the caller every step); None: the solver's own limits
         self.drive_limits: DriveLimits | None = None
-        #: the drives' limits of the last solve (what :meth:`DriveLimits.command` needs)
-        self.last_solved = None
         self.measurements = MeasurementModel(task)
         self.gates = list(gates)
         self.holds = list(holds)
@@ -231,7 +236,6 @@ class Controller:
             return self.stopped_result(q, "non-finite time")
         dt = 0.0 if self.t is None else max(0.0, t - self.t)
         self.t = t
-        self.last_solved = None
         # estimation: predict, take the external estimates, hold what has gone quiet
         self.ekf.predict(dt)
         self._take_externals(t, externals)
@@ -265,14 +269,12 @@ class Controller:
             sol = self.solver.solve(levels) if solved is None else solved.solve
         except (np.linalg.LinAlgError, ValueError) as e:
             return self.stopped_result(q, f"solver: {e}")
-        self.last_solved = solved
         qdot, fault = sol.qdot, ""
         if not np.isfinite(qdot).all():
             qdot, fault = np.zeros_like(qdot), "solver returned non-finite velocities"
         return StepResult(qdot, task.y.copy(), task.desired(t), self.ekf.chi_u, self.ekf.chidot_u, self.phase,
                           active=sol.active, accepted=accepted, switched_off=off, solve=sol, fault=fault,
-                          box_fallback=solved is not None and solved.fallback,
-                          box_recovery=solved is not None and solved.recovery, reopened=self._recover(accepted))
+                          solved=solved, reopened=self._recover(accepted))
 
     def _take_externals(self, t: float, externals: Sequence[ExternalEstimate]) -> None:
         """External estimators' estimates, carried to ``t``, replace their coordinates' estimate."""

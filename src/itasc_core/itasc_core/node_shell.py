@@ -160,7 +160,28 @@ class Throttle:
 CLOCK_RESTART = 1.0
 
 
-def stamp_fault(stamp: float, last: float | None, now: float, max_ahead: float) -> tuple[str, str] | None:
+def to_stamp(t: float) -> Any:
+    """``t`` [s] as a ``builtin_interfaces/Time``."""
+    from builtin_interfaces.msg import Time
+
+    sec = math.floor(t)
+    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def point_message(t: float, xyz: Any, frame: str = "world") -> Any:
+    """A ``geometry_msgs/PointStamped`` at ``xyz`` [m] in ``frame``, stamped ``t`` [s] (e.g. the people
+    tracker's ``/people/reference_point``)."""
+    from geometry_msgs.msg import PointStamped
+
+    msg = PointStamped()
+    msg.header.stamp = to_stamp(t)
+    msg.header.frame_id = frame
+    msg.point.x, msg.point.y, msg.point.z = (float(v) for v in xyz)
+    return msg
+
+
+def stamp_fault(stamp: float, last: float | None, now: float, max_ahead: float,
+                restarts: bool = True) -> tuple[str, str] | None:
     """What is wrong with a message stamped ``stamp`` [s]: ``None``, or ``(kind, text)``.
 
     ``kind`` is ``"stamp_ahead"`` (more than ``max_ahead`` s ahead of the
@@ -168,7 +189,8 @@ def stamp_fault(stamp: float, last: float | None, now: float, max_ahead: float) 
     before its first ``/clock``), ``"stamp_duplicate"`` (equal to ``last``,
     the stamp of the last message taken) or ``"stamp_old"`` (older than
     ``last`` by at most :data:`CLOCK_RESTART` s; further back is a restarted
-    clock and taken). A non-finite stamp is ``"stamp_ahead"``.
+    clock and taken, unless ``restarts`` is False: a node whose state is not
+    for a restarted clock refuses it too). A non-finite stamp is ``"stamp_ahead"``.
     """
     if not math.isfinite(stamp):
         return "stamp_ahead", f"stamp {stamp}"
@@ -176,7 +198,7 @@ def stamp_fault(stamp: float, last: float | None, now: float, max_ahead: float) 
         return "stamp_ahead", f"stamp {stamp:.3f} s is {stamp - now:.3f} s ahead of the clock"
     if last is not None and stamp == last:
         return "stamp_duplicate", f"stamp {stamp:.3f} s again (a duplicate)"
-    if last is not None and last - CLOCK_RESTART <= stamp < last:
+    if last is not None and stamp < last and (not restarts or last - CLOCK_RESTART <= stamp):
         return "stamp_old", f"stamp {stamp:.3f} s before the last one taken ({last:.3f} s)"
     return None
 

@@ -168,26 +168,6 @@ class _Quiet:
         pass
 
 
-def to_stamp(t: float) -> Any:
-    """``t`` [s] as a ``builtin_interfaces/Time``."""
-    from builtin_interfaces.msg import Time
-
-    sec = math.floor(t)
-    return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
-
-
-def point_message(t: float, xyz: Sequence[float], frame: str = "world") -> Any:
-    """A ``geometry_msgs/PointStamped`` at ``xyz`` [m] in ``frame``, stamped ``t`` [s] (e.g. the people
-    tracker's ``/people/reference_point``)."""
-    from geometry_msgs.msg import PointStamped
-
-    msg = PointStamped()
-    msg.header.stamp = to_stamp(t)
-    msg.header.frame_id = frame
-    msg.point.x, msg.point.y, msg.point.z = (float(v) for v in xyz)
-    return msg
-
-
 #: every how many control steps a task publishes the tracker's reference point (10 Hz at 250 Hz)
 REFERENCE_EVERY = 25
 
@@ -226,6 +206,7 @@ class TaskRuntime:
         self.host: Host = _Quiet()
         #: the node's parameter values (its own, declared in :attr:`parameters`), kept current by the node
         self.params: dict[str, Any] = {p.name: p.default for p in self.parameters}
+        self._inputs = {i.key: i for i in self.inputs}
         #: the latest joint positions [rad] in command order, kept by the node (None before the first)
         self.q: np.ndarray | None = None
 
@@ -275,7 +256,7 @@ class TaskRuntime:
         The base converts with the :class:`Input`'s ``reading``, ``estimate`` or ``phase``; a value that is
         not finite is refused with a warning naming the topic.
         """
-        inp = self._input(key)
+        inp = self._inputs[key]
         if inp.reading is not None:
             value = inp.reading(msg)
             if value is None:
@@ -327,12 +308,6 @@ class TaskRuntime:
     def periodic(self, t: float) -> dict[str, Any]:
         """Once a second: publish what the task publishes slowly; return its ``/diagnostics`` values."""
         return {}
-
-    def _input(self, key: str) -> Input:
-        for inp in self.inputs:
-            if inp.key == key:
-                return inp
-        raise KeyError(f"task {self.name}: no input {key!r}")
 
 
 def _finite_estimate(est: ExternalEstimate) -> bool:

@@ -23,7 +23,7 @@ import numpy as np
 from rclpy.node import Node
 
 from itasc_core.control.drive_limits import DriveLimits, commanded_acceleration, share_of
-from itasc_core.node_shell import OVERRIDABLE, Throttle, qos, run, stamp_fault
+from itasc_core.node_shell import OVERRIDABLE, Throttle, qos, run, split_ros_args, stamp_fault
 from itasc_core.runtime import StepInputs, stamp_of
 from itasc_core.supervision import JointStateWatchdog
 
@@ -90,7 +90,11 @@ STAMP_AHEAD = 0.05
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="solver", usage=USAGE, description=DESCRIPTION, epilog=help_text(),
+    argv = list(sys.argv[1:] if argv is None else argv)
+    own, _ = split_ros_args(argv)
+    # the parameter list loads the default task: only when it is asked for
+    epilog = help_text() if {"-h", "--help"} & set(own) else None
+    parser = argparse.ArgumentParser(prog="solver", usage=USAGE, description=DESCRIPTION, epilog=epilog,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     return run(SolverNode, argv, parser)
 
@@ -299,18 +303,16 @@ class SolverNode(Node):
             return
         q = pos[self._js_index]
         qdot = vel[self._js_index] if len(vel) else None
-        bad = [n for n, v in zip(self.joint_names, q, strict=True) if not math.isfinite(v)]
-        if qdot is not None:
-            bad += [f"{n} (velocity)" for n, v in zip(self.joint_names, qdot, strict=True) if not math.isfinite(v)]
-        if bad:
+        if not (np.isfinite(q).all() and (qdot is None or np.isfinite(qdot).all())):
+            bad = [n for n, v in zip(self.joint_names, q, strict=True) if not math.isfinite(v)]
+            if qdot is not None:
+                bad += [f"{n} (velocity)" for n, v in zip(self.joint_names, qdot, strict=True)
+                        if not math.isfinite(v)]
             self.warn("js_nonfinite", f"/joint_states: non-finite {', '.join(bad)}: ignored")
             return
         stamp, now = stamp_of(msg), self._now()
-        fault = stamp_fault(stamp, self.q_stamp, now, STAMP_AHEAD)
-        if fault is None and self.q_stamp is not None and stamp < self.q_stamp:
-            # a clock that went back (a restarted cell): the task's state is not for it
-            fault = ("stamp_old", f"stamp {stamp:.3f} s, before the last one taken ({self.q_stamp:.3f} s): "
-                     "restart the solver with the cell")
+        # a clock that went back (a restarted cell) is refused too: the task's state is not for it
+        fault = stamp_fault(stamp, self.q_stamp, now, STAMP_AHEAD, restarts=False)
         if fault is not None:
             self.warn(f"js_{fault[0]}", f"/joint_states: {fault[1]}: ignored")
             return
@@ -446,7 +448,7 @@ class SolverNode(Node):
                       "still, and its least squares within the box failed: the top level alone solved within "
                       "the joint limits and blended in")
         rt.after_step(t, res)
-        qdot = self.drive.command(res.qdot, self.ctl.last_solved)
+        qdot = self.drive.command(res.qdot, res.solved)
         self._publish_commands(qdot)
         self._last_command = qdot
         self._publish_step(res, t)

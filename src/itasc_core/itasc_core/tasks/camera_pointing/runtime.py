@@ -16,7 +16,8 @@ import numpy as np
 from itasc_core.controller import ExternalEstimate, StepResult
 from itasc_core.description import cell
 from itasc_core.model.robots import RobotScene
-from itasc_core.runtime import REFERENCE_EVERY, Input, Publication, SafetyRule, TaskRuntime, point_message
+from itasc_core.node_shell import point_message
+from itasc_core.runtime import REFERENCE_EVERY, Input, Publication, SafetyRule, TaskRuntime
 from itasc_core.tasks.camera_pointing.model import build, load_cell, load_config, make_controller
 
 

@@ -15,10 +15,12 @@ import math
 from typing import Any
 
 import numpy as np
+from std_msgs.msg import Bool
 
 from itasc_core.controller import ExternalEstimate, Reading, StepResult
 from itasc_core.description import cell
 from itasc_core.model.robots import RobotScene
+from itasc_core.node_shell import point_message, to_stamp
 from itasc_core.runtime import (
     REFERENCE_EVERY,
     Input,
@@ -28,8 +30,6 @@ from itasc_core.runtime import (
     Service,
     StepInputs,
     TaskRuntime,
-    point_message,
-    to_stamp,
 )
 from itasc_core.tasks.contour_following.controller import make_controller
 from itasc_core.tasks.contour_following.model import CAMERA_ROWS, build, load_config
@@ -135,6 +135,8 @@ class ContourFollowingRuntime(TaskRuntime):
         self._person_switched = False
         self._last_force_ft: np.ndarray | None = None
         self._decision = None
+        self._handlers = {"ft": self._on_ft, "range": self._on_range, "person": self._on_person,
+                          "tangent": self._on_tangent}
         self._steps = 0
 
     # ------------------------------------------------------------------ model
@@ -220,8 +222,7 @@ class ContourFollowingRuntime(TaskRuntime):
         super().on_inputs(batch, step)
 
     def on_input(self, key: str, stamp: float, msg: Any, step: StepInputs) -> None:
-        handler = {"ft": self._on_ft, "range": self._on_range, "person": self._on_person, "tangent": self._on_tangent}
-        handler[key](stamp, msg, step)
+        self._handlers[key](stamp, msg, step)
 
     def _on_ft(self, stamp: float, msg: Any, step: StepInputs) -> None:
         w = msg.wrench.force
@@ -335,8 +336,6 @@ class ContourFollowingRuntime(TaskRuntime):
         return 1.0
 
     def after_step(self, t: float, result: StepResult) -> None:
-        from std_msgs.msg import Bool
-
         self._steps += 1
         ctl, task = self.controller, self.task
         if result.solve is not None:
@@ -389,8 +388,6 @@ class ContourFollowingRuntime(TaskRuntime):
                 "contact": self.contact}
 
     def start(self) -> None:
-        from std_msgs.msg import Bool
-
         self.host.publish("/itasc/contact", Bool(data=False))
 
     # ------------------------------------------------------------------ helpers
