@@ -122,6 +122,7 @@ class RobotMask:
             for s, ok in zip(self.shapes, self._shape_ok, strict=True)
         ], dtype=bool)
         self.known = False
+        self._q = self.scene.q.copy()  # the latest joint positions; the kinematics runs when a scan needs them
         self._poses: np.ndarray | None = None  # (S, 4, 4) T_world_shape at the current joints
 
     @property
@@ -130,7 +131,7 @@ class RobotMask:
 
     def set_joint_positions(self, names: Sequence[str], positions: Sequence[float]) -> int:
         """Set the joints given by name [rad or m]; unknown names are skipped. Returns how many matched."""
-        q = self.scene.q.copy()
+        q = self._q.copy()
         matched = 0
         for n, v in zip(names, positions, strict=False):
             i = self._index.get(n)
@@ -138,13 +139,14 @@ class RobotMask:
                 q[i] = float(v)
                 matched += 1
         if matched:
-            self.scene.update(q)
+            self._q = q
             self.known = True
             self._poses = None
         return matched
 
     def _shape_poses(self) -> np.ndarray:
         if self._poses is None:
+            self.scene.update(self._q)
             poses = np.tile(np.eye(4), (len(self.shapes), 1, 1))
             for k, s in enumerate(self.shapes):
                 if self._shape_ok[k]:
