@@ -26,7 +26,7 @@ OUTPUTS = ["/people/poses", "/people/closest"]
 SECONDS = 10.0  # of the demo bag: the background start-up (25 scans) and people walking in
 # Half speed: the tracker's first scans (imports, first allocations) take longer than the 100 ms
 # between scans, and a dropped scan changes the background model, hence everything after it.
-RATE = 0.5
+RATE = 2.0  # lossless QoS: every scan reaches the tracker however fast it is played
 # A dropped scan changes everything after it, and a missed output hides one, so both runs carry
 # /scan and the compared outputs reliably, transient-local, with a history that holds the whole run
 # (ROS 2's standard QoS overrides: on the player, and as qos_overrides parameters of the tracker).
@@ -83,9 +83,9 @@ def test_tracker_replay_equals_live(launch, tmp_path):
                     extra=["--playback-duration", str(SECONDS), "--rate", str(RATE)])
     scans = [m for m in BagReader(live).messages(topics={"/scan"})]
     assert len(scans) >= 0.95 * SECONDS * 10  # the live experiment has (nearly) all scans
-    # the live bag's receive times already run at RATE; the replay goes at half that again, because a
-    # fresh tracker's first scans (imports, first allocations) were seen to take longer than even that
-    _run_tracker_on(launch, live, replay, record_scan=False, name="replay", extra=["--rate", "0.5"])
+    # the live bag's receive times already run at RATE and are played at RATE again: the lossless QoS
+    # queues what a fresh tracker's slow first scans (imports, first allocations) leave waiting
+    _run_tracker_on(launch, live, replay, record_scan=False, name="replay", extra=["--rate", str(RATE)])
 
     live_poses = _by_stamp(live, "/people/poses", PoseArray)
     replay_poses = _by_stamp(replay, "/people/poses", PoseArray)
