@@ -34,6 +34,14 @@ def test_stale_joint_states_zero_the_commands() -> None:
     assert "joint states stale (12 ms old, limit 12 ms)" in w.fault(1.0121)
 
 
+def test_joint_states_the_clock_went_back_behind_zero_the_commands_without_a_negative_age() -> None:
+    w = JointStateWatchdog(0.004, 3.0)
+    w.joint_state(6.616)
+    assert w.fault(6.610) is None  # a clock a little behind (within the limit): the state is current
+    text = w.fault(0.004)  # a restarted cell's clock, the old cell's state
+    assert text is not None and "clock 6.612 s behind the last joint state" in text and "-" not in text
+
+
 def test_contour_holds_without_ft_or_above_the_force_limit() -> None:
     s = _sup()
     s.ft(5.0, 30.0)

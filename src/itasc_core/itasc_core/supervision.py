@@ -12,7 +12,9 @@ import math
 
 
 class JointStateWatchdog:
-    """Joint states older than ``periods`` control periods of ``control_period`` [s]: zero commands."""
+    """Joint states older than ``periods`` control periods of ``control_period`` [s]: zero commands; so are
+    joint states that the clock went back behind by as much (a restarted cell's clock: their age would be
+    negative, and a negative age is no fresh state of the new cell)."""
 
     def __init__(self, control_period: float = 0.004, periods: float = 3.0) -> None:
         self.control_period = control_period
@@ -29,13 +31,16 @@ class JointStateWatchdog:
         self.last = stamp
 
     def fault(self, now: float) -> str | None:
-        """Why the commands must be zero at ``now`` [s], or None."""
+        """Why the commands must be zero at ``now`` [s], or None: usable while ``|now - last| <= timeout``."""
         age = math.inf if self.last is None else now - self.last
         # 1 us of slack: a state exactly three periods old (the clock's message taken before the state's) is
         # not older than three periods, though the subtraction of two stamps may say 0.012000000000000455
-        if age <= self.timeout + 1e-6:
+        if abs(age) <= self.timeout + 1e-6:
             return None
         if self.last is None:
             return "no joint states yet"
+        if age < 0.0:
+            return (f"clock {-age:.3f} s behind the last joint state (the cell's clock went back): commands zero "
+                    "until a joint state of the new cell")
         return (f"joint states stale ({1e3 * age:.0f} ms old, limit {1e3 * self.timeout:.0f} ms): "
                 "commands zero")
