@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from itasc_core.node_shell import Throttle, qos, split_ros_args, stamp_fault
+from itasc_core.node_shell import CLOCK_RESTART, Throttle, clock_restarted, qos, split_ros_args, stamp_fault
 
 
 # --- split_ros_args -----------------------------------------------------------------------------------------
@@ -59,6 +59,17 @@ def test_stamp_fault_names_ahead_duplicate_and_older_stamps():
     assert stamp_fault(9.5, 9.9, 10.0, 0.5)[0] == "stamp_old"
     assert stamp_fault(2.0, 9.9, 10.0, 0.5) is None  # more than a second back: a restarted clock
     assert stamp_fault(2.0, 9.9, 10.0, 0.5, restarts=False)[0] == "stamp_old"  # unless restarts are refused
+
+
+
+def test_a_restart_is_the_stamp_and_the_clock_gone_back_not_one_stale_message():
+    assert clock_restarted(0.004, 6.6, 0.0)  # a sim started again: its first /clock (0) and joint state
+    assert clock_restarted(0.2, 6.6, 0.1)
+    assert not clock_restarted(0.2, 6.6, 6.604)  # one stale message: the clock is where it was
+    assert not clock_restarted(0.2, 6.6, 10.0)  # nor a clock that went on (a bag replayed without its clock)
+    assert not clock_restarted(6.6 - CLOCK_RESTART + 0.01, 6.6, 0.0)  # back by less: stamp_old, not a restart
+    assert not clock_restarted(0.004, None, 0.0)  # nothing taken yet
+    assert not clock_restarted(float("nan"), 6.6, 0.0)
 
 
 @pytest.mark.ros

@@ -7,7 +7,8 @@
 - :class:`Throttle`: rate-limited log lines that count every occurrence, for
   ``/diagnostics``;
 - :func:`stamp_fault`: whether a message's stamp is ahead of the clock, a
-  duplicate or older than the last one taken;
+  duplicate or older than the last one taken; :func:`clock_restarted`:
+  whether it and the node's clock went back (a sim or bag started again);
 - :func:`parameter_help`: the ``--help`` table of a node's parameters;
 - :func:`run`: the body of a node's ``main()``, and :func:`exit_status` of a ``SystemExit``.
 
@@ -201,6 +202,16 @@ def stamp_fault(stamp: float, last: float | None, now: float, max_ahead: float,
     if last is not None and stamp < last and (not restarts or last - CLOCK_RESTART <= stamp):
         return "stamp_old", f"stamp {stamp:.3f} s before the last one taken ({last:.3f} s)"
     return None
+
+
+def clock_restarted(stamp: float, last: float | None, now: float) -> bool:
+    """Whether a message stamped ``stamp`` [s] comes from a clock that started again (a sim, cell or bag
+    restarted): it and the node's clock ``now`` [s] are both more than :data:`CLOCK_RESTART` s before
+    ``last``, the stamp of the last message taken (``stamp < last - CLOCK_RESTART`` and
+    ``now < last - CLOCK_RESTART``). A single stale message leaves the node's clock where it was and is no
+    restart; nor is anything before the first message taken (``last`` None) or a non-finite stamp.
+    """
+    return last is not None and stamp < last - CLOCK_RESTART and now < last - CLOCK_RESTART
 
 
 def parameter_help(table: dict[str, tuple[Any, str, str]], title: str) -> str:
