@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 
+import numpy as np
 import pytest
 
 
@@ -90,3 +91,69 @@ def test_every_listed_task_runs_in_the_node(context) -> None:
             node.destroy_node()
     with pytest.raises(SystemExit, match="unknown task 'no_such_task'.*contour_following"):
         SolverNode(context=context, parameter_overrides=[Parameter("task", value="no_such_task")])
+
+
+@pytest.mark.ros
+def test_a_cell_restart_rebuilds_the_task_and_keeps_what_was_set_while_running(context, tmp_path) -> None:
+    """The joint states and the node's clock go back (the sim started again): the task is built anew, as at
+    start (a new runtime, the start phase, a fresh watchdog, nothing queued), on the parameters as they were
+    set while running; the commands are zero from the moment the clock went back to the new cell's first
+    joint state. A single stale joint state resets nothing."""
+    from rclpy.parameter import Parameter
+    from rclpy.time import Time
+    from sensor_msgs.msg import JointState
+
+    from itasc_core.description import cell
+    from itasc_core.node_shell import to_stamp
+    from itasc_core.nodes.solver_node import SolverNode
+
+    node = SolverNode(context=context, parameter_overrides=[
+        Parameter("use_sim_time", value=True), Parameter("ft_bias_file", value=str(tmp_path / "bias.yaml")),
+        Parameter("desired.y5", value=0.01)])
+    try:
+        clock = node.get_clock()
+        sent: list[np.ndarray] = []
+        node._publish_commands = lambda qdot: sent.append(np.array(qdot))
+
+        def at(t: float) -> None:
+            clock.set_ros_time_override(Time(nanoseconds=int(t * 1e9), clock_type=clock.clock_type))
+
+        def joint_state(t: float) -> None:
+            msg = JointState(name=node.joint_names, position=[float(v) for v in cell.nominal_posture()])
+            msg.header.stamp = to_stamp(t)
+            node._on_joint_states(msg)
+
+        set_ = node.set_parameters([Parameter("weights.y8", value=0.5), Parameter("gains.y4", value=3.0),
+                                    Parameter("desired.y4", value=0.02), Parameter("retreat_speed", value=0.01)])
+        assert all(r.successful for r in set_)
+        assert node.task.constraint("y5").desired == 0.01  # as given at start
+        subscriptions, publishers = list(node.subscriptions), list(node.publishers)
+        at(6.6)
+        joint_state(6.6)
+        node._step(6.6)
+        old = node.runtime
+        node.ctl.set_phase("contour")
+        old.contact = True
+
+        at(6.604)
+        joint_state(2.0)  # one stale message: refused, nothing reset
+        assert node.runtime is old and node.throttle.counts.get("js_stamp_old") == 1
+        at(0.004)  # the new cell's /clock, before its first joint state
+        node._step(0.004)
+        assert not np.any(sent[-1]) and "clock 6.596 s behind the last joint state" in node.faults[0]
+        node._inbox.append((6.65, 0, "range", None))  # an input queued before the reset: not the new cell's
+        joint_state(0.004)
+
+        rt = node.runtime
+        assert rt is not old and node.ctl is rt.controller and node.task is rt.task
+        assert node.ctl.phase == "approach" and not rt.contact and node._inbox == []
+        assert node.q_stamp == 0.004 and node.watchdog.last == 0.004 and node.last_result is None
+        assert node.throttle.counts["cell_restart"] == 1
+        assert node.weights["y8"] == 0.5 and rt.params["retreat_speed"] == 0.01
+        assert node.task.constraint("y4").gain == 3.0 and node.task.constraint("y4").desired == 0.02
+        assert node.task.constraint("y5").desired == 0.01
+        assert list(node.subscriptions) == subscriptions and list(node.publishers) == publishers
+        node._step(0.008)
+        assert node.last_result is not None and not any("joint state" in f for f in node.faults), node.faults
+    finally:
+        node.destroy_node()

@@ -23,8 +23,8 @@ import numpy as np
 from rclpy.node import Node
 
 from itasc_core.control.drive_limits import DriveLimits, commanded_acceleration, share_of
-from itasc_core.node_shell import OVERRIDABLE, Throttle, qos, run, split_ros_args, stamp_fault
-from itasc_core.runtime import StepInputs, stamp_of
+from itasc_core.node_shell import OVERRIDABLE, Throttle, clock_restarted, qos, run, split_ros_args, stamp_fault
+from itasc_core.runtime import StepInputs, TaskRuntime, stamp_of
 from itasc_core.supervision import JointStateWatchdog
 
 USAGE = "solver [--help] [--ros-args -p task:=NAME ...]"
@@ -111,40 +111,23 @@ class SolverNode(Node):
     def __init__(self, **node_kwargs: Any) -> None:
         super().__init__("solver", **node_kwargs)
         from diagnostic_msgs.msg import DiagnosticArray
-        from rcl_interfaces.msg import ParameterDescriptor
         from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64MultiArray
         from std_srvs.srv import SetBool
 
-        from itasc_core import tasks
-        from itasc_core.model.robots import RobotScene
-
         self.throttle = Throttle(self.get_logger())
-        fixed = ParameterDescriptor(read_only=True, description="read at start-up")
-
-        def p(name: str, value: Any, read_only: bool = False):
-            return self.declare_parameter(name, value, fixed if read_only else None)
-
-        def own(name: str, default: Any = None):
-            value, _, _, read_only = PARAMETERS[name]
-            return p(name, value if default is None else default, read_only)
-
         g = self.get_parameter
-        own("task")
-        own("task_config")
-        try:
-            self.runtime = rt = tasks.load(g("task").value, g("task_config").value)
-        except (ValueError, OSError) as e:
-            raise SystemExit(f"solver: {e}") from None
+        self._own("task")
+        self._own("task_config")
+        rt = self._load_runtime()
         for prm in rt.parameters:
-            p(prm.name, prm.default, prm.read_only)
-            rt.params[prm.name] = g(prm.name).value
+            self._param(prm.name, prm.default, prm.read_only)
         urdf_default, joints_default = rt.default_cell()
         task_defaults = {"joint_names": list(joints_default), "start_phase": rt.start_phase,
                          "acceleration_limits": [float(a) for a in rt.acceleration_limits()] or [0.0]}
         for name in PARAMETERS:
             if name not in ("task", "task_config", "recover_measurements"):
-                own(name, task_defaults.get(name))
+                self._own(name, task_defaults.get(name))
 
         urdf = g("robot_description").value or ""
         if not urdf and g("urdf_path").value:
@@ -154,66 +137,18 @@ class SolverNode(Node):
             except OSError as e:
                 raise SystemExit(f"solver: urdf_path: {e}") from None
         self.joint_names = list(g("joint_names").value)
-        scene = _scene(RobotScene, urdf or urdf_default, self.joint_names, joints_default)
-        phase = g("start_phase").value or rt.start_phase
-        if phase not in rt.phases:
-            raise SystemExit(f"solver: start_phase {phase!r} is not a phase of task {rt.name!r} ({list(rt.phases)})")
-        rt.host = self
-        try:
-            rt.build(scene, phase)
-        except (ValueError, KeyError, OSError) as e:
-            raise SystemExit(f"solver: task {rt.name!r}: {e}") from None
-        self.task, self.ctl = rt.task, rt.controller
-        own("recover_measurements", sorted(self.ctl.recover) or [""])
-        self.ctl.recover = {m for m in g("recover_measurements").value if m}
-        self.ctl.max_rejections = int(g("max_rejections").value)
-        self.n = scene.n
+        self._cell = (urdf or urdf_default, list(joints_default))  # the model's URDF, the task's joint names
         self.period = 1.0 / float(g("rate").value)
-        self.watchdog = JointStateWatchdog(self.period, float(g("joint_state_timeout_periods").value))
-        try:
-            limits = [a for a in g("acceleration_limits").value]
-            accel = (commanded_acceleration(limits, g("acceleration_share").value, scene.n)
-                     if any(limits) else None)
-            reach = share_of("lower_level_reach", g("lower_level_reach").value, off=True)
-        except ValueError as e:
-            raise SystemExit(f"solver: {e}") from None
-        self.drive = DriveLimits.for_scene(scene, accel, lower_level_reach=reach,
-                                           margin=float(g("joint_limit_margin").value),
-                                           horizon=float(g("joint_limit_horizon").value), period=self.period,
-                                           max_periods=self.watchdog.periods)
-        self.drive.box_enabled = bool(g("acceleration_box").value)
-        self.ctl.drive_limits = self.drive
-
-        # configured weights/gains/desired, changeable while running; effective = configured x loop x task
-        loop_of_output = {o.name: o.loop for o in self.task.outputs}
-        self._loop_of = {c.name: loop_of_output[c.output] for c in self.task.constraints}
-        self.weights = {}
-        for c in self.task.constraints:
-            p(f"weights.{c.name}", float(c.weight))
-            p(f"gains.{c.name}", float(c.gain))
-            if not callable(c.desired):
-                p(f"desired.{c.name}", float(c.desired))
-            self.weights[c.name] = float(g(f"weights.{c.name}").value)
-            self.task.set_gain(c.name, float(g(f"gains.{c.name}").value))
-        self.loop_scale = {}
-        for lp in self.task.loops:
-            p(f"weights.loop_{lp.name}", 1.0)
-            self.loop_scale[lp.name] = float(g(f"weights.loop_{lp.name}").value)
-        self.add_on_set_parameters_callback(self._on_parameters)
-
         self.enabled = bool(g("enabled").value)
-        self.q: np.ndarray | None = None
-        self.qdot: np.ndarray | None = None
-        self.q_stamp: float | None = None
         self._js_index: np.ndarray | None = None
         self._js_names: tuple[str, ...] = ()
-        self._inbox: list = []
-        self._last_command = np.zeros(scene.n)
-        self.faults: list[str] = []
         self.step_times: deque[float] = deque(maxlen=2000)
         self.step_stamps: deque[float] = deque(maxlen=2000)
-        self.last_result = None
-        self.reweigh()
+        try:
+            self._build_task(rt)
+        except ValueError as e:
+            raise SystemExit(f"solver: {e}") from None
+        self.add_on_set_parameters_callback(self._on_parameters)
 
         topics = [t for t in g("command_topics").value if t]
         if topics:
@@ -225,8 +160,6 @@ class SolverNode(Node):
             topics, slices = ["/joint_velocity_controller/commands"], [slice(0, self.n)]
         self._Float64MultiArray = Float64MultiArray
         self._layouts: dict[tuple[str, ...], list] = {}
-        self._output_names = tuple(o.name for o in self.task.outputs)
-        self._uncertainty_names = tuple(self.task.uncertainty)
         self._cmd_pubs = [(self.create_publisher(Float64MultiArray, t, 10, qos_overriding_options=OVERRIDABLE), sl)
                           for t, sl in zip(topics, slices, strict=True)]
         self._pub_outputs = self.create_publisher(Float64MultiArray, "/itasc/outputs", 10)
@@ -258,6 +191,106 @@ class SolverNode(Node):
             f"solver ready: task {rt.name}, {self.n} joints, {mode}, phase {self.ctl.phase}, "
             f"commands on {[pub.topic_name for pub, _ in self._cmd_pubs]}")
 
+    # ------------------------------------------------------------------ the task's state
+    def _param(self, name: str, value: Any, read_only: bool = False) -> Any:
+        """The parameter ``name``, declared with the default ``value`` on first use (read at start-up only:
+        ``read_only``); later calls (a task reset) read its present value."""
+        if self.has_parameter(name):
+            return self.get_parameter(name)
+        from rcl_interfaces.msg import ParameterDescriptor
+
+        fixed = ParameterDescriptor(read_only=True, description="read at start-up") if read_only else None
+        return self.declare_parameter(name, value, fixed)
+
+    def _own(self, name: str, default: Any = None) -> Any:
+        """One of the node's own :data:`PARAMETERS` (``default``: the task's value instead of the table's)."""
+        value, _, _, read_only = PARAMETERS[name]
+        return self._param(name, value if default is None else default, read_only)
+
+    def _load_runtime(self) -> TaskRuntime:
+        """A new runtime of the task the parameters ``task`` and ``task_config`` name."""
+        from itasc_core import tasks
+
+        try:
+            return tasks.load(self.get_parameter("task").value, self.get_parameter("task_config").value)
+        except (ValueError, OSError) as e:
+            raise SystemExit(f"solver: {e}") from None
+
+    def _build_task(self, rt: TaskRuntime) -> None:
+        """Build the whole state of the task ``rt`` (a new runtime) from the parameters' present values, as a
+        freshly started solver has it: the runtime's parameters, the cell's model, the task and its
+        controller (estimator, the start phase, the solver's warm starts), the drives' limits, the
+        joint-state watchdog, the constraints' weights, gains and desired values, and the node's per-run
+        state (no joint state yet, nothing queued, no command). The node's start and a cell restart
+        (:meth:`_reset`) both build here; a parameter is declared on first use. ValueError says what
+        does not build."""
+        from itasc_core.model.robots import RobotScene
+
+        g = self.get_parameter
+        for prm in rt.parameters:
+            rt.params[prm.name] = g(prm.name).value
+        scene = _scene(RobotScene, self._cell[0], self.joint_names, self._cell[1])
+        phase = g("start_phase").value or rt.start_phase
+        if phase not in rt.phases:
+            raise ValueError(f"start_phase {phase!r} is not a phase of task {rt.name!r} ({list(rt.phases)})")
+        rt.host = self
+        try:
+            rt.build(scene, phase)
+        except (ValueError, KeyError, OSError) as e:
+            raise ValueError(f"task {rt.name!r}: {e}") from None
+        self.runtime, self.task, self.ctl = rt, rt.task, rt.controller
+        self.ctl.recover = {m for m in self._own("recover_measurements", sorted(self.ctl.recover) or [""]).value
+                            if m}
+        self.ctl.max_rejections = int(g("max_rejections").value)
+        self.n = scene.n
+        self.watchdog = JointStateWatchdog(self.period, float(g("joint_state_timeout_periods").value))
+        limits = list(g("acceleration_limits").value)
+        accel = commanded_acceleration(limits, g("acceleration_share").value, scene.n) if any(limits) else None
+        self.drive = DriveLimits.for_scene(scene, accel,
+                                           lower_level_reach=share_of("lower_level_reach",
+                                                                      g("lower_level_reach").value, off=True),
+                                           margin=float(g("joint_limit_margin").value),
+                                           horizon=float(g("joint_limit_horizon").value), period=self.period,
+                                           max_periods=self.watchdog.periods)
+        self.drive.box_enabled = bool(g("acceleration_box").value)
+        self.ctl.drive_limits = self.drive
+
+        # configured weights/gains/desired, changeable while running; effective = configured x loop x task
+        loop_of_output = {o.name: o.loop for o in self.task.outputs}
+        self._loop_of = {c.name: loop_of_output[c.output] for c in self.task.constraints}
+        self.weights = {}
+        for c in self.task.constraints:
+            self.weights[c.name] = float(self._param(f"weights.{c.name}", float(c.weight)).value)
+            self.task.set_gain(c.name, float(self._param(f"gains.{c.name}", float(c.gain)).value))
+            if not callable(c.desired):
+                self._set_desired(c.name, float(self._param(f"desired.{c.name}", float(c.desired)).value))
+        self.loop_scale = {lp.name: float(self._param(f"weights.loop_{lp.name}", 1.0).value)
+                           for lp in self.task.loops}
+        self._output_names = tuple(o.name for o in self.task.outputs)
+        self._uncertainty_names = tuple(self.task.uncertainty)
+
+        self.q: np.ndarray | None = None
+        self.qdot: np.ndarray | None = None
+        self.q_stamp: float | None = None
+        self._inbox: list = []
+        self._last_command = np.zeros(scene.n)
+        self.faults: list[str] = []
+        self.last_result = None
+        self.reweigh()
+
+    def _reset(self, stamp: float) -> None:
+        """The cell's clock went back to ``stamp`` [s] (a sim or cell started again): the task's state as a
+        freshly started solver builds it for the new cell (:meth:`_build_task`, a new runtime), the node
+        with its topics, services, parameters and ``/itasc/enable`` state kept. A task that no longer builds
+        (its settings file changed since) ends the node."""
+        self.throttle.warn("cell_restart", f"cell clock went back from {self.q_stamp:.3f} s to {stamp:.3f} s: "
+                           "task reset", period=0.0)
+        try:
+            self._build_task(self._load_runtime())
+        except ValueError as e:
+            raise SystemExit(f"solver: task reset: {e}") from None
+        self.runtime.start()
+
     # ------------------------------------------------------------------ the runtime's host
     def publish(self, topic: str, msg: Any) -> None:
         self._task_pubs[topic].publish(msg)
@@ -283,7 +316,9 @@ class SolverNode(Node):
     def _on_joint_states(self, msg) -> None:
         """Take a joint state: every name of ``joint_names`` present, finite positions (and velocities, if
         any), a stamp newer than the last and not ahead of the node's clock; anything else is refused,
-        named and counted, and the commands go to zero once the last good one is stale."""
+        named and counted, and the commands go to zero once the last good one is stale. A stamp and a node's
+        clock that both went back (:func:`~itasc_core.node_shell.clock_restarted`) are a restarted cell: the
+        task is reset (:meth:`_reset`) and the joint state is the new cell's first."""
         names = tuple(msg.name)
         if names != self._js_names:
             self._js_names = names
@@ -311,7 +346,9 @@ class SolverNode(Node):
             self.warn("js_nonfinite", f"/joint_states: non-finite {', '.join(bad)}: ignored")
             return
         stamp, now = stamp_of(msg), self._now()
-        # a clock that went back (a restarted cell) is refused too: the task's state is not for it
+        if clock_restarted(stamp, self.q_stamp, now):
+            self._reset(stamp)  # the cell started again: the task starts again, on this joint state
+        # far back while the node's clock is not: one stale message, refused (the task's state is not for it)
         fault = stamp_fault(stamp, self.q_stamp, now, STAMP_AHEAD, restarts=False)
         if fault is not None:
             self.warn(f"js_{fault[0]}", f"/joint_states: {fault[1]}: ignored")
@@ -395,12 +432,18 @@ class SolverNode(Node):
                 self.weights[key] = v
             elif kind == "gains":
                 self.task.set_gain(key, v)
-            elif rt.handles_parameter(name):
-                rt.set_parameter(name, v)
             else:
-                self.task.set_desired(key, v)
+                self._set_desired(key, v)
         self.reweigh()
         return SetParametersResult(successful=True)
+
+    def _set_desired(self, constraint: str, value: float) -> None:
+        """``desired.<constraint>``: the runtime's if it applies it itself, else the task's desired value."""
+        name = f"desired.{constraint}"
+        if self.runtime.handles_parameter(name):
+            self.runtime.set_parameter(name, value)
+        else:
+            self.task.set_desired(constraint, value)
 
     # ------------------------------------------------------------------ the control step
     def _on_timer(self) -> None:
