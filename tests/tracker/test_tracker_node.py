@@ -128,6 +128,15 @@ def test_node_tracks_a_walker_and_survives_bad_scans(launch):
         wait_for(lambda: any(m.action == 2 for ma in got["markers"] for m in ma.markers), 20.0,
                  what="a DELETE marker after the walker vanished")
         wait_for(lambda: len(got["diag"]) >= 3, 10.0, what="diagnostics")
+        wait_for(lambda: any(_to_float(pa.header.stamp) >= 1000.0 + times[-1] - 1e-6 for pa in got["poses"]), 10.0,
+                 what="the last scan tracked")
+        # the scanner's clock starts again (a restarted sim): the first 4 s once more, no reference point
+        again = {k: len(v) for k, v in got.items()}
+        for k, t in enumerate(times[times < 4.0]):
+            pub.publish(scan(t, ranges[k]))
+            time.sleep(0.01)
+        wait_for(lambda: any(2.0 <= _to_float(od.header.stamp) - 1000.0 for od in got["closest"][again["closest"]:])
+                 and len(got["diag"]) - again["diag"] >= 2, 10.0, what="the restarted run's closest and diagnostics")
         assert proc.alive(), proc.log()
     finally:
         stop.set()
@@ -166,6 +175,15 @@ def test_node_tracks_a_walker_and_survives_bad_scans(launch):
     assert 0 < cov[0, 0] < 1.0 and 0 < cov[1, 1] < 1.0
     assert np.all(np.isfinite(np.array(od.twist.covariance)))
     assert abs(od.twist.twist.linear.y) > 0.5  # walking along +y at 1.2 m/s
+
+    # the restarted run: diagnostics on its own clock, and the first run's reference point is not taken for
+    # the new run's (its age there would be negative): the closest is to closest_to, the near walker again
+    restarted = got["closest"][again["closest"]:]
+    assert restarted and all(abs(od.pose.pose.position.x - 2.5) < 0.3 for od in restarted), \
+        [round(od.pose.pose.position.x, 2) for od in restarted]
+    assert all(_to_float(d.header.stamp) - 1000.0 < 4.0 for d in got["diag"][again["diag"]:])
+    assert "time jumped back" in log
+    got["diag"] = got["diag"][:again["diag"]]  # the counts below are the first run's
 
     ids = {m.id for ma in got["markers"] for m in ma.markers if m.action == 0}
     deleted = {m.id for ma in got["markers"] for m in ma.markers if m.action == 2}

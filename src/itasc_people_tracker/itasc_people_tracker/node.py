@@ -341,9 +341,11 @@ def _make_node():
                 self.total_warnings += 1
                 self.diag_warnings += 1
                 return
+            # a reference older than this scan by up to reference_timeout; one "younger" came before the clock
+            # went back (a restarted sim): no age of the new clock, closest_to until the next one
             ref_fresh = self.reference is not None and (
                 not math.isfinite(self.reference_scan_stamp)
-                or stamp - self.reference_scan_stamp <= self.reference_timeout
+                or 0.0 <= stamp - self.reference_scan_stamp <= self.reference_timeout
             )
             self.tracker.set_reference(self.reference if ref_fresh else self.closest_to)
             try:
@@ -419,8 +421,9 @@ def _make_node():
         def _diagnostics(self, stamp_msg: Time, stamp: float, out: TrackerOutput) -> None:
             self.diag_scans += 1
             self.diag_times.append(out.step_time)
-            if self.diag_stamp is None:
-                self.diag_stamp = stamp
+            if self.diag_stamp is None or stamp < self.diag_stamp:
+                # the first scan, or the clock went back (a restarted sim): a period starts here
+                self.diag_stamp, self.diag_scans, self.diag_times = stamp, 1, [out.step_time]
             if stamp - self.diag_stamp < 1.0:
                 return
             period = stamp - self.diag_stamp
