@@ -38,6 +38,10 @@ sim_bridge:
     workpiece_config: ""        # "" = config/workpiece.yaml
     environment_config: ""      # "" = config/environment.yaml, "none" = empty room
     people_scenario: experiment1   # a scenario in config/people/, a path, or "none"
+    # sensor outages, each "<sensor>:<start s>:<duration s>" in sim time: the sensor publishes nothing from
+    # start for duration; sensors by their rates.* names (ft_sensor, laser_distance, scan, camera1, camera2),
+    # e.g. ["ft_sensor:12.5:1.0", "laser_distance:20.5:1.0"]; [""] = none
+    outages: [""]
     calibration:
       # the true cell differs from its nominal model (cell.yaml) by these errors,
       # [dx, dy, dz, droll, dpitch, dyaw] (m, rad): true = nominal * error

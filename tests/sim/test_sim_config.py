@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from itasc_core.description.cell import joint_names, load_cell_config
-from itasc_sim_bridge.config import DEFAULTS, config_file, flatten, load_sim_config, merge
+from itasc_sim_bridge.config import DEFAULTS, Outage, config_file, flatten, load_sim_config, merge, parse_outages
 from itasc_sim_bridge.node import command_layout, parse_own_args, period_steps, real_time_pace
 
 CONFIG = Path(__file__).resolve().parents[2] / "config"
@@ -39,6 +39,27 @@ def test_config_files_resolve_by_name_default_or_none():
     assert config_file("none", "environment.yaml") is None
     with pytest.raises(FileNotFoundError):
         config_file("no_such_scenario", "", "people")
+
+
+def test_outages_parse_and_cover_their_window_in_sim_time():
+    sensors = ["ft_sensor", "laser_distance", "scan", "camera2"]
+    assert parse_outages([""], sensors) == [] and parse_outages([], sensors) == []
+    out = parse_outages(["ft_sensor:12.5:1.0", "", " camera2 : 3 : 0.25 "], sensors)
+    assert out == [Outage("ft_sensor", 12.5, 1.0), Outage("camera2", 3.0, 0.25)]
+    ft = out[0]
+    assert not ft.covers(12.499) and ft.covers(12.5) and ft.covers(13.499) and not ft.covers(13.5)
+
+
+@pytest.mark.parametrize("entry,why", [
+    ("ft_sensor:1.0", "expected"), ("ft_sensor:1:1:1", "expected"), (3, "expected"),
+    ("ft:1:1", "no sensor 'ft'"), ("camera1:1:1", "no sensor 'camera1'"),
+    ("ft_sensor:soon:1", "numbers"), ("ft_sensor:-1:1", "start must be"), ("ft_sensor:nan:1", "start must be"),
+    ("ft_sensor:1:0", "duration must be"), ("ft_sensor:1:inf", "duration must be"),
+])
+def test_a_bad_outage_is_refused_naming_the_entry(entry, why):
+    with pytest.raises(ValueError, match=why) as e:
+        parse_outages(["laser_distance:1:1", entry], ["ft_sensor", "laser_distance"])
+    assert repr(entry) in str(e.value)
 
 
 def test_period_steps_must_divide():

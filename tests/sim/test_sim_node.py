@@ -521,6 +521,12 @@ def test_bad_option_exits_non_zero_with_a_message():
     assert r.returncode != 0 and "--duration" in r.stderr
 
 
+def test_a_bad_outage_exits_non_zero_naming_the_entry():
+    bad = ["-p", 'outages:=["ft_sensor:2.0:1.0", "ft:3:1"]']
+    r = subprocess.run(SIM + ["--duration", "0.1"] + PARAMS + LIGHT + bad, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "outages entry 'ft:3:1'" in r.stderr and "no sensor 'ft'" in r.stderr, r.stderr
+
+
 def test_duration_stops_cleanly(launch):
     sim = launch(SIM + ["--duration", "0.5"] + PARAMS + LIGHT + ["-p", "real_time_factor:=0.0"], name="sim_dur")
     wait_for(lambda: not sim.alive(), 60.0, what="the sim to stop after 0.5 s of sim time")

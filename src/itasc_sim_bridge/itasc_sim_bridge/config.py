@@ -8,7 +8,9 @@ built without ROS (tests, benchmarks) runs exactly the configured cell.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -39,6 +41,7 @@ DEFAULTS: dict[str, Any] = {
     "workpiece_config": "",           # "": config/workpiece.yaml
     "environment_config": "",         # "": config/environment.yaml; "none": no room
     "people_scenario": "experiment1", # a name in config/people/, a path, or "none"
+    "outages": [""],                  # "<sensor>:<start s>:<duration s>" in sim time; [""]: none
     "calibration.robot2_base": [0.0] * 6,   # true base = nominal * error [dx dy dz droll dpitch dyaw]
     "calibration.workpiece": [0.0] * 6,     # true workpiece frame = nominal * error
     "rates.joint_states": 250.0,
@@ -98,6 +101,8 @@ DOCS: dict[str, tuple[str, str]] = {
     "workpiece_config": ("file", "the workpiece (\"\": config/workpiece.yaml)"),
     "environment_config": ("file", "the room (\"\": config/environment.yaml, \"none\": empty)"),
     "people_scenario": ("name", "a scenario in config/people/, a path, or \"none\""),
+    "outages": ("sensor:s:s", "\"<sensor>:<start>:<duration>\" (sim s): the sensor publishes nothing then; "
+                "sensors as in rates.* (ft_sensor, laser_distance, scan, a camera); [\"\"]: none"),
     "calibration.robot2_base": ("m, rad", "[dx, dy, dz, droll, dpitch, dyaw]: true base = nominal * error"),
     "calibration.workpiece": ("m, rad", "[dx, dy, dz, droll, dpitch, dyaw]: true workpiece = nominal * error"),
     "rates.joint_states": ("Hz", "/joint_states; also the control period"),
@@ -146,6 +151,51 @@ RATE_KEYS = [k for k in DEFAULTS if k.startswith("rates.")]
 #: Rate [Hz] of a camera the cell names beyond camera1 and camera2 (its ``rates.<camera>`` default).
 CAMERA_RATE = 10.0
 OPTICAL_SUFFIX = "_optical_frame"
+
+
+@dataclass(frozen=True)
+class Outage:
+    """A sensor silent from ``start`` for ``duration`` seconds of sim time (the ``outages`` parameter)."""
+
+    sensor: str
+    start: float  # s of sim time
+    duration: float  # s
+
+    def covers(self, t: float) -> bool:
+        """True while the sensor is silent: ``start <= t < start + duration`` (``t`` in s of sim time)."""
+        return self.start <= t < self.start + self.duration
+
+
+def parse_outages(entries: Sequence[Any], sensors: Iterable[str]) -> list[Outage]:
+    """The ``outages`` parameter's entries ``"<sensor>:<start s>:<duration s>"`` as :class:`Outage`;
+    ``""`` entries are none. ``sensors``: the names a cell can silence (its ``rates.<sensor>``).
+
+    ``ValueError`` naming the entry: not three fields, a sensor not in ``sensors``, a start that is not
+    a finite number >= 0 or a duration that is not a finite number > 0.
+    """
+    known = list(sensors)
+    out = []
+    for entry in entries:
+        if entry == "":
+            continue
+        fields = entry.split(":") if isinstance(entry, str) else []
+        if len(fields) != 3:
+            raise ValueError(f"outages entry {entry!r}: expected \"<sensor>:<start s>:<duration s>\", "
+                             "e.g. \"ft_sensor:12.5:1.0\"")
+        sensor, start, duration = (f.strip() for f in fields)
+        if sensor not in known:
+            raise ValueError(f"outages entry {entry!r}: no sensor {sensor!r} in this cell "
+                             f"(it has: {', '.join(known)})")
+        try:
+            t0, dt = float(start), float(duration)
+        except ValueError:
+            raise ValueError(f"outages entry {entry!r}: start and duration must be numbers of seconds") from None
+        if not (math.isfinite(t0) and t0 >= 0.0):
+            raise ValueError(f"outages entry {entry!r}: start must be >= 0 s of sim time, got {start}")
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f"outages entry {entry!r}: duration must be > 0 s, got {duration}")
+        out.append(Outage(sensor, t0, dt))
+    return out
 
 
 def cell_cameras(cell_cfg: Mapping[str, Any]) -> list[str]:

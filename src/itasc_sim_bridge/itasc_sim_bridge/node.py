@@ -175,6 +175,12 @@ class SimBridge(Node):
             raise ValueError("rates.joint_states must be > 0: it is the control period")
         if not float(prm["max_lag"]) >= 0.0:
             raise ValueError(f"max_lag must be >= 0 (wall seconds behind real time), got {prm['max_lag']}")
+        from itasc_sim_bridge.config import parse_outages
+
+        # the sensors an outage may silence: those the cell has, by their rates.<sensor> names
+        silenceable = [k for k in self.ABSENT_OFF if k in self.pub] + list(self.scene.cameras)
+        self.outages = parse_outages(prm["outages"], silenceable)
+        self._silent: set[str] = set()  # the sensors an outage silences now
         self.done = threading.Event()
         self.failed: BaseException | None = None
         self._sim: threading.Thread | None = None
@@ -378,6 +384,7 @@ class SimBridge(Node):
         rtf = float(prm["real_time_factor"])
         max_lag = float(prm["max_lag"])
         duration = float(prm["duration"])
+        self._note_outages(scene.time)
         self._publish_due(0)
         wall0, sim0 = time.monotonic(), scene.time
         stat_wall, stat_sim, busy = wall0, sim0, 0.0
@@ -388,6 +395,7 @@ class SimBridge(Node):
             self._apply_commands()
             for _ in range(per_control):
                 scene.step()
+                self._note_outages(scene.time)
                 self._publish_due(scene.step_count)
             self._publish_rendered()
             now = time.monotonic()
@@ -409,7 +417,19 @@ class SimBridge(Node):
 
     def _due(self, key: str, k: int) -> bool:
         n = self.periods.get(key, 0)
-        return n > 0 and k % n == 0
+        return n > 0 and k % n == 0 and key not in self._silent
+
+    def _note_outages(self, t: float) -> None:
+        """The sensors the ``outages`` silence at sim time ``t`` [s] (:attr:`_silent`); each one's start and
+        end logged."""
+        if not self.outages:
+            return
+        silent = {o.sensor for o in self.outages if o.covers(t)}
+        for sensor in sorted(silent - self._silent):
+            self.log.info(f"outage: {sensor} silent from sim time {t:.3f} s")
+        for sensor in sorted(self._silent - silent):
+            self.log.info(f"outage: {sensor} back at sim time {t:.3f} s")
+        self._silent = silent
 
     def _publish_due(self, k: int) -> None:
         t = self.scene.time
@@ -556,6 +576,7 @@ class SimBridge(Node):
             "watchdog_joints": str(int(np.count_nonzero(j.watchdog_active))),
             "contact": str(contact is not None),
             "penetration_m": f"{contact.penetration if contact is not None else 0.0:.6f}",
+            "silent": ",".join(sorted(self._silent)),  # the sensors an outage silences now
         }
         for cam, worker in self.renderers.items():
             kv[f"frames_dropped.{cam}"] = str(worker.dropped)  # due while the last was still rendering
