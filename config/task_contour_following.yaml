@@ -91,4 +91,4 @@ contour_following:
     contact_force: 5.0   # contact established above this force [N]
     lost_contact_time: 0.2   # below half that force this long [s]: contact lost, approach again
   person_timeout: 0.5    # s without a tracker estimate: loops b and c are switched off
-  laser_timeout: 0.2     # s without a laser reading: loop d's coordinates are held at 0
+  laser_timeout: 0.2     # s without a laser reading: loop d's coordinates are held (at 0 before the first)

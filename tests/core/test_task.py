@@ -442,6 +442,39 @@ def test_second_task_rows_wait_for_the_person():
     assert set(late.switched_off) == set(cp.PERSON_CONSTRAINTS)
 
 
+def test_a_silent_laser_holds_loop_d_at_zero_before_its_first_reading_and_at_its_estimate_after():
+    """Loop d's plane (h_u, alpha_u, beta_u): at the prior's 0 until the laser's first reading; a laser silent
+    for laser_timeout later holds the estimate it had (no jump back to 0), until its readings come again."""
+    task = cf.build()
+    ctl = cf.make_controller(task)
+    idx = ctl.ekf.indices(cf.PLANE)
+    q = cell.nominal_posture()
+    dt, timeout = 0.004, float(task.params["laser_timeout"])
+    ctl.step(0.0, q)
+    assert ctl.held == {"z6"} and np.all(ctl.ekf.x[idx] == 0.0)
+    z6 = ctl.measurements.rows(["z6"])
+    d = float(ctl.measurements.h(z6)[0]) - 0.002  # the laser sees the plane 2 mm nearer than the model
+    t = 0.0
+    for _ in range(50):
+        t += dt
+        ctl.step(t, q, [Reading("z6", d, stamp=t)])
+    assert ctl.held == frozenset()
+    estimate = ctl.ekf.x[idx].copy()
+    assert float(ctl.measurements.h(z6)[0]) == pytest.approx(d, abs=2e-4)  # the plane moved to the readings
+    while not ctl.held:  # silent
+        t += dt
+        ctl.step(t, q)
+    assert t == pytest.approx(50 * dt + timeout, abs=1.5 * dt)
+    held = ctl.ekf.x[idx].copy()
+    np.testing.assert_allclose(held, estimate, atol=1e-6)  # where it was (not back at 0)
+    for _ in range(20):
+        t += dt
+        ctl.step(t, q)
+    np.testing.assert_array_equal(ctl.ekf.x[idx], held)
+    ctl.step(t + dt, q, [Reading("z6", 0.2, stamp=t + dt)])
+    assert ctl.held == frozenset()
+
+
 def test_controller_survives_bad_input_and_stops_on_request():
     task = cf.build()
     ctl = cf.make_controller(task)

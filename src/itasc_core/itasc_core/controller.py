@@ -6,7 +6,7 @@ update and estimation ``M+E``). Per step (:meth:`Controller.step`):
 1. predict the uncertainty estimate to the step's time (constant velocity);
 2. external estimators' estimates replace their coordinates
    (:meth:`UncertaintyEKF.set_external`, not filtered twice); coordinates
-   whose sensor has gone quiet are held (loop d at 0 without the laser);
+   whose sensor has gone quiet are held (loop d without the laser);
 3. the task model at ``(q, chi_u_hat)``: loops closed (one Newton step after
    a first-order prediction), ``J``'s, ``A``, ``B``, ``y_hat``;
 4. the measurements that arrived correct the estimate
@@ -118,12 +118,16 @@ class Gate:
 
 @dataclass
 class Hold:
-    """Uncertainty coordinates held at ``value`` while ``measurement`` is older than ``timeout``."""
+    """Uncertainty coordinates held at ``value`` while ``measurement`` is older than ``timeout`` [s].
+
+    ``value`` None: held at their estimate when the measurement went quiet (the prior's mean before its
+    first reading), so that a sensor silent for a while leaves the model where it was.
+    """
 
     measurement: str
     coordinates: Sequence[str]
     timeout: float
-    value: float = 0.0
+    value: float | None = 0.0
 
 
 @dataclass
@@ -203,6 +207,11 @@ class Controller:
                 joint = task.scene.model.frames[task.scene.frame_id(drift.frame)].parentJoint
                 self._drift = (joint, idx[keep], std[keep] ** 2)
         self._drift_R: np.ndarray | None = None
+
+    @property
+    def held(self) -> frozenset[str]:
+        """The measurements whose coordinates are held now (:class:`Hold`: their sensor has gone quiet)."""
+        return frozenset(self._held_now)
 
     # ------------------------------------------------------------------ phases
     def set_phase(self, phase: str) -> None:
@@ -298,7 +307,8 @@ class Controller:
         for hd in self.holds:
             stale = t - self.last_seen.get(hd.measurement, -math.inf) > hd.timeout
             if stale and hd.measurement not in self._held_now:
-                self.ekf.hold(list(hd.coordinates), hd.value)
+                coords = list(hd.coordinates)
+                self.ekf.hold(coords, self.ekf.x[self.ekf.indices(coords)] if hd.value is None else hd.value)
                 self._held_now.add(hd.measurement)
                 changed = True
             elif not stale and hd.measurement in self._held_now:

@@ -19,7 +19,8 @@ def make_controller(task: ContourFollowingTask, solver: PrioritySolver | None = 
     ctl = Controller(
         task, ekf, solver,
         gates=[Gate("z4", PERSON_CONSTRAINTS, float(p["person_timeout"]))],
-        holds=[Hold("z6", PLANE, float(p["laser_timeout"]))],
+        # loop d held where it was while the laser is silent (at the prior, 0, before its first reading)
+        holds=[Hold("z6", PLANE, float(p["laser_timeout"]), value=None)],
         gate_probability=float(e["gate"]), angular=("z2", "z3"), phases=phases, phase=phase,
         drift=Drift("workpiece", UNCERTAINTY, e.get("rotation_drift", [0.0] * len(UNCERTAINTY))))
     phases.configure(phase)

@@ -83,6 +83,8 @@ class ContourFollowingRuntime(TaskRuntime):
         SafetyRule("ft_silent", "no F/T reading for ft_timeout s", "the contour task holds: no motion along the "
                    "contour, no pushing"),
         SafetyRule("force_limit", "contact force above force_limit", "the contour task backs off at retreat_speed"),
+        SafetyRule("laser_silent", "no laser distance reading for laser_timeout s (silent, or no echo)",
+                   "loop d's plane coordinates held at their last estimate (at 0 before the first reading)"),
         SafetyRule("no_person", "no person estimate yet", "loops b and c off"),
         SafetyRule("person_lost", "people tracker silent for person_predict s", "camera pointing off; robot 1 "
                    "keeps min_distance + person_speed x silence from the last known position"),
@@ -296,7 +298,11 @@ class ContourFollowingRuntime(TaskRuntime):
     # ------------------------------------------------------------------ the step
     def supervise(self, now: float) -> list[tuple[str, str]]:
         self._decision = self.sup.decide(now)
-        return self._decision.faults
+        faults = self._decision.faults
+        if "z6" in self.controller.held:  # the controller's hold of loop d (as of the last step)
+            faults = [*faults, ("laser_silent", f"no laser distance reading for {self.task.params['laser_timeout']} "
+                                "s: loop d's plane held at its last estimate")]
+        return faults
 
     def before_step(self, t: float, step: StepInputs) -> None:
         d = self._decision
