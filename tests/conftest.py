@@ -9,6 +9,7 @@ their own process group and killed as a group at teardown.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import subprocess
@@ -87,20 +88,63 @@ class NodeProcess:
         return self.proc.returncode
 
 
-@pytest.fixture
-def launch(ros_env: dict[str, str], tmp_path: Path) -> Iterator:
-    """``launch(cmd, name=...)`` starts a node process; all are stopped at teardown."""
+@contextlib.contextmanager
+def node_processes(env: dict[str, str], folder: Path) -> Iterator:
+    """``launch(cmd, name=..., env=...)`` starting node processes with their logs in ``folder``; every one
+    is stopped on leaving the context (for a module-scoped fixture's run; tests take :func:`launch`)."""
     started: list[NodeProcess] = []
+    default_env = env
 
     def _launch(cmd: list[str], name: str | None = None, env: dict[str, str] | None = None) -> NodeProcess:
         name = name or Path(cmd[0]).name
-        p = NodeProcess(cmd, env or ros_env, tmp_path / f"{name}.{len(started)}.log")
+        p = NodeProcess(cmd, env or default_env, folder / f"{name}.{len(started)}.log")
         started.append(p)
         return p
 
-    yield _launch
-    for p in reversed(started):
-        p.stop()
+    try:
+        yield _launch
+    finally:
+        for p in reversed(started):
+            p.stop()
+
+
+@pytest.fixture
+def launch(ros_env: dict[str, str], tmp_path: Path) -> Iterator:
+    """``launch(cmd, name=...)`` starts a node process; all are stopped at teardown."""
+    with node_processes(ros_env, tmp_path) as _launch:
+        yield _launch
+
+
+def sim_time_reader(name: str = "test_clock"):
+    """``(close, sim_time)``: a /clock listener in its own rclpy context (the test leaves the default one
+    untouched); ``sim_time()`` spins it once and returns the last sim time heard [s]."""
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosgraph_msgs.msg import Clock
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = rclpy.create_node(name, context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    now = {"t": 0.0}
+
+    def on_clock(msg: Clock) -> None:
+        now["t"] = msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+    node.create_subscription(Clock, "/clock", on_clock, QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
+
+    def sim_time() -> float:
+        executor.spin_once(timeout_sec=0.05)
+        return now["t"]
+
+    def close() -> None:
+        executor.shutdown()
+        node.destroy_node()
+        context.try_shutdown()
+
+    return close, sim_time
 
 
 def wait_for(predicate, timeout: float, period: float = 0.05, what: str = "condition",

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import CONFIG, wait_for
+from conftest import CONFIG, node_processes, sim_time_reader, wait_for
 
 from itasc_core.analysis.bag_reader import read_messages
 from itasc_core.analysis.report import gather
@@ -24,55 +24,12 @@ from itasc_core.analysis.report import gather
 BIN = Path(sys.executable).parent
 
 
-def _sim_time_reader():
-    """A /clock listener in its own rclpy context, so the test leaves the default one untouched."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
-
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("fallback_test_clock", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    now = {"t": 0.0}
-
-    def on_clock(msg: Clock) -> None:
-        now["t"] = msg.clock.sec + 1e-9 * msg.clock.nanosec
-
-    node.create_subscription(Clock, "/clock", on_clock, QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT))
-
-    def sim_time() -> float:
-        executor.spin_once(timeout_sec=0.05)
-        return now["t"]
-
-    def close() -> None:
-        executor.shutdown()
-        node.destroy_node()
-        context.try_shutdown()
-
-    return close, sim_time
-
-
 @pytest.fixture(scope="module")
 def fallback_run(ros_env: dict[str, str], tmp_path_factory: pytest.TempPathFactory):
     """One run: the tracker killed at 10 s of sim time and started again at 20 s; the bag of it."""
-    from conftest import NodeProcess
-
     tmp_path = tmp_path_factory.mktemp("fallback")
-    started: list[NodeProcess] = []
-
-    def launch(cmd: list[str], name: str) -> NodeProcess:
-        p = NodeProcess(cmd, ros_env, tmp_path / f"{name}.log")
-        started.append(p)
-        return p
-
-    try:
+    with node_processes(ros_env, tmp_path) as launch:
         yield _run(launch, tmp_path)
-    finally:
-        for p in reversed(started):
-            p.stop()
 
 
 def _run(launch, tmp_path: Path):
@@ -87,7 +44,7 @@ def _run(launch, tmp_path: Path):
     sim = launch([str(BIN / "itasc-sim-bridge"), "--duration", "36", "--ros-args", "--params-file",
                   str(CONFIG / "sim.yaml"), "-p", "lockstep:=true", "-p", "real_time_factor:=0.0",
                   "-p", "rates.camera1:=0.0", "-p", "rates.camera2:=0.0"], name="sim")
-    close_clock, sim_time = _sim_time_reader()
+    close_clock, sim_time = sim_time_reader()
     try:
         wait_for(lambda: sim_time() > 10.0, timeout=600, what="sim time 10 s", needs=(solver, sim))
         tracker.proc.send_signal(signal.SIGKILL)

@@ -126,9 +126,29 @@ def gather(bag: Path) -> Series:
     return s
 
 
-def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0, speed: float = 0.01,
-             force: float = 30.0, depth: float = 0.01, thickness: float = np.inf) -> dict[str, Any]:
-    """The run's figures (docs/reference_task.md, the two experiments) from ``settle`` [s] after first contact."""
+@dataclass
+class TrueContact:
+    """The probe against the true contour at each ``/tf`` sample of a run (:func:`true_contact`)."""
+
+    t: np.ndarray  # s of sim time
+    force: np.ndarray  # N: the contact stiffness x the true penetration
+    arc: np.ndarray  # m: the contact point's arc length along the true contour, unwrapped
+    depth: np.ndarray  # m: the probe tip below the front plane
+    angles: np.ndarray  # (N, 3) rad: o2a's ZXY angles (theta, phi, psi) relative to the true contour frame
+    raw_arc: np.ndarray  # m: the arc length in [0, contour length) (for the curve's own look-ups)
+
+    @property
+    def touching(self) -> np.ndarray:
+        """Indices of the samples with a true penetration."""
+        return np.flatnonzero(self.force > 0)
+
+
+def true_contact(s: Series, stiffness: float, radius: float, thickness: float = np.inf) -> TrueContact:
+    """The contact force, the arc length, the depth and the orientation of the probe against the true
+    contour (``s.contour_true``) from the true poses, per sample: ``F = K (R - d)`` with ``K`` =
+    ``stiffness`` [N/m], ``R`` = the probe's ``radius`` [m] and ``d`` the distance from the probe's axis to
+    the contour (:func:`true_penetration`; ``thickness`` [m] of the plate); the angles of ``o2a`` in the
+    contour frame (x along the tangent, y into the material, z the plate's normal)."""
     if s.contour_true is None or not s.t:
         raise ValueError("the bag lacks /tf with the probe and workpiece or the true contour")
     curve = Polyline(s.contour_true)
@@ -136,8 +156,23 @@ def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0, sp
     tip = np.asarray(s.tip_wp)
     arc, _, tangent = curve.closest(tip[:, :2])
     penetration = true_penetration(curve, tip, radius, probe_axes(s), thickness)
-    contact_force = stiffness * penetration
-    touching = np.flatnonzero(penetration > 0)
+    n_in = np.column_stack([-tangent[:, 1], tangent[:, 0]])
+    R_c = np.zeros((len(t), 3, 3))
+    R_c[:, :2, 0] = tangent
+    R_c[:, :2, 1] = n_in
+    R_c[:, 2, 2] = 1.0
+    R_rel = np.einsum("nji,njk->nik", R_c, np.asarray(s.R_wp_o2a))
+    return TrueContact(t, stiffness * penetration, unwrap_arc(arc, curve.length), -tip[:, 2],
+                       Rotation.from_matrix(R_rel).as_euler("ZXY"), arc)
+
+
+def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0, speed: float = 0.01,
+             force: float = 30.0, depth: float = 0.01, thickness: float = np.inf) -> dict[str, Any]:
+    """The run's figures (docs/reference_task.md, the two experiments) from ``settle`` [s] after first contact."""
+    tc = true_contact(s, stiffness, radius, thickness)
+    curve = Polyline(s.contour_true)
+    t = tc.t
+    touching = tc.touching
     m: dict[str, Any] = {"samples": len(t), "duration_s": float(t[-1] - t[0])}
     if touching.size == 0:
         m["contact"] = False
@@ -147,19 +182,13 @@ def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0, sp
     m.update(contact=True, first_contact_s=float(t_contact - t[0]), evaluated_from_s=float(t_contact + settle - t[0]))
     if not ev.any():
         return m
-    m["contact_force_mean_N"] = float(contact_force[ev].mean())
-    m["contact_force_rms_error_N"] = rms(contact_force[ev] - force)
-    m["depth_rms_error_mm"] = 1e3 * rms(-tip[ev, 2] - depth)
-    # orientation of o2a w.r.t. the true contour frame (x tangent, y into the material, z = plane normal)
-    n_in = np.column_stack([-tangent[:, 1], tangent[:, 0]])
-    R_c = np.zeros((len(t), 3, 3))
-    R_c[:, :2, 0] = tangent
-    R_c[:, :2, 1] = n_in
-    R_c[:, 2, 2] = 1.0
-    R_rel = np.einsum("nji,njk->nik", R_c, np.asarray(s.R_wp_o2a))
-    angles = Rotation.from_matrix(R_rel[ev]).as_euler("ZXY")
+    m["contact_force_mean_N"] = float(tc.force[ev].mean())
+    m["contact_force_rms_error_N"] = rms(tc.force[ev] - force)
+    m["depth_rms_error_mm"] = 1e3 * rms(tc.depth[ev] - depth)
+    angles = tc.angles[ev]
     m["orientation_rms_deg"] = {k: float(np.degrees(rms(angles[:, i]))) for i, k in enumerate(("theta", "phi", "psi"))}
-    s_cont = unwrap_arc(arc, curve.length)
+    s_cont = tc.arc
+    arc = tc.raw_arc
     m["arc_length_m"] = float(abs(s_cont[ev][-1] - s_cont[ev][0]))
     # the speed is a figure of following the contour: it ends where the probe stopped at the contour's end
     t_end = following_end(s)
