@@ -180,6 +180,34 @@ def run_quiet_sim(launch, duration: float, solver: NodeProcess, *params: str) ->
     assert solver.alive(), solver.log()[-2000:]
 
 
+#: the solver of the paper's task on sim time, one step per joint state: a lockstep run's
+LOCKSTEP_SOLVER = [str(VENV_BIN / "itasc-solver"), "--ros-args", "--params-file", str(CONFIG / "solver.yaml"),
+                   "-p", "use_sim_time:=true", "-p", "step_on_joint_states:=true"]
+
+
+def start_recorder_and_solver(launch, bag: Path, topics: list[str]) -> tuple[NodeProcess, NodeProcess]:
+    """``(recorder, solver)``: ``itasc-record`` of ``topics`` into ``bag`` and :data:`LOCKSTEP_SOLVER`, started
+    with ``launch``; returns once the solver is ready."""
+    rec = launch([str(VENV_BIN / "itasc-record"), "-o", str(bag), *topics, "--progress-interval", "0"],
+                 name="record")
+    solver = launch(LOCKSTEP_SOLVER, name="solver")
+    wait_for(lambda: "solver ready" in solver.log(), timeout=120, what="the solver to start", needs=(solver,))
+    return rec, solver
+
+
+def true_contact_of(bag: Path):
+    """The bag's :class:`~itasc_core.analysis.report.Series` and the probe against the true contour in it
+    (:func:`~itasc_core.analysis.report.true_contact`) with config/'s contact stiffness (sim.yaml's
+    ``ft.stiffness``), probe radius and plate thickness."""
+    from itasc_core.analysis.report import _workpiece_thickness, gather, true_contact
+    from itasc_core.description import cell
+    from itasc_sim_bridge.config import load_sim_config
+
+    s = gather(bag)
+    stiffness = float(load_sim_config(CONFIG / "sim.yaml")["ft.stiffness"])
+    return s, true_contact(s, stiffness, float(cell.load_cell_config()["probe"]["radius"]), _workpiece_thickness())
+
+
 def declared_parameters(make_node) -> set[str]:
     """The names of the ROS parameters the node ``make_node()`` declares, besides ROS's own (``use_sim_time``,
     ``qos_overrides.*``); the node is made in a context of its own and destroyed again (with its ``close()``

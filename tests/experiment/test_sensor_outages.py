@@ -15,14 +15,11 @@ import time
 
 import numpy as np
 import pytest
-from conftest import CONFIG, VENV_BIN, node_processes, run_quiet_sim, wait_for
+from conftest import node_processes, run_quiet_sim, start_recorder_and_solver, true_contact_of
 
 from itasc_core.analysis.bag_reader import read_messages
-from itasc_core.analysis.report import _workpiece_thickness, gather, true_contact
-from itasc_core.description import cell
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
-STIFFNESS = 5000.0  # N/m, config/sim.yaml's ft.stiffness
 SPEED = 0.01  # m/s along the contour, config/task_contour_following.yaml
 FT_TIMEOUT = 0.1  # s, config/solver.yaml
 #: (sensor, start, duration) in sim seconds: contact comes at about 6.5 s, the force is at 30 N by 9 s
@@ -41,11 +38,7 @@ def outage_run(ros_env: dict[str, str], tmp_path_factory: pytest.TempPathFactory
     env = {**ros_env, "ROS_HOME": str(tmp_path / "ros_home")}  # the kept F/T bias: this run's own
     with node_processes(env, tmp_path) as launch:
         bag = tmp_path / "bag"
-        rec = launch([str(VENV_BIN / "itasc-record"), "-o", str(bag), *TOPICS, "--progress-interval", "0"],
-                     name="record")
-        solver = launch([str(VENV_BIN / "itasc-solver"), "--ros-args", "--params-file", str(CONFIG / "solver.yaml"),
-                         "-p", "use_sim_time:=true", "-p", "step_on_joint_states:=true"], name="solver")
-        wait_for(lambda: "solver ready" in solver.log(), timeout=120, what="the solver to start", needs=(solver,))
+        rec, solver = start_recorder_and_solver(launch, bag, TOPICS)
         outages = ",".join(f'"{s}:{t0}:{dt}"' for s, t0, dt in (FT_OUTAGE, LASER_OUTAGE))
         run_quiet_sim(launch, DURATION, solver, "-p", f"outages:=[{outages}]")
         time.sleep(1.0)
@@ -55,8 +48,7 @@ def outage_run(ros_env: dict[str, str], tmp_path_factory: pytest.TempPathFactory
 
 @pytest.fixture(scope="module")
 def truth(outage_run):
-    s = gather(outage_run[0])
-    return true_contact(s, STIFFNESS, float(cell.load_cell_config()["probe"]["radius"]), _workpiece_thickness())
+    return true_contact_of(outage_run[0])[1]
 
 
 def _window(tc, t0: float, t1: float) -> np.ndarray:

@@ -20,14 +20,21 @@ import time
 
 import numpy as np
 import pytest
-from conftest import CONFIG, QUIET_CELL, VENV_BIN, node_processes, sim_time_reader, wait_for
+from conftest import (
+    CONFIG,
+    QUIET_CELL,
+    VENV_BIN,
+    node_processes,
+    sim_time_reader,
+    start_recorder_and_solver,
+    true_contact_of,
+    wait_for,
+)
 
 from itasc_core.analysis.metrics import Polyline, rms
-from itasc_core.analysis.report import _contact_curvature, _workpiece_thickness, gather, true_contact
-from itasc_core.description import cell
+from itasc_core.analysis.report import _contact_curvature
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
-STIFFNESS = 5000.0  # N/m, config/sim.yaml's ft.stiffness
 SPEED = 0.01  # m/s along the contour, config/task_contour_following.yaml
 MIN_CONFIDENCE = 0.3  # the solver's vision_min_confidence: tangents it takes
 CAMERA_RATE = 5.0  # Hz of camera 2: half the default, enough for the knot tracker at 10 mm/s
@@ -40,20 +47,17 @@ TOPICS = ["/tf", "/tf_static", "/sim/ground_truth/contour", "/clock", "/contour/
 @pytest.fixture(scope="module")
 def restart_run(ros_env: dict[str, str], tmp_path_factory: pytest.TempPathFactory):
     """One lockstep run with the vision node killed at ``KILL`` and started again at ``RESTART`` (sim s):
-    ``(Series of the bag, solver log, the restarted vision node's log)``."""
+    ``(Series of the bag, the probe against the true contour, solver log, the restarted vision node's log)``."""
     tmp_path = tmp_path_factory.mktemp("vision_restart")
     env = {**ros_env, "ROS_HOME": str(tmp_path / "ros_home")}  # the kept F/T bias: this run's own
     with node_processes(env, tmp_path) as launch:
         bag = tmp_path / "bag"
-        rec = launch([str(VENV_BIN / "itasc-record"), "-o", str(bag), *TOPICS, "--progress-interval", "0"],
-                     name="record")
         vision_cmd = [str(VENV_BIN / "itasc-contour-estimator"), "--ros-args", "--params-file",
                       str(CONFIG / "vision.yaml"), "-p", "use_sim_time:=true"]
         vision = launch(vision_cmd, name="vision")
-        solver = launch([str(VENV_BIN / "itasc-solver"), "--ros-args", "--params-file", str(CONFIG / "solver.yaml"),
-                         "-p", "use_sim_time:=true", "-p", "step_on_joint_states:=true"], name="solver")
-        wait_for(lambda: "solver ready" in solver.log() and "estimator ready" in vision.log(), timeout=120,
-                 what="the solver and the vision node to start", needs=(solver, vision))
+        rec, solver = start_recorder_and_solver(launch, bag, TOPICS)
+        wait_for(lambda: "estimator ready" in vision.log(), timeout=120, what="the vision node to start",
+                 needs=(vision,))
         sim = launch([str(VENV_BIN / "itasc-sim-bridge"), "--duration", str(DURATION), "--ros-args",
                       "--params-file", str(CONFIG / "sim.yaml"), *QUIET_CELL, "-p", f"rates.camera2:={CAMERA_RATE}",
                       "-p", "real_time_factor:=1.0"],
@@ -73,32 +77,25 @@ def restart_run(ros_env: dict[str, str], tmp_path_factory: pytest.TempPathFactor
         assert sim.proc.returncode == 0, sim.log()[-2000:]
         time.sleep(1.0)
         assert rec.stop() == 0, rec.log()[-2000:]
-        yield gather(bag), solver.log(), again.log()
+        yield *true_contact_of(bag), solver.log(), again.log()
 
 
-@pytest.fixture(scope="module")
-def truth(restart_run):
-    return true_contact(restart_run[0], STIFFNESS, float(cell.load_cell_config()["probe"]["radius"]),
-                        _workpiece_thickness())
-
-
-def test_contact_holds_at_30_n_through_the_restart(truth, restart_run) -> None:
+def test_contact_holds_at_30_n_through_the_restart(restart_run) -> None:
     """From the force's first reaching 20 N to the end: 30 +- 10 N, never out of contact."""
-    tc = truth
+    _, tc, solver_log, _ = restart_run
     assert tc.touching.size, "no contact"
     rise = int(np.argmax(tc.force >= 20.0))
     assert tc.force[rise] >= 20.0 and tc.t[rise] < KILL - 1.0, "the force did not rise before the kill"
     lo, hi = float(tc.force[rise:].min()), float(tc.force[rise:].max())
     assert 20.0 <= lo and hi <= 40.0, f"true force {lo:.1f}..{hi:.1f} N after its rise"
-    assert "contact lost" not in restart_run[1]
+    assert "contact lost" not in solver_log
 
 
-def test_the_restarted_vision_node_tracks_the_contour_again(restart_run, truth) -> None:
+def test_the_restarted_vision_node_tracks_the_contour_again(restart_run) -> None:
     """It takes the latched contact and initialises on its first images; from its first confident tangent
     to the end it gives one for 80 % of the frames at least (and 10 at least, to judge them by), with the
     curvature at the contact within 20 % RMS of the true contour's."""
-    s, _, log = restart_run
-    tc = truth
+    s, tc, _, log = restart_run
     assert "contact established: initialising" in log and "contour initialised" in log, log[-2000:]
     tt, conf = np.asarray(s.tangent_t), np.asarray(s.tangent_confidence)
     taken = tt[(tt > RESTART) & (conf >= MIN_CONFIDENCE)]  # the tangents the solver takes
@@ -113,10 +110,10 @@ def test_the_restarted_vision_node_tracks_the_contour_again(restart_run, truth) 
     assert error <= 0.2 * scale, f"curvature at the contact off by {100 * error / scale:.1f} % RMS after the restart"
 
 
-def test_contour_following_resumes(truth) -> None:
+def test_contour_following_resumes(restart_run) -> None:
     """The arc length along the true contour grows at the task's speed (within 10 %) from the restart to the
     end."""
-    tc = truth
+    tc = restart_run[1]
     after = (tc.t >= RESTART) & (tc.t < DURATION)
     moved = float(tc.arc[after][-1] - tc.arc[after][0])
     assert moved == pytest.approx(SPEED * (DURATION - RESTART), rel=0.1), f"{1e3 * moved:.1f} mm after the restart"
