@@ -36,7 +36,7 @@ def test_a_solver_restarted_in_contact_keeps_the_force(launch, ros_env, tmp_path
     solver = launch(solver_cmd, name="solver", env=env)
     wait_for(lambda: "solver ready" in solver.log(), timeout=120, what="the solver to start", needs=(solver,))
     sim = launch([str(VENV_BIN / "itasc-sim-bridge"), "--duration", "24", "--ros-args", "--params-file",
-                  str(CONFIG / "sim.yaml"), "-p", "real_time_factor:=1.0", "-p", "wait_for_subscribers:=2",
+                  str(CONFIG / "sim.yaml"), "-p", "real_time_factor:=1.0", "-p", "wait_for_subscribers:=1",
                   "-p", "people_scenario:=none", "-p", "rates.camera1:=0.0", "-p", "rates.camera2:=0.0",
                   "-p", "rates.scan:=0.0"], name="sim", env=env)
     wait_for(lambda: "contact established" in solver.log(), timeout=120, what="contact", needs=(solver, sim))
