@@ -178,6 +178,9 @@ def run_quiet_sim(launch, duration: float, solver: NodeProcess, *params: str) ->
     wait_for(lambda: not sim.alive(), timeout=600, what=f"the sim to finish its {duration} s", needs=(solver,))
     assert sim.proc.returncode == 0, sim.log()[-2000:]
     assert solver.alive(), solver.log()[-2000:]
+    # a wait that ran out: the test's subscribers do not add up to wait_for_subscribers (30 s lost, a
+    # recorder that may have missed the start)
+    assert "starting without" not in sim.log(), sim.log()[-2000:]
 
 
 #: the solver of the paper's task on sim time, one step per joint state: a lockstep run's

@@ -132,6 +132,8 @@ def test_guarded_approach_makes_contact_across_hosts(network: Network, tmp_path:
 
     rec = on("logger", [str(BIN / "itasc-record"), "-o", str(bag), "/joint_states",
                         "/joint_velocity_controller/commands", "/itasc/contact", "/people/poses",
+                        # with the solver, two subscribers on each controller input: the sim's wait is met
+                        "/ft_sensor/wrench", "/laser_distance/range",
                         "--progress-interval", "0"])
     tracker = on("scanner", [str(BIN / "itasc-people-tracker"), "--ros-args", "--params-file",
                              str(CONFIG / "tracker.yaml"), "-p", "use_sim_time:=true"])

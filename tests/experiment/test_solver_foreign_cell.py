@@ -32,7 +32,8 @@ def test_solver_runs_a_foreign_cell_from_parameters_only(launch, tmp_path: Path)
     solver = launch([str(BIN / "itasc-solver"), "--ros-args", "--params-file", str(CONFIG / "solver.yaml"),
                      "-p", "use_sim_time:=true", *CELL], name="solver")
     wait_for(lambda: "solver ready" in solver.log(), timeout=120, what=f"the solver to start\n{solver.log()}")
-    run_quiet_sim(launch, 12, solver, *CELL)
+    # the recorder takes /joint_states only: one subscriber (the solver) on the F/T and laser topics
+    run_quiet_sim(launch, 12, solver, *CELL, "-p", "wait_for_subscribers:=1")
     time.sleep(1.0)  # the last commands reach the recorder
     assert rec.stop() == 0, rec.log()
     solver.stop()

@@ -49,12 +49,13 @@ def test_a_users_task_holds_the_laser_standoff_from_ground_truth(launch, tmp_pat
 
     bag = tmp_path / "standoff"
     rec = launch([str(BIN / "itasc-record"), "-o", str(bag), "/tf", "/tf_static", "/laser_distance/range",
-                  "/itasc/outputs", "--progress-interval", "0"], name="record")
+                  "/ft_sensor/wrench", "/itasc/outputs", "--progress-interval", "0"], name="record")
     solver = launch([str(BIN / "itasc-solver"), "--ros-args", "-p", "task:=laser_standoff",
                      "-p", "use_sim_time:=true", "-p", "step_on_joint_states:=true"], name="solver")
     wait_for(lambda: "solver ready" in solver.log(), timeout=120, what=f"the solver to start\n{solver.log()}",
              needs=(solver,))
-    run_quiet_sim(launch, DURATION, solver)
+    # the sim waits for one subscriber on each controller input: the solver's joint states, the recorder's F/T
+    run_quiet_sim(launch, DURATION, solver, "-p", "wait_for_subscribers:=1")
     time.sleep(1.0)  # the last messages reach the recorder
     assert rec.stop() == 0, rec.log()
     solver.stop()
