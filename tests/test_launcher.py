@@ -7,7 +7,9 @@ import sys
 import time
 from pathlib import Path
 
-from itasc_core.launcher import ChildSpec, ProcessGroup, ros_args
+import pytest
+
+from itasc_core.launcher import ChildSpec, ProcessGroup, executable_path, ros_args
 
 # a child that ignores SIGINT and starts a grandchild: the worst case for clean-up
 STUBBORN = """
@@ -76,3 +78,10 @@ def test_ros_args_render_parameter_overrides() -> None:
     args = ros_args([Path("a.yaml")], {"lockstep": True, "rate": 2.5, "xs": [1, 2]})
     assert args == ["--ros-args", "--params-file", "a.yaml", "-p", "lockstep:=true", "-p", "rate:=2.5",
                     "-p", "xs:=[1,2]"]
+
+
+def test_executables_are_found_beside_the_launchers_python_without_path() -> None:
+    # `.venv/bin/itasc-experiment` run without activating the venv: the nodes are still found
+    assert Path(executable_path("itasc-record", "")) == Path(sys.executable).parent / "itasc-record"
+    with pytest.raises(SystemExit, match="itasc-nonesuch: no such executable"):
+        executable_path("itasc-nonesuch", "")

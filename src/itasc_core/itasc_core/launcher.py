@@ -9,8 +9,10 @@ then SIGTERM, then SIGKILL to the whole group after a grace period.
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
+import sys
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
@@ -49,6 +51,16 @@ class Child:
         return "\n".join(text.splitlines()[-lines:])
 
 
+def executable_path(name: str, path: str) -> str:
+    """Where the executable ``name`` is: beside this Python's own (the environment the launcher runs in,
+    activated or not), else on ``path`` (a PATH string). SystemExit saying what to do if neither has it."""
+    found = shutil.which(name, path=os.pathsep.join([str(Path(sys.executable).parent), path]))
+    if found is None:
+        raise SystemExit(f"{name}: no such executable beside {sys.executable} or on PATH (run the set-up, "
+                         "or give the executable's path in the experiment's YAML)")
+    return found
+
+
 class ProcessGroup:
     """Starts children, watches them, and stops all of them, always."""
 
@@ -59,14 +71,16 @@ class ProcessGroup:
         self.children: list[Child] = []
 
     def start(self, spec: ChildSpec) -> Child:
+        """Start ``spec``'s process; SystemExit naming the executable if it is found nowhere."""
         env = dict(self.base_env)
         env.update(spec.env)
+        cmd = [executable_path(spec.cmd[0], env.get("PATH", "")), *spec.cmd[1:]]
         env.setdefault("PYTHONUNBUFFERED", "1")
         log_path = self.log_dir / f"{spec.name}.log"
         log = open(log_path, "wb")  # noqa: SIM115 - the child owns it for its lifetime
         try:
             proc = subprocess.Popen(
-                spec.cmd, env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                cmd, env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                 start_new_session=True,  # own process group: our SIGINT reaches it only through stop()
             )
         finally:
