@@ -29,7 +29,8 @@ solver:
     ft_timeout: 0.1              # s
     force_limit: 120.0           # N
     person_predict: 1.0          # s
-    person_speed: 1.5            # m/s
+    fallback_speed: 0.1          # m/s the kept distance grows at once person_predict has run out
+    max_inflation: 1.0           # m it grows by at most (robot 2 follows robot 1 that far)
     # the frame kept at the minimum distance from the person as well as o1b (robot 1's flange): loop b's
     # o1b is the workpiece frame in front of it, so y7's bound grows as the person's direction needs ("" = o1b only)
     distance_frame: robot1_tool0

@@ -19,8 +19,8 @@ from itasc_core.tasks.contour_following.safety import Supervisor, SupervisorConf
 
 
 def _sup() -> Supervisor:
-    return Supervisor(SupervisorConfig(ft_timeout=0.1, force_limit=100.0, person_predict=1.0, person_speed=1.5,
-                                       max_inflation=2.0), 0.7)
+    return Supervisor(SupervisorConfig(ft_timeout=0.1, force_limit=100.0, person_predict=1.0, fallback_speed=0.1,
+                                       max_inflation=1.0), 0.7)
 
 
 def test_stale_joint_states_zero_the_commands() -> None:
@@ -53,15 +53,27 @@ def test_contour_holds_without_ft_or_above_the_force_limit() -> None:
 
 
 def test_lost_person_inflates_the_minimum_distance_then_recovers() -> None:
+    """After the prediction the fallback keeps the distance then in force, from where the person was carried
+    to, growing at fallback_speed from 0 (continuous), capped, never below the minimum distance."""
     s = _sup()
     s.ft(10.0, 30.0)
-    s.person(10.0, np.array([1.0, -1.0]))
+    s.person(10.0, np.array([1.0, -1.0]), np.array([0.0, 0.5]))  # walking up at 0.5 m/s
     assert not s.decide(10.9).person_lost  # within the prediction window
-    d = s.decide(11.2)
-    assert d.person_lost and d.min_distance == pytest.approx(0.7 + 1.5 * 1.2)
-    assert s.decide(100.0).min_distance == pytest.approx(2.7)  # capped
+    d = s.decide(11.0 + 1e-9)
+    assert d.person_lost and d.min_distance == pytest.approx(0.7)  # no jump when the prediction ends
+    np.testing.assert_allclose(d.person_position, [1.0, -0.5])  # carried 1 s along its velocity
+    d = s.decide(13.0)
+    assert d.min_distance == pytest.approx(0.7 + 0.1 * 2.0)
+    np.testing.assert_allclose(d.person_position, [1.0, -0.5])  # and kept there
+    assert "fallback keeps 0.90 m" in d.faults[-1][1]
+    assert s.decide(100.0).min_distance == pytest.approx(1.7)  # capped
+    s.min_distance = 0.9  # the minimum distance raised while lost: never less than the normal rule keeps
+    assert s.decide(11.5).min_distance == pytest.approx(0.9 + 0.05)
     s.person(100.1, np.array([1.0, -1.2]))
-    assert not s.decide(100.2).person_lost
+    d = s.decide(100.2)
+    assert not d.person_lost and d.person_position is None
+    s.person(200.0, np.array([2.0, -2.0]))  # no velocity: standing
+    np.testing.assert_allclose(s.decide(202.0).person_position, [2.0, -2.0])
 
 
 def test_joint_bounds_respect_position_and_velocity_limits() -> None:

@@ -5,8 +5,8 @@ Inputs: the F/T sensor (``z1``, ``z2``, tared once when known unloaded), the las
 (``z6``), the people tracker's closest person (an external estimate of ``x_p``, ``y_p``) and camera 2's
 contour tangent (``z3`` and the curvature). Per step it keeps the contact (a hold without the F/T sensor
 or above the force limit), the minimum distance (loop b's bound from the person estimate plus its
-uncertainty, or from the last known position while the tracker is silent) and camera pointing's priority,
-and moves through guarded approach -> contour following -> stop.
+uncertainty, or the fallback's from where the prediction left the person while the tracker is silent) and
+camera pointing's priority, and moves through guarded approach -> contour following -> stop.
 """
 
 from __future__ import annotations
@@ -87,7 +87,9 @@ class ContourFollowingRuntime(TaskRuntime):
                    "loop d's plane coordinates held at their last estimate (at 0 before the first reading)"),
         SafetyRule("no_person", "no person estimate yet", "loops b and c off"),
         SafetyRule("person_lost", "people tracker silent for person_predict s", "camera pointing off; robot 1 "
-                   "keeps min_distance + person_speed x silence from the last known position"),
+                   "keeps the distance in force then from where the person was carried to, growing at "
+                   "fallback_speed by at most max_inflation, never less than the minimum distance, until the "
+                   "tracker is back"),
         SafetyRule("person_margin", "always", "the minimum distance grows by person_sigma_margin standard "
                    "deviations of the estimate (at most 0.2 m), and holds for distance_frame too"),
         SafetyRule("end", "arc length above stop_arc_length", "phase stop: zero velocities"),
@@ -107,7 +109,13 @@ class ContourFollowingRuntime(TaskRuntime):
                       read_only=True),
             Parameter("person_predict", 1.0, "s the tracker's last person is carried along its velocity",
                       read_only=True),
-            Parameter("person_speed", 1.5, "m/s a person may walk while the tracker is silent", read_only=True),
+            Parameter("fallback_speed", SupervisorConfig.fallback_speed, "m/s the distance robot 1 keeps grows at "
+                      "once the tracker's prediction has ended (person_lost): the fastest growth, rounded down, at "
+                      "which robot 2 kept the contact force within 3 N of its goal in an offline closed loop with "
+                      "the drives' acceleration limits (docs/readings.md)", read_only=True),
+            Parameter("max_inflation", SupervisorConfig.max_inflation, "m the distance robot 1 keeps while the "
+                      "tracker is silent grows by at most: the largest growth after which robot 2 still kept the "
+                      "contact force within 3 N of its goal in that closed loop (its reach)", read_only=True),
             Parameter("person_sigma_margin", 2.0, "standard deviations of the person estimate added to the "
                       "minimum distance (at most 0.2 m)"),
             Parameter("distance_frame", "robot1_tool0", "frame whose horizontal distance to the person must stay "
@@ -129,6 +137,8 @@ class ContourFollowingRuntime(TaskRuntime):
         self.contact = False
         self.t_contact: float | None = None
         self.person_lost = False
+        self.fallbacks = 0  # times the tracker's silence outlasted the prediction (person_lost)
+        self.recoveries = 0  # times the tracker came back from it
         self.no_person = True  # until the tracker's first estimate: loops b and c off
         self.contour_hold = False
         self._retreat = False
@@ -161,7 +171,8 @@ class ContourFollowingRuntime(TaskRuntime):
         self._min_distance = float(self.task.params["min_distance"])
         self.sup = Supervisor(SupervisorConfig(ft_timeout=float(p["ft_timeout"]), force_limit=float(p["force_limit"]),
                                                person_predict=float(p["person_predict"]),
-                                               person_speed=float(p["person_speed"])), self._min_distance)
+                                               fallback_speed=float(p["fallback_speed"]),
+                                               max_inflation=float(p["max_inflation"])), self._min_distance)
         self._camera = CameraPriority(float(p["camera_demote_hold"]))
         self._distance_frame = str(p["distance_frame"])
         if self._distance_frame:
@@ -275,7 +286,7 @@ class ContourFollowingRuntime(TaskRuntime):
             self._person_switched = bool(self._person_id)  # another person is now the closest one
             self._person_id = msg.child_frame_id
         step.externals.append(ExternalEstimate(["x_p", "y_p"], pos, vel, cp, cv, stamp))
-        self.sup.person(stamp, pos)
+        self.sup.person(stamp, pos, vel)
         sigma = math.sqrt(max(float(np.max(np.linalg.eigvalsh(0.5 * (cp + cp.T)))), 0.0))
         self._person_margin = min(float(self.params["person_sigma_margin"]) * sigma, 0.2)
 
@@ -322,18 +333,23 @@ class ContourFollowingRuntime(TaskRuntime):
             was_lost = self.person_lost
             self.person_lost, self.no_person = d.person_lost, d.no_person
             self.host.reweigh()
-            if was_lost and not self.person_lost:
+            if self.person_lost:
+                self.fallbacks += 1
+            elif was_lost:
+                self.recoveries += 1
                 self.host.info("people tracker back: loops b and c as configured")
             elif not self.no_person and not self.person_lost:
                 self.host.info("first person estimate: loops b and c as configured")
-        base = d.min_distance if self.person_lost and d.min_distance is not None else self._min_distance
-        task.set_desired("y7", self._y7_bound(base + self._person_margin))
+        # the fallback: its distance, from where the prediction left the person; else the estimate's
+        lost_at = d.person_position if self.person_lost else None
+        base = d.min_distance if lost_at is not None and d.min_distance is not None else self._min_distance
+        task.set_desired("y7", self._y7_bound(base + self._person_margin, lost_at))
         if self._person_switched and step.externals:
             self._person_switched = False
             self._reclose_person(step.externals[-1])
-        if self.person_lost and self.sup.last_person_position is not None:
-            # loop b holds its distance from where the person was last seen (not a predicted drift)
-            step.externals[:] = [ExternalEstimate(["x_p", "y_p"], self.sup.last_person_position, np.zeros(2))]
+        if lost_at is not None:
+            # loop b holds its distance from where the prediction left the person (no further drift)
+            step.externals[:] = [ExternalEstimate(["x_p", "y_p"], lost_at, np.zeros(2))]
 
     def weight_scale(self, constraint: str) -> float:
         loop = LOOP_OF.get(constraint)
@@ -391,7 +407,8 @@ class ContourFollowingRuntime(TaskRuntime):
             path.poses.append(ps)
         self.host.publish("/itasc/contour_estimate", path)
         return {"arc_length_m": self.task.contour.s_total, "camera_demoted": self._camera.demoted,
-                "contact": self.contact}
+                "contact": self.contact, "person_fallback": self.person_lost,
+                "person_fallbacks": self.fallbacks, "person_recoveries": self.recoveries}
 
     def start(self) -> None:
         self.host.publish("/itasc/contact", Bool(data=False))
@@ -409,12 +426,13 @@ class ContourFollowingRuntime(TaskRuntime):
                 self.host.warn("reclose", f"loop {name} did not close for the new closest person: {e}")
         ctl.solver.reset()
 
-    def _y7_bound(self, distance: float) -> float:
-        """The bound on ``y7`` that keeps o1b and ``distance_frame`` ``distance`` [m] from the estimated person
+    def _y7_bound(self, distance: float, person: np.ndarray | None = None) -> float:
+        """The bound on ``y7`` that keeps o1b and ``distance_frame`` ``distance`` [m] from ``person`` (horizontal
+        position [m] in the world; None: the estimated person)
         (:func:`~itasc_core.tasks.contour_following.safety.distance_bound`)."""
         scene = self.task.scene
-        person = (self.sup.last_person_position if self.person_lost and self.sup.last_person_position is not None
-                  else self.controller.ekf.x[self._i_person])
+        if person is None:
+            person = self.controller.ekf.x[self._i_person]
         frame = scene.pose(self._distance_frame)[:2, 3] if self._distance_frame else None
         return distance_bound(distance, scene.pose("workpiece")[:2, 3], frame, person)
 

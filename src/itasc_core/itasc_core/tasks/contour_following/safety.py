@@ -7,9 +7,11 @@ contour task may do:
   along the contour, no pushing: ``y2`` and the penetration ``y3`` commanded at zero velocity, or backing
   off above the limit) instead of pushing blind;
 * people tracker silent: its last estimate is carried along its velocity for at most ``person_predict``
-  seconds; after that loop c is off and loop b keeps robot 1 at the minimum distance from the last known
-  position, inflated by how far a person can have walked since (``person_speed`` x time), until the
-  tracker is back;
+  seconds; after that loop c is off and loop b keeps robot 1 away from where the person was carried to,
+  at the distance in force when the prediction ended, growing at ``fallback_speed`` (at most by
+  ``max_inflation``), until the tracker is back. The kept distance is continuous when the prediction ends
+  and grows no faster than robot 2 can follow robot 1 with the contact kept: a jump to a distance that a
+  walking person might need makes robot 1 flee faster than the probe can follow;
 * no person estimate yet: loops b and c are off (the estimator's prior person is no person at all).
 
 :func:`distance_bound` turns the minimum distance of a frame on robot 1 into the bound on ``y7``.
@@ -28,8 +30,8 @@ class SupervisorConfig:
     ft_timeout: float = 0.1  # s
     force_limit: float = 120.0  # N: contact force magnitude above which the contour task holds
     person_predict: float = 1.0  # s of prediction after the tracker's last estimate
-    person_speed: float = 1.5  # m/s: how fast a person can walk (inflates the minimum distance)
-    max_inflation: float = 2.0  # m: the inflated minimum distance grows no further
+    fallback_speed: float = 0.1  # m/s: how fast the kept distance grows after the prediction
+    max_inflation: float = 1.0  # m: the kept distance grows by no more than this
 
 
 @dataclass
@@ -41,6 +43,9 @@ class Decision:
     person_lost: bool = False
     no_person: bool = False  # no person estimate has arrived yet: loops b and c have nothing to act on
     min_distance: float | None = None  # inflated minimum distance while the person is lost
+    #: while the person is lost: where the prediction left them (the last estimate carried along its velocity
+    #: for ``person_predict`` s), the point the inflated minimum distance is kept from
+    person_position: np.ndarray | None = None
     #: (stable key, text) per fault (the key for throttled logging: the texts carry numbers)
     faults: list[tuple[str, str]] = field(default_factory=list)
 
@@ -54,15 +59,20 @@ class Supervisor:
         self.last_ft: float | None = None
         self.last_person: float | None = None
         self.last_person_position: np.ndarray | None = None
+        self.carried_position: np.ndarray | None = None
         self.force = 0.0
 
     def ft(self, stamp: float, force_magnitude: float) -> None:
         self.last_ft = stamp
         self.force = force_magnitude
 
-    def person(self, stamp: float, position: np.ndarray) -> None:
+    def person(self, stamp: float, position: np.ndarray, velocity: np.ndarray | None = None) -> None:
+        """The tracker's person at ``stamp`` [s]: horizontal ``position`` [m] and ``velocity`` [m/s] in the
+        world (None: standing). Where the prediction leaves them: ``position + person_predict * velocity``."""
         self.last_person = stamp
         self.last_person_position = np.asarray(position, dtype=float).copy()
+        v = np.zeros(2) if velocity is None else np.asarray(velocity, dtype=float)
+        self.carried_position = self.last_person_position + self.config.person_predict * v
 
     def decide(self, now: float) -> Decision:
         c = self.config
@@ -82,10 +92,19 @@ class Supervisor:
             silent = now - self.last_person
             if silent > c.person_predict:
                 d.person_lost = True
-                d.min_distance = min(self.min_distance + c.person_speed * silent, self.min_distance + c.max_inflation)
+                d.person_position = self.carried_position
+                d.min_distance = self.min_distance + self.inflation(silent)
                 d.faults.append(("person_lost", f"people tracker silent for {silent:.1f} s: camera pointing off, "
-                                 f"keeping {d.min_distance:.2f} m from the last known position"))
+                                 f"fallback keeps {d.min_distance:.2f} m from where the person was carried to, "
+                                 f"growing at {c.fallback_speed:g} m/s"))
         return d
+
+    def inflation(self, silent: float) -> float:
+        """How much [m] the fallback adds to the minimum distance after ``silent`` [s] without the tracker:
+        ``min(fallback_speed * (silent - person_predict), max_inflation)``, 0 while the prediction lasts
+        (continuous when it ends: the distance then in force, from the point the person was carried to)."""
+        c = self.config
+        return min(c.fallback_speed * max(silent - c.person_predict, 0.0), c.max_inflation)
 
 
 def distance_bound(distance: float, o1b: np.ndarray, frame: np.ndarray | None, person: np.ndarray) -> float:
