@@ -122,6 +122,19 @@ def test_loops_b_and_c_wait_for_the_first_person_estimate() -> None:
     assert s.decide(3.0).person_lost
 
 
+def test_camera_pointing_resumes_below_the_contact_when_demoted_and_returns_by_its_rule() -> None:
+    """The people tracker back after the fallback: camera 1 may point far off the person, so its rows start
+    one level down and come back only once met in full there for the hold time."""
+    from itasc_core.tasks.contour_following import CameraPriority
+
+    c = CameraPriority(hold=1.0)
+    assert c.demote() and c.demoted
+    assert not c.demote()  # already down
+    assert c.update(0.0, 1.0, [1.0, 0.4], True) is None  # not met one level down yet
+    assert c.update(0.5, 1.0, [1.0, 1.0], True) is None
+    assert c.update(1.5, 1.0, [1.0, 1.0], True) is False and not c.demoted
+
+
 def test_force_direction_without_the_friction_turn() -> None:
     """The solver's z2: a contact force with Coulomb friction against the sliding gives back theta."""
     import math

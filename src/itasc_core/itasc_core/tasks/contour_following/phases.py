@@ -123,6 +123,15 @@ class CameraPriority:
         self.demoted = False
         self._met_since: float | None = None
 
+    def demote(self) -> bool:
+        """Demote the camera rows now, whatever the last solve (the people tracker back after the fallback:
+        camera 1 may point far off the person, and the primary level's first steps would trade the contact
+        for it); True if they were not demoted yet. They return by :meth:`update`'s rule."""
+        if self.demoted:
+            return False
+        self.demoted, self._met_since = True, None
+        return True
+
     def update(self, t: float, scale: float, level_scale: list[float], may_demote: bool) -> bool | None:
         """After a step at time ``t`` whose top level was scaled by ``scale`` (each level's fraction in
         ``level_scale``): True to demote the camera rows now, False to promote them back, None to keep

@@ -33,7 +33,13 @@ from itasc_core.runtime import (
 )
 from itasc_core.tasks.contour_following.controller import make_controller
 from itasc_core.tasks.contour_following.model import CAMERA_ROWS, build, load_config
-from itasc_core.tasks.contour_following.phases import APPROACH, CONTOUR, CameraPriority, apply_camera_priority
+from itasc_core.tasks.contour_following.phases import (
+    APPROACH,
+    CONTOUR,
+    CameraPriority,
+    apply_camera_priority,
+    set_camera_level,
+)
 from itasc_core.tasks.contour_following.safety import Supervisor, SupervisorConfig, distance_bound
 from itasc_core.tasks.contour_following.sensors import (
     bias_file,
@@ -88,8 +94,8 @@ class ContourFollowingRuntime(TaskRuntime):
         SafetyRule("no_person", "no person estimate yet", "loops b and c off"),
         SafetyRule("person_lost", "people tracker silent for person_predict s", "camera pointing off; robot 1 "
                    "keeps the distance in force then from where the person was carried to, growing at "
-                   "fallback_speed by at most max_inflation, never less than the minimum distance, until the "
-                   "tracker is back"),
+                   "fallback_speed by at most max_inflation, never less than the minimum distance; the tracker "
+                   "back: camera pointing below the contact until it fits"),
         SafetyRule("person_margin", "always", "the minimum distance grows by person_sigma_margin standard "
                    "deviations of the estimate (at most 0.2 m), and holds for distance_frame too"),
         SafetyRule("end", "arc length above stop_arc_length", "phase stop: zero velocities"),
@@ -337,7 +343,11 @@ class ContourFollowingRuntime(TaskRuntime):
                 self.fallbacks += 1
             elif was_lost:
                 self.recoveries += 1
-                self.host.info("people tracker back: loops b and c as configured")
+                if self._camera.demote():  # from wherever the fallback left camera 1: below the contact
+                    set_camera_level(task, True)
+                    ctl.solver.reset()
+                self.host.info("people tracker back: loops b and c as configured, camera pointing below the "
+                               "contact until it fits")
             elif not self.no_person and not self.person_lost:
                 self.host.info("first person estimate: loops b and c as configured")
         # the fallback: its distance, from where the prediction left the person; else the estimate's
