@@ -21,6 +21,7 @@ from itasc_core.controller import ExternalEstimate, Reading
 from itasc_core.description import cell
 from itasc_core.model.chains import invert
 from itasc_core.model.robots import RobotScene
+from itasc_core.runtime import _Quiet
 from itasc_core.tasks import contour_following as cf
 
 K = 5000.0
@@ -246,3 +247,107 @@ def test_reported_arc_length_and_contour_in_the_workpiece_frame(experiment1):
     assert pts.shape == (len(task.contour.path), 3)
     # the plane estimate moves the points out of z = 0 of the modelled frame by about h_u (2 mm)
     assert np.abs(pts[:, 2]).max() < 0.01 and np.abs(pts[:, 2]).mean() > 5e-4
+
+
+class _Host(_Quiet):
+    """What the solver node does for a runtime offline: the effective weights (configured x the runtime's
+    supervision, as the node's ``reweigh``); publications and logs are dropped."""
+
+    def __init__(self, runtime) -> None:
+        self.runtime = runtime
+        self.configured: dict[str, float] = {}
+
+    def reweigh(self) -> None:
+        task = self.runtime.task
+        for name, w in self.configured.items():
+            task.set_weight(name, w * self.runtime.weight_scale(name))
+
+
+def _odometry(est: ExternalEstimate, stamp: float):
+    """The tracker's closest person as it publishes it (/people/closest)."""
+    from nav_msgs.msg import Odometry
+
+    from itasc_core.node_shell import to_stamp
+
+    msg = Odometry()
+    msg.header.frame_id, msg.header.stamp, msg.child_frame_id = "world", to_stamp(stamp), "person_1"
+    msg.pose.pose.position.x, msg.pose.pose.position.y = (float(v) for v in est.value)
+    msg.twist.twist.linear.x, msg.twist.twist.linear.y = (float(v) for v in est.velocity)
+    cp, cv = np.zeros((6, 6)), np.zeros((6, 6))
+    cp[:2, :2], cv[:2, :2] = est.cov_pos, est.cov_vel
+    msg.pose.covariance, msg.twist.covariance = cp.ravel().tolist(), cv.ravel().tolist()
+    return msg
+
+
+def run_outage(person_xy, silent=(4.0, 12.0), duration: float = 15.0, period: float = 0.004,
+               **params) -> dict[str, np.ndarray]:
+    """The paper's task's runtime (its supervision, fallback and camera priority; ``params`` override its
+    parameters, e.g. ``fallback_speed``) on the true cell with the sim's calibration errors and drives: each
+    joint's velocity moves towards the command at most by its acceleration limit (1 ms steps), the solver
+    within ``acceleration_share`` 0.7 of those limits. One person stands at ``person_xy`` [m]; the tracker is
+    silent from ``silent[0]`` to ``silent[1]`` [s]. Returns per period: time ``t`` [s], the true contact force
+    ``force`` [N] (K x penetration, 0 without contact), ``distance`` [m] of robot 1's flange from the person and
+    ``lost`` (the fallback in force)."""
+    from itasc_core.control.drive_limits import DriveLimits, commanded_acceleration
+    from itasc_core.runtime import StepInputs
+    from itasc_core.tasks.contour_following.runtime import ACCELERATION_LIMITS, ContourFollowingRuntime
+
+    person = np.asarray(person_xy, dtype=float)
+    true = TrueCell(plane_error=(0.0, 0.0, 0.002, 0.005, -0.005, 0.0),
+                    robot2_error=(0.004, -0.012, 0.006, 0.0, 0.0, 0.008), person=lambda t: (person, np.zeros(2)))
+    rt = ContourFollowingRuntime()
+    rt.params.update(params)
+    rt.host = host = _Host(rt)
+    model = RobotScene.from_cell()
+    rt.build(model)
+    ctl = rt.controller
+    ctl.task.contour.set_curvature(1.0 / CIRCLE_R)
+    host.configured = {c.name: c.weight for c in ctl.task.constraints}
+    host.reweigh()
+    limits = np.asarray(ACCELERATION_LIMITS)
+    drive = ctl.drive_limits = DriveLimits.for_scene(model, commanded_acceleration(list(limits), 0.7, 12),
+                                                     period=period)
+    sensor_model = RobotScene.from_cell()
+    q, qdot = cell.nominal_posture(), np.zeros(12)
+    log: dict[str, list] = {"t": [], "force": [], "distance": [], "lost": []}
+    for k in range(int(round(duration / period))):
+        t = k * period
+        g, readings, est = true.sensors(q, t, sensor_model)
+        rt.q = q
+        step = StepInputs(readings=list(readings))
+        rt.sup.ft(t, next(r.value for r in readings if r.name == "z1"))  # the F/T watchdog's arrival
+        if not silent[0] <= t < silent[1]:
+            rt.on_inputs([("person", t, _odometry(est, t))], step)
+        rt.supervise(t)
+        rt.before_step(t, step)
+        drive.prepare(q, qdot, t)
+        res = ctl.step(t, q, step.readings, step.externals)
+        assert not res.fault, res.fault
+        rt.after_step(t, res)
+        command = drive.command(res.qdot, res.solved)
+        for _ in range(int(round(period / 0.001))):  # the sim's drives
+            dv = np.clip(command - qdot, -limits * 0.001, limits * 0.001)
+            q, qdot = q + 0.001 * (qdot + 0.5 * dv), qdot + dv
+        true.scene.update(q)
+        log["t"].append(t)
+        log["force"].append(K * max(g["penetration"], 0.0))
+        log["distance"].append(float(np.hypot(*(true.scene.pose("robot1_tool0")[:2, 3] - person))))
+        log["lost"].append(rt.person_lost)
+    return {k: np.asarray(v) for k, v in log.items()}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("person_xy", [(1.5, -0.8), (0.4, -0.9)])
+def test_the_tracker_fallback_grows_no_faster_than_robot_2_keeps_the_contact(person_xy):
+    """The cases ``fallback_speed``'s and ``max_inflation``'s defaults are chosen on (docs/readings.md): a
+    person standing to the right or the left in front of robot 1, the tracker silent for 14 s. Robot 1 retreats
+    from where the person was last seen until the growth is capped, and with the tracker back its camera
+    pointing resumes below the contact. The true force stays within 3 N of 30 N while the fallback is in force
+    (what the defaults are chosen by) and within 5 N while camera pointing returns afterwards."""
+    log = run_outage(person_xy, silent=(4.0, 18.0), duration=20.0)
+    lost = np.flatnonzero(log["lost"])
+    assert lost.size and log["t"][lost[0]] == pytest.approx(5.0, abs=0.01) and log["t"][lost[-1]] < 18.0
+    error = np.abs(log["force"] - 30.0)
+    assert error[(log["t"] >= 3.0) & (log["t"] < 18.0)].max() <= 3.0
+    assert error[log["t"] >= 18.0].max() <= 5.0
+    assert log["distance"][-1] - log["distance"][lost[0]] > 0.1  # the fallback's growth made robot 1 retreat
