@@ -122,6 +122,23 @@ def test_loops_b_and_c_wait_for_the_first_person_estimate() -> None:
     assert s.decide(3.0).person_lost
 
 
+def test_nobody_in_view_is_no_outage_but_a_silent_tracker_is() -> None:
+    s = _sup()
+    s.person(1.0, np.array([2.0, -2.0]))
+    s.people(1.0, 1)  # the same scan: its closest person and its people
+    s.people(1.1, 0)  # the person left the view; the tracker scans on
+    s.people(2.4, 0)
+    d = s.decide(2.5)
+    assert d.no_person and not d.person_lost and "person_lost" not in dict(d.faults)
+    s.person(3.0, np.array([1.5, -1.0]))
+    s.people(3.0, 1)
+    assert not s.decide(3.1).no_person  # back in view
+    d = s.decide(4.5)  # neither scans nor estimates since 3.0: the tracker is silent
+    assert d.person_lost and not d.no_person
+    s.people(4.4, 0)
+    assert s.decide(4.5).no_person  # its scans again, empty: nobody, not an outage
+
+
 def test_camera_pointing_resumes_below_the_contact_when_demoted_and_returns_by_its_rule() -> None:
     """The people tracker back after the fallback: camera 1 may point far off the person, so its rows start
     one level down and come back only once met in full there for the hold time."""

@@ -74,6 +74,9 @@ class ContourFollowingRuntime(TaskRuntime):
         Input("tangent", "/contour/tangent", "geometry_msgs/msg/Vector3Stamped",
               "z3 (theta, from camera 2's tangent angle) and the contour's curvature (x angle, y curvature, "
               "z confidence)", qos="reliable", order=3),
+        Input("people", "/people/poses", "geometry_msgs/msg/PoseArray",
+              "the tracker's people of every scan: its heartbeat (an empty one after the last closest person: "
+              "nobody in view, loops b and c off, no fallback)", qos="reliable", order=4),
     )
     publications = (
         Publication("/itasc/contact", "std_msgs/msg/Bool", "contact established (the vision starts tracking)",
@@ -91,7 +94,8 @@ class ContourFollowingRuntime(TaskRuntime):
         SafetyRule("force_limit", "contact force above force_limit", "the contour task backs off at retreat_speed"),
         SafetyRule("laser_silent", "no laser distance reading for laser_timeout s (silent, or no echo)",
                    "loop d's plane coordinates held at their last estimate (at 0 before the first reading)"),
-        SafetyRule("no_person", "no person estimate yet", "loops b and c off"),
+        SafetyRule("no_person", "no person estimate yet, or the tracker's latest scan shows nobody",
+                   "loops b and c off"),
         SafetyRule("person_lost", "people tracker silent for person_predict s", "camera pointing off; robot 1 "
                    "keeps the distance in force then from where the person was carried to, growing at "
                    "fallback_speed by at most max_inflation, never less than the minimum distance; the tracker "
@@ -154,6 +158,7 @@ class ContourFollowingRuntime(TaskRuntime):
         self._last_force_ft: np.ndarray | None = None
         self._decision = None
         self._handlers = {"ft": self._on_ft, "range": self._on_range, "person": self._on_person,
+                          "people": self._on_people,
                           "tangent": self._on_tangent}
         self._steps = 0
 
@@ -296,6 +301,9 @@ class ContourFollowingRuntime(TaskRuntime):
         sigma = math.sqrt(max(float(np.max(np.linalg.eigvalsh(0.5 * (cp + cp.T)))), 0.0))
         self._person_margin = min(float(self.params["person_sigma_margin"]) * sigma, 0.2)
 
+    def _on_people(self, stamp: float, msg: Any, step: StepInputs) -> None:
+        self.sup.people(stamp, len(msg.poses))
+
     def _on_tangent(self, stamp: float, msg: Any, step: StepInputs) -> None:
         angle, kappa, conf = msg.vector.x, msg.vector.y, msg.vector.z
         p = self.params
@@ -349,7 +357,9 @@ class ContourFollowingRuntime(TaskRuntime):
                 self.host.info("people tracker back: loops b and c as configured, camera pointing below the "
                                "contact until it fits")
             elif not self.no_person and not self.person_lost:
-                self.host.info("first person estimate: loops b and c as configured")
+                self.host.info("person estimate: loops b and c as configured")
+            elif self.no_person:
+                self.host.info("nobody in view: loops b and c off")
         # the fallback: its distance, from where the prediction left the person; else the estimate's
         lost_at = d.person_position if self.person_lost else None
         base = d.min_distance if lost_at is not None and d.min_distance is not None else self._min_distance

@@ -12,7 +12,9 @@ contour task may do:
   ``max_inflation``), until the tracker is back. The kept distance is continuous when the prediction ends
   and grows no faster than robot 2 can follow robot 1 with the contact kept: a jump to a distance that a
   walking person might need makes robot 1 flee faster than the probe can follow;
-* no person estimate yet: loops b and c are off (the estimator's prior person is no person at all).
+* no person estimate yet, or the tracker's latest scan (``/people/poses``, every scan) shows nobody since its
+  last estimate: loops b and c are off (nobody in view is no outage: the tracker publishes a closest person
+  only while it tracks one, and a fallback would make robot 1 back away from nobody).
 
 :func:`distance_bound` turns the minimum distance of a frame on robot 1 into the bound on ``y7``.
 """
@@ -60,6 +62,8 @@ class Supervisor:
         self.last_person: float | None = None
         self.last_person_position: np.ndarray | None = None
         self.carried_position: np.ndarray | None = None
+        self.last_scan: float | None = None
+        self.scan_people = 0
         self.force = 0.0
 
     def ft(self, stamp: float, force_magnitude: float) -> None:
@@ -74,6 +78,17 @@ class Supervisor:
         v = np.zeros(2) if velocity is None else np.asarray(velocity, dtype=float)
         self.carried_position = self.last_person_position + self.config.person_predict * v
 
+    def people(self, stamp: float, count: int) -> None:
+        """The tracker's people of one scan at ``stamp`` [s] (``count`` of them): its heartbeat."""
+        self.last_scan = stamp
+        self.scan_people = count
+
+    def nobody_in_view(self, now: float) -> bool:
+        """The tracker is alive (a scan's people within ``person_predict`` s of ``now`` [s]) and its latest scan,
+        newer than its last person estimate, shows nobody."""
+        return (self.last_scan is not None and now - self.last_scan <= self.config.person_predict
+                and self.scan_people == 0 and (self.last_person is None or self.last_scan > self.last_person))
+
     def decide(self, now: float) -> Decision:
         c = self.config
         d = Decision()
@@ -86,7 +101,7 @@ class Supervisor:
             d.retreat = True
             d.faults.append(("force_limit", f"contact force {self.force:.0f} N above the {c.force_limit:.0f} N "
                              "limit: contour task backs off"))
-        if self.last_person is None:
+        if self.last_person is None or self.nobody_in_view(now):
             d.no_person = True
         else:
             silent = now - self.last_person
