@@ -72,6 +72,21 @@ def record_inputs(out: Path, duration: float) -> Path:
     return out / "bag"
 
 
+def input_options(parser, record_duration: float) -> None:
+    """The options of a benchmark that replays experiment 1's solver inputs into a solver process: ``--bag``,
+    ``--record-duration`` (default ``record_duration`` sim seconds) and ``--solver-cmd``."""
+    parser.add_argument("--bag", type=Path, default=None, help="a bag with the solver's inputs")
+    parser.add_argument("--record-duration", type=float, default=record_duration,
+                        help="sim seconds of experiment 1 to record when there is no bag yet")
+    parser.add_argument("--solver-cmd", default=str(VENV_BIN / "itasc-solver"), help="the node's command")
+
+
+def input_bag(args, inputs: Path) -> Path:
+    """``--bag``, else the bag recorded in ``inputs`` (recorded now if there is none yet)."""
+    bag = args.bag or inputs / "bag"
+    return bag if bag.exists() else record_inputs(inputs, args.record_duration)
+
+
 def _stamp(data: bytes) -> float:
     """The header stamp of a CDR message whose first field is a std_msgs/Header."""
     if data[1] != 1:
@@ -252,18 +267,13 @@ def bench_step(steps: int) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--bag", type=Path, default=None, help="a bag with the solver's inputs")
-    parser.add_argument("--record-duration", type=float, default=16.0,
-                        help="sim seconds of experiment 1 to record when there is no bag yet")
+    input_options(parser, 16.0)
     parser.add_argument("--steps", type=int, default=0, help="control periods to replay (0: the whole bag)")
     parser.add_argument("--warmup", type=int, default=250, help="periods before the measurement starts")
-    parser.add_argument("--solver-cmd", default=str(VENV_BIN / "itasc-solver"), help="the node's command")
     parser.add_argument("--profile", type=Path, default=None, help="py-spy's collapsed stacks of the node here")
     args = parser.parse_args()
 
-    bag = args.bag or INPUTS / "bag"
-    if not bag.exists():
-        bag = record_inputs(INPUTS, args.record_duration)
+    bag = input_bag(args, INPUTS)
     types, periods = load_periods(bag)
     if args.steps:
         periods = periods[: args.warmup + args.steps]
