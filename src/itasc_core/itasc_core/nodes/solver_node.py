@@ -11,6 +11,7 @@ their desired values, the uncertainty estimate and ``/diagnostics``. It knows no
 from __future__ import annotations
 
 import argparse
+import bisect
 import math
 import sys
 import time
@@ -362,20 +363,33 @@ class SolverNode(Node):
 
     def _queue_callback(self, key: str, order: int):
         """The callback of input ``key``: only queued; :meth:`_drain` hands the queue to the runtime at the
-        step, in stamp order, so the step's result does not depend on the order DDS delivered them (replay)."""
+        step, in stamp order, so the step's result does not depend on the order DDS delivered them (replay).
+
+        The queue (``_inbox``, in stamp order) holds at most :data:`INBOX_DEPTH` messages of all inputs. One
+        more drops one, counted on ``/diagnostics`` under its input (``warnings.<key>_dropped``) and logged
+        at most once a second: stepping on joint states, the one stamped latest (the furthest from its step:
+        a flood stamped ahead of the joint states, a publisher on another clock, must not push out the
+        readings due now); on the timer, the oldest (as a keep-last reader does)."""
         def queue(msg) -> None:
             stamp = stamp_of(msg)
-            self._inbox.append((self._now() if stamp is None else stamp, order, key, msg))
+            inbox = self._inbox
+            bisect.insort(inbox, (self._now() if stamp is None else stamp, order, key, msg), key=_stamp_key)
+            if len(inbox) > INBOX_DEPTH:
+                t, _, k, _ = inbox.pop() if self.step_on_js else inbox.pop(0)
+                topic = next((inp.topic for inp in self.runtime.inputs if inp.key == k), k)
+                self.warn(f"{k}_dropped", f"{topic}: {INBOX_DEPTH} messages already wait for their step: the "
+                          f"{'latest' if self.step_on_js else 'oldest'} (stamp {t:.3f} s) dropped; a flood, or "
+                          "stamps ahead of the joint states")
         return queue
 
     def _drain(self, t: float) -> list[tuple[str, float, Any]]:
         """The queued messages stamped before ``t`` (all of them when stepping on a timer), in stamp order."""
         if self.step_on_js:
-            ready = [x for x in self._inbox if x[0] < t]
-            self._inbox = [x for x in self._inbox if x[0] >= t]
+            n = bisect.bisect_left(self._inbox, t, key=_stamp_key)
+            ready, self._inbox = self._inbox[:n], self._inbox[n:]
         else:
             ready, self._inbox = self._inbox, []
-        ready.sort(key=lambda x: (x[0], x[1]))
+        ready.sort(key=lambda x: (x[0], x[1]))  # equal stamps in the inputs' order
         return [(key, stamp, msg) for stamp, _, key, msg in ready]
 
     # ------------------------------------------------------------------ services and parameters
@@ -569,6 +583,16 @@ class SolverNode(Node):
             self._publish_commands(np.zeros(self.n))
         except Exception:  # noqa: BLE001 - the context may already be gone at Ctrl-C
             pass
+
+
+#: messages of all inputs that may wait for their step (:meth:`SolverNode._queue_callback`): seconds of the
+#: paper's task's inputs (F/T 250, range 50, person 25, tangent 10 a second)
+INBOX_DEPTH = 1000
+
+
+def _stamp_key(item: tuple) -> float:
+    """The stamp [s] of an ``_inbox`` entry ``(stamp, order, key, msg)``: the queue's sort key."""
+    return item[0]
 
 
 def _doubles(values) -> array:
