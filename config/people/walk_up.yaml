@@ -11,4 +11,4 @@ persons:
       - {xy: [1.1, -3.1], pause: 6.0}
       - {xy: [0.9, -1.0], speed: 0.6, pause: 9.0}    # there at 9.5 s
       - {xy: [1.2, -2.8], speed: 1.0, pause: 0.2}
-      - {xy: [0.9, -1.0], speed: 0.45}               # from 20.5 s, there again at 24.6 s
+      - {xy: [0.9, -1.0], speed: 0.5}                # from 20.5 s, there again at 24.2 s

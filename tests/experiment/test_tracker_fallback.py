@@ -38,11 +38,12 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 MIN_DISTANCE = 0.7  # m, config/task_contour_following.yaml's min_distance
 #: the first kill [s of sim time]: 1 s before the person is there (9.5 s)
 FIRST_KILL = 8.5
-#: the second: while they walk up again (from 20.5 s, there at 24.6 s), at this time or, if the tracker
+#: the second: while they walk up again (from 20.5 s, there at 24.2 s), at this time or, if the tracker
 #: started again took longer to be back, 1 s after the solver had its person again; at the latest then
 SECOND_KILL = (21.7, 23.5)
 DOWN = 8.0  # s from a kill to the start again
 DURATION = 36.0  # s of sim time
+RTF = 0.6  # the sim's real-time factor (lockstep too)
 SETTLE = 3.0  # s after first contact: the approach's rise to 30 N done
 TOPICS = ["/tf", "/tf_static", "/sim/ground_truth/contour", "/sim/ground_truth/people", "/clock", "/diagnostics",
           "/itasc/desired", "/people/closest"]
@@ -73,7 +74,10 @@ def fallback_run(ros_env: dict[str, str], tmp_path_factory: pytest.TempPathFacto
         tracker = launch(TRACKER, name="tracker")
         rec, solver = start_recorder_and_solver(launch, bag, TOPICS)
         sim = launch([str(VENV_BIN / "itasc-sim-bridge"), "--duration", str(DURATION), "--ros-args",
-                      "--params-file", str(CONFIG / "sim.yaml"), "-p", "lockstep:=true", "-p", "real_time_factor:=0.0",
+                      "--params-file", str(CONFIG / "sim.yaml"), "-p", "lockstep:=true",
+                      # sim time at most 0.6 of wall time: a tracker started again needs a few wall seconds
+                      # (imports, the URDF, discovery) to be back before the second kill
+                      "-p", f"real_time_factor:={RTF}",
                       "-p", "wait_for_subscribers:=1", "-p", "people_scenario:=walk_up",
                       "-p", "rates.camera1:=0.0", "-p", "rates.camera2:=0.0"], name="sim")
         close, sim_time = sim_time_reader("fallback_test_clock")
@@ -159,9 +163,11 @@ def test_the_fallback_keeps_a_continuous_distance_is_named_and_recovers(fallback
         fallback = [(t, pattern.search(msg)) for t, msg in window]
         first = next((t for t, m in fallback if m), math.inf)
         assert killed + 1.0 < first < killed + 2.5, window  # predicted for 1 s after the last estimate
-        # the fallback lasts while the tracker is away and ends once it is back (by the recorder: a little late)
+        # the fallback lasts while the tracker is away and ends once it is back: by the recorder's first estimate
+        # of the restarted tracker, seen on 1 Hz diagnostics; each subscriber matches the new publisher on its
+        # own, and the solver's match was seen up to 2.5 s of sim time after the recorder's
         ended = next((t for t, m in fallback if t > first and not m), math.inf)
-        assert again < ended <= back + 1.5, f"fallback ended at {ended} s, the tracker back at {back:.2f} s: {window}"
+        assert again < ended <= back + 3.5, f"fallback ended at {ended} s, the tracker back at {back:.2f} s: {window}"
         assert all(m for t, m in fallback if first <= t < ended) and not any(m for t, m in fallback if t > ended), (
             window)
         for _, m in fallback:

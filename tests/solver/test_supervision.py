@@ -137,6 +137,8 @@ def test_nobody_in_view_is_no_outage_but_a_silent_tracker_is() -> None:
     assert d.person_lost and not d.no_person
     s.people(4.4, 0)
     assert s.decide(4.5).no_person  # its scans again, empty: nobody, not an outage
+    d = s.decide(5.9)  # and silent again: the fallback counts from its last scan, not from the estimate at 3.0
+    assert d.person_lost and d.min_distance == pytest.approx(0.7 + 0.1 * (5.9 - 4.4 - 1.0))
 
 
 def test_camera_pointing_resumes_below_the_contact_when_demoted_and_returns_by_its_rule() -> None:

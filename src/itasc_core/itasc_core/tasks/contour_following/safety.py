@@ -104,7 +104,8 @@ class Supervisor:
         if self.last_person is None or self.nobody_in_view(now):
             d.no_person = True
         else:
-            silent = now - self.last_person
+            # silent since the tracker was last heard: its last estimate, or a later scan showing nobody
+            silent = now - max(self.last_person, -math.inf if self.last_scan is None else self.last_scan)
             if silent > c.person_predict:
                 d.person_lost = True
                 d.person_position = self.carried_position
