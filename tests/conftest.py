@@ -213,8 +213,15 @@ def true_contact_of(bag: Path):
 
 def declared_parameters(make_node) -> set[str]:
     """The names of the ROS parameters the node ``make_node()`` declares, besides ROS's own (``use_sim_time``,
-    ``qos_overrides.*``); the node is made in a context of its own and destroyed again (with its ``close()``
-    or ``scene.close()``, if it has one)."""
+    ``qos_overrides.*``)."""
+    return set(parameters_changeable(make_node))
+
+
+def parameters_changeable(make_node) -> dict[str, bool]:
+    """The ROS parameters the node ``make_node()`` declares, besides ROS's own (``use_sim_time``,
+    ``qos_overrides.*``), each with whether the running node takes a change of it (set again to its own
+    value: a read-at-start-up parameter is refused). The node is made in a context of its own and destroyed
+    again (with its ``scene.close()``, if it has one)."""
     import rclpy
     import rclpy.node
 
@@ -226,7 +233,8 @@ def declared_parameters(make_node) -> set[str]:
         rclpy.node.Node.__init__ = lambda self, name, **kw: init(self, name, context=context, **kw)
         node = make_node()
         ros_own = {"use_sim_time", "start_type_description_service"}
-        return {n for n in node._parameters if n not in ros_own and not n.startswith("qos_overrides.")}
+        names = [n for n in node._parameters if n not in ros_own and not n.startswith("qos_overrides.")]
+        return {n: node.set_parameters([node.get_parameter(n)])[0].successful for n in names}
     finally:
         rclpy.node.Node.__init__ = init
         if node is not None:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import pytest
-from conftest import assert_config_lists_declared, assert_help_lists, help_line_of
+from conftest import assert_config_lists_declared, assert_help_lists, help_line_of, parameters_changeable
 
 from itasc_sim_bridge.config import DEFAULTS, DOCS, parameter_table
 
@@ -23,3 +23,12 @@ def test_every_declared_parameter_is_in_the_config_file() -> None:
 def test_help_lists_every_parameter_with_unit_and_default() -> None:
     out = assert_help_lists("itasc-sim-bridge", parameter_table())
     assert help_line_of(out, "rates.<camera>") is not None  # the further cameras of another cell
+
+
+@pytest.mark.ros
+def test_a_change_of_any_parameter_while_running_is_refused() -> None:
+    """The sim reads every parameter at start-up: ``ros2 param set`` is refused, not taken and ignored."""
+    from itasc_sim_bridge.node import SimBridge
+
+    changeable = parameters_changeable(SimBridge)
+    assert set(changeable) >= set(DEFAULTS) and not any(changeable.values()), [n for n, ok in changeable.items() if ok]

@@ -159,7 +159,7 @@ def _make_node():
     from sensor_msgs.msg import CameraInfo, Image
     from std_msgs.msg import Bool
 
-    from itasc_core.node_shell import OVERRIDABLE, Throttle, qos
+    from itasc_core.node_shell import OVERRIDABLE, Throttle, descriptor, qos
 
     sensor_in = qos("sensor", depth=1)  # only the newest image is kept
     sensor_out = qos("sensor")
@@ -169,8 +169,8 @@ def _make_node():
     class ContourEstimatorNode(Node):
         def __init__(self) -> None:
             super().__init__("contour_estimator")
-            def d(name: str):
-                return self.declare_parameter(name, PARAMETERS[name][0])
+            def d(name: str):  # every one read at start-up: a change while it runs is refused
+                return self.declare_parameter(name, PARAMETERS[name][0], descriptor())
 
             self.p_contact = d("contact_pixel").value
             self.p_seed = d("seed_pixel").value

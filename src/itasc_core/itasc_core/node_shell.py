@@ -9,6 +9,7 @@
 - :func:`stamp_fault`: whether a message's stamp is ahead of the clock, a
   duplicate or older than the last one taken; :func:`clock_restarted`:
   whether it and the node's clock went back (a sim or bag started again);
+- :func:`descriptor`: a parameter read at start-up only (refused while running) or changeable;
 - :func:`parameter_help`: the ``--help`` table of a node's parameters;
 - :func:`run`: the body of a node's ``main()``, and :func:`exit_status` of a ``SystemExit``.
 
@@ -212,6 +213,17 @@ def clock_restarted(stamp: float, last: float | None, now: float) -> bool:
     restart; nor is anything before the first message taken (``last`` None) or a non-finite stamp.
     """
     return last is not None and stamp < last - CLOCK_RESTART and now < last - CLOCK_RESTART
+
+
+def descriptor(runtime: bool = False, dynamic_typing: bool = False) -> Any:
+    """A new ``ParameterDescriptor`` for one parameter: read-only ("read at start-up") unless the node acts
+    on changes of it while it runs (``runtime``), so that ``ros2 param set`` of a start-up parameter is
+    refused instead of taken and ignored; ``dynamic_typing`` for a value whose type a default cannot fix
+    (an empty list, a number or a string)."""
+    from rcl_interfaces.msg import ParameterDescriptor
+
+    return ParameterDescriptor(read_only=not runtime, dynamic_typing=dynamic_typing,
+                               description="" if runtime else "read at start-up")
 
 
 def parameter_help(table: dict[str, tuple[Any, str, str]], title: str) -> str:

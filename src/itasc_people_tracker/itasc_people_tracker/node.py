@@ -73,6 +73,8 @@ PARAMETERS: dict[str, tuple[object, str, str]] = {
     "ignore_regions": ([], "m", "[x, y, r, ...] world circles whose scan points are never persons ([]: none)"),
     "max_stamp_ahead": (0.5, "s", "a scan stamped further ahead of the node's clock is refused"),
 }
+#: the parameters the node acts on while it runs (the others are read at start-up: a change is refused)
+RUNTIME = ("scanner_pose", "closest_to", "ignore_regions", "background_threshold", "reference_timeout")
 
 
 def parameter_help() -> str:
@@ -102,13 +104,13 @@ def _make_node():
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from geometry_msgs.msg import Point, PointStamped, Pose, PoseArray, Quaternion
     from nav_msgs.msg import Odometry
-    from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
+    from rcl_interfaces.msg import SetParametersResult
     from rclpy.node import Node
     from sensor_msgs.msg import JointState, LaserScan
     from std_msgs.msg import String
     from visualization_msgs.msg import Marker, MarkerArray
 
-    from itasc_core.node_shell import OVERRIDABLE, Throttle, qos, stamp_fault
+    from itasc_core.node_shell import OVERRIDABLE, Throttle, descriptor, qos, stamp_fault
 
     sensor_qos = qos("sensor")
     reliable_qos = qos("reliable")
@@ -119,8 +121,8 @@ def _make_node():
             super().__init__("people_tracker")
             for name, (default, _, _) in PARAMETERS.items():
                 # dynamic typing: an empty list (no regions) has no element type to infer a DOUBLE_ARRAY from
-                self.declare_parameter(name, default, ParameterDescriptor(dynamic_typing=True)
-                                       if name == "ignore_regions" else ParameterDescriptor())
+                self.declare_parameter(name, default, descriptor(runtime=name in RUNTIME,
+                                                                 dynamic_typing=name == "ignore_regions"))
             g = lambda name: self.get_parameter(name).value  # noqa: E731
             pose = self._pose(g("scanner_pose"))
             xy = self._xy(g("closest_to"))

@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 
-from itasc_core.node_shell import Throttle, exit_status, parameter_help, qos, run, split_ros_args
+from itasc_core.node_shell import Throttle, descriptor, exit_status, parameter_help, qos, run, split_ros_args
 from itasc_sim_bridge.config import CAMERA_RATE, parameter_table
 
 USAGE = """usage: itasc-sim-bridge [--duration S] [--help] [--ros-args --params-file config/sim.yaml ...]
@@ -125,17 +125,16 @@ class SimBridge(Node):
 
     def __init__(self, duration: float | None = None):
         """``duration``: sim seconds to run (overrides the ``duration`` parameter; 0 = until Ctrl-C)."""
-        from rcl_interfaces.msg import ParameterDescriptor
-
         from itasc_sim_bridge.config import DEFAULTS, cell_parameters, merge
         from itasc_sim_bridge.scene import Scene
 
         super().__init__("sim_bridge")
-        dyn = ParameterDescriptor(dynamic_typing=True)
-        values = {k: self.declare_parameter(k, v, dyn).value for k, v in DEFAULTS.items()}
+        # every one read at start-up (a descriptor each: rclpy writes the parameter's name into it)
+        values = {k: self.declare_parameter(k, v, descriptor(dynamic_typing=True)).value for k, v in DEFAULTS.items()}
         # the cell's own parameters (the rates of cameras other than camera1 and camera2)
         extra = cell_parameters(str(values["cell_config"]))
-        values.update({k: self.declare_parameter(k, v, dyn).value for k, v in extra.items()})
+        values.update({k: self.declare_parameter(k, v, descriptor(dynamic_typing=True)).value
+                       for k, v in extra.items()})
         self.params = prm = merge(values, extra)
         if duration is not None:
             prm["duration"] = duration

@@ -24,7 +24,16 @@ import numpy as np
 from rclpy.node import Node
 
 from itasc_core.control.drive_limits import DriveLimits, commanded_acceleration, share_of
-from itasc_core.node_shell import OVERRIDABLE, Throttle, clock_restarted, qos, run, split_ros_args, stamp_fault
+from itasc_core.node_shell import (
+    OVERRIDABLE,
+    Throttle,
+    clock_restarted,
+    descriptor,
+    qos,
+    run,
+    split_ros_args,
+    stamp_fault,
+)
 from itasc_core.runtime import StepInputs, TaskRuntime, stamp_of
 from itasc_core.supervision import JointStateWatchdog
 
@@ -198,10 +207,7 @@ class SolverNode(Node):
         ``read_only``); later calls (a task reset) read its present value."""
         if self.has_parameter(name):
             return self.get_parameter(name)
-        from rcl_interfaces.msg import ParameterDescriptor
-
-        fixed = ParameterDescriptor(read_only=True, description="read at start-up") if read_only else None
-        return self.declare_parameter(name, value, fixed)
+        return self.declare_parameter(name, value, descriptor(runtime=not read_only))
 
     def _own(self, name: str, default: Any = None) -> Any:
         """One of the node's own :data:`PARAMETERS` (``default``: the task's value instead of the table's)."""
