@@ -4,7 +4,7 @@ Runs the experiment launcher for ``--duration`` sim seconds on a DDS domain of i
 discovery, and while it runs samples each node process's CPU time from ``/proc`` (the launcher's
 children and their own children, e.g. the sim's camera render workers: user + system time). From the
 run's bag and ``metrics.json`` it then prints, over the steady part of the run (from ``--skip`` sim
-seconds on, to the last ``/clock``):
+seconds after the solver's first command and the tracker's first poses, to the last ``/clock``):
 
 * per node (``sim_bridge``, ``solver``, ``people_tracker``, ``contour_estimator``, ``record`` and the
   launcher itself): CPU seconds per wall second (1.0 = one core);
@@ -54,6 +54,8 @@ NODES = {"itasc-sim-bridge": "sim_bridge", "itasc-solver": "solver", "itasc-peop
 TOPICS = ["/clock", "/joint_velocity_controller/commands", "/scan", "/people/poses", "/camera1/image_raw",
           "/camera2/image_raw", "/contour/tangent"]
 CLK_TCK = os.sysconf("SC_CLK_TCK")
+#: real time's goals: solver commands per wall second, the sim's real-time factor, the processed shares
+GOALS = {"solver_steps_per_s": 245.0, "sim_rtf": 0.98, "scans_processed_share": 1.0, "images_processed_share": 1.0}
 
 sys.path.insert(0, str(ROOT / "scripts"))
 
@@ -169,11 +171,14 @@ def read_bag(bag: Path) -> dict[str, Any]:
         raise Failed(f"no bag at {bag}: the recorder wrote nothing")
     got: dict[str, dict[str, list[float]]] = {t: {"log": [], "stamp": []} for t in TOPICS}
     clock: list[float] = []
-    for m in read_messages(bag, TOPICS):
-        got[m.topic]["log"].append(m.log_time)
-        got[m.topic]["stamp"].append(m.stamp)
-        if m.topic == "/clock":
-            clock.append(m.msg.clock.sec + 1e-9 * m.msg.clock.nanosec)
+    try:
+        for m in read_messages(bag, TOPICS):
+            got[m.topic]["log"].append(m.log_time)
+            got[m.topic]["stamp"].append(m.stamp)
+            if m.topic == "/clock":
+                clock.append(m.msg.clock.sec + 1e-9 * m.msg.clock.nanosec)
+    except Exception as e:  # a bag cut short by a dying recorder: any of the reader's errors
+        raise Failed(f"{bag}: cannot read the bag ({type(e).__name__}: {e})") from None
     if len(clock) < 10:
         raise Failed(f"{bag}: {len(clock)} /clock messages: the sim did not run")
     return {"topics": {t: {k: np.asarray(v) for k, v in d.items()} for t, d in got.items()},
@@ -187,6 +192,18 @@ def windows_min(t: np.ndarray, y: np.ndarray, width: float) -> float:
         return float("nan")
     y0, y1 = np.interp(edges, t, y), np.interp(edges + width, t, y)
     return float(np.min((y1 - y0) / width))
+
+
+def steady_start(bag: dict[str, Any], skip: float) -> float:
+    """Sim time [s] ``skip`` seconds after the solver's first command and the tracker's first poses (the
+    last nodes up; the vision node publishes only in contact)."""
+    first = []
+    for topic in ("/joint_velocity_controller/commands", "/people/poses"):
+        log = bag["topics"][topic]["log"]
+        if not log.size:
+            raise Failed(f"no {topic} in the bag: that node never published")
+        first.append(float(np.interp(log[0], bag["clock_log"], bag["clock_sim"])))
+    return max(first) + skip
 
 
 def solver_rate(bag: dict[str, Any], sim_from: float, window: float) -> dict[str, float]:
@@ -271,16 +288,18 @@ def report(args: argparse.Namespace, out: Path, samples: list[tuple[float, dict[
         raise Failed(f"no {metrics_path}: the launcher wrote no report")
     metrics = json.loads(metrics_path.read_text(encoding="utf-8"))
     reference = json.loads(args.reference.read_text(encoding="utf-8")) if args.reference else None
-    rtf = sim_rtf(bag, args.skip, args.window)
-    cmd = solver_rate(bag, args.skip, args.window)
-    scans = processed(bag, "/scan", "/people/poses", args.skip, args.tail)
-    images = processed(bag, "/camera2/image_raw", "/contour/tangent", args.skip, args.tail, from_first_output=True)
-    cam1 = per_sim_s(bag["topics"]["/camera1/image_raw"]["stamp"], args.skip)
+    t0 = steady_start(bag, args.skip)
+    rtf = sim_rtf(bag, t0, args.window)
+    cmd = solver_rate(bag, t0, args.window)
+    scans = processed(bag, "/scan", "/people/poses", t0, args.tail)
+    images = processed(bag, "/camera2/image_raw", "/contour/tangent", t0, args.tail, from_first_output=True)
+    cam1 = per_sim_s(bag["topics"]["/camera1/image_raw"]["stamp"], t0)
     cpu = cpu_shares(samples, rtf["wall_from"], rtf["wall_to"])
     rates = asked_rates()
 
     print(f"machine: {os.cpu_count()} cores, load average before the run {args.load_before:.2f}")
-    print(f"steady part: sim {args.skip:.1f} s on, {rtf['sim_s']:.1f} sim s in {rtf['wall_s']:.1f} wall s")
+    print(f"steady part: from sim {t0:.1f} s (the last node's first output + {args.skip:.1f} s): "
+          f"{rtf['sim_s']:.1f} sim s in {rtf['wall_s']:.1f} wall s")
     print(f"sim real-time factor: {rtf['rtf']:.3f} "
           f"(least over {args.window:.0f} s windows {rtf['rtf_min_window']:.3f})")
     print(f"solver commands: {cmd['per_wall_s']:.1f} per wall s (least over {args.window:.0f} s windows "
@@ -302,6 +321,10 @@ def report(args: argparse.Namespace, out: Path, samples: list[tuple[float, dict[
     print(f"experiment 1's figures ({args.duration:.0f} sim s at real time"
           + (f"; lockstep: {args.reference}" if reference else "") + "):")
     print("\n".join(lines))
+    got = {"solver_steps_per_s": cmd["per_wall_s_min_window"], "sim_rtf": rtf["rtf_min_window"],
+           "scans_processed_share": scans["share"], "images_processed_share": images["share"]}
+    print("real time's goals (the rates: their least window): " + "; ".join(
+        f"{k} >= {g:g}: {'met' if got[k] >= g else 'NOT met'} ({got[k]:.4g})" for k, g in GOALS.items()))
     return {"solver_steps_per_s": round(cmd["per_wall_s"], 2),
             "solver_steps_per_s_min_window": round(cmd["per_wall_s_min_window"], 2),
             "solver_steps_per_sim_s": round(cmd["per_sim_s"], 2),
@@ -326,7 +349,8 @@ def main() -> int:
     ap.add_argument("--lockstep-reference", action="store_true",
                     help="first run the same duration in lockstep (--lockstep --rtf 0, into OUTPUT_lockstep) "
                          "and print its figures beside the real-time run's")
-    ap.add_argument("--skip", type=float, default=2.0, help="sim seconds of start-up left out (default 2)")
+    ap.add_argument("--skip", type=float, default=2.0,
+                    help="sim seconds left out after the last node's first output (default 2)")
     ap.add_argument("--tail", type=float, default=1.0,
                     help="sim seconds before the last input left out of the processed shares (default 1)")
     ap.add_argument("--window", type=float, default=5.0, help="wall seconds of the rate windows (default 5)")
