@@ -36,6 +36,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -129,8 +130,8 @@ def cpu_shares(samples: list[tuple[float, dict[str, float]]], t0: float, t1: flo
 # ----------------------------------------------------------------------------------------------- the run
 def run_experiment(args: argparse.Namespace, out: Path, mode: tuple[str, ...] = ("--rtf", "1")
                    ) -> list[tuple[float, dict[str, float]]]:
-    """Run the launcher in ``mode`` (its options) to its end, sampling CPU every ``args.sample`` s; Failed
-    with its log's tail if it fails."""
+    """Run the launcher in ``mode`` (its options) into ``out`` (its last bag and metrics removed first) to
+    its end, sampling CPU every ``args.sample`` s; Failed with its log's tail if it fails."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(args.domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                PYTHONUNBUFFERED="1")
     cmd = [str(VENV_BIN / "itasc-experiment"), "experiment1", *mode, "--duration", str(args.duration),
@@ -138,6 +139,9 @@ def run_experiment(args: argparse.Namespace, out: Path, mode: tuple[str, ...] = 
     print(f"running: {' '.join(cmd)}  (ROS_DOMAIN_ID={args.domain})", flush=True)
     log_path = out / "launcher.log"
     out.mkdir(parents=True, exist_ok=True)
+    # the folder is this benchmark's: the last run's bag would stop the recorder, its metrics mislead
+    shutil.rmtree(out / "bag", ignore_errors=True)
+    (out / "metrics.json").unlink(missing_ok=True)
     samples: list[tuple[float, dict[str, float]]] = []
     with open(log_path, "wb") as log:
         proc = subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
