@@ -9,8 +9,8 @@ seconds after the solver's first command and the tracker's first poses, to the l
 * per node (``sim_bridge``, ``solver``, ``people_tracker``, ``contour_estimator``, ``record`` and the
   launcher itself): CPU seconds per wall second (1.0 = one core);
 * the solver's command rate: commands per wall second (the bag's receive times) and per sim second,
-  the least over windows of ``--window`` wall seconds, and the share of 4 ms control periods of sim
-  time without a command (a gap of ``dt`` between two commands misses ``round(dt / 4 ms) - 1``);
+  the least over windows of ``--window`` wall seconds, the share of 4 ms control periods of sim time
+  without a command, and its step time (median of its ``/diagnostics``' per-second medians);
 * the sim's real-time factor: sim time (``/clock``) over wall time (its receive times), overall and the
   least over the windows;
 * the inputs as the sim published them (scans and camera frames per sim second, against the rates
@@ -20,7 +20,7 @@ seconds after the solver's first command and the tracker's first poses, to the l
   contact), both up to ``--tail`` sim seconds before the last message;
 * experiment 1's figures (``metrics.json``, the launcher's report) against their goals
   (``scripts/results.py``), beside those of a lockstep run: ``--lockstep-reference`` runs one of the
-  same duration first (the figures of a shorter run cover less of the contour), ``--reference`` names
+  same duration after it (the figures of a shorter run cover less of the contour), ``--reference`` names
   a lockstep run's ``metrics.json``.
 
 The last line is JSON: ``{"solver_steps_per_s", "sim_rtf", "scans_processed_share",
@@ -53,7 +53,7 @@ CONTROL_PERIOD = 1.0 / 250.0  # s of sim time: the solver's period (config/solve
 NODES = {"itasc-sim-bridge": "sim_bridge", "itasc-solver": "solver", "itasc-people-tracker": "people_tracker",
          "itasc-contour-estimator": "contour_estimator", "itasc-record": "record"}
 TOPICS = ["/clock", "/joint_velocity_controller/commands", "/scan", "/people/poses", "/camera1/image_raw",
-          "/camera2/image_raw", "/contour/tangent"]
+          "/camera2/image_raw", "/contour/tangent", "/diagnostics"]
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 #: real time's goals: solver commands per wall second, the sim's real-time factor, the processed shares
 GOALS = {"solver_steps_per_s": 245.0, "sim_rtf": 0.98, "scans_processed_share": 1.0, "images_processed_share": 1.0}
@@ -168,25 +168,31 @@ def run_experiment(args: argparse.Namespace, out: Path, mode: tuple[str, ...] = 
 
 # ------------------------------------------------------------------------------------------- the bag's side
 def read_bag(bag: Path) -> dict[str, Any]:
-    """Per topic of :data:`TOPICS`: receive times and header stamps; ``/clock``'s sim times."""
+    """Per topic of :data:`TOPICS`: receive times and header stamps; ``/clock``'s sim times; the solver's
+    ``/diagnostics`` values with their receive times."""
     from itasc_core.analysis.bag_reader import read_messages
 
     if not bag.is_dir():
         raise Failed(f"no bag at {bag}: the recorder wrote nothing")
     got: dict[str, dict[str, list[float]]] = {t: {"log": [], "stamp": []} for t in TOPICS}
     clock: list[float] = []
+    diag: list[tuple[float, dict[str, str]]] = []
     try:
         for m in read_messages(bag, TOPICS):
             got[m.topic]["log"].append(m.log_time)
             got[m.topic]["stamp"].append(m.stamp)
             if m.topic == "/clock":
                 clock.append(m.msg.clock.sec + 1e-9 * m.msg.clock.nanosec)
+            elif m.topic == "/diagnostics":
+                for st in m.msg.status:
+                    if st.name == "itasc/solver":
+                        diag.append((m.log_time, {kv.key: kv.value for kv in st.values}))
     except Exception as e:  # a bag cut short by a dying recorder: any of the reader's errors
         raise Failed(f"{bag}: cannot read the bag ({type(e).__name__}: {e})") from None
     if len(clock) < 10:
         raise Failed(f"{bag}: {len(clock)} /clock messages: the sim did not run")
     return {"topics": {t: {k: np.asarray(v) for k, v in d.items()} for t, d in got.items()},
-            "clock_log": np.asarray(got["/clock"]["log"]), "clock_sim": np.asarray(clock)}
+            "clock_log": np.asarray(got["/clock"]["log"]), "clock_sim": np.asarray(clock), "solver_diag": diag}
 
 
 def windows_min(t: np.ndarray, y: np.ndarray, width: float) -> float:
@@ -212,7 +218,9 @@ def steady_start(bag: dict[str, Any], skip: float) -> float:
 
 def solver_rate(bag: dict[str, Any], sim_from: float, window: float) -> dict[str, float]:
     """The solver's commands from the sim time ``sim_from`` on: per wall and sim second, the least per
-    wall second over ``window``-second windows, and the share of control periods without one."""
+    wall second over ``window``-second windows, and the share of control periods without one,
+    ``1 - commands / periods`` (the solver steps at most once a period; the commands carry no stamp, and
+    their receive times jitter by more than a period, so no command is placed in a period of its own)."""
     log = bag["topics"]["/joint_velocity_controller/commands"]["log"]
     sim = np.interp(log, bag["clock_log"], bag["clock_sim"])
     keep = sim >= sim_from
@@ -220,13 +228,26 @@ def solver_rate(bag: dict[str, Any], sim_from: float, window: float) -> dict[str
     if log.size < 3:
         raise Failed(f"{log.size} solver commands after sim time {sim_from:.1f} s in the bag")
     n = np.arange(log.size, dtype=float)
-    gaps = np.round(np.diff(sim) / CONTROL_PERIOD)
     periods = max(1.0, round((sim[-1] - sim[0]) / CONTROL_PERIOD))
     return {"per_wall_s": float((log.size - 1) / (log[-1] - log[0])),
             "per_sim_s": float((log.size - 1) / (sim[-1] - sim[0])),
             "per_wall_s_min_window": windows_min(log, n, window),
-            "missed_period_share": float(np.sum(np.maximum(gaps - 1.0, 0.0)) / periods),
-            "commands": int(log.size)}
+            "missed_period_share": float(max(0.0, 1.0 - (log.size - 1) / periods)),
+            "commands": int(log.size), "step_ms_median": _step_ms(bag["solver_diag"], log[0], log[-1])}
+
+
+def _step_ms(diag: list[tuple[float, dict[str, str]]], t0: float, t1: float) -> float:
+    """The median of the solver's per-second median step times [ms] received between the wall times
+    ``t0`` and ``t1``; NaN without any."""
+    vals = []
+    for t, v in diag:
+        try:
+            if t0 <= t <= t1:
+                vals.append(1e-3 * float(v["step_time_median_us"]))
+        except (KeyError, ValueError):
+            continue
+    vals = [x for x in vals if np.isfinite(x)]
+    return float(np.median(vals)) if vals else float("nan")
 
 
 def sim_rtf(bag: dict[str, Any], sim_from: float, window: float) -> dict[str, float]:
@@ -308,7 +329,8 @@ def report(args: argparse.Namespace, out: Path, samples: list[tuple[float, dict[
           f"(least over {args.window:.0f} s windows {rtf['rtf_min_window']:.3f})")
     print(f"solver commands: {cmd['per_wall_s']:.1f} per wall s (least over {args.window:.0f} s windows "
           f"{cmd['per_wall_s_min_window']:.1f}), {cmd['per_sim_s']:.1f} per sim s; "
-          f"control periods without a command {100 * cmd['missed_period_share']:.2f} %")
+          f"control periods without a command {100 * cmd['missed_period_share']:.2f} %; "
+          f"step time median {cmd['step_ms_median']:.2f} ms")
     print("inputs as published (in the bag) and processed:")
     print(f"  /scan               {scans['per_sim_s']:6.2f} per sim s (asked {rates['scan']:.0f}); "
           f"with a /people/poses {scans['outputs']} of {scans['inputs']} "
@@ -333,6 +355,7 @@ def report(args: argparse.Namespace, out: Path, samples: list[tuple[float, dict[
             "solver_steps_per_s_min_window": round(cmd["per_wall_s_min_window"], 2),
             "solver_steps_per_sim_s": round(cmd["per_sim_s"], 2),
             "solver_missed_period_share": round(cmd["missed_period_share"], 5),
+            "solver_step_ms_median": round(cmd["step_ms_median"], 3),
             "sim_rtf": round(rtf["rtf"], 4), "sim_rtf_min_window": round(rtf["rtf_min_window"], 4),
             "scans_per_sim_s": round(scans["per_sim_s"], 2), "scans_processed_share": round(scans["share"], 4),
             "images_per_sim_s": round(images["per_sim_s"], 2), "images_processed_share": round(images["share"], 4),
@@ -351,7 +374,7 @@ def main() -> int:
     ap.add_argument("--reference", type=Path, default=None,
                     help="a lockstep run's metrics.json to print beside the figures")
     ap.add_argument("--lockstep-reference", action="store_true",
-                    help="first run the same duration in lockstep (--lockstep --rtf 0, into OUTPUT_lockstep) "
+                    help="then run the same duration in lockstep (--lockstep --rtf 0, into OUTPUT_lockstep) "
                          "and print its figures beside the real-time run's")
     ap.add_argument("--skip", type=float, default=2.0,
                     help="sim seconds left out after the last node's first output (default 2)")
@@ -366,14 +389,14 @@ def main() -> int:
         print(f"realtime: --reference {args.reference}: no such file", file=sys.stderr)
         return 2
     try:
-        if args.lockstep_reference:
+        args.load_before = os.getloadavg()[0]
+        samples = run_experiment(args, args.output)
+        if args.lockstep_reference:  # after the real-time run, which the machine's load would disturb
             ref_out = args.output.with_name(args.output.name + "_lockstep")
             run_experiment(args, ref_out, ("--lockstep", "--rtf", "0"))
             args.reference = ref_out / "metrics.json"
             if not args.reference.is_file():
                 raise Failed(f"the lockstep run wrote no {args.reference}")
-        args.load_before = os.getloadavg()[0]
-        samples = run_experiment(args, args.output)
         result = report(args, args.output, samples)
     except Failed as e:
         print(f"realtime: the run failed: {e}", file=sys.stderr)
