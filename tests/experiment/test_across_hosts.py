@@ -140,6 +140,11 @@ def test_guarded_approach_makes_contact_across_hosts(network: Network, tmp_path:
     solver = on("robot", [str(BIN / "itasc-solver"), "--ros-args", "--params-file", str(CONFIG / "solver.yaml"),
                           "-p", "use_sim_time:=true"])
     wait_for(lambda: "solver ready" in solver.log(), timeout=120, what="the solver to start", needs=(solver,))
+    # the sim's wait counts the subscribers of its own topics; the solver's commands the logger must take
+    # from the first one on, so the logger subscribes to them before the sim starts
+    wait_for(lambda: "recording /joint_velocity_controller/commands " in rec.log(), timeout=60,
+             what="the logger to subscribe to the commands", needs=(solver, rec))
+    time.sleep(0.5)  # the readers' side of the match
     sim = on("cell", [str(BIN / "itasc-sim-bridge"), "--duration", "12", "--ros-args", "--params-file",
                       str(CONFIG / "sim.yaml"), *CELL])
     wait_for(lambda: not sim.alive(), timeout=600, what="the sim to finish its 12 s", needs=(solver, tracker, rec))

@@ -32,6 +32,10 @@ def test_solver_runs_a_foreign_cell_from_parameters_only(launch, tmp_path: Path)
     solver = launch([str(BIN / "itasc-solver"), "--ros-args", "--params-file", str(CONFIG / "solver.yaml"),
                      "-p", "use_sim_time:=true", *CELL], name="solver")
     wait_for(lambda: "solver ready" in solver.log(), timeout=120, what=f"the solver to start\n{solver.log()}")
+    # the sim's wait counts its own topics' subscribers: the recorder takes the solver's commands from the start
+    wait_for(lambda: all(f"recording {t} " in rec.log() for t in TOPICS), timeout=60,
+             what="the recorder to subscribe to the commands", needs=(solver, rec))
+    time.sleep(0.5)  # the readers' side of the match
     # the recorder takes /joint_states only: one subscriber (the solver) on the F/T and laser topics
     run_quiet_sim(launch, 12, solver, *CELL, "-p", "wait_for_subscribers:=1")
     time.sleep(1.0)  # the last commands reach the recorder
