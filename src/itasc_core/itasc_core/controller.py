@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Set as AbstractSet
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -209,9 +210,10 @@ class Controller:
         self._drift_R: np.ndarray | None = None
 
     @property
-    def held(self) -> frozenset[str]:
-        """The measurements whose coordinates are held now (:class:`Hold`: their sensor has gone quiet)."""
-        return frozenset(self._held_now)
+    def held(self) -> AbstractSet[str]:
+        """The measurements whose coordinates are held now (:class:`Hold`: their sensor has gone quiet); a
+        view, read every step, not to be changed."""
+        return self._held_now
 
     # ------------------------------------------------------------------ phases
     def set_phase(self, phase: str) -> None:

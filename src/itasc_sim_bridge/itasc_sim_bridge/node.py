@@ -24,7 +24,7 @@ import numpy as np
 from rclpy.node import Node
 
 from itasc_core.node_shell import Throttle, descriptor, exit_status, parameter_help, qos, run, split_ros_args
-from itasc_sim_bridge.config import CAMERA_RATE, parameter_table
+from itasc_sim_bridge.config import CAMERA_RATE, parameter_table, parse_outages
 
 USAGE = """usage: itasc-sim-bridge [--duration S] [--help] [--ros-args --params-file config/sim.yaml ...]
 
@@ -174,8 +174,6 @@ class SimBridge(Node):
             raise ValueError("rates.joint_states must be > 0: it is the control period")
         if not float(prm["max_lag"]) >= 0.0:
             raise ValueError(f"max_lag must be >= 0 (wall seconds behind real time), got {prm['max_lag']}")
-        from itasc_sim_bridge.config import parse_outages
-
         # the sensors an outage may silence: those the cell has, by their rates.<sensor> names
         silenceable = [k for k in self.ABSENT_OFF if k in self.pub] + list(self.scene.cameras)
         self.outages = parse_outages(prm["outages"], silenceable)

@@ -15,7 +15,6 @@ import math
 from typing import Any
 
 import numpy as np
-from std_msgs.msg import Bool
 
 from itasc_core.controller import ExternalEstimate, Reading, StepResult
 from itasc_core.description import cell
@@ -390,11 +389,11 @@ class ContourFollowingRuntime(TaskRuntime):
             self.contact = True
             if self.t_contact is None:
                 self.t_contact = t
-            self.host.publish("/itasc/contact", Bool(data=True))
+            self._publish_contact(True)
             self.host.info("contact established: contour following")
         elif self.contact and result.phase == APPROACH:
             self.contact = False  # contact lost: back to the guarded approach; vision re-initialises at the next
-            self.host.publish("/itasc/contact", Bool(data=False))
+            self._publish_contact(False)
             self.host.warn("contact_lost", "contact lost: guarded approach again")
         if result.phase == CONTOUR and task.contour.s_total >= float(self.params["stop_arc_length"]):
             ctl.set_phase("stop")
@@ -431,9 +430,15 @@ class ContourFollowingRuntime(TaskRuntime):
                 "person_fallbacks": self.fallbacks, "person_recoveries": self.recoveries}
 
     def start(self) -> None:
-        self.host.publish("/itasc/contact", Bool(data=False))
+        self._publish_contact(False)
 
     # ------------------------------------------------------------------ helpers
+    def _publish_contact(self, contact: bool) -> None:
+        """``/itasc/contact`` (latched): whether the contact is made (the vision tracks while it is)."""
+        from std_msgs.msg import Bool  # the task's model and supervision stay importable without ROS
+
+        self.host.publish("/itasc/contact", Bool(data=contact))
+
     def _reclose_person(self, ext: ExternalEstimate) -> None:
         """Another person became the closest: loops b and c jump, so close them anew from their guesses."""
         task, ctl = self.task, self.controller
