@@ -229,19 +229,20 @@ def test_run_a_node_that_ends_its_own_run_returns_its_shutdown_status(ros_env):
     assert "shutdown context_ok=True" in out.stdout
 
 
-def test_run_exits_0_on_sigint_of_a_real_node_process(ros_env):
+@pytest.mark.parametrize("stop_signal", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_run_exits_0_on_a_stop_signal_with_ros_still_up_in_shutdown(ros_env, stop_signal):
     proc = subprocess.Popen([sys.executable, "-c", NODE_SCRIPT, "spin"], env=ros_env, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     try:
         assert proc.stdout is not None
         line = proc.stdout.readline()  # blocks until the node spins (or the process ends)
         assert line.strip() == "ready", proc.stderr.read() if proc.stderr else ""
-        os.killpg(proc.pid, signal.SIGINT)
+        os.killpg(proc.pid, stop_signal)
         stdout, stderr = proc.communicate(timeout=30)
     finally:
         if proc.poll() is None:
             os.killpg(proc.pid, signal.SIGKILL)
             proc.wait()
     assert proc.returncode == 0, stderr
-    assert "shutdown context_ok=False" in stdout  # shutdown() ran after Ctrl-C stopped ROS
+    assert "shutdown context_ok=True" in stdout  # shutdown() ran, and could still publish the last messages
     assert "Traceback" not in stderr, stderr

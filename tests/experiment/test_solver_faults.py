@@ -189,3 +189,33 @@ def test_every_malformed_input_is_refused_counted_and_the_robot_kept_safe(launch
         stop.set()
         thread.join(timeout=2)
         player.close()
+
+
+def test_a_solver_stopped_by_ctrl_c_leaves_the_robot_at_rest(launch) -> None:
+    """SIGINT while the solver commands motion: it exits 0 and its last command is zero velocity."""
+    solver = launch([str(VENV_BIN / "itasc-solver"), "--ros-args", "--params-file", str(CONFIG / "solver.yaml")],
+                    name="solver")
+    wait_for(lambda: "solver ready" in solver.log(), timeout=120, what="the solver to start", needs=(solver,))
+    player = CellPlayer()
+    stop = threading.Event()
+
+    def stream() -> None:
+        while not stop.is_set():
+            player.send("js", player.joint_state())
+            time.sleep(PERIOD)
+
+    thread = threading.Thread(target=stream, daemon=True)
+    thread.start()
+    try:
+        wait_for(lambda: any(any(v != 0.0 for v in c) for _, c in player.commands), timeout=30,
+                 what="the guarded approach's first commands", needs=(solver,))
+        code = solver.stop(timeout=10.0)
+        log = solver.log_path.read_text(errors="replace")
+        assert code == 0, log
+        time.sleep(0.3)  # the last command's transport
+        assert player.commands[-1][1] == [0.0] * len(player.names), player.commands[-1]
+        assert "Traceback" not in log
+    finally:
+        stop.set()
+        thread.join(timeout=2)
+        player.close()

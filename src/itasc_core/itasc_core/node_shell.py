@@ -11,6 +11,7 @@
   whether it and the node's clock went back (a sim or bag started again);
 - :func:`descriptor`: a parameter read at start-up only (refused while running) or changeable;
 - :func:`parameter_help`: the ``--help`` table of a node's parameters;
+- :func:`stop_on_signals`: SIGINT and SIGTERM as a stop request, with ROS still up;
 - :func:`run`: the body of a node's ``main()``, and :func:`exit_status` of a ``SystemExit``.
 
 rclpy is imported inside the functions, so importing this module stays cheap
@@ -21,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 import threading
 import time
@@ -247,6 +249,30 @@ def exit_status(e: SystemExit) -> int:
     return 2
 
 
+def stop_on_signals(wake: Callable[[], None] | None = None) -> threading.Event:
+    """Make SIGINT and SIGTERM set the returned event (and call ``wake``) instead of stopping ROS.
+
+    For a program started with ``rclpy.init(signal_handler_options=SignalHandlerOptions.NO)``:
+    ROS stays up after Ctrl-C, so the program's last messages (a robot left at
+    rest, a bag's end) still go out before it shuts ROS down itself.
+    """
+    stop = threading.Event()
+
+    def on_signal(_signum, _frame) -> None:  # noqa: ANN001 - signal handler signature
+        stop.set()
+        if wake is not None:
+            wake()
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    return stop
+
+
+#: wall seconds the spinning waits at most before it looks at a stop request (a signal handler runs only
+#: once the wait returns)
+_STOP_POLL_S = 0.05
+
+
 def run(make_node: Callable[[], Node], argv: list[str] | None = None,
         parser: argparse.ArgumentParser | None = None) -> int:
     """The body of a node's ``main()``: parse, start ROS, spin, stop cleanly; returns the exit status.
@@ -254,16 +280,18 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
     ``argv``: the command line without the program name (default
     ``sys.argv[1:]``). ``parser`` parses the program's own options (those
     outside ``--ros-args ... --``) before ROS starts, so ``--help`` and a
-    mistyped option answer at once. Then ``make_node()`` is spun until Ctrl-C
-    or an external shutdown; a ``SystemExit`` with a message from it (a
+    mistyped option answer at once. Then ``make_node()`` is spun until Ctrl-C,
+    SIGTERM or an external shutdown; a ``SystemExit`` with a message from it (a
     configuration the node cannot start with) prints the message, without a
     traceback, and gives 2.
 
     Optional parts of the node: ``done`` (a ``threading.Event``) ends the
     spinning when set, for a node that ends its own run; ``shutdown()`` is
     called after spinning, before ``destroy_node()``, and an int it returns
-    is the exit status (it may still spin ``node.executor``; ``node.context.ok()``
-    tells whether ROS was stopped under it).
+    is the exit status. After Ctrl-C or SIGTERM ROS is still up in
+    ``shutdown()`` (:func:`stop_on_signals`), so it may publish and spin
+    ``node.executor``; ``node.context.ok()`` is false only after an external
+    shutdown of the context.
     """
     argv = list(sys.argv[1:] if argv is None else argv)
     own, ros = split_ros_args(argv)
@@ -275,8 +303,10 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
 
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=["--ros-args", *ros] if ros else [])
+    rclpy.init(args=["--ros-args", *ros] if ros else [], signal_handler_options=SignalHandlerOptions.NO)
+    stop = stop_on_signals()
     node = None
     executor = None
     status = 0
@@ -285,16 +315,14 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         done = getattr(node, "done", None)
-        timeout = None if done is None else 0.05  # wake up to look at `done`
-        while rclpy.ok() and not (done is not None and done.is_set()):
-            executor.spin_once(timeout_sec=timeout)
+        while rclpy.ok() and not stop.is_set() and not (done is not None and done.is_set()):
+            executor.spin_once(timeout_sec=_STOP_POLL_S)
     except SystemExit as e:
         status = exit_status(e)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:
-        # Ctrl-C while a message is being taken: rclpy's wait set is torn down under it; an error only while
-        # the context is still up
+        # the context shut down under a wait (an external shutdown): an error only while it is still up
         if rclpy.ok():
             raise
     finally:
@@ -304,7 +332,7 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
                 try:
                     result = shutdown()
                 except (KeyboardInterrupt, ExternalShutdownException):
-                    result = None  # Ctrl-C while finishing: the node is destroyed all the same
+                    result = None  # the context shut down while finishing: the node is destroyed all the same
                 if type(result) is int and not status:
                     status = result
         if executor is not None:

@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import argparse
 import re
-import signal
 import sys
 import threading
 import time
@@ -30,6 +29,7 @@ from pathlib import Path
 import yaml
 
 from itasc_core.cli import parse_with_ros_args
+from itasc_core.node_shell import stop_on_signals
 
 from .qos import QosProfile, adapt_offer_to_recorded_offers, profile_from_yaml
 from .scheduler import PlaybackClock
@@ -147,16 +147,9 @@ def _run(args, reader: BagReader, topics: dict, overrides: dict[str, QosProfile]
 
     from .ros_shell import message_class, qos_to_rclpy, wait_for_acks
 
-    stop = threading.Event()
-
-    def on_signal(signum, _frame):
-        stop.set()
-        clock.wake()
-
     rclpy.init(args=["--ros-args", *args.ros_args] if args.ros_args else None,
                signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = stop_on_signals(lambda: clock.wake())
     node = Node(args.node_name, start_parameter_services=False)
     log = node.get_logger()
     clock = PlaybackClock(rate=args.rate)

@@ -25,13 +25,13 @@ import argparse
 import collections
 import datetime
 import re
-import signal
 import sys
 import threading
 import time
 from dataclasses import dataclass, field
 
 from itasc_core.cli import parse_with_ros_args
+from itasc_core.node_shell import stop_on_signals
 
 from .qos import QosProfile, adapt_request_to_offers
 from .storage import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagError, BagWriteError, BagWriter
@@ -288,15 +288,9 @@ def _run(args: argparse.Namespace, writer: BagWriter) -> int:
     from .ros_shell import message_class, qos_from_rclpy, qos_to_rclpy
     from .schema import type_hash as file_type_hash
 
-    stop = threading.Event()
-
-    def on_signal(signum, _frame):
-        stop.set()
-
     rclpy.init(args=["--ros-args", *args.ros_args] if args.ros_args else None,
                signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, on_signal)
-    signal.signal(signal.SIGTERM, on_signal)
+    stop = stop_on_signals()
 
     node = Node(args.node_name, enable_rosout=False, start_parameter_services=False)
     log = node.get_logger()
