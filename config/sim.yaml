@@ -23,8 +23,9 @@ sim_bridge:
     seed: 0                     # one seed for every noise stream (F/T, laser, scanner, cameras, gait)
     lazy_cameras: true          # render a camera only while its image or camera_info has a subscriber
                                 # (rendering is most of the cost, as with a lazy camera driver)
-    async_cameras: true         # out of lockstep: each camera renders in a process of its own, so the
-                                # physics keeps its pace (a frame due while the last renders is dropped)
+    async_cameras: true         # each camera renders in a process of its own, so the physics keeps its
+                                # pace (out of lockstep a frame due while the last renders is dropped)
+    lockstep_camera_latency: 0.02   # lockstep: a frame is published this many sim s after its own time
     command_timeout: 0.1        # watchdog: sim seconds without a command before the arms brake to rest
     # command order and JointState names; [""] = the contract names robot1_joint_1 .. robot2_joint_6.
     # Other names (e.g. joint_a1 ..) rename the joints in that order, as a foreign cell would.

@@ -418,6 +418,48 @@ def test_lockstep_waits_for_each_command_and_is_exact(launch, graph):
     assert sim.alive(), sim.log()
 
 
+
+def test_lockstep_renders_every_frame_beside_the_physics_and_publishes_it_after_its_latency(launch, graph):
+    """In lockstep the cameras render in their own processes: no frame due is dropped (even while the
+    render process starts), each is stamped with its own time and published ``lockstep_camera_latency``
+    after it, between the joint states of then and of the next control period."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import Image, JointState
+    from std_msgs.msg import Float64MultiArray
+
+    pub = graph.publisher("/joint_velocity_controller/commands", Float64MultiArray)
+    last_js = {"t": -1.0}
+    arrivals: list[tuple[float, float]] = []  # (frame stamp, latest joint state stamp when it came)
+
+    def on_js(m) -> None:
+        last_js["t"] = _t(m.header.stamp)
+        pub.publish(_command(np.zeros(12)))
+
+    graph.listen("/joint_states", JointState, callback=on_js)
+    graph.listen("/camera2/image_raw", Image, qos="sensor",
+                 callback=lambda m: arrivals.append((_t(m.header.stamp), last_js["t"])))
+    graph.listen("/diagnostics", DiagnosticArray)
+    sim = launch(SIM + PARAMS + ["-p", "lockstep:=true", "-p", "lockstep_timeout:=60.0", "-p", "rates.camera1:=0.0",
+                                 "-p", "rates.scan:=0.0", "-p", "people_scenario:=none", "-p", "real_time_factor:=0.0",
+                                 "-p", "lockstep_camera_latency:=0.02"], name="sim_lockstep_cameras")
+    wait_for(lambda: graph.node.count_subscribers("/joint_velocity_controller/commands") > 0, 60.0,
+             what="the command subscription")
+    time.sleep(1.0)
+    pub.publish(_command(np.zeros(12)))  # the t = 0 joint state may have gone out before we listened
+    wait_for(lambda: _latest_time(graph) >= 2.05, 180.0, what="2 s of lockstep with camera 2", needs=(sim,))
+    stamps = sorted({round(t, 6) for t, _ in arrivals})
+    # frames due at 0.0, 0.1, ... (10 Hz): the last ones published by 2.0 s are all there, none skipped
+    assert stamps and stamps[-1] >= 1.9 - 1e-9, stamps
+    assert np.diff(stamps) == pytest.approx(0.1, abs=1e-9), stamps
+    for stamp, js_t in arrivals:
+        # published right after the joint state of 0.02 s after it (one period either way: two topics may
+        # reach this listener in either order)
+        assert stamp + 0.016 - 1e-9 <= js_t <= stamp + 0.024 + 1e-9, (stamp, js_t)
+    diag = [{kv.key: kv.value for kv in st.values} for m in graph.get("/diagnostics") for st in m.status
+            if st.name.startswith("sim")]
+    assert diag and diag[-1].get("frames_dropped.camera2") == "0", diag[-1:]
+    assert sim.alive(), sim.log()
+
 # --- /tf ------------------------------------------------------------------------------------------
 def _tf_matrix(tr) -> np.ndarray:
     from scipy.spatial.transform import Rotation

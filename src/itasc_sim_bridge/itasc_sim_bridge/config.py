@@ -31,7 +31,8 @@ DEFAULTS: dict[str, Any] = {
     "duration": 0.0,                  # sim seconds; 0: run until stopped
     "seed": 0,
     "lazy_cameras": True,             # render a camera only while someone subscribes to its image
-    "async_cameras": True,            # out of lockstep, render each camera in a process of its own
+    "async_cameras": True,            # render each camera in a process of its own
+    "lockstep_camera_latency": 0.02,  # sim seconds from a frame's time to its publication in lockstep
     "command_timeout": 0.1,           # sim seconds without a command before the arms brake to rest
     "joint_names": [""],              # [""]: the contract names robot1_joint_1..robot2_joint_6
     "command_topics": ["/joint_velocity_controller/commands"],
@@ -91,7 +92,9 @@ DOCS: dict[str, tuple[str, str]] = {
     "duration": ("s", "stop after this much sim time (0: until Ctrl-C); --duration overrides it"),
     "seed": ("-", "one seed for every noise stream"),
     "lazy_cameras": ("bool", "render a camera only while its image or camera_info has a subscriber"),
-    "async_cameras": ("bool", "out of lockstep, render each camera in a process of its own"),
+    "async_cameras": ("bool", "render each camera in a process of its own, beside the physics"),
+    "lockstep_camera_latency": ("s", "in lockstep with async_cameras: a frame is published this much sim time "
+                                     "after its own (it renders meanwhile); less than a camera period"),
     "command_timeout": ("s", "sim time without a good command before the arms brake to rest"),
     "joint_names": ("names", "command order and JointState names ([\"\"]: the contract's)"),
     "command_topics": ("topics", "one Float64MultiArray topic for all joints, or one per robot"),

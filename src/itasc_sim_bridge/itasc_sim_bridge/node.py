@@ -38,6 +38,9 @@ options:
 
 """
 
+#: wall seconds a lockstep sim waits for a camera frame from its render process before it gives up
+RENDER_TIMEOUT = 30.0
+
 #: after the table: the parameters a cell adds
 CELL_PARAMETERS = f"""\
   rates.<camera>  {CAMERA_RATE:<14}  [Hz] each further camera of the cell (a frame <camera>_optical_frame in
@@ -181,9 +184,11 @@ class SimBridge(Node):
         self.done = threading.Event()
         self.failed: BaseException | None = None
         self._sim: threading.Thread | None = None
-        # out of lockstep each camera renders in a process of its own (render_worker: the physics keeps its
-        # pace), started when its first frame is due for a subscriber
-        self._async_cameras = bool(prm["async_cameras"]) and not prm["lockstep"]
+        # each camera renders in a process of its own (render_worker: the physics keeps its pace; in lockstep
+        # the solver's step and the render share the two cores), started when its first frame is due for a
+        # subscriber; in lockstep a frame is published a fixed sim time after its own
+        self._async_cameras = bool(prm["async_cameras"])
+        self._camera_latency_steps = self._lockstep_camera_latency(prm)
         self.renderers: dict[str, Any] = {}
         self._publish_latched()
         people = self.scene.people.scenario.name if self.scene.people is not None else "none"
@@ -192,6 +197,17 @@ class SimBridge(Node):
             f"lockstep {prm['lockstep']}, duration {prm['duration'] or 'unlimited'} s, "
             f"commands on {', '.join(prm['command_topics'])}"
         )
+
+    def _lockstep_camera_latency(self, prm: dict[str, Any]) -> int:
+        """``lockstep_camera_latency`` in physics steps; ValueError unless it is >= 0 and shorter than
+        every camera's period (the next frame comes due only after the last one was published)."""
+        latency = float(prm["lockstep_camera_latency"])
+        periods = [self.periods[cam] for cam in self.scene.cameras if self.periods.get(cam, 0) > 0]
+        steps = round(latency * float(prm["physics_rate"])) if math.isfinite(latency) else -1
+        if steps < 0 or (periods and steps >= min(periods)):
+            raise ValueError(f"lockstep_camera_latency must be >= 0 s and less than the shortest camera period "
+                             f"({min(periods, default=0) / float(prm['physics_rate']):.3f} s), got {latency}")
+        return steps
 
     # --- publishers -----------------------------------------------------------------------
     def _make_publishers(self) -> None:
@@ -451,6 +467,8 @@ class SimBridge(Node):
                         from itasc_sim_bridge.render_worker import RenderWorker
 
                         self.renderers[cam] = RenderWorker(self.params, cam)
+                    if self.params["lockstep"]:
+                        self.renderers[cam].wait_ready()  # no frame dropped while it starts
                     self.renderers[cam].submit(k, self.scene.joints.q)
                 else:
                     self._publish_image(cam, self.scene.render(cam), stamp)
@@ -509,9 +527,17 @@ class SimBridge(Node):
         self._send("scan", msg)
 
     def _publish_rendered(self) -> None:
-        """Publish the frames the render processes finished, stamped with the time they show."""
+        """Publish the frames the render processes finished, stamped with the time they show; in lockstep
+        each at the first control period ``lockstep_camera_latency`` after its own, waiting for it there."""
         for cam, worker in self.renderers.items():
-            done = worker.poll()
+            if not self.params["lockstep"]:
+                done = worker.poll()
+            elif worker.pending is not None and self.scene.step_count >= worker.pending + self._camera_latency_steps:
+                done = worker.poll(timeout=RENDER_TIMEOUT)
+                if done is None:
+                    raise RuntimeError(f"{cam}: no frame from its render process within {RENDER_TIMEOUT:.0f} s")
+            else:
+                continue
             if done is not None:
                 step_count, img = done
                 self._publish_image(cam, img, self._stamp(step_count * self.scene.dt))

@@ -12,9 +12,10 @@ from the same parameters, so the same calibration errors, workpiece, room and
 people, whose motion is a function of time) in a child process. The sim hands
 it the joint positions and the time of a frame; the child poses its copy and
 renders. A frame that comes due while the previous one is still being rendered
-is skipped, as a camera drops frames: :attr:`dropped` counts them. Only for
-runs not in lockstep: there a frame must be rendered from the state at its own
-step, before the step after it.
+is skipped, as a camera drops frames: :attr:`dropped` counts them. In
+lockstep the sim instead waits for the child (:meth:`wait_ready`, a blocking
+:meth:`poll`) at fixed sim times, so that every frame is rendered and published
+at the same sim time in every run.
 """
 
 from __future__ import annotations
@@ -64,7 +65,8 @@ class RenderWorker:
     def __init__(self, params: Mapping[str, Any], camera: str, start_timeout: float = 60.0):
         self.camera = camera
         self.dropped = 0
-        self._busy = False
+        #: the step count of the frame being rendered (None: idle)
+        self.pending: int | None = None
         self._ready = False
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe()
@@ -94,25 +96,30 @@ class RenderWorker:
                 raise RuntimeError(f"render process for {self.camera} not ready in time")
         return self._ready
 
+    def wait_ready(self) -> None:
+        """Block until the child has built its scene (raises as :attr:`ready` does)."""
+        while not self.ready:
+            time.sleep(0.01)
+
     def submit(self, step_count: int, q: np.ndarray) -> bool:
         """Ask for the frame of ``step_count`` with the joints at ``q``; False (frame dropped) while the last
         frame is still being rendered or the child is starting."""
-        if self._busy or not self.ready:
+        if self.pending is not None or not self.ready:
             self.dropped += 1
             return False
         self._conn.send((int(step_count), np.asarray(q, dtype=float)))
-        self._busy = True
+        self.pending = int(step_count)
         return True
 
     def poll(self, timeout: float = 0.0) -> tuple[int, np.ndarray] | None:
         """The finished frame ``(step_count, rgb image)``, or None if it is not there yet."""
-        if not self._busy:
+        if self.pending is None:
             return None
         if not self._conn.poll(timeout):
             if not self._proc.is_alive():
                 raise RuntimeError(f"render process for {self.camera} died ({self._proc.exitcode})")
             return None
-        self._busy = False
+        self.pending = None
         return self._conn.recv()
 
     def close(self, timeout: float = 5.0) -> None:
