@@ -195,6 +195,10 @@ def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0, sp
     following = ev & (t <= t_end)
     if np.isfinite(t_end):
         m["following_until_s"] = float(t_end - t[0])
+    # contact never lost: the time without it once settled (as every figure here) to the contour's end
+    lost = ev & (t <= (t_end if np.isfinite(t_end) else t[-1]))
+    lost[touching] = False
+    m["contact_lost_s"] = float(np.count_nonzero(lost) * np.median(np.diff(t))) if t.size > 1 else 0.0
     m.update(speed_metrics(t[following], s_cont[following], speed))
     m.update(command_metrics(s, t_contact + settle))
     m.update(_people_metrics(s, t, t_contact + settle))

@@ -106,6 +106,20 @@ def check_task(cfg: dict[str, Any], config_dir: Path) -> None:
         raise SystemExit(f"itasc-experiment: the solver's task: {e}") from None
 
 
+def true_stiffness(cfg: dict[str, Any], config_dir: Path) -> float:
+    """The sim's contact stiffness [N/m] (its ``ft.stiffness``, the last of its parameter files and
+    overrides that sets it; 5000 otherwise): what scales the true penetration to the true force."""
+    node = cfg["nodes"].get(cfg.get("sim_node", "sim_bridge"), {})
+    stiffness = 5000.0
+    for f in node.get("params_files", []):
+        doc = yaml.safe_load((config_dir / f).read_text(encoding="utf-8")) or {}
+        for section in doc.values():
+            ft = ((section or {}).get("ros__parameters") or {}).get("ft") or {}
+            if "stiffness" in ft:
+                stiffness = float(ft["stiffness"])
+    return float(node.get("parameters", {}).get("ft.stiffness", stiffness))
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     config_dir = args.config_dir or find_config_dir()
@@ -167,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     if code == 0 and not args.no_record:
         from itasc_core.analysis.report import write_report
 
-        write_report(out / "bag", out, experiment=args.experiment)
+        write_report(out / "bag", out, experiment=args.experiment, stiffness=true_stiffness(cfg, Path(config_dir)))
         print(f"[experiment] plots and metrics.json in {out}", flush=True)
     return code
 

@@ -1,0 +1,295 @@
+"""Held-out cells: experiment 1 on cells drawn from seeds, one row of ground-truth figures per seed.
+
+Each seed draws a cell none of the defaults was chosen on (:func:`draw_cell`):
+
+* the workpiece's outline: a random polar outline (``generator: random``) with its greatest curvature
+  drawn in 8-12 1/m and its tightest concave stretch in 0.1-0.5 m radius;
+* the people: 1-5 persons, the first always walking up to robot 1 (to 0.35-0.6 m of its flange,
+  horizontally, from any side the scanner sees), the others walking loops through the room at up to
+  1.5 m/s (crossing and occluding each other), walking up to robot 1 as well, or standing next to a robot
+  base; head heights 1.5-1.9 m (the task assumes 1.7 m);
+* the calibration errors: robot 2's base up to 15 mm and 0.5 deg, the workpiece's front plane up to 3 mm
+  (height) and 0.5 deg (tilts);
+* the contact: friction 0-0.1, the sim's stiffness within +-20 % of the solver's model (5000 N/m).
+
+It writes the cell as a configuration folder (a copy of ``config/`` with the drawn ``workpiece.yaml``,
+``people/heldout.yaml`` and ``sim.yaml``), runs ``itasc-experiment experiment1 --lockstep`` on it
+(``--duration``: the whole contour by default) on a DDS domain of its own, and prints the run's figures
+against the goals, one row per seed; a row names the figures that miss their goal. The last line is
+JSON: ``{"rows": [{"seed", "cell", "figures", "missed"}, ...], "all_met": bool}``; a run that fails to
+produce figures is a row with ``"error"``. Exit code 0 whether or not the goals are met (it is a
+benchmark), 1 if a run failed.
+
+    .venv/bin/python benchmarks/scenarios.py --seeds 10 [--first 101] [--duration 160] [--output DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+VENV_BIN = Path(sys.executable).parent
+
+#: robot 1's flange (nominal posture) and the two robots' bases in the world frame [m] (config/cell.yaml)
+FLANGE_1 = np.array([0.87, 0.0])
+BASES = (np.array([0.0, 0.0]), np.array([2.3, 0.0]))
+#: where people walk: the scanner's side of the cell (config/environment.yaml) [m]
+AREA_X, AREA_Y = (-1.8, 3.8), (-3.1, -0.7)
+#: nobody's path comes closer to a base's axis than this [m] (the base's radius and a person's half-width)
+BASE_CLEARANCE = 0.55
+#: the solver's contact stiffness model [N/m] (config/task_contour_following.yaml)
+MODEL_STIFFNESS = 5000.0
+
+#: (label, metrics keys, goal test, digits): the row's figures; a figure misses when the test fails
+FIGURES: list[tuple[str, tuple[str, ...], Any, int]] = [
+    ("force RMS [N]", ("contact_force_rms_error_N",), lambda v: v <= 2.0, 2),
+    ("contact lost [s]", ("contact_lost_s",), lambda v: v == 0.0, 2),
+    ("depth [mm]", ("depth_rms_error_mm",), lambda v: v <= 1.0, 2),
+    ("theta/phi/psi [deg]", ("orientation_rms_deg.theta", "orientation_rms_deg.phi", "orientation_rms_deg.psi"),
+     lambda v: v <= 1.0, 2),
+    ("min dist [m]", ("min_person_distance_m",), lambda v: v >= 0.68, 3),
+    ("contour max [mm]", ("contour_max_error_mm",), lambda v: v <= 2.0, 2),
+    ("curv. tangent/points [%]", ("tangent_curvature_rms_error_pct", "curvature_rms_error_pct"),
+     lambda v: v <= 20.0, 1),
+    ("camera 1 settled [m]", ("camera1_head_offset_settled_rms_m",), lambda v: v <= 0.05, 2),
+]
+
+
+# ------------------------------------------------------------------------------------------- drawing a cell
+def _clear(xy: np.ndarray) -> bool:
+    """Whether ``xy`` is clear of both robot bases."""
+    return all(np.linalg.norm(xy - b) >= BASE_CLEARANCE for b in BASES)
+
+
+def _free(xy: np.ndarray) -> bool:
+    """Whether a person may walk through ``xy``: in the area and clear of both bases."""
+    return AREA_X[0] <= xy[0] <= AREA_X[1] and AREA_Y[0] <= xy[1] <= AREA_Y[1] and _clear(xy)
+
+
+def _area_point(rng: np.random.Generator) -> np.ndarray:
+    while True:
+        xy = np.array([rng.uniform(*AREA_X), rng.uniform(*AREA_Y)])
+        if _free(xy):
+            return xy
+
+
+def _body(rng: np.random.Generator) -> dict[str, Any]:
+    """A person's build for a head height drawn in 1.5-1.9 m (hip, torso and head scaled together)."""
+    head = rng.uniform(1.5, 1.9)
+    scale = (head - 0.15) / 1.45  # the default build's head centre: 0.90 + 0.55 + 0.04 + 0.11 = 1.60 m
+    return {"hip_height": round(0.90 * scale, 3), "torso": [0.40, 0.24, round(0.55 * scale, 3)],
+            "gait_frequency": round(rng.uniform(0.75, 1.0), 2),
+            "shirt_rgba": [round(float(c), 2) for c in rng.uniform(0.1, 0.9, 3)] + [1.0]}
+
+
+def _walk_up(rng: np.random.Generator) -> list[dict[str, Any]]:
+    """A loop: from a room point up to robot 1's flange (0.35-0.6 m, any side), a wait, away again."""
+    while True:
+        ang = rng.uniform(-math.pi + 0.35, -0.35)
+        near = FLANGE_1 + rng.uniform(0.35, 0.6) * np.array([math.cos(ang), math.sin(ang)])
+        if _clear(near):
+            break
+    start, away = _area_point(rng), _area_point(rng)
+    speed = lambda: round(float(rng.uniform(0.5, 1.5)), 2)  # noqa: E731 - a draw per leg
+    return [{"xy": start.round(3).tolist(), "pause": round(float(rng.uniform(0.0, 6.0)), 1)},
+            {"xy": near.round(3).tolist(), "speed": speed(), "pause": round(float(rng.uniform(1.0, 6.0)), 1)},
+            {"xy": away.round(3).tolist(), "speed": speed(), "pause": round(float(rng.uniform(0.0, 4.0)), 1)},
+            {"xy": start.round(3).tolist(), "speed": speed()}]
+
+
+def _walk(rng: np.random.Generator) -> list[dict[str, Any]]:
+    """A loop through 2-4 room points at 0.5-1.5 m/s, with pauses."""
+    points = [_area_point(rng) for _ in range(int(rng.integers(2, 5)))]
+    path = [{"xy": points[0].round(3).tolist(), "pause": round(float(rng.uniform(0.0, 2.0)), 1)}]
+    for xy in [*points[1:], points[0]]:
+        path.append({"xy": xy.round(3).tolist(), "speed": round(float(rng.uniform(0.5, 1.5)), 2),
+                     "pause": round(float(rng.uniform(0.0, 2.0)), 1)})
+    return path
+
+
+def _stand_by_a_base(rng: np.random.Generator) -> list[dict[str, Any]]:
+    """Standing still 0.3 m from a robot base's surface (0.55-0.65 m from its axis), on the scanner's side."""
+    base = BASES[int(rng.integers(0, 2))]
+    while True:
+        ang = rng.uniform(-math.pi + 0.3, -0.3)
+        xy = base + rng.uniform(0.55, 0.65) * np.array([math.cos(ang), math.sin(ang)])
+        if AREA_X[0] <= xy[0] <= AREA_X[1] and _clear(xy):
+            return [{"xy": xy.round(3).tolist()}]
+
+
+def draw_people(rng: np.random.Generator) -> dict[str, Any]:
+    """A people scenario (config/people/ format): 1-5 persons, the first walking up to robot 1."""
+    persons = []
+    for i in range(int(rng.integers(1, 6))):
+        kind = "walk_up" if i == 0 else str(rng.choice(["walk_up", "walk", "stand"], p=[0.3, 0.5, 0.2]))
+        path = {"walk_up": _walk_up, "walk": _walk, "stand": _stand_by_a_base}[kind](rng)
+        person = {"id": i + 1, **_body(rng), "path": path}
+        if kind == "stand":
+            person["heading"] = round(float(rng.uniform(-math.pi, math.pi)), 3)
+        else:
+            person["loop"] = True
+            person["appear"] = round(float(rng.uniform(0.0, 10.0)), 1)
+        persons.append(person)
+    return {"duration": 400.0, "persons": persons}
+
+
+def _pose_error(rng: np.random.Generator, max_shift: float, max_tilt_deg: float) -> list[float]:
+    """``[dx, dy, dz, droll, dpitch, dyaw]`` [m, rad]: a shift of up to ``max_shift`` and a rotation of up to
+    ``max_tilt_deg`` about a random axis (small angles)."""
+    d = rng.normal(size=3)
+    shift = d / np.linalg.norm(d) * rng.uniform(0.2, 1.0) * max_shift
+    a = rng.normal(size=3)
+    rot = a / np.linalg.norm(a) * math.radians(rng.uniform(0.2, 1.0) * max_tilt_deg)
+    return [round(float(v), 5) for v in (*shift, *rot)]
+
+
+def draw_cell(seed: int) -> dict[str, Any]:
+    """The held-out cell of ``seed``: ``{"workpiece", "people", "sim"}`` (the drawn parts of each file)."""
+    rng = np.random.default_rng([20261224, seed])
+    plane = _pose_error(rng, 0.003, 0.5)
+    plane[0] = plane[1] = plane[5] = 0.0  # the front plane's height and two tilts only (loop d)
+    return {
+        "workpiece": {"generator": "random", "seed": int(seed), "perimeter": 1.6,
+                      "max_curvature": round(float(rng.uniform(8.0, 12.0)), 2),
+                      "min_concave_radius": round(float(rng.uniform(0.1, 0.5)), 3)},
+        "people": draw_people(rng),
+        "sim": {"calibration": {"robot2_base": _pose_error(rng, 0.015, 0.5), "workpiece": plane},
+                "ft": {"friction": round(float(rng.uniform(0.0, 0.1)), 3),
+                       "stiffness": round(MODEL_STIFFNESS * float(rng.uniform(0.8, 1.2)), 1)}},
+    }
+
+
+def write_config(cell: dict[str, Any], folder: Path) -> Path:
+    """``config/`` copied to ``folder`` with the cell's workpiece, people and sim parameters in it."""
+    if folder.exists():
+        shutil.rmtree(folder)
+    shutil.copytree(ROOT / "config", folder)
+    wp_path = folder / "workpiece.yaml"
+    wp = yaml.safe_load(wp_path.read_text(encoding="utf-8"))
+    wp["contour"] = dict(cell["workpiece"])
+    wp_path.write_text(yaml.safe_dump(wp, sort_keys=False), encoding="utf-8")
+    (folder / "people" / "heldout.yaml").write_text(yaml.safe_dump(cell["people"], sort_keys=False),
+                                                   encoding="utf-8")
+    sim_path = folder / "sim.yaml"
+    sim = yaml.safe_load(sim_path.read_text(encoding="utf-8"))
+    prm = sim["sim_bridge"]["ros__parameters"]
+    prm["people_scenario"] = "heldout"
+    prm["calibration"].update(cell["sim"]["calibration"])
+    prm["ft"].update(cell["sim"]["ft"])
+    sim_path.write_text(yaml.safe_dump(sim, sort_keys=False), encoding="utf-8")
+    exp_path = folder / "experiment1.yaml"
+    exp = yaml.safe_load(exp_path.read_text(encoding="utf-8"))
+    exp["nodes"]["sim_bridge"]["parameters"]["people_scenario"] = "heldout"
+    exp_path.write_text(yaml.safe_dump(exp, sort_keys=False), encoding="utf-8")
+    return folder
+
+
+def describe(cell: dict[str, Any]) -> str:
+    """One line naming what was drawn."""
+    cal, ft, wp = cell["sim"]["calibration"], cell["sim"]["ft"], cell["workpiece"]
+    b = np.asarray(cal["robot2_base"])
+    heads = [round(p["hip_height"] + p["torso"][2] + 0.15, 2) for p in cell["people"]["persons"]]
+    return (f"outline kappa<={wp['max_curvature']} 1/m concave>={wp['min_concave_radius']} m; "
+            f"{len(heads)} people (heads {heads} m); robot 2 base {1e3 * np.linalg.norm(b[:3]):.1f} mm "
+            f"{math.degrees(np.linalg.norm(b[3:])):.2f} deg; plane {1e3 * abs(cal['workpiece'][2]):.1f} mm "
+            f"{math.degrees(np.linalg.norm(cal['workpiece'][3:5])):.2f} deg; friction {ft['friction']}, "
+            f"stiffness {ft['stiffness'] / MODEL_STIFFNESS:.2f} x model")
+
+
+# --------------------------------------------------------------------------------------------- a run's row
+def _value(metrics: dict[str, Any], key: str) -> float | None:
+    v: Any = metrics
+    for part in key.split("."):
+        v = v.get(part) if isinstance(v, dict) else None
+    return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
+
+
+def row(metrics: dict[str, Any]) -> tuple[dict[str, float | None], list[str]]:
+    """The figures of one run and the labels of those that miss their goal (a missing figure misses)."""
+    figures, missed = {}, []
+    if not metrics.get("contact"):
+        missed.append("contact never made")
+    for label, keys, ok, _ in FIGURES:
+        vals = [_value(metrics, k) for k in keys]
+        figures.update(zip(keys, vals, strict=True))
+        if any(v is None or not ok(v) for v in vals):
+            missed.append(label)
+    return figures, missed
+
+
+def run_seed(seed: int, duration: float | None, out: Path, domain: int) -> dict[str, Any]:
+    """Draw, write and run the cell of ``seed``; its row (``"error"`` if the run gave no figures)."""
+    cell = draw_cell(seed)
+    config = write_config(cell, out / f"seed{seed}" / "config")
+    run_out = out / f"seed{seed}" / "run"
+    cmd = [str(VENV_BIN / "itasc-experiment"), "experiment1", "--lockstep", "--rtf", "0",
+           "--config-dir", str(config), "--output", str(run_out)]
+    if duration is not None:
+        cmd += ["--duration", str(duration)]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+    log = out / f"seed{seed}" / "experiment.log"
+    with open(log, "wb") as f:
+        code = subprocess.run(cmd, env=env, stdout=f, stderr=subprocess.STDOUT).returncode
+    result: dict[str, Any] = {"seed": seed, "cell": describe(cell)}
+    metrics_path = run_out / "metrics.json"
+    if code != 0 or not metrics_path.is_file():
+        result["error"] = f"itasc-experiment exited {code}; see {log}"
+        return result
+    result["figures"], result["missed"] = row(json.loads(metrics_path.read_text(encoding="utf-8")))
+    return result
+
+
+def table(rows: list[dict[str, Any]]) -> str:
+    """The rows as a Markdown table (a figure that misses its goal in bold)."""
+    head = "| seed | " + " | ".join(label for label, *_ in FIGURES) + " |"
+    lines = [head, "|" + "---|" * (len(FIGURES) + 1)]
+    for r in rows:
+        if "error" in r:
+            lines.append(f"| {r['seed']} | {r['error']} |" + " |" * (len(FIGURES) - 1))
+            continue
+        cells = []
+        for label, keys, _, digits in FIGURES:
+            text = " / ".join("-" if r["figures"][k] is None else f"{r['figures'][k]:.{digits}f}" for k in keys)
+            cells.append(f"**{text}**" if label in r["missed"] else text)
+        lines.append(f"| {r['seed']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="scenarios.py", description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seeds", type=int, default=10, help="how many cells (default 10)")
+    ap.add_argument("--first", type=int, default=101, help="the first seed (default 101)")
+    ap.add_argument("--duration", type=float, default=None,
+                    help="sim seconds per run (default: experiment 1's, the whole contour)")
+    ap.add_argument("--output", type=Path, default=ROOT / "output" / "benchmarks" / "scenarios")
+    ap.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: 60 + this pid % 40)")
+    args = ap.parse_args(argv)
+    if args.seeds < 1:
+        ap.error("--seeds must be at least 1")
+    args.output.mkdir(parents=True, exist_ok=True)
+    domain = args.domain if args.domain is not None else 60 + os.getpid() % 40
+    rows = []
+    for seed in range(args.first, args.first + args.seeds):
+        r = run_seed(seed, args.duration, args.output, domain)
+        rows.append(r)
+        status = r.get("error") or ("all goals met" if not r["missed"] else "missed: " + ", ".join(r["missed"]))
+        print(f"seed {seed}: {r['cell']}\n  {status}", flush=True)
+    print(table(rows))
+    all_met = all("error" not in r and not r["missed"] for r in rows)
+    print(json.dumps({"rows": rows, "all_met": all_met}))
+    return 1 if any("error" in r for r in rows) else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
