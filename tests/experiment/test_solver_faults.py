@@ -10,9 +10,11 @@ control periods of the last good one.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import threading
 import time
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -131,7 +133,11 @@ def _malformed(player: CellPlayer) -> list[tuple[str, str, object]]:
     return rows
 
 
-def test_every_malformed_input_is_refused_counted_and_the_robot_kept_safe(launch) -> None:
+@contextlib.contextmanager
+def solver_in_motion(launch) -> Iterator[tuple]:
+    """``(solver, player, good)``: a solver process on the paper's task, fed joint states at 250 Hz while
+    ``good["on"]`` (``good["last"]``: when the last went out), once its guarded approach commands motion;
+    the stream and the player are stopped on leaving."""
     solver = launch([str(VENV_BIN / "itasc-solver"), "--ros-args", "--params-file", str(CONFIG / "solver.yaml")],
                     name="solver")
     wait_for(lambda: "solver ready" in solver.log(), timeout=120, what="the solver to start", needs=(solver,))
@@ -139,7 +145,7 @@ def test_every_malformed_input_is_refused_counted_and_the_robot_kept_safe(launch
     stop = threading.Event()
     good = {"last": 0.0, "on": True}
 
-    def stream() -> None:  # the cell's joint states at 250 Hz while good["on"]
+    def stream() -> None:
         while not stop.is_set():
             if good["on"]:
                 player.send("js", player.joint_state())
@@ -151,6 +157,15 @@ def test_every_malformed_input_is_refused_counted_and_the_robot_kept_safe(launch
     try:
         wait_for(lambda: any(any(v != 0.0 for v in c) for _, c in player.commands), timeout=30,
                  what="the guarded approach's first commands", needs=(solver,))
+        yield solver, player, good
+    finally:
+        stop.set()
+        thread.join(timeout=2)
+        player.close()
+
+
+def test_every_malformed_input_is_refused_counted_and_the_robot_kept_safe(launch) -> None:
+    with solver_in_motion(launch) as (solver, player, good):
         rows = _malformed(player)
         for _, kind, msg in rows:
             # the solver keeps the latest joint state only: no good one in between, or it replaces the bad one
@@ -185,37 +200,14 @@ def test_every_malformed_input_is_refused_counted_and_the_robot_kept_safe(launch
         assert late and not moving, f"{len(moving)} of {len(late)} later commands still move"
         assert solver.alive()
         assert np.isfinite([v for _, c in player.commands for v in c]).all()
-    finally:
-        stop.set()
-        thread.join(timeout=2)
-        player.close()
 
 
 def test_a_solver_stopped_by_ctrl_c_leaves_the_robot_at_rest(launch) -> None:
     """SIGINT while the solver commands motion: it exits 0 and its last command is zero velocity."""
-    solver = launch([str(VENV_BIN / "itasc-solver"), "--ros-args", "--params-file", str(CONFIG / "solver.yaml")],
-                    name="solver")
-    wait_for(lambda: "solver ready" in solver.log(), timeout=120, what="the solver to start", needs=(solver,))
-    player = CellPlayer()
-    stop = threading.Event()
-
-    def stream() -> None:
-        while not stop.is_set():
-            player.send("js", player.joint_state())
-            time.sleep(PERIOD)
-
-    thread = threading.Thread(target=stream, daemon=True)
-    thread.start()
-    try:
-        wait_for(lambda: any(any(v != 0.0 for v in c) for _, c in player.commands), timeout=30,
-                 what="the guarded approach's first commands", needs=(solver,))
+    with solver_in_motion(launch) as (solver, player, _):
         code = solver.stop(timeout=10.0)
         log = solver.log_path.read_text(errors="replace")
         assert code == 0, log
         time.sleep(0.3)  # the last command's transport
         assert player.commands[-1][1] == [0.0] * len(player.names), player.commands[-1]
         assert "Traceback" not in log
-    finally:
-        stop.set()
-        thread.join(timeout=2)
-        player.close()
