@@ -16,9 +16,9 @@ It writes the cell as a configuration folder (a copy of ``config/`` with the dra
 ``people/heldout.yaml`` and ``sim.yaml``), runs ``itasc-experiment experiment1 --lockstep`` on it
 (``--duration``: the whole contour by default) on a DDS domain of its own, and prints the run's figures
 against the goals, one row per seed; a row names the figures that miss their goal. The last line is
-JSON: ``{"rows": [{"seed", "cell", "figures", "missed"}, ...], "all_met": bool}``; a run that fails to
-produce figures is a row with ``"error"``. Exit code 0 whether or not the goals are met (it is a
-benchmark), 1 if a run failed.
+JSON: ``{"seeds", "seeds_all_met", "runs_failed", "all_met", "missed": {figure: seeds}, "rows": [{"seed",
+"cell", "figures", "missed"}, ...]}``; a run that fails to produce figures is a row with ``"error"``.
+Exit code 0 whether or not the goals are met (it is a benchmark), 1 if a run failed.
 
     .venv/bin/python benchmarks/scenarios.py --seeds 10 [--first 101] [--duration 160] [--output DIR]
 """
@@ -266,6 +266,14 @@ def table(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
+def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The benchmark's last line: how many seeds met every goal, how often each figure missed, the rows."""
+    met = [r for r in rows if "error" not in r and not r["missed"]]
+    missed = {label: sum(label in r.get("missed", []) for r in rows) for label, *_ in FIGURES}
+    return {"seeds": len(rows), "seeds_all_met": len(met), "runs_failed": sum("error" in r for r in rows),
+            "all_met": len(met) == len(rows), "missed": missed, "rows": rows}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="scenarios.py", description=__doc__.split("\n\n")[0])
     ap.add_argument("--seeds", type=int, default=10, help="how many cells (default 10)")
@@ -286,8 +294,7 @@ def main(argv: list[str] | None = None) -> int:
         status = r.get("error") or ("all goals met" if not r["missed"] else "missed: " + ", ".join(r["missed"]))
         print(f"seed {seed}: {r['cell']}\n  {status}", flush=True)
     print(table(rows))
-    all_met = all("error" not in r and not r["missed"] for r in rows)
-    print(json.dumps({"rows": rows, "all_met": all_met}))
+    print(json.dumps(summary(rows)))
     return 1 if any("error" in r for r in rows) else 0
 
 

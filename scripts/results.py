@@ -233,7 +233,7 @@ def results_markdown(root: Path, docs: Path) -> str:
         for name, line in bench.items():
             parts += [f"`benchmarks/{name}.py`: " + ", ".join(f"{k} {_fmt(v, 3) if isinstance(v, float) else v}"
                                                             for k, v in line.items()
-                                                            if not isinstance(v, dict)), ""]
+                                                            if not isinstance(v, (dict, list))), ""]
     notes = docs / "results_notes.md"
     if notes.is_file():
         parts += [notes.read_text(encoding="utf-8").rstrip(), ""]

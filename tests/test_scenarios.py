@@ -1,0 +1,109 @@
+"""The held-out cell matrix (benchmarks/scenarios.py): what it draws stays within the issue's ranges, the
+cells it writes load in the sim, and two short seeds run end to end with their figures from ground truth."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import scenarios  # noqa: E402 - the benchmark's own module
+
+SEEDS = range(1, 201)
+
+
+def _waypoints(person: dict) -> np.ndarray:
+    return np.array([wp["xy"] for wp in person["path"]], dtype=float)
+
+
+def test_every_drawn_cell_is_within_the_ranges() -> None:
+    counts = set()
+    for seed in SEEDS:
+        cell = scenarios.draw_cell(seed)
+        persons = cell["people"]["persons"]
+        counts.add(len(persons))
+        assert 1 <= len(persons) <= 5
+        # the first walks up to robot 1's flange, from the scanner's side, to 0.35-0.6 m
+        near = np.linalg.norm(_waypoints(persons[0]) - scenarios.FLANGE_1, axis=1).min()
+        assert 0.35 - 1e-3 <= near <= 0.6 + 1e-3, (seed, near)
+        for p in persons:
+            xy = _waypoints(p)
+            assert (xy[:, 1] < 0.0).all(), (seed, p["id"])  # in the scanner's half of the room
+            for base in scenarios.BASES:
+                assert np.linalg.norm(xy - base, axis=1).min() >= scenarios.BASE_CLEARANCE - 1e-3, (seed, p["id"])
+            assert all(wp.get("speed", 1.0) <= 1.5 for wp in p["path"])
+            head = p["hip_height"] + p["torso"][2] + 0.04 + 0.11
+            assert 1.5 - 1e-2 <= head <= 1.9 + 1e-2, (seed, head)
+        cal = cell["sim"]["calibration"]
+        base = np.asarray(cal["robot2_base"])
+        assert np.linalg.norm(base[:3]) <= 0.015 + 1e-5 and np.linalg.norm(base[3:]) <= math.radians(0.5) + 1e-5
+        plane = np.asarray(cal["workpiece"])
+        assert abs(plane[2]) <= 0.003 + 1e-5 and np.linalg.norm(plane[3:5]) <= math.radians(0.5) + 1e-5
+        assert plane[0] == plane[1] == plane[5] == 0.0
+        assert 0.0 <= cell["sim"]["ft"]["friction"] <= 0.1
+        assert 0.8 * 5000.0 - 0.1 <= cell["sim"]["ft"]["stiffness"] <= 1.2 * 5000.0 + 0.1
+        wp = cell["workpiece"]
+        assert 8.0 <= wp["max_curvature"] <= 12.0 and 0.1 <= wp["min_concave_radius"] <= 0.5
+    assert counts == {1, 2, 3, 4, 5}
+    assert scenarios.draw_cell(7) == scenarios.draw_cell(7)  # a seed is one cell
+    assert scenarios.draw_cell(7) != scenarios.draw_cell(8)
+
+
+def test_a_written_cell_loads_in_the_sim(tmp_path: Path) -> None:
+    from itasc_sim_bridge.config import load_sim_config
+    from itasc_sim_bridge.people import PeopleScenario
+    from itasc_sim_bridge.workpiece import Contour
+
+    for seed in (3, 4):
+        cell = scenarios.draw_cell(seed)
+        folder = scenarios.write_config(cell, tmp_path / f"seed{seed}")
+        prm = load_sim_config(folder / "sim.yaml")
+        assert prm["people_scenario"] == "heldout"
+        assert prm["calibration.robot2_base"] == cell["sim"]["calibration"]["robot2_base"]
+        assert prm["ft.stiffness"] == cell["sim"]["ft"]["stiffness"]
+        scene = PeopleScenario.from_yaml(folder / "people" / "heldout.yaml")
+        assert len(scene.persons) == len(cell["people"]["persons"])
+        doc = yaml.safe_load((folder / "workpiece.yaml").read_text(encoding="utf-8"))
+        contour = Contour.from_config(doc["contour"])
+        assert contour is not None
+        exp = yaml.safe_load((folder / "experiment1.yaml").read_text(encoding="utf-8"))
+        assert exp["nodes"]["sim_bridge"]["parameters"]["people_scenario"] == "heldout"
+
+
+def test_the_rows_flag_every_figure_that_misses_its_goal() -> None:
+    good = {"contact": True, "contact_force_rms_error_N": 0.5, "contact_lost_s": 0.0, "depth_rms_error_mm": 0.3,
+            "orientation_rms_deg": {"theta": 0.5, "phi": 0.4, "psi": 0.3}, "min_person_distance_m": 0.75,
+            "contour_max_error_mm": 1.0, "tangent_curvature_rms_error_pct": 5.0, "curvature_rms_error_pct": 12.0,
+            "camera1_head_offset_settled_rms_m": 0.04}
+    assert scenarios.row(good)[1] == []
+    bad = dict(good, contact_force_rms_error_N=2.5, min_person_distance_m=0.6, curvature_rms_error_pct=25.0)
+    del bad["camera1_head_offset_settled_rms_m"]
+    assert scenarios.row(bad)[1] == ["force RMS [N]", "min dist [m]", "curv. tangent/points [%]",
+                                     "camera 1 settled [m]"]
+    assert "contact never made" in scenarios.row({"contact": False})[1]
+
+
+@pytest.mark.ros
+@pytest.mark.slow
+def test_two_short_seeds_run_end_to_end(tmp_path: Path, ros_env: dict[str, str]) -> None:
+    """Seeds 1 and 2, 20 s each (the approach and the first 8 s of following): every run ends with its
+    figures, and robot 1 keeps the minimum distance from people drawn to walk up to it."""
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "scenarios.py"), "--seeds", "2", "--first", "1",
+                          "--duration", "20", "--output", str(tmp_path), "--domain", ros_env["ROS_DOMAIN_ID"]],
+                         env=ros_env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    assert [r["seed"] for r in result["rows"]] == [1, 2]
+    for r in result["rows"]:
+        assert "error" not in r, r
+        assert all(v is not None for v in r["figures"].values()), r
+        assert "contact never made" not in r["missed"], r
+        assert r["figures"]["min_person_distance_m"] >= 0.68, r
