@@ -245,6 +245,9 @@ def test_speed_counts_while_following_and_its_windows_within_5_percent() -> None
     assert following_end(s) == pytest.approx(117.0, abs=0.02)
     s.outputs = [np.array([0.01, 0.01 * max(0.0, t - 102.0)]) for t in t_out]
     assert following_end(s) == np.inf  # the run ended while following
+    s.outputs = [np.array([0.01, 0.01 * min(max(0.0, t - 102.0), 5.0) - 0.02 * max(0.0, t - 110.0)])
+                 for t in t_out]
+    assert following_end(s) == np.inf  # it went back along the contour: no stop at the contour's end
     assert following_end(Series()) == np.inf
 
     t = np.linspace(0.0, 10.0, 1001)

@@ -195,8 +195,9 @@ def evaluate(s: Series, stiffness: float, radius: float, settle: float = 5.0, sp
     following = ev & (t <= t_end)
     if np.isfinite(t_end):
         m["following_until_s"] = float(t_end - t[0])
-    # contact never lost: the time without it once settled (as every figure here) to the contour's end
-    lost = ev & (t <= (t_end if np.isfinite(t_end) else t[-1]))
+    # contact never lost: the time without it once settled (as every figure here) to the contour's end (the
+    # run's end if the probe never got that far)
+    lost = ev & (t <= t_end) if np.isfinite(t_end) and t_end > t_contact + settle else ev.copy()
     lost[touching] = False
     m["contact_lost_s"] = float(np.count_nonzero(lost) * np.median(np.diff(t))) if t.size > 1 else 0.0
     m.update(speed_metrics(t[following], s_cont[following], speed))
@@ -257,6 +258,8 @@ def following_end(s: Series, still: float = 1e-4, after: float = 1.0) -> float:
     i2 = s.labels.index("y2")
     arc = np.array([o[i2] for o in s.outputs])
     t_out = s.sim_time(s.out_t)
+    if arc[-1] < arc.max() - still:
+        return np.inf  # it went back along the contour: no clean stop at its end
     k = int(np.argmax(arc >= arc[-1] - still))
     return float(t_out[k]) if t_out[-1] - t_out[k] >= after else np.inf
 
