@@ -83,3 +83,44 @@ def test_every_malformed_command_is_refused_counted_and_the_drives_brake(launch)
         assert sim.alive(), sim.log()[-2000:]
     finally:
         player.close()
+
+
+#: a posture that a held-out cell's robots reached (benchmarks/scenarios.py, seed 103) where PyBullet's
+#: TinyRenderer does not finish camera 2's frame (it loops for minutes: the camera inside a body)
+HANGING_POSTURE = [2.5199126073233495, 1.985023014106947, -0.12322165040659111, 4.026244896000783,
+                   -1.93991996496768, 5.802785115956957, -0.04435513047200485, 1.6992996526628705,
+                   -0.996725807552151, -1.1193128433411366, 1.2376142071313905, -4.5104526415667765]
+
+
+def test_a_frame_the_renderer_never_finishes_is_dropped_and_the_sim_runs_on(launch, tmp_path, ros_env) -> None:
+    """Camera 2's render process stuck on a frame: after the render timeout the sim drops the frame,
+    restarts the process, logs and counts it, and its clock runs on at real time."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+    import scenarios
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import Image
+
+    config = scenarios.write_config(scenarios.draw_cell(103), tmp_path / "cell")
+    posture = "[" + ", ".join(repr(v) for v in HANGING_POSTURE) + "]"
+    sim = launch([str(Path(sys.executable).parent / "itasc-sim-bridge"), "--ros-args", "--params-file",
+                  str(config / "sim.yaml"), "-p", "rates.camera1:=0.0", "-p", "people_scenario:=none",
+                  "-p", f"initial_posture:={posture}"], name="sim_render_hang",
+                 env={**ros_env, "ITASC_CONFIG_DIR": str(config)})
+    player = FaultPlayer("sim_bridge: cell", {})
+    clock: list[float] = []
+    from rclpy.qos import qos_profile_sensor_data
+
+    player.node.create_subscription(Clock, "/clock", lambda m: clock.append(m.clock.sec + 1e-9 * m.clock.nanosec),
+                                    qos_profile_sensor_data)
+    # someone looks at camera 2 (a lazy camera renders only then)
+    player.node.create_subscription(Image, "/camera2/image_raw", lambda m: None, qos_profile_sensor_data)
+    try:
+        wait_for(lambda: "not rendered in" in sim.log(), 60, what="the render timeout", needs=(sim,))
+        t0 = clock[-1]
+        time.sleep(2.0)
+        assert clock[-1] - t0 >= 1.5, "the sim's clock stopped with the renderer"
+        wait_for(lambda: int(player.diagnostics.get("warnings.render_timeouts.camera2", 0)) >= 1, 15,
+                 what="the timeout counted on /diagnostics", needs=(sim,))
+        assert sim.alive()
+    finally:
+        player.close()

@@ -12,7 +12,10 @@ from the same parameters, so the same calibration errors, workpiece, room and
 people, whose motion is a function of time) in a child process. The sim hands
 it the joint positions and the time of a frame; the child poses its copy and
 renders. A frame that comes due while the previous one is still being rendered
-is skipped, as a camera drops frames: :attr:`dropped` counts them. In
+is skipped, as a camera drops frames: :attr:`dropped` counts them. A frame
+that takes longer than a timeout (:meth:`hung`; TinyRenderer loops for
+minutes with the camera inside a body) is the owner's to drop, with the
+process started afresh. In
 lockstep the sim instead waits for the child (:meth:`wait_ready`, a blocking
 :meth:`poll`) at fixed sim times, so that every frame is rendered and published
 at the same sim time in every run.
@@ -65,8 +68,9 @@ class RenderWorker:
     def __init__(self, params: Mapping[str, Any], camera: str, start_timeout: float = 60.0):
         self.camera = camera
         self.dropped = 0
-        #: the step count of the frame being rendered (None: idle)
+        #: the step count of the frame being rendered (None: idle), asked for at the monotonic time
         self.pending: int | None = None
+        self._submitted = 0.0
         self._ready = False
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe()
@@ -109,7 +113,12 @@ class RenderWorker:
             return False
         self._conn.send((int(step_count), np.asarray(q, dtype=float)))
         self.pending = int(step_count)
+        self._submitted = time.monotonic()
         return True
+
+    def hung(self, timeout: float) -> bool:
+        """Whether the frame being rendered was asked for more than ``timeout`` wall seconds ago."""
+        return self.pending is not None and time.monotonic() - self._submitted > timeout
 
     def poll(self, timeout: float = 0.0) -> tuple[int, np.ndarray] | None:
         """The finished frame ``(step_count, rgb image)``, or None if it is not there yet."""
@@ -137,6 +146,9 @@ class RenderWorker:
             pass  # Ctrl-C again while stopping (a launcher stopping every child): do not wait
         if self._proc.is_alive():
             self._proc.terminate()
+            self._proc.join(1.0)
+        if self._proc.is_alive():  # stuck where SIGTERM does not end it
+            self._proc.kill()
             self._proc.join(1.0)
         self._conn.close()
 
