@@ -233,6 +233,8 @@ def run_seed(seed: int, duration: float | None, out: Path, domain: int) -> dict[
     cell = draw_cell(seed)
     config = write_config(cell, out / f"seed{seed}" / "config")
     run_out = out / f"seed{seed}" / "run"
+    if run_out.exists():
+        shutil.rmtree(run_out)  # a run of the same seed before: this one starts afresh
     cmd = [str(VENV_BIN / "itasc-experiment"), "experiment1", "--lockstep", "--rtf", "0",
            "--config-dir", str(config), "--output", str(run_out)]
     if duration is not None:
