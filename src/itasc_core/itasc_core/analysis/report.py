@@ -143,6 +143,10 @@ class TrueContact:
         return np.flatnonzero(self.force > 0)
 
 
+#: N/m: the cell's contact stiffness (config/sim.yaml's ft.stiffness) when a run does not say otherwise
+DEFAULT_STIFFNESS = 5000.0
+
+
 def true_contact(s: Series, stiffness: float, radius: float, thickness: float = np.inf) -> TrueContact:
     """The contact force, the arc length, the depth and the orientation of the probe against the true
     contour (``s.contour_true``) from the true poses, per sample: ``F = K (R - d)`` with ``K`` =
@@ -408,7 +412,7 @@ def _contour_metrics(s: Series, curve: Polyline, from_arc: float = 0.0) -> dict[
     return out
 
 
-def write_report(bag: Path, out: Path, experiment: str, stiffness: float = 5000.0) -> dict[str, Any]:
+def write_report(bag: Path, out: Path, experiment: str, stiffness: float = DEFAULT_STIFFNESS) -> dict[str, Any]:
     """Read the bag, write ``metrics.json`` and the PNG figures into ``out`` (made if missing)."""
     import matplotlib
 

@@ -79,14 +79,13 @@ def child_specs(cfg: dict[str, Any], args: argparse.Namespace, config_dir: Path,
     return specs
 
 
-def check_task(cfg: dict[str, Any], config_dir: Path) -> None:
-    """Load the solver's task with its configuration (from the solver node's parameter files and
-    overrides) before anything starts: SystemExit naming the file, the key and what is expected."""
-    from itasc_core import tasks
-
-    node = cfg["nodes"].get(cfg.get("solver_node", "solver"))
+def node_parameters(cfg: dict[str, Any], role: str, default: str, config_dir: Path) -> dict[str, Any] | None:
+    """The parameters the experiment starts its node ``cfg[role]`` (default name ``default``) with: those of
+    its parameter files in order, then its overrides, by dotted name (``ft.stiffness``); None without such a
+    node. SystemExit naming a file it cannot read."""
+    node = cfg["nodes"].get(cfg.get(role, default))
     if node is None:
-        return
+        return None
     prm: dict[str, Any] = {}
     for f in node.get("params_files", []):
         try:
@@ -95,8 +94,30 @@ def check_task(cfg: dict[str, Any], config_dir: Path) -> None:
             raise SystemExit(f"itasc-experiment: cannot read {config_dir / f}: {e}") from None
         for section in doc.values():
             if isinstance(section, dict):
-                prm.update(section.get("ros__parameters", {}))
+                prm.update(_dotted(section.get("ros__parameters") or {}))
     prm.update(node.get("parameters", {}))
+    return prm
+
+
+def _dotted(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A nested parameter tree by dotted names, as ROS 2 reads a parameter file."""
+    out: dict[str, Any] = {}
+    for k, v in tree.items():
+        if isinstance(v, dict):
+            out.update(_dotted(v, f"{prefix}{k}."))
+        else:
+            out[f"{prefix}{k}"] = v
+    return out
+
+
+def check_task(cfg: dict[str, Any], config_dir: Path) -> None:
+    """Load the solver's task with its configuration (from the solver node's parameter files and
+    overrides) before anything starts: SystemExit naming the file, the key and what is expected."""
+    from itasc_core import tasks
+
+    prm = node_parameters(cfg, "solver_node", "solver", config_dir)
+    if prm is None:
+        return
     task_config = str(prm.get("task_config", "") or "")
     if task_config and not Path(task_config).is_absolute():
         task_config = str(config_dir / task_config)
@@ -107,17 +128,12 @@ def check_task(cfg: dict[str, Any], config_dir: Path) -> None:
 
 
 def true_stiffness(cfg: dict[str, Any], config_dir: Path) -> float:
-    """The sim's contact stiffness [N/m] (its ``ft.stiffness``, the last of its parameter files and
-    overrides that sets it; 5000 otherwise): what scales the true penetration to the true force."""
-    node = cfg["nodes"].get(cfg.get("sim_node", "sim_bridge"), {})
-    stiffness = 5000.0
-    for f in node.get("params_files", []):
-        doc = yaml.safe_load((config_dir / f).read_text(encoding="utf-8")) or {}
-        for section in doc.values():
-            ft = ((section or {}).get("ros__parameters") or {}).get("ft") or {}
-            if "stiffness" in ft:
-                stiffness = float(ft["stiffness"])
-    return float(node.get("parameters", {}).get("ft.stiffness", stiffness))
+    """The sim's contact stiffness [N/m] (its ``ft.stiffness``; the report's default without one): what
+    scales the true penetration to the true force."""
+    from itasc_core.analysis.report import DEFAULT_STIFFNESS
+
+    prm = node_parameters(cfg, "sim_node", "sim_bridge", config_dir) or {}
+    return float(prm.get("ft.stiffness", DEFAULT_STIFFNESS))
 
 
 def main(argv: list[str] | None = None) -> int:
