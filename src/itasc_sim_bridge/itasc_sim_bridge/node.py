@@ -38,10 +38,6 @@ options:
 
 """
 
-#: wall seconds a camera frame may take in its render process before it is dropped and the process restarted
-#: (a frame takes 15-60 ms)
-RENDER_TIMEOUT = 5.0
-
 #: after the table: the parameters a cell adds
 CELL_PARAMETERS = f"""\
   rates.<camera>  {CAMERA_RATE:<14}  [Hz] each further camera of the cell (a frame <camera>_optical_frame in
@@ -530,32 +526,21 @@ class SimBridge(Node):
     def _publish_rendered(self) -> None:
         """Publish the frames the render processes finished, stamped with the time they show; in lockstep
         each at the first control period ``lockstep_camera_latency`` after its own, waiting for it there."""
-        for cam, worker in list(self.renderers.items()):
-            if not self.params["lockstep"]:
-                done = worker.poll()
-            elif worker.pending is not None and self.scene.step_count >= worker.pending + self._camera_latency_steps:
-                done = worker.poll(timeout=RENDER_TIMEOUT)
-            else:
+        from itasc_sim_bridge.render_worker import FrameTimeout
+
+        for cam, worker in self.renderers.items():
+            lockstep = self.params["lockstep"]
+            if lockstep and (worker.pending is None
+                             or self.scene.step_count < worker.pending + self._camera_latency_steps):
                 continue
-            if done is None and worker.hung(RENDER_TIMEOUT):
-                self._restart_renderer(cam)
-            elif done is not None:
+            try:
+                done = worker.poll(timeout=worker.frame_timeout if lockstep else 0.0)
+            except FrameTimeout as e:  # counted: render_timeouts.<cam>
+                self.throttle.warn(f"render_timeouts.{cam}", f"{e} (the camera inside a body?)")
+                continue
+            if done is not None:
                 step_count, img = done
                 self._publish_image(cam, img, self._stamp(step_count * self.scene.dt))
-
-    def _restart_renderer(self, cam: str) -> None:
-        """Drop the frame ``cam``'s render process has not finished in :data:`RENDER_TIMEOUT` and start the
-        process afresh (counted: ``render_timeouts.<cam>``)."""
-        from itasc_sim_bridge.render_worker import RenderWorker
-
-        worker = self.renderers[cam]
-        self.throttle.warn(f"render_timeouts.{cam}",
-                           f"{cam}: the frame of sim time {worker.pending * self.scene.dt:.3f} s not rendered in "
-                           f"{RENDER_TIMEOUT:.0f} s (the camera inside a body?): dropped, render process restarted")
-        worker.close(timeout=0.0)
-        fresh = RenderWorker(self.params, cam)
-        fresh.dropped = worker.dropped + 1
-        self.renderers[cam] = fresh
 
     def _publish_image(self, cam: str, img: np.ndarray, stamp: Any) -> None:
         from sensor_msgs.msg import CameraInfo, Image

@@ -13,9 +13,9 @@ people, whose motion is a function of time) in a child process. The sim hands
 it the joint positions and the time of a frame; the child poses its copy and
 renders. A frame that comes due while the previous one is still being rendered
 is skipped, as a camera drops frames: :attr:`dropped` counts them. A frame
-that takes longer than a timeout (:meth:`hung`; TinyRenderer loops for
-minutes with the camera inside a body) is the owner's to drop, with the
-process started afresh. In
+not rendered within ``frame_timeout`` (TinyRenderer loops for minutes with
+the camera inside a body) is dropped too: :meth:`poll` then starts the child
+afresh and raises :class:`FrameTimeout`. In
 lockstep the sim instead waits for the child (:meth:`wait_ready`, a blocking
 :meth:`poll`) at fixed sim times, so that every frame is rendered and published
 at the same sim time in every run.
@@ -58,6 +58,10 @@ def _serve(params: dict[str, Any], camera: str, conn: Any) -> None:
         scene.close()
 
 
+class FrameTimeout(RuntimeError):
+    """A frame not rendered within the worker's ``frame_timeout``: dropped, the render process restarted."""
+
+
 class RenderWorker:
     """One camera's renderer in a child process (see the module docstring).
 
@@ -65,20 +69,30 @@ class RenderWorker:
     started with ``spawn``: a fork of a process with DDS threads is not safe.
     """
 
-    def __init__(self, params: Mapping[str, Any], camera: str, start_timeout: float = 60.0):
+    def __init__(self, params: Mapping[str, Any], camera: str, start_timeout: float = 60.0,
+                 frame_timeout: float = 5.0):
+        """``start_timeout``, ``frame_timeout``: wall seconds for the child to build its scene, and for one
+        frame (they take 15-60 ms)."""
         self.camera = camera
         self.dropped = 0
+        self.frame_timeout = frame_timeout
         #: the step count of the frame being rendered (None: idle), asked for at the monotonic time
         self.pending: int | None = None
         self._submitted = 0.0
+        self._params = dict(params)
+        self._start_timeout = start_timeout
+        self._start()
+
+    def _start(self) -> None:
+        """Start the child process; it builds its scene (:attr:`ready`)."""
         self._ready = False
         ctx = mp.get_context("spawn")
         self._conn, child = ctx.Pipe()
-        self._proc = ctx.Process(target=_serve, args=(dict(params), camera, child), daemon=True,
-                                 name=f"render-{camera}")
+        self._proc = ctx.Process(target=_serve, args=(self._params, self.camera, child), daemon=True,
+                                 name=f"render-{self.camera}")
         self._proc.start()
         child.close()
-        self._start_deadline = time.monotonic() + start_timeout
+        self._start_deadline = time.monotonic() + self._start_timeout
 
     @property
     def alive(self) -> bool:
@@ -116,17 +130,23 @@ class RenderWorker:
         self._submitted = time.monotonic()
         return True
 
-    def hung(self, timeout: float) -> bool:
-        """Whether the frame being rendered was asked for more than ``timeout`` wall seconds ago."""
-        return self.pending is not None and time.monotonic() - self._submitted > timeout
-
     def poll(self, timeout: float = 0.0) -> tuple[int, np.ndarray] | None:
-        """The finished frame ``(step_count, rgb image)``, or None if it is not there yet."""
+        """The finished frame ``(step_count, rgb image)``, waiting up to ``timeout`` wall seconds (at most
+        until the frame's ``frame_timeout``), or None if it is not there yet. :class:`FrameTimeout` once the
+        frame has taken longer than ``frame_timeout``: it is dropped and the child started afresh."""
         if self.pending is None:
             return None
-        if not self._conn.poll(timeout):
+        left = self._submitted + self.frame_timeout - time.monotonic()
+        if not self._conn.poll(max(0.0, min(timeout, left))):
             if not self._proc.is_alive():
                 raise RuntimeError(f"render process for {self.camera} died ({self._proc.exitcode})")
+            if time.monotonic() - self._submitted > self.frame_timeout:
+                step_count, self.pending = self.pending, None
+                self.dropped += 1
+                self.close(timeout=0.0)
+                self._start()
+                raise FrameTimeout(f"{self.camera}: the frame of step {step_count} not rendered in "
+                                   f"{self.frame_timeout:g} s: dropped, render process restarted")
             return None
         self.pending = None
         return self._conn.recv()
@@ -159,4 +179,4 @@ class RenderWorker:
         self.close()
 
 
-__all__ = ["RenderWorker"]
+__all__ = ["FrameTimeout", "RenderWorker"]
