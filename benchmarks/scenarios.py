@@ -40,6 +40,7 @@ import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
+sys.path.insert(0, str(ROOT / "scripts"))
 
 #: robot 1's flange (nominal posture) and the two robots' bases in the world frame [m] (config/cell.yaml)
 FLANGE_1 = np.array([0.87, 0.0])
@@ -84,11 +85,21 @@ def _area_point(rng: np.random.Generator) -> np.ndarray:
             return xy
 
 
+def _persons(people: dict[str, Any]) -> list[Any]:
+    """The sim's persons (:class:`PersonSpec`) of a scenario in config/people/ format."""
+    from itasc_sim_bridge.people import PeopleScenario
+
+    return PeopleScenario.from_dict(people).persons
+
+
 def _body(rng: np.random.Generator) -> dict[str, Any]:
-    """A person's build for a head height drawn in 1.5-1.9 m (hip, torso and head scaled together)."""
-    head = rng.uniform(1.5, 1.9)
-    scale = (head - 0.15) / 1.45  # the default build's head centre: 0.90 + 0.55 + 0.04 + 0.11 = 1.60 m
-    return {"hip_height": round(0.90 * scale, 3), "torso": [0.40, 0.24, round(0.55 * scale, 3)],
+    """A person's build for a head height drawn in 1.5-1.9 m: the sim's default build with hip and torso
+    scaled together (neck and head as they are)."""
+    default = _persons({"persons": [{"id": 1, "path": [{"xy": [0.0, 0.0]}]}]})[0]
+    legs_and_torso = default.hip_height + default.torso[2]
+    scale = (rng.uniform(1.5, 1.9) - (default.head_height() - legs_and_torso)) / legs_and_torso
+    torso = [default.torso[0], default.torso[1], round(default.torso[2] * scale, 3)]
+    return {"hip_height": round(default.hip_height * scale, 3), "torso": torso,
             "gait_frequency": round(rng.uniform(0.75, 1.0), 2),
             "shirt_rgba": [round(float(c), 2) for c in rng.uniform(0.1, 0.9, 3)] + [1.0]}
 
@@ -199,7 +210,7 @@ def describe(cell: dict[str, Any]) -> str:
     """One line naming what was drawn."""
     cal, ft, wp = cell["sim"]["calibration"], cell["sim"]["ft"], cell["workpiece"]
     b = np.asarray(cal["robot2_base"])
-    heads = [round(p["hip_height"] + p["torso"][2] + 0.15, 2) for p in cell["people"]["persons"]]
+    heads = [round(p.head_height(), 2) for p in _persons(cell["people"])]
     return (f"outline kappa<={wp['max_curvature']} 1/m concave>={wp['min_concave_radius']} m; "
             f"{len(heads)} people (heads {heads} m); robot 2 base {1e3 * np.linalg.norm(b[:3]):.1f} mm "
             f"{math.degrees(np.linalg.norm(b[3:])):.2f} deg; plane {1e3 * abs(cal['workpiece'][2]):.1f} mm "
@@ -209,9 +220,10 @@ def describe(cell: dict[str, Any]) -> str:
 
 # --------------------------------------------------------------------------------------------- a run's row
 def _value(metrics: dict[str, Any], key: str) -> float | None:
-    v: Any = metrics
-    for part in key.split("."):
-        v = v.get(part) if isinstance(v, dict) else None
+    """The figure ``key`` (dotted: ``orientation_rms_deg.theta``) as a number, None when absent."""
+    from results import _get
+
+    v = _get(metrics, key)
     return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) else None
 
 

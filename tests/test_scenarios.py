@@ -25,6 +25,8 @@ def _waypoints(person: dict) -> np.ndarray:
 
 
 def test_every_drawn_cell_is_within_the_ranges() -> None:
+    from itasc_sim_bridge.people import PeopleScenario
+
     counts = set()
     for seed in SEEDS:
         cell = scenarios.draw_cell(seed)
@@ -34,14 +36,14 @@ def test_every_drawn_cell_is_within_the_ranges() -> None:
         # the first walks up to robot 1's flange, from the scanner's side, to 0.35-0.6 m
         near = np.linalg.norm(_waypoints(persons[0]) - scenarios.FLANGE_1, axis=1).min()
         assert 0.35 - 1e-3 <= near <= 0.6 + 1e-3, (seed, near)
+        heads = [spec.head_height() for spec in PeopleScenario.from_dict(cell["people"]).persons]
+        assert all(1.5 - 1e-2 <= h <= 1.9 + 1e-2 for h in heads), (seed, heads)
         for p in persons:
             xy = _waypoints(p)
             assert (xy[:, 1] < 0.0).all(), (seed, p["id"])  # in the scanner's half of the room
             for base in scenarios.BASES:
                 assert np.linalg.norm(xy - base, axis=1).min() >= scenarios.BASE_CLEARANCE - 1e-3, (seed, p["id"])
             assert all(wp.get("speed", 1.0) <= 1.5 for wp in p["path"])
-            head = p["hip_height"] + p["torso"][2] + 0.04 + 0.11
-            assert 1.5 - 1e-2 <= head <= 1.9 + 1e-2, (seed, head)
         cal = cell["sim"]["calibration"]
         base = np.asarray(cal["robot2_base"])
         assert np.linalg.norm(base[:3]) <= 0.015 + 1e-5 and np.linalg.norm(base[3:]) <= math.radians(0.5) + 1e-5
