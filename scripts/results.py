@@ -155,6 +155,16 @@ def load_benchmarks(root: Path) -> dict[str, dict[str, Any]]:
     return out
 
 
+def held_out_table(root: Path) -> str | None:
+    """The held-out cells' table (the Markdown lines ``benchmarks/scenarios.py`` printed into
+    ``benchmarks/scenarios.txt``), or None without that file."""
+    p = root / "benchmarks" / "scenarios.txt"
+    if not p.is_file():
+        return None
+    lines = [line for line in p.read_text(encoding="utf-8").splitlines() if line.startswith("|")]
+    return "\n".join(lines) or None
+
+
 def provenance(root: Path) -> dict[str, Any]:
     """Where the runs came from: ``provenance.json`` if the folder has one, else this machine, now, HEAD."""
     p = root / "provenance.json"
@@ -249,8 +259,13 @@ def readme_block(root: Path, docs: Path) -> str:
         lines += [f"![{PLOTS[plot]} ({name})](docs/results/{name}_{plot})", ""]
     short = {k: v for k, v in prov.items() if k != "note"}
     kind = " (a sample, until the reference runs are regenerated)" if prov.get("sample") else ""
-    lines += [figure_table(runs, README_ROWS), "", _provenance_line(short) + kind + " All figures, plots and how they "
-              "are measured: [docs/results.md](docs/results.md)."]
+    lines += [figure_table(runs, README_ROWS), ""]
+    held_out = held_out_table(root)
+    if held_out:
+        lines += ["Held-out cells (`benchmarks/scenarios.py`, seeds 101-110, none used to choose a default; bold: "
+                  "misses the goal):", "", held_out, ""]
+    lines += [_provenance_line(short) + kind + " All figures, plots and how they are measured: "
+              "[docs/results.md](docs/results.md)."]
     return "\n".join(lines)
 
 

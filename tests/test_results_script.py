@@ -58,6 +58,8 @@ def test_matrix_benchmark_lines_and_provenance_of_this_machine(out: Path, tmp_pa
     (runs / "matrix.jsonl").write_text(json.dumps({"scenario": "group", "min_person_distance_m": 0.71}) + "\n")
     (runs / "benchmarks").mkdir()
     (runs / "benchmarks" / "vision.txt").write_text('a figure\n{"step_ms": 5.0}\nnot json {\n')
+    (runs / "benchmarks" / "scenarios.txt").write_text('seed 7: a cell\n| seed | force RMS [N] |\n|---|---|\n'
+                                                       '| 7 | **2.50** |\n{"seeds": 1, "rows": [{"seed": 7}]}\n')
     script = _script()
     assert script.main([str(runs), "--docs", str(out / "docs"), "--readme", str(out / "README.md")]) == 0
     page = (out / "docs" / "results.md").read_text()
@@ -65,6 +67,9 @@ def test_matrix_benchmark_lines_and_provenance_of_this_machine(out: Path, tmp_pa
     assert "`benchmarks/vision.py`: step_ms 5.000" in page
     assert "CPUs; date: " in page  # no provenance.json: this machine and today
     assert "| 29.70 / 0.30 |" in page and "| - |" in page  # experiment 1 missing: dashes
+    assert "`benchmarks/scenarios.py`: seeds 1" in page and "rows" not in page.split("scenarios.py`:")[1][:40]
+    readme = (out / "README.md").read_text()
+    assert "Held-out cells" in readme and "| seed | force RMS [N] |\n|---|---|\n| 7 | **2.50** |" in readme
 
 
 def test_no_runs_is_an_error(tmp_path: Path, out: Path) -> None:
