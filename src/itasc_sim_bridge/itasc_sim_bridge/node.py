@@ -25,6 +25,7 @@ from rclpy.node import Node
 
 from itasc_core.node_shell import Throttle, descriptor, exit_status, parameter_help, qos, run, split_ros_args
 from itasc_sim_bridge.config import CAMERA_RATE, parameter_table, parse_outages
+from itasc_sim_bridge.render_worker import FrameTimeout
 
 USAGE = """usage: itasc-sim-bridge [--duration S] [--help] [--ros-args --params-file config/sim.yaml ...]
 
@@ -526,8 +527,6 @@ class SimBridge(Node):
     def _publish_rendered(self) -> None:
         """Publish the frames the render processes finished, stamped with the time they show; in lockstep
         each at the first control period ``lockstep_camera_latency`` after its own, waiting for it there."""
-        from itasc_sim_bridge.render_worker import FrameTimeout
-
         for cam, worker in self.renderers.items():
             lockstep = self.params["lockstep"]
             if lockstep and (worker.pending is None
