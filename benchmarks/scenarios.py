@@ -49,8 +49,7 @@ BASES = (np.array([0.0, 0.0]), np.array([2.3, 0.0]))
 AREA_X, AREA_Y = (-1.8, 3.8), (-3.1, -0.7)
 #: nobody's path comes closer to a base's axis than this [m] (the base's radius and a person's half-width)
 BASE_CLEARANCE = 0.55
-#: the solver's contact stiffness model [N/m] (config/task_contour_following.yaml)
-MODEL_STIFFNESS = 5000.0
+from itasc_core.analysis.report import DEFAULT_STIFFNESS as MODEL_STIFFNESS  # noqa: E402 - N/m, the model's
 
 #: (label, metrics keys, goal test, digits): the row's figures; a figure misses when the test fails
 FIGURES: list[tuple[str, tuple[str, ...], Any, int]] = [
@@ -181,28 +180,31 @@ def draw_cell(seed: int) -> dict[str, Any]:
     }
 
 
+def _edit_yaml(path: Path, edit: Any) -> None:
+    """Rewrite the YAML file ``path`` with ``edit(document)`` applied (in place)."""
+    doc = yaml.safe_load(path.read_text(encoding="utf-8"))
+    edit(doc)
+    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+
+
 def write_config(cell: dict[str, Any], folder: Path) -> Path:
     """``config/`` copied to ``folder`` with the cell's workpiece, people and sim parameters in it."""
     if folder.exists():
         shutil.rmtree(folder)
     shutil.copytree(ROOT / "config", folder)
-    wp_path = folder / "workpiece.yaml"
-    wp = yaml.safe_load(wp_path.read_text(encoding="utf-8"))
-    wp["contour"] = dict(cell["workpiece"])
-    wp_path.write_text(yaml.safe_dump(wp, sort_keys=False), encoding="utf-8")
     (folder / "people" / "heldout.yaml").write_text(yaml.safe_dump(cell["people"], sort_keys=False),
                                                    encoding="utf-8")
-    sim_path = folder / "sim.yaml"
-    sim = yaml.safe_load(sim_path.read_text(encoding="utf-8"))
-    prm = sim["sim_bridge"]["ros__parameters"]
-    prm["people_scenario"] = "heldout"
-    prm["calibration"].update(cell["sim"]["calibration"])
-    prm["ft"].update(cell["sim"]["ft"])
-    sim_path.write_text(yaml.safe_dump(sim, sort_keys=False), encoding="utf-8")
-    exp_path = folder / "experiment1.yaml"
-    exp = yaml.safe_load(exp_path.read_text(encoding="utf-8"))
-    exp["nodes"]["sim_bridge"]["parameters"]["people_scenario"] = "heldout"
-    exp_path.write_text(yaml.safe_dump(exp, sort_keys=False), encoding="utf-8")
+
+    def sim(doc: dict[str, Any]) -> None:
+        prm = doc["sim_bridge"]["ros__parameters"]
+        prm["people_scenario"] = "heldout"
+        prm["calibration"].update(cell["sim"]["calibration"])
+        prm["ft"].update(cell["sim"]["ft"])
+
+    _edit_yaml(folder / "workpiece.yaml", lambda doc: doc.update(contour=dict(cell["workpiece"])))
+    _edit_yaml(folder / "sim.yaml", sim)
+    _edit_yaml(folder / "experiment1.yaml",
+               lambda doc: doc["nodes"]["sim_bridge"]["parameters"].update(people_scenario="heldout"))
     return folder
 
 
