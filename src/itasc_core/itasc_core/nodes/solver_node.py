@@ -584,11 +584,20 @@ class SolverNode(Node):
         self._pub_diag.publish(arr)
 
     def shutdown(self) -> None:
-        """Leave the robot at rest."""
+        """Leave the robot at rest: publish zero velocity and wait (at most ``SHUTDOWN_ACK_S``) until every
+        reliable subscriber has it, since a writer destroyed first may take the last sample with it."""
+        from rclpy.duration import Duration
+
         try:
             self._publish_commands(np.zeros(self.n))
+            for pub, _ in self._cmd_pubs:
+                pub.wait_for_all_acked(Duration(seconds=SHUTDOWN_ACK_S))
         except Exception:  # noqa: BLE001 - the context may already be gone at Ctrl-C
             pass
+
+
+#: how long [s] the solver's shutdown waits for its subscribers to acknowledge the last, zero command
+SHUTDOWN_ACK_S = 1.0
 
 
 #: messages of all inputs that may wait for their step (:meth:`SolverNode._queue_callback`): seconds of the
