@@ -27,8 +27,11 @@ The last line is JSON: ``{"solver_steps_per_s", "sim_rtf", "scans_processed_shar
 "images_processed_share", "cpu": {node: share}, "figures": {...}, ...}``. A run that fails (the launcher
 exits non-zero, no bag, no metrics) ends with a message naming it and exit code 1.
 
-    .venv/bin/python benchmarks/realtime.py [--duration 40] [--domain N] [--output DIR]
+    .venv/bin/python benchmarks/realtime.py [--duration 40] [--domain N] [--output DIR] [--rate HZ]
         [--lockstep-reference | --reference FILE]
+
+``--rate 1000`` runs the solver at 1 kHz against the sim's 1 kHz physics, with the joint states and the
+clock at that rate too (a copy of ``config/`` in the run's folder): the goal is then 990 steps a second.
 """
 
 from __future__ import annotations
@@ -45,18 +48,22 @@ from typing import Any
 
 import numpy as np
 import yaml
+from config_copy import copy_config
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
-CONTROL_PERIOD = 1.0 / 250.0  # s of sim time: the solver's period (config/solver.yaml)
 #: the launcher's children by the executable they run
 NODES = {"itasc-sim-bridge": "sim_bridge", "itasc-solver": "solver", "itasc-people-tracker": "people_tracker",
          "itasc-contour-estimator": "contour_estimator", "itasc-record": "record"}
 TOPICS = ["/clock", "/joint_velocity_controller/commands", "/scan", "/people/poses", "/camera1/image_raw",
           "/camera2/image_raw", "/contour/tangent", "/diagnostics"]
 CLK_TCK = os.sysconf("SC_CLK_TCK")
+#: the solver's control rate [Hz] in config/solver.yaml, for which GOALS are given
+DEFAULT_RATE = 250.0
 #: real time's goals: solver commands per wall second, the sim's real-time factor, the processed shares
 GOALS = {"solver_steps_per_s": 245.0, "sim_rtf": 0.98, "scans_processed_share": 1.0, "images_processed_share": 1.0}
+#: the solver's steps per second asked for at other control rates [Hz]
+STEP_GOALS = {1000.0: 990.0}
 
 sys.path.insert(0, str(ROOT / "scripts"))
 
@@ -136,6 +143,8 @@ def run_experiment(args: argparse.Namespace, out: Path, mode: tuple[str, ...] = 
                PYTHONUNBUFFERED="1")
     cmd = [str(VENV_BIN / "itasc-experiment"), "experiment1", *mode, "--duration", str(args.duration),
            "--output", str(out)]
+    if args.rate != DEFAULT_RATE:
+        cmd += ["--config-dir", str(rate_config(args.rate, out / "config"))]
     print(f"running: {' '.join(cmd)}  (ROS_DOMAIN_ID={args.domain})", flush=True)
     log_path = out / "launcher.log"
     out.mkdir(parents=True, exist_ok=True)
@@ -216,10 +225,22 @@ def steady_start(bag: dict[str, Any], skip: float) -> float:
     return max(first) + skip
 
 
-def solver_rate(bag: dict[str, Any], sim_from: float, window: float) -> dict[str, float]:
+def rate_config(rate: float, folder: Path) -> Path:
+    """``config/`` copied to ``folder`` with the solver stepping at ``rate`` [Hz] and the sim's joint states
+    and clock at that rate (the sim's physics runs at 1 kHz)."""
+
+    def sim(doc: dict[str, Any]) -> None:
+        doc["sim_bridge"]["ros__parameters"]["rates"].update(joint_states=rate, clock=rate)
+
+    return copy_config(folder, {"solver.yaml": lambda doc: doc["solver"]["ros__parameters"].update(rate=rate),
+                                "sim.yaml": sim})
+
+
+def solver_rate(bag: dict[str, Any], sim_from: float, window: float, period: float) -> dict[str, float]:
     """The solver's commands from the sim time ``sim_from`` on: per wall and sim second, the least per
     wall second over ``window``-second windows, and the share of control periods without one,
-    ``1 - commands / periods`` (the solver steps at most once a period; the commands carry no stamp, and
+    ``1 - commands / periods`` (``period`` [s]: the solver steps at most once a period; the commands carry
+    no stamp, and
     their receive times jitter by more than a period, so no command is placed in a period of its own)."""
     log = bag["topics"]["/joint_velocity_controller/commands"]["log"]
     sim = np.interp(log, bag["clock_log"], bag["clock_sim"])
@@ -228,7 +249,7 @@ def solver_rate(bag: dict[str, Any], sim_from: float, window: float) -> dict[str
     if log.size < 3:
         raise Failed(f"{log.size} solver commands after sim time {sim_from:.1f} s in the bag")
     n = np.arange(log.size, dtype=float)
-    periods = max(1.0, round((sim[-1] - sim[0]) / CONTROL_PERIOD))
+    periods = max(1.0, round((sim[-1] - sim[0]) / period))
     return {"per_wall_s": float((log.size - 1) / (log[-1] - log[0])),
             "per_sim_s": float((log.size - 1) / (sim[-1] - sim[0])),
             "per_wall_s_min_window": windows_min(log, n, window),
@@ -283,6 +304,11 @@ def per_sim_s(stamps: np.ndarray, sim_from: float) -> float:
     return float((s.size - 1) / (s[-1] - s[0])) if s.size > 1 and s[-1] > s[0] else float("nan")
 
 
+def steps_goal(rate: float) -> float:
+    """The solver's commands per wall second asked for at ``rate`` [Hz]."""
+    return STEP_GOALS.get(rate, GOALS["solver_steps_per_s"] * rate / DEFAULT_RATE)
+
+
 def asked_rates() -> dict[str, float]:
     """The sim's rates in ``config/sim.yaml`` [Hz of sim time]."""
     doc = yaml.safe_load((ROOT / "config" / "sim.yaml").read_text(encoding="utf-8"))
@@ -315,7 +341,7 @@ def report(args: argparse.Namespace, out: Path, samples: list[tuple[float, dict[
     reference = json.loads(args.reference.read_text(encoding="utf-8")) if args.reference else None
     t0 = steady_start(bag, args.skip)
     rtf = sim_rtf(bag, t0, args.window)
-    cmd = solver_rate(bag, t0, args.window)
+    cmd = solver_rate(bag, t0, args.window, 1.0 / args.rate)
     scans = processed(bag, "/scan", "/people/poses", t0, args.tail)
     images = processed(bag, "/camera2/image_raw", "/contour/tangent", t0, args.tail, from_first_output=True)
     cam1 = per_sim_s(bag["topics"]["/camera1/image_raw"]["stamp"], t0)
@@ -349,8 +375,9 @@ def report(args: argparse.Namespace, out: Path, samples: list[tuple[float, dict[
     print("\n".join(lines))
     got = {"solver_steps_per_s": cmd["per_wall_s_min_window"], "sim_rtf": rtf["rtf_min_window"],
            "scans_processed_share": scans["share"], "images_processed_share": images["share"]}
-    print("real time's goals (the rates: their least window): " + "; ".join(
-        f"{k} >= {g:g}: {'met' if got[k] >= g else 'NOT met'} ({got[k]:.4g})" for k, g in GOALS.items()))
+    goals = dict(GOALS, solver_steps_per_s=steps_goal(args.rate))
+    print(f"real time's goals at {args.rate:g} Hz (the rates: their least window): " + "; ".join(
+        f"{k} >= {g:g}: {'met' if got[k] >= g else 'NOT met'} ({got[k]:.4g})" for k, g in goals.items()))
     return {"solver_steps_per_s": round(cmd["per_wall_s"], 2),
             "solver_steps_per_s_min_window": round(cmd["per_wall_s_min_window"], 2),
             "solver_steps_per_sim_s": round(cmd["per_sim_s"], 2),
@@ -376,6 +403,9 @@ def main() -> int:
     ap.add_argument("--lockstep-reference", action="store_true",
                     help="then run the same duration in lockstep (--lockstep --rtf 0, into OUTPUT_lockstep) "
                          "and print its figures beside the real-time run's")
+    ap.add_argument("--rate", type=float, default=DEFAULT_RATE,
+                    help=f"the solver's control rate [Hz], also the sim's joint states and clock (default "
+                         f"{DEFAULT_RATE:g}, config/solver.yaml's)")
     ap.add_argument("--skip", type=float, default=2.0,
                     help="sim seconds left out after the last node's first output (default 2)")
     ap.add_argument("--tail", type=float, default=1.0,

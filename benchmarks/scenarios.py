@@ -41,6 +41,8 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
 sys.path.insert(0, str(ROOT / "scripts"))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from config_copy import copy_config  # noqa: E402 - beside this file
 
 #: robot 1's flange (nominal posture) and the two robots' bases in the world frame [m] (config/cell.yaml)
 FLANGE_1 = np.array([0.87, 0.0])
@@ -180,20 +182,8 @@ def draw_cell(seed: int) -> dict[str, Any]:
     }
 
 
-def _edit_yaml(path: Path, edit: Any) -> None:
-    """Rewrite the YAML file ``path`` with ``edit(document)`` applied (in place)."""
-    doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    edit(doc)
-    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
-
-
 def write_config(cell: dict[str, Any], folder: Path) -> Path:
     """``config/`` copied to ``folder`` with the cell's workpiece, people and sim parameters in it."""
-    if folder.exists():
-        shutil.rmtree(folder)
-    shutil.copytree(ROOT / "config", folder)
-    (folder / "people" / "heldout.yaml").write_text(yaml.safe_dump(cell["people"], sort_keys=False),
-                                                   encoding="utf-8")
 
     def sim(doc: dict[str, Any]) -> None:
         prm = doc["sim_bridge"]["ros__parameters"]
@@ -201,10 +191,13 @@ def write_config(cell: dict[str, Any], folder: Path) -> Path:
         prm["calibration"].update(cell["sim"]["calibration"])
         prm["ft"].update(cell["sim"]["ft"])
 
-    _edit_yaml(folder / "workpiece.yaml", lambda doc: doc.update(contour=dict(cell["workpiece"])))
-    _edit_yaml(folder / "sim.yaml", sim)
-    _edit_yaml(folder / "experiment1.yaml",
-               lambda doc: doc["nodes"]["sim_bridge"]["parameters"].update(people_scenario="heldout"))
+    copy_config(folder, {
+        "workpiece.yaml": lambda doc: doc.update(contour=dict(cell["workpiece"])),
+        "sim.yaml": sim,
+        "experiment1.yaml": lambda doc: doc["nodes"]["sim_bridge"]["parameters"].update(people_scenario="heldout"),
+    })
+    (folder / "people" / "heldout.yaml").write_text(yaml.safe_dump(cell["people"], sort_keys=False),
+                                                   encoding="utf-8")
     return folder
 
 

@@ -1,32 +1,26 @@
-"""Speed of one full iTASC control step of the paper's task, against Pink on a simpler problem.
+"""Speed of the step the solver node runs on the paper's task, against Pink on the same cell.
 
-Not a test: prints figures. One iTASC step = :meth:`itasc_core.controller.Controller.step`
-at 250 Hz with the sensors at the interface contract's rates: EKF
-prediction, the tracker's person estimate (25 Hz), the force (250 Hz),
-laser (50 Hz) and camera (10 Hz) measurement updates (h and H_u through the loop closure), the four loops'
-closure (prediction + one Newton step), J_q (one Pinocchio
-computeJointJacobians + updateFramePlacements), J_f, J_u, A, B, the contour
-model update and the prioritised solve with the inequality and joint limits.
-Pink (pin-pink) solves differential IK on the same 12-DOF cell URDF with two
-frame tasks (probe, workpiece) and a posture task through its QP backend.
+Not a test: prints figures. The headline (``node_step_us``) is what the solver node does per control
+period besides ROS: the drives' limits for the step (:meth:`~itasc_core.control.drive_limits.DriveLimits.prepare`:
+the joint position, velocity and acceleration box around the last command), :meth:`itasc_core.controller.
+Controller.step` at 250 Hz with the sensors at the interface contract's rates (EKF prediction, the
+tracker's person estimate at 25 Hz, the force at 250 Hz, laser at 50 Hz and camera at 10 Hz measurement
+updates through the loop closure, the four loops' closure, J_q, J_f, J_u, A, B, the contour model update
+and the prioritised solve within that box), the command the drives get
+(:meth:`~itasc_core.control.drive_limits.DriveLimits.command`) and camera pointing's priority for the next
+step (``config/solver.yaml``'s defaults). A second run gives the same step without the acceleration box.
 
-The two are timed in alternating blocks of steps (``--blocks``, each side keeping
-its state), so that other processes on a shared machine load both alike.
+Pink (pin-pink) solves differential IK on the same 12-DOF cell URDF with two frame tasks (probe,
+workpiece) and a posture task through its QP back-end, with the URDF's configuration and velocity limits
+and the same acceleration limit (``acceleration_share`` of ``acceleration_limits``).
 
-A third run steps the same task as the solver node does with its defaults: the joint box
-(``config/solver.yaml``: ``acceleration_share`` of ``acceleration_limits``, the joint-limit horizon)
-holds what the commands may reach in one period around the last one (and, where ``lower_level_reach`` is
-set, the levels below the top stay within that share of it of the top level's own solution), and camera
-pointing drops one level
-while the primary level does not fit it (:class:`~itasc_core.supervision.CameraPriority`).
-That box binds at almost every step of the task (97 % of experiment 1's solves), and the
-solver then saturates joints level by level (SNS), several hierarchy solves per step: the
-figure a cell running the node sees. The Pink comparison is the unboxed run's.
+The runs are timed in alternating blocks of steps (``--blocks``, each keeping its state), so that other
+processes on a shared machine load them alike.
 
 Run: ``.venv/bin/python benchmarks/solver.py [--steps N] [--blocks B]``. Where the
 environment tunes OpenBLAS (``OPENBLAS_CORETYPE``, ``OPENBLAS_L2_SIZE``), unset them
 for figures of the machine itself; tests never change them.
-The last line printed is JSON: ``{"itasc_step_us", "pink_step_us", "ratio", ...}``.
+The last line printed is JSON: ``{"node_step_us", "pink_step_us", "ratio", ...}``.
 """
 
 from __future__ import annotations
@@ -95,31 +89,34 @@ class ItascRun:
             if k % 25 == 0:
                 readings.append(Reading("z3", rng.normal(0, 0.02)))
             externals = [self.person] if k % 10 == 0 else []
+            t0 = time.perf_counter()
             if self.box is not None:
                 # the solver node's joint limits: the drives' box around the last command
                 ctl.drive_limits.prepare(self.q, self.qdot, self.t)
-            t0 = time.perf_counter()
             res = ctl.step(self.t, self.q, readings, externals)
-            t1 = time.perf_counter()
-            self.step_times.append(t1 - t0)
-            levels = task.levels(self.t, ctl.ekf.chidot_u)
-            t2 = time.perf_counter()
-            ctl.solver.solve(levels)
-            self.solve_times.append(time.perf_counter() - t2)
             qdot = res.qdot
             if self.box is not None:
-                # what the node sends; the next step's box is around it
+                # what the node sends (the next step's box is around it), and camera pointing's level
                 qdot = ctl.drive_limits.command(qdot, res.solved)
+                self._cf.apply_camera_priority(self.camera, task, ctl.solver, self.t, res.solve)
+            self.step_times.append(time.perf_counter() - t0)
+            if self.box is not None:
                 self.qdot = qdot
                 self.saturated_steps += bool(res.solve.saturated.any()) or min(res.solve.level_scale) < 1.0
-                self._cf.apply_camera_priority(self.camera, task, ctl.solver, self.t, res.solve)
+            else:
+                levels = task.levels(self.t, ctl.ekf.chidot_u)
+                t2 = time.perf_counter()
+                ctl.solver.solve(levels)
+                self.solve_times.append(time.perf_counter() - t2)
             self.q = self.q + dt * qdot
 
     def stats(self) -> dict:
         med, p99 = _stats(self.step_times)
-        smed, sp99 = _stats(self.solve_times)
-        return {"median_us": med, "p99_us": p99, "solve_median_us": smed, "solve_p99_us": sp99,
-                "saturated_share": self.saturated_steps / max(len(self.step_times), 1)}
+        out = {"median_us": med, "p99_us": p99,
+               "saturated_share": self.saturated_steps / max(len(self.step_times), 1)}
+        if self.solve_times:
+            out["solve_median_us"], out["solve_p99_us"] = _stats(self.solve_times)
+        return out
 
 
 def _node_box() -> dict:
@@ -139,25 +136,23 @@ def _node_box() -> dict:
             "joint_limit_margin": float(prm["joint_limit_margin"])}
 
 
-def bench_itasc(steps: int, dt: float = 0.004) -> dict:
-    """Median and p99 of :meth:`Controller.step` (and of the prioritised solve alone) over ``steps`` steps."""
-    run = ItascRun(dt)
-    run.run(steps)
-    return run.stats()
-
-
 def breakdown(steps: int) -> dict[str, float]:
-    """Median time per step of the parts of the iTASC step (a second run, with timers around them)."""
+    """Median time per step [us] of the parts of the node's step (a second run, with timers around them):
+    the median per call times the calls per step, so that other processes' interruptions do not dominate."""
+    from itasc_core.control.drive_limits import DriveLimits
     from itasc_core.control.solver import PrioritySolver
     from itasc_core.controller import Controller
     from itasc_core.estimation.ekf import UncertaintyEKF
     from itasc_core.model.task import Task
 
     parts: dict[str, list[float]] = {}
-    patched = [(Task, "update", "model: closure + J + A, B"), (Task, "levels", "levels (rhs with B chidot_u)"),
+    patched = [(DriveLimits, "prepare", "drives' limits: the box"),
+               (Task, "update", "model: closure + J + A, B"), (Task, "levels", "levels (rhs with B chidot_u)"),
                (Controller, "_correct", "measurement updates (h, H_u + EKF)"),
                (UncertaintyEKF, "update", "  of which the EKF update"), (UncertaintyEKF, "predict", "EKF predict"),
-               (PrioritySolver, "solve", "prioritised solve")]
+               (DriveLimits, "solve", "solve within the box"),
+               (PrioritySolver, "solve", "  prioritised solves in it"),
+               (DriveLimits, "command", "drives' limits: the command")]
     originals = []
     for cls, name, label in patched:
         f = getattr(cls, name)
@@ -170,18 +165,14 @@ def breakdown(steps: int) -> dict[str, float]:
             return r
         setattr(cls, name, timed)
     try:
-        bench_itasc(steps)
+        run = ItascRun(acceleration_box=True)
+        parts.clear()  # the warm-up step
+        run.run(steps)
     finally:
         for cls, name, f in originals:
             setattr(cls, name, f)
-    # median per call times calls per step (bench_itasc solves and builds the levels once more outside
-    # the step: those count once); medians, so that other processes' interruptions do not dominate
-    out = {}
-    for _, _, label in patched:
-        v = parts.get(label, [])
-        calls = len(v) / (steps + 1) / (2 if label in ("prioritised solve", "levels (rhs with B chidot_u)") else 1)
-        out[label] = float(np.median(v) * 1e6 * calls) if v else 0.0
-    return out
+    return {label: float(np.median(v) * 1e6 * len(v) / steps) if (v := parts.get(label)) else 0.0
+            for _, _, label in patched}
 
 
 class PinkRun:
@@ -191,6 +182,7 @@ class PinkRun:
         import pinocchio as pin
         import qpsolvers
         from pink import Configuration
+        from pink.limits import AccelerationLimit, ConfigurationLimit, VelocityLimit
         from pink.tasks import FrameTask, PostureTask
 
         from itasc_core.description import cell
@@ -211,11 +203,13 @@ class PinkRun:
         work.transform_target_to_world.translation[1] -= 0.05
         self.solver = "daqp" if "daqp" in qpsolvers.available_solvers else qpsolvers.available_solvers[0]
         self.tasks = [probe, work, posture]
+        # the URDF's joint and velocity limits, and the node's commanded acceleration (see _node_box)
+        self.acceleration = AccelerationLimit(self.model, _node_box()["acceleration_limits"])
+        self.limits = [ConfigurationLimit(self.model), VelocityLimit(self.model), self.acceleration]
         self.q = q
-        from pink import solve_ik
-
-        solve_ik(self.config, self.tasks, dt, solver=self.solver)
         self.times: list[float] = []
+        self.run(1)  # warm-up
+        self.times = []
 
     def run(self, steps: int) -> None:
         import pinocchio as pin
@@ -226,7 +220,8 @@ class PinkRun:
         for _ in range(steps):
             t0 = time.perf_counter()
             config.update(q)
-            v = solve_ik(config, tasks, dt, solver=solver)
+            v = solve_ik(config, tasks, dt, solver=solver, limits=self.limits)
+            self.acceleration.set_last_integration(v, dt)
             self.times.append(time.perf_counter() - t0)
             q = pin.integrate(model, q, v * dt)
         self.q = q
@@ -240,37 +235,35 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--steps", type=int, default=3000)
     parser.add_argument("--blocks", type=int, default=6,
-                        help="the two are timed in this many alternating blocks of steps")
+                        help="the runs are timed in this many alternating blocks of steps")
     args = parser.parse_args()
-    # alternating blocks: whatever else the machine runs weighs on both alike (on a shared machine the
+    # alternating blocks: whatever else the machine runs weighs on all alike (on a shared machine the
     # load changes over a run of seconds); each keeps its state from block to block
-    itasc, pink, boxed = ItascRun(), PinkRun(), ItascRun(acceleration_box=True)
+    node, pink, unboxed = ItascRun(acceleration_box=True), PinkRun(), ItascRun()
     blocks = max(1, args.blocks)
     for b in range(blocks):
         n = args.steps // blocks + (1 if b < args.steps % blocks else 0)
-        itasc.run(n)
+        node.run(n)
         pink.run(n)
-        boxed.run(n)
-    it, pk, bx = itasc.stats(), pink.stats(), boxed.stats()
+        unboxed.run(n)
+    nd, pk, ub = node.stats(), pink.stats(), unboxed.stats()
     parts = breakdown(min(args.steps, 1000))
-    print(f"iTASC full step (paper's task, 4 loops, 22 constraints, EKF): median {it['median_us']:.0f} us, "
-          f"p99 {it['p99_us']:.0f} us")
-    print(f"  of which the prioritised solve: median {it['solve_median_us']:.0f} us, "
-          f"p99 {it['solve_p99_us']:.0f} us")
+    print(f"the solver node's step (paper's task, 4 loops, 22 constraints, EKF, the drives' box): "
+          f"median {nd['median_us']:.0f} us, p99 {nd['p99_us']:.0f} us; the box binds at "
+          f"{100 * nd['saturated_share']:.0f} % of the steps")
     print("  its parts, median per call x calls per step (a separate run with timers):")
     for label, us in parts.items():
         print(f"    {label:38s} {us:7.1f} us")
-    print(f"iTASC step with the solver node's acceleration box: median {bx['median_us']:.0f} us, "
-          f"p99 {bx['p99_us']:.0f} us; the box binds at {100 * bx['saturated_share']:.0f} % of the steps "
-          f"(solve: median {bx['solve_median_us']:.0f} us)")
-    print(f"Pink (12 DOF, 2 frame tasks + posture, {pk['qp_solver']}): median {pk['median_us']:.0f} us, "
-          f"p99 {pk['p99_us']:.0f} us")
-    print(json.dumps({"itasc_step_us": round(it["median_us"], 1), "pink_step_us": round(pk["median_us"], 1),
-                      "ratio": round(it["median_us"] / pk["median_us"], 3),
-                      "itasc_p99_us": round(it["p99_us"], 1), "pink_p99_us": round(pk["p99_us"], 1),
-                      "solve_us": round(it["solve_median_us"], 1),
-                      "itasc_box_step_us": round(bx["median_us"], 1), "itasc_box_p99_us": round(bx["p99_us"], 1),
-                      "box_binds_share": round(bx["saturated_share"], 3)}))
+    print(f"the same step without the acceleration box: median {ub['median_us']:.0f} us, p99 {ub['p99_us']:.0f} us "
+          f"(the prioritised solve alone: median {ub['solve_median_us']:.0f} us)")
+    print(f"Pink (12 DOF, 2 frame tasks + posture, configuration, velocity and acceleration limits, "
+          f"{pk['qp_solver']}): median {pk['median_us']:.0f} us, p99 {pk['p99_us']:.0f} us")
+    print(json.dumps({"node_step_us": round(nd["median_us"], 1), "pink_step_us": round(pk["median_us"], 1),
+                      "ratio": round(nd["median_us"] / pk["median_us"], 3),
+                      "node_p99_us": round(nd["p99_us"], 1), "pink_p99_us": round(pk["p99_us"], 1),
+                      "box_binds_share": round(nd["saturated_share"], 3),
+                      "unboxed_step_us": round(ub["median_us"], 1),
+                      "unboxed_solve_us": round(ub["solve_median_us"], 1)}))
 
 
 if __name__ == "__main__":
