@@ -280,8 +280,9 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
     ``argv``: the command line without the program name (default
     ``sys.argv[1:]``). ``parser`` parses the program's own options (those
     outside ``--ros-args ... --``) before ROS starts, so ``--help`` and a
-    mistyped option answer at once. Then ``make_node()`` is spun until Ctrl-C,
-    SIGTERM or an external shutdown; a ``SystemExit`` with a message from it (a
+    mistyped option answer at once. Then ``make_node()`` is spun by rclpy's
+    events executor (its C++ executor: a fraction of the default one's cost
+    per callback) until Ctrl-C, SIGTERM or an external shutdown; a ``SystemExit`` with a message from it (a
     configuration the node cannot start with) prints the message, without a
     traceback, and gives 2.
 
@@ -302,7 +303,8 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
             return exit_status(e)
 
     import rclpy
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 
     rclpy.init(args=["--ros-args", *ros] if ros else [], signal_handler_options=SignalHandlerOptions.NO)
@@ -312,7 +314,7 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
     status = 0
     try:
         node = make_node()
-        executor = SingleThreadedExecutor()
+        executor = EventsExecutor()
         executor.add_node(node)
         done = getattr(node, "done", None)
         while rclpy.ok() and not stop.is_set() and not (done is not None and done.is_set()):
