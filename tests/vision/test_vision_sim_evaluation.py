@@ -326,4 +326,4 @@ def test_bad_parameter_exits_non_zero_with_a_message(ros_env):
     out = subprocess.run([str(VENV_BIN / "itasc-contour-estimator"), "--ros-args", "-p", "working_distance:=-1.0"],
                          env=ros_env, capture_output=True, text=True, timeout=60)
     assert out.returncode == 2
-    assert "working_distance must be > 0" in out.stderr
+    assert "-p working_distance:=-1.0: working_distance must be > 0, got -1.0" in out.stderr

@@ -21,8 +21,8 @@ import time
 
 import numpy as np
 
+from itasc_core.node_shell import COUNT, NON_NEGATIVE, POSITIVE, UNIT_INTERVAL, stamp_fault
 from itasc_core.node_shell import parameter_help as shell_parameter_help
-from itasc_core.node_shell import stamp_fault
 
 from .estimator import CameraModel, ContourEstimate, ContourEstimator, EstimatorParams, ProbeOcclusion
 
@@ -119,6 +119,12 @@ PARAMETERS: dict[str, tuple[object, str, str]] = {
     "image_timeout": (1.0, "s", "without an image this long /diagnostics warns"),
     "max_stamp_ahead": (0.5, "s", "an image stamped further ahead of the node's clock is refused"),
 }
+#: the values the node's numbers may take (:func:`~itasc_core.node_shell.descriptor`; ints for integers)
+BOUNDS: dict[str, tuple] = {
+    "working_distance": POSITIVE, "probe_radius": NON_NEGATIVE, "knot_spacing_fraction": (POSITIVE[0], 1.0),
+    "curvature_knot_fraction": (POSITIVE[0], 1.0), "min_quality": UNIT_INTERVAL, "process_period": POSITIVE,
+    "retry_frames": COUNT, "image_timeout": POSITIVE, "max_stamp_ahead": NON_NEGATIVE,
+}
 
 
 def parameter_help() -> str:
@@ -170,7 +176,7 @@ def _make_node():
         def __init__(self) -> None:
             super().__init__("contour_estimator")
             def d(name: str):  # every one read at start-up: a change while it runs is refused
-                return self.declare_parameter(name, PARAMETERS[name][0], descriptor())
+                return self.declare_parameter(name, PARAMETERS[name][0], descriptor(bounds=BOUNDS.get(name)))
 
             self.p_contact = d("contact_pixel").value
             self.p_seed = d("seed_pixel").value
@@ -222,6 +228,9 @@ def _make_node():
             self._image_frame = "camera2_optical_frame"  # of the last image taken: a seed's frame
             self._idle_frames = 0
             self.throttle = Throttle(self.get_logger(), period=2.0)
+
+        def start(self) -> None:
+            """Called by the node shell once the parameters are checked."""
             self.get_logger().info("contour estimator ready: waiting for /itasc/contact or /contour/seed")
 
         # -- inputs --------------------------------------------------------------------

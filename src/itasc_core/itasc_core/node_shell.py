@@ -27,6 +27,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
@@ -217,15 +218,34 @@ def clock_restarted(stamp: float, last: float | None, now: float) -> bool:
     return last is not None and stamp < last - CLOCK_RESTART and now < last - CLOCK_RESTART
 
 
-def descriptor(runtime: bool = False, dynamic_typing: bool = False) -> Any:
+def descriptor(runtime: bool = False, dynamic_typing: bool = False,
+               bounds: tuple[float, float] | tuple[int, int] | None = None) -> Any:
     """A new ``ParameterDescriptor`` for one parameter: read-only ("read at start-up") unless the node acts
     on changes of it while it runs (``runtime``), so that ``ros2 param set`` of a start-up parameter is
     refused instead of taken and ignored; ``dynamic_typing`` for a value whose type a default cannot fix
-    (an empty list, a number or a string)."""
-    from rcl_interfaces.msg import ParameterDescriptor
+    (an empty list, a number or a string); ``bounds`` ``(lowest, highest)``, both included, for a number
+    (ints: an integer parameter's), which rclpy then enforces on every value, the files' included."""
+    from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-    return ParameterDescriptor(read_only=not runtime, dynamic_typing=dynamic_typing,
-                               description="" if runtime else "read at start-up")
+    d = ParameterDescriptor(read_only=not runtime, dynamic_typing=dynamic_typing,
+                            description="" if runtime else "read at start-up")
+    if bounds is not None:
+        lo, hi = bounds
+        if isinstance(lo, int) and isinstance(hi, int):
+            d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=0)]
+        else:
+            d.floating_point_range = [FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)]
+    return d
+
+
+#: bounds of a number that must be positive (rclpy's ranges include their ends)
+POSITIVE = (1e-9, math.inf)
+#: of a number that must not be negative
+NON_NEGATIVE = (0.0, math.inf)
+#: of a share or a probability
+UNIT_INTERVAL = (0.0, 1.0)
+#: of an integer count of at least one
+COUNT = (1, 2**62)
 
 
 def parameter_help(table: dict[str, tuple[Any, str, str]], title: str) -> str:
@@ -273,6 +293,21 @@ def stop_on_signals(wake: Callable[[], None] | None = None) -> threading.Event:
 _STOP_POLL_S = 0.05
 
 
+def _origins(sources: list, node: Node | None) -> dict[str, str]:
+    """Where each parameter of ``node`` was set (:func:`itasc_core.parameter_files.origins`); for no node
+    (its constructor failed), of every node the sources name."""
+    from itasc_core import parameter_files as pf
+
+    if node is not None:
+        return pf.origins(sources, node.get_name(), node.get_fully_qualified_name())
+    out: dict[str, str] = {}
+    for src in sources:
+        for name in (src.document or {}) if src.path is not None else ():
+            out.update(pf.origins([src], str(name).lstrip("/"), "/" + str(name).lstrip("/")))
+    out.update(pf.origins([s for s in sources if s.path is None], "", ""))
+    return out
+
+
 def run(make_node: Callable[[], Node], argv: list[str] | None = None,
         parser: argparse.ArgumentParser | None = None) -> int:
     """The body of a node's ``main()``: parse, start ROS, spin, stop cleanly; returns the exit status.
@@ -286,10 +321,16 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
     configuration the node cannot start with) prints the message, without a
     traceback, and gives 2.
 
-    Optional parts of the node: ``done`` (a ``threading.Event``) ends the
+    The parameter files and ``-p`` overrides are checked before anything
+    starts (:mod:`itasc_core.parameter_files`): a file that is not YAML, a
+    value of the wrong type or outside its declared range, or a parameter
+    the node does not declare is named with its file and key, and gives 2.
+
+    Optional parts of the node: ``start()`` is called once its parameters
+    are checked, before spinning; ``done`` (a ``threading.Event``) ends the
     spinning when set, for a node that ends its own run; ``shutdown()`` is
-    called after spinning, before ``destroy_node()``, and an int it returns
-    is the exit status. After Ctrl-C or SIGTERM ROS is still up in
+    called after spinning (of a started node), before ``destroy_node()``,
+    and an int it returns is the exit status. After Ctrl-C or SIGTERM ROS is still up in
     ``shutdown()`` (:func:`stop_on_signals`), so it may publish and spin
     ``node.executor``; ``node.context.ok()`` is false only after an external
     shutdown of the context.
@@ -302,18 +343,49 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
         except SystemExit as e:  # --help, or argparse has said what is wrong
             return exit_status(e)
 
+    from itasc_core import parameter_files as pf
+
+    prog = Path(sys.argv[0]).name
+    try:
+        sources = pf.read_sources(ros)
+    except pf.ParameterFileError as e:
+        print(f"{prog}: {e}", file=sys.stderr)
+        return 2
+
     import rclpy
+    from rclpy._rclpy_pybind11 import RCLError
+    from rclpy.exceptions import ParameterException
     from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
     from rclpy.signals import SignalHandlerOptions
 
-    rclpy.init(args=["--ros-args", *ros] if ros else [], signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=["--ros-args", *ros] if ros else [], signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as e:
+        print(f"{prog}: ROS could not start with these arguments: {e}", file=sys.stderr)
+        return 2
     stop = stop_on_signals()
     node = None
     executor = None
     status = 0
+    started = False
     try:
-        node = make_node()
+        try:
+            node = make_node()
+        except ParameterException as e:
+            # the node's name is not known here when it failed in its constructor: take the program's sections
+            print(f"{prog}: {pf.describe(e, _origins(sources, None))}", file=sys.stderr)
+            status = 2
+            return status
+        wrong = pf.unknown(_origins(sources, node), node.has_parameter, list(node.get_parameters_by_prefix("")))
+        if wrong:
+            print("\n".join(f"{prog}: {w}" for w in wrong), file=sys.stderr)
+            status = 2
+            return status
+        started = True
+        start = getattr(node, "start", None)
+        if callable(start):
+            start()
         executor = EventsExecutor()
         executor.add_node(node)
         done = getattr(node, "done", None)
@@ -328,7 +400,7 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
         if rclpy.ok():
             raise
     finally:
-        if node is not None:
+        if started:
             shutdown = getattr(node, "shutdown", None)
             if callable(shutdown):
                 try:

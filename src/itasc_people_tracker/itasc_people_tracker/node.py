@@ -21,6 +21,8 @@ import sys
 
 import numpy as np
 
+from itasc_core.node_shell import COUNT, NON_NEGATIVE, POSITIVE, UNIT_INTERVAL
+
 from .background import BackgroundConfig
 from .person_count import CountConfig
 from .tracker import PeopleTracker, TrackerConfig, TrackerOutput, regions_from_flat
@@ -73,6 +75,14 @@ PARAMETERS: dict[str, tuple[object, str, str]] = {
     "ignore_regions": ([], "m", "[x, y, r, ...] world circles whose scan points are never persons ([]: none)"),
     "max_stamp_ahead": (0.5, "s", "a scan stamped further ahead of the node's clock is refused"),
 }
+#: the values the node's numbers may take (:func:`~itasc_core.node_shell.descriptor`; ints for integers)
+BOUNDS: dict[str, tuple] = {
+    "reference_timeout": NON_NEGATIVE, "n_particles": COUNT, "background_threshold": UNIT_INTERVAL,
+    "startup_scans": (0, COUNT[1]), "adaptation_time": POSITIVE, "process_noise": NON_NEGATIVE,
+    "measurement_std": POSITIVE, "detection_probability": UNIT_INTERVAL, "clutter_density": NON_NEGATIVE,
+    "max_coast": NON_NEGATIVE, "person_std": POSITIVE, "isolation_radius": NON_NEGATIVE,
+    "robot_mask_margin": NON_NEGATIVE, "max_stamp_ahead": NON_NEGATIVE,
+}
 #: the parameters the node acts on while it runs (the others are read at start-up: a change is refused)
 RUNTIME = ("scanner_pose", "closest_to", "ignore_regions", "background_threshold", "reference_timeout")
 
@@ -122,7 +132,8 @@ def _make_node():
             for name, (default, _, _) in PARAMETERS.items():
                 # dynamic typing: an empty list (no regions) has no element type to infer a DOUBLE_ARRAY from
                 self.declare_parameter(name, default, descriptor(runtime=name in RUNTIME,
-                                                                 dynamic_typing=name == "ignore_regions"))
+                                                                 dynamic_typing=name == "ignore_regions",
+                                                                 bounds=BOUNDS.get(name)))
             g = lambda name: self.get_parameter(name).value  # noqa: E731
             pose = self._pose(g("scanner_pose"))
             xy = self._xy(g("closest_to"))
@@ -200,12 +211,16 @@ def _make_node():
             self.total_warnings = 0
             self.total_scans = 0
             self.throttle = Throttle(self.get_logger(), period=2.0)
-            self.get_logger().info(
+            self._ready = (
                 f"people tracker ({cfg.method}) with the scanner at {list(cfg.scanner_pose)} in world, "
                 f"ignoring scan points on the robots (margin {self.robot_mask_margin} m, URDF "
                 f"{'from the parameter' if urdf else 'from /robot_description'}) and in {len(regions)} "
                 f"circles {[list(c) for c in regions]}"
             )
+
+        def start(self) -> None:
+            """Called by the node shell once the parameters are checked."""
+            self.get_logger().info(self._ready)
 
         # ---------------------------------------------------------------- parameters
         def _pose(self, v) -> tuple[float, float, float, float] | None:

@@ -189,12 +189,6 @@ class SimBridge(Node):
         self._camera_latency_steps = self._lockstep_camera_latency(prm)
         self.renderers: dict[str, Any] = {}
         self._publish_latched()
-        people = self.scene.people.scenario.name if self.scene.people is not None else "none"
-        self.log.info(
-            f"cell ready: people '{people}', real_time_factor {prm['real_time_factor']}, "
-            f"lockstep {prm['lockstep']}, duration {prm['duration'] or 'unlimited'} s, "
-            f"commands on {', '.join(prm['command_topics'])}"
-        )
 
     def _lockstep_camera_latency(self, prm: dict[str, Any]) -> int:
         """``lockstep_camera_latency`` in physics steps; ValueError unless it is >= 0 and shorter than
@@ -343,7 +337,14 @@ class SimBridge(Node):
 
     # --- the sim thread ------------------------------------------------------------------------
     def start(self) -> None:
-        """Start the sim thread (:meth:`run`)."""
+        """Start the sim thread (:meth:`run`); the node shell calls it once the parameters are checked."""
+        prm = self.params
+        people = self.scene.people.scenario.name if self.scene.people is not None else "none"
+        self.log.info(
+            f"cell ready: people '{people}', real_time_factor {prm['real_time_factor']}, "
+            f"lockstep {prm['lockstep']}, duration {prm['duration'] or 'unlimited'} s, "
+            f"commands on {', '.join(prm['command_topics'])}"
+        )
         self._sim = threading.Thread(target=self.run, name="sim", daemon=True)
         self._sim.start()
 
@@ -692,13 +693,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _make_bridge(duration: float | None) -> SimBridge:
-    """The cell with its sim thread started; a configuration it cannot run raises ``SystemExit`` with why."""
+    """The cell (:func:`~itasc_core.node_shell.run` starts its sim thread once the parameters are checked);
+    a configuration it cannot run raises ``SystemExit`` with why."""
     try:
-        bridge = SimBridge(duration)
+        return SimBridge(duration)
     except (ValueError, FileNotFoundError, KeyError) as e:
         raise SystemExit(f"itasc-sim-bridge: configuration error: {e}") from None
-    bridge.start()
-    return bridge
 
 
 if __name__ == "__main__":

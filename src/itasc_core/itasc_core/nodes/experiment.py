@@ -22,6 +22,7 @@ import yaml
 
 from itasc_core.description.cell import find_config_dir
 from itasc_core.launcher import ChildSpec, ProcessGroup, ros_args
+from itasc_core.parameter_files import PARAMETERS_KEY, ParameterFileError, flatten, read_file
 
 EXPERIMENTS = ("experiment1", "experiment2")
 
@@ -82,32 +83,29 @@ def child_specs(cfg: dict[str, Any], args: argparse.Namespace, config_dir: Path,
 def node_parameters(cfg: dict[str, Any], role: str, default: str, config_dir: Path) -> dict[str, Any] | None:
     """The parameters the experiment starts its node ``cfg[role]`` (default name ``default``) with: those of
     its parameter files in order, then its overrides, by dotted name (``ft.stiffness``); None without such a
-    node. SystemExit naming a file it cannot read."""
+    node. SystemExit naming a file that is not a parameter file."""
     node = cfg["nodes"].get(cfg.get(role, default))
-    if node is None:
-        return None
+    return None if node is None else _parameters_of(node, config_dir)
+
+
+def _parameters_of(node: dict[str, Any], config_dir: Path) -> dict[str, Any]:
     prm: dict[str, Any] = {}
     for f in node.get("params_files", []):
         try:
-            doc = yaml.safe_load((config_dir / f).read_text(encoding="utf-8")) or {}
-        except (OSError, yaml.YAMLError) as e:
-            raise SystemExit(f"itasc-experiment: cannot read {config_dir / f}: {e}") from None
+            doc = read_file(config_dir / f)
+        except ParameterFileError as e:
+            raise SystemExit(f"itasc-experiment: {e}") from None
         for section in doc.values():
-            if isinstance(section, dict):
-                prm.update(_dotted(section.get("ros__parameters") or {}))
+            prm.update(flatten(section[PARAMETERS_KEY]))
     prm.update(node.get("parameters", {}))
     return prm
 
 
-def _dotted(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """A nested parameter tree by dotted names, as ROS 2 reads a parameter file."""
-    out: dict[str, Any] = {}
-    for k, v in tree.items():
-        if isinstance(v, dict):
-            out.update(_dotted(v, f"{prefix}{k}."))
-        else:
-            out[f"{prefix}{k}"] = v
-    return out
+def check_parameter_files(cfg: dict[str, Any], config_dir: Path) -> None:
+    """Read every node's parameter files before anything starts (SystemExit naming a file that is not
+    YAML of ``node: {ros__parameters: ...}``); each node checks its keys, types and ranges itself."""
+    for node in cfg["nodes"].values():
+        _parameters_of(node, config_dir)
 
 
 def check_task(cfg: dict[str, Any], config_dir: Path) -> None:
@@ -142,6 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     cfg = load_experiment(config_dir, args.experiment)
     # every node finds its files in the same config folder; the task's checked before anything starts
     os.environ["ITASC_CONFIG_DIR"] = str(Path(config_dir).resolve())
+    check_parameter_files(cfg, Path(config_dir))
     check_task(cfg, Path(config_dir))
     out = args.output or Path("output") / args.experiment
     out.mkdir(parents=True, exist_ok=True)

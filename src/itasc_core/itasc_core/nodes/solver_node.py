@@ -25,7 +25,11 @@ from rclpy.node import Node
 
 from itasc_core.control.drive_limits import DriveLimits, commanded_acceleration, share_of
 from itasc_core.node_shell import (
+    COUNT,
+    NON_NEGATIVE,
     OVERRIDABLE,
+    POSITIVE,
+    UNIT_INTERVAL,
     Throttle,
     clock_restarted,
     descriptor,
@@ -71,6 +75,12 @@ PARAMETERS: dict[str, tuple[Any, str, str, bool]] = {
     "max_rejections": (15, "readings", "rejections in a row after which an estimate starts over", False),
     "recover_measurements": (None, "", "the measurements that may re-open their estimate (default: the task's)",
                              False),
+}
+#: the values the node's numbers may take (:func:`~itasc_core.node_shell.descriptor`)
+BOUNDS: dict[str, tuple] = {
+    "rate": POSITIVE, "joint_state_timeout_periods": (1.0, math.inf), "joint_limit_margin": NON_NEGATIVE,
+    "joint_limit_horizon": POSITIVE, "acceleration_share": (POSITIVE[0], 1.0), "lower_level_reach": UNIT_INTERVAL,
+    "max_rejections": COUNT,
 }
 
 
@@ -196,9 +206,12 @@ class SolverNode(Node):
             self.create_timer(self.period, self._on_timer)
         self.create_timer(1.0, self._publish_slow)
         rt.start()
+
+    def start(self) -> None:
+        """Called by the node shell once the parameters are checked."""
         mode = "one step per /joint_states" if self.step_on_js else f"{1 / self.period:.0f} Hz"
         self.get_logger().info(
-            f"solver ready: task {rt.name}, {self.n} joints, {mode}, phase {self.ctl.phase}, "
+            f"solver ready: task {self.runtime.name}, {self.n} joints, {mode}, phase {self.ctl.phase}, "
             f"commands on {[pub.topic_name for pub, _ in self._cmd_pubs]}")
 
     # ------------------------------------------------------------------ the task's state
@@ -207,7 +220,7 @@ class SolverNode(Node):
         ``read_only``); later calls (a task reset) read its present value."""
         if self.has_parameter(name):
             return self.get_parameter(name)
-        return self.declare_parameter(name, value, descriptor(runtime=not read_only))
+        return self.declare_parameter(name, value, descriptor(runtime=not read_only, bounds=BOUNDS.get(name)))
 
     def _own(self, name: str, default: Any = None) -> Any:
         """One of the node's own :data:`PARAMETERS` (``default``: the task's value instead of the table's)."""
