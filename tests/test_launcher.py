@@ -85,3 +85,15 @@ def test_executables_are_found_beside_the_launchers_python_without_path() -> Non
     assert Path(executable_path("itasc-record", "")) == Path(sys.executable).parent / "itasc-record"
     with pytest.raises(SystemExit, match="itasc-nonesuch: no such executable"):
         executable_path("itasc-nonesuch", "")
+
+
+def test_a_second_run_keeps_the_last_runs_bag(tmp_path: Path) -> None:
+    from itasc_core.nodes.experiment import keep_previous_bag
+
+    assert keep_previous_bag(tmp_path) is None
+    for run in ("first", "second"):
+        (tmp_path / "bag").mkdir()
+        (tmp_path / "bag" / "metadata.yaml").write_text(run)
+        assert keep_previous_bag(tmp_path) == tmp_path / "bag.previous"
+        assert not (tmp_path / "bag").exists()
+        assert (tmp_path / "bag.previous" / "metadata.yaml").read_text() == run

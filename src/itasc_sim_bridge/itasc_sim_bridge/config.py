@@ -16,6 +16,8 @@ from typing import Any
 
 import yaml
 
+from itasc_core.parameter_files import flatten
+
 #: Every parameter with its default. Rates are in Hz of sim time; they must divide ``physics_rate``.
 DEFAULTS: dict[str, Any] = {
     "physics_rate": 1000.0,
@@ -221,18 +223,6 @@ def cell_parameters(cell_config: str) -> dict[str, float]:
     from itasc_core.description.cell import load_cell_config
 
     return camera_rates(load_cell_config(config_file(cell_config, "cell.yaml")))
-
-
-def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Nested mappings to dotted keys, as ROS 2 reads a parameter file."""
-    out: dict[str, Any] = {}
-    for k, v in tree.items():
-        key = f"{prefix}{k}"
-        if isinstance(v, Mapping):
-            out.update(flatten(v, key + "."))
-        else:
-            out[key] = v
-    return out
 
 
 def merge(values: Mapping[str, Any], extra: Mapping[str, Any] | None = None) -> dict[str, Any]:

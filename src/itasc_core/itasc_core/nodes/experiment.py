@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import shutil
 import signal
 import sys
 import time
@@ -134,6 +135,21 @@ def true_stiffness(cfg: dict[str, Any], config_dir: Path) -> float:
     return float(prm.get("ft.stiffness", DEFAULT_STIFFNESS))
 
 
+def keep_previous_bag(out: Path) -> Path | None:
+    """Make room for this run's bag in its output folder ``out``: the last run's ``bag`` becomes
+    ``bag.previous`` (replacing an older one), so that running an experiment again neither fails on the
+    recorder's refusal to overwrite nor loses the last run. Returns where it went, or None."""
+    bag, kept = out / "bag", out / "bag.previous"
+    if not bag.exists():
+        return None
+    if kept.is_dir():
+        shutil.rmtree(kept)
+    elif kept.exists():
+        kept.unlink()
+    bag.rename(kept)
+    return kept
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
     config_dir = args.config_dir or find_config_dir()
@@ -144,6 +160,8 @@ def main(argv: list[str] | None = None) -> int:
     check_task(cfg, Path(config_dir))
     out = args.output or Path("output") / args.experiment
     out.mkdir(parents=True, exist_ok=True)
+    if not args.no_record and (kept := keep_previous_bag(out)) is not None:
+        print(f"[experiment] the last run's bag is now {kept}", flush=True)
     duration = args.duration if args.duration is not None else float(cfg.get("duration", 160.0))
     args.duration = duration
 
