@@ -98,6 +98,10 @@ def test_experiment1_commands_change_by_their_share_of_the_drives_reach(experime
     period = 1.0 / float(sim["rates"]["joint_states"])
     reach = float(prm["acceleration_share"]) * np.asarray(prm["acceleration_limits"]) * period
     cmds = np.array([m.msg.data for m in read_messages(out / "bag", ["/joint_velocity_controller/commands"])])
+    # the zero commands at the end are the stop (the solver's shutdown, its watchdog once the sim has
+    # ended): the drives brake to rest, no control period
+    while len(cmds) and not cmds[-1].any():
+        cmds = cmds[:-1]
     assert len(cmds) > 1000
     change = np.abs(np.diff(cmds, axis=0))
     assert np.all(change <= reach * (1 + 1e-6) + 1e-12), (change / reach).max(axis=0)
