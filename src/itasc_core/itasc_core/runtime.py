@@ -31,8 +31,8 @@ Per control step the node (no ROS types reach the hooks but the messages themsel
 
 A task registers under a name (:mod:`itasc_core.tasks`) with a function that returns its runtime; the
 simplest runtime is this base class with :class:`Input` converters and no hooks overridden.
-This module imports no ROS: the node creates the subscriptions, publishers and services, and a runtime
-builds the messages it publishes from their packages (``std_msgs.msg`` and the like).
+This module imports no ROS: the node creates the subscriptions, publishers and services, and turns what a
+runtime publishes (a ``bool``, :class:`StampedPoint`, :class:`StampedPath`) into messages.
 """
 
 from __future__ import annotations
@@ -98,6 +98,25 @@ class Publication:
 
 
 @dataclass(frozen=True)
+class StampedPoint:
+    """A point to publish as ``geometry_msgs/PointStamped``: ``xyz`` [m] in ``frame`` at ``t`` [s]."""
+
+    t: float
+    xyz: tuple[float, float, float]
+    frame: str = "world"
+
+
+@dataclass(frozen=True)
+class StampedPath:
+    """A path to publish as ``nav_msgs/Path``: ``poses`` rows ``(x [m], y [m], heading [rad])`` in ``frame``'s
+    plane, at ``t`` [s]."""
+
+    t: float
+    frame: str
+    poses: tuple[tuple[float, float, float], ...]
+
+
+@dataclass(frozen=True)
 class Service:
     """A service the task offers; its handler is :meth:`TaskRuntime.call`."""
 
@@ -137,7 +156,9 @@ class Host(Protocol):
     """What the node offers a runtime: publishing its topics, logging, and re-weighting the constraints."""
 
     def publish(self, topic: str, msg: Any) -> None:
-        """Publish ``msg`` on one of the runtime's :attr:`TaskRuntime.publications`."""
+        """Publish ``msg`` on one of the runtime's :attr:`TaskRuntime.publications`: a plain value the node
+        turns into the message (a ``bool`` for ``std_msgs/Bool``, :class:`StampedPoint`, :class:`StampedPath`),
+        or a message the runtime built itself."""
         ...
 
     def warn(self, key: str, text: str) -> None:

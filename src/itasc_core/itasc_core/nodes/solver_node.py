@@ -33,6 +33,7 @@ from itasc_core.node_shell import (
     Throttle,
     clock_restarted,
     descriptor,
+    publication_message,
     qos,
     run,
     split_ros_args,
@@ -313,7 +314,7 @@ class SolverNode(Node):
 
     # ------------------------------------------------------------------ the runtime's host
     def publish(self, topic: str, msg: Any) -> None:
-        self._task_pubs[topic].publish(msg)
+        self._task_pubs[topic].publish(publication_message(msg))
 
     def warn(self, key: str, text: str) -> None:
         self.throttle.warn(key, text)

@@ -16,8 +16,7 @@ import numpy as np
 from itasc_core.controller import ExternalEstimate, StepResult
 from itasc_core.description import cell
 from itasc_core.model.robots import RobotScene
-from itasc_core.node_shell import point_message
-from itasc_core.runtime import REFERENCE_EVERY, Input, Publication, SafetyRule, TaskRuntime
+from itasc_core.runtime import REFERENCE_EVERY, Input, Publication, SafetyRule, StampedPoint, TaskRuntime
 from itasc_core.tasks.camera_pointing.model import build, load_cell, load_config, make_controller
 
 
@@ -71,7 +70,7 @@ class CameraPointingRuntime(TaskRuntime):
         self._steps += 1
         if self._steps % REFERENCE_EVERY == 1:  # the tracker's closest person: the one closest to the camera
             camera = self.task.scene.pose(str(self.cfg["camera_frame"]))[:3, 3]
-            self.host.publish("/people/reference_point", point_message(t, camera))
+            self.host.publish("/people/reference_point", StampedPoint(t, tuple(float(v) for v in camera)))
 
 def runtime(config_path: str | None = None) -> CameraPointingRuntime:
     """The registered entry of the camera pointing task (:mod:`itasc_core.tasks`)."""

@@ -19,7 +19,6 @@ import numpy as np
 from itasc_core.controller import ExternalEstimate, Reading, StepResult
 from itasc_core.description import cell
 from itasc_core.model.robots import RobotScene
-from itasc_core.node_shell import point_message, to_stamp
 from itasc_core.runtime import (
     REFERENCE_EVERY,
     Input,
@@ -27,6 +26,8 @@ from itasc_core.runtime import (
     Publication,
     SafetyRule,
     Service,
+    StampedPath,
+    StampedPoint,
     StepInputs,
     TaskRuntime,
 )
@@ -400,7 +401,8 @@ class ContourFollowingRuntime(TaskRuntime):
             self.host.info(f"end of the contour ({task.contour.s_total:.3f} m): stopping")
         if self._steps % REFERENCE_EVERY == 1:
             # the tracker's closest person is the one closest to the workpiece
-            self.host.publish("/people/reference_point", point_message(t, self.task.scene.pose("workpiece")[:3, 3]))
+            xyz = self.task.scene.pose("workpiece")[:3, 3]
+            self.host.publish("/people/reference_point", StampedPoint(t, tuple(float(v) for v in xyz)))
 
     def published_outputs(self, t: float, result: StepResult) -> tuple[np.ndarray, np.ndarray]:
         y, yd = super().published_outputs(t, result)
@@ -411,20 +413,9 @@ class ContourFollowingRuntime(TaskRuntime):
         return y, yd
 
     def periodic(self, t: float) -> dict[str, Any]:
-        from geometry_msgs.msg import PoseStamped
-        from nav_msgs.msg import Path
-
-        path = Path()
-        path.header.stamp = to_stamp(t)
-        path.header.frame_id = "workpiece"
-        for _, x, y, angle in self.task.contour.path:
-            ps = PoseStamped()
-            ps.header = path.header
-            ps.pose.position.x, ps.pose.position.y = x, y
-            # x along the estimated tangent: a viewer draws the path's heading, the report its curvature
-            ps.pose.orientation.z, ps.pose.orientation.w = math.sin(angle / 2), math.cos(angle / 2)
-            path.poses.append(ps)
-        self.host.publish("/itasc/contour_estimate", path)
+        # heading along the estimated tangent: a viewer draws the path's heading, the report its curvature
+        self.host.publish("/itasc/contour_estimate", StampedPath(
+            t, "workpiece", tuple((x, y, angle) for _, x, y, angle in self.task.contour.path)))
         return {"arc_length_m": self.task.contour.s_total, "camera_demoted": self._camera.demoted,
                 "contact": self.contact, "person_fallback": self.person_lost,
                 "person_fallbacks": self.fallbacks, "person_recoveries": self.recoveries}
@@ -435,9 +426,7 @@ class ContourFollowingRuntime(TaskRuntime):
     # ------------------------------------------------------------------ helpers
     def _publish_contact(self, contact: bool) -> None:
         """``/itasc/contact`` (latched): whether the contact is made (the vision tracks while it is)."""
-        from std_msgs.msg import Bool  # the task's model and supervision stay importable without ROS
-
-        self.host.publish("/itasc/contact", Bool(data=contact))
+        self.host.publish("/itasc/contact", bool(contact))
 
     def _reclose_person(self, ext: ExternalEstimate) -> None:
         """Another person became the closest: loops b and c jump, so close them anew from their guesses."""
