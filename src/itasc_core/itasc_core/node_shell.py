@@ -323,21 +323,6 @@ def stop_on_signals(wake: Callable[[], None] | None = None) -> threading.Event:
 _STOP_POLL_S = 0.05
 
 
-def _origins(sources: list, node: Node | None) -> dict[str, str]:
-    """Where each parameter of ``node`` was set (:func:`itasc_core.parameter_files.origins`); for no node
-    (its constructor failed), of every node the sources name."""
-    from itasc_core import parameter_files as pf
-
-    if node is not None:
-        return pf.origins(sources, node.get_name(), node.get_fully_qualified_name())
-    out: dict[str, str] = {}
-    for src in sources:
-        for name in (src.document or {}) if src.path is not None else ():
-            out.update(pf.origins([src], str(name).lstrip("/"), "/" + str(name).lstrip("/")))
-    out.update(pf.origins([s for s in sources if s.path is None], "", ""))
-    return out
-
-
 def run(make_node: Callable[[], Node], argv: list[str] | None = None,
         parser: argparse.ArgumentParser | None = None) -> int:
     """The body of a node's ``main()``: parse, start ROS, spin, stop cleanly; returns the exit status.
@@ -403,11 +388,12 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
         try:
             node = make_node()
         except ParameterException as e:
-            # the node's name is not known here when it failed in its constructor: take the program's sections
-            print(f"{prog}: {pf.describe(e, _origins(sources, None))}", file=sys.stderr)
+            # its constructor failed: the node's name is not known, so every node's sections say where
+            print(f"{prog}: {pf.describe(e, pf.origins(sources))}", file=sys.stderr)
             status = 2
             return status
-        wrong = pf.unknown(_origins(sources, node), node.has_parameter, list(node.get_parameters_by_prefix("")))
+        set_at = pf.origins(sources, node.get_name(), node.get_fully_qualified_name())
+        wrong = pf.unknown(set_at, node.has_parameter, list(node.get_parameters_by_prefix("")))
         if wrong:
             print("\n".join(f"{prog}: {w}" for w in wrong), file=sys.stderr)
             status = 2

@@ -94,10 +94,13 @@ def read_file(path: Path) -> dict[str, Any]:
     return doc
 
 
-def _names_node(key: str, name: str, fully_qualified: str) -> bool:
-    """Whether a file's node key names this node itself (not a wildcard)."""
+def _names_node(key: str, name: str | None, fully_qualified: str | None) -> bool:
+    """Whether a file's node key names this node itself (not a wildcard); for no node (``name`` None),
+    whether it names any one node."""
     if "*" in key:
         return False
+    if name is None:
+        return True
     return key in (name, fully_qualified) or "/" + key.lstrip("/") == fully_qualified
 
 
@@ -113,9 +116,11 @@ def flatten(params: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def origins(sources: Sequence[Source], name: str, fully_qualified: str) -> dict[str, str]:
+def origins(sources: Sequence[Source], name: str | None = None, fully_qualified: str | None = None
+            ) -> dict[str, str]:
     """Parameter name -> where it was last set for the node ``name`` (``fully_qualified``: with its
-    namespace), from the sections that name the node and the ``-p`` overrides."""
+    namespace), from the sections that name the node and the ``-p`` overrides; without a name (a node whose
+    constructor failed), from every section that names one node."""
     out: dict[str, str] = {}
     for src in sources:
         if src.path is None:
