@@ -294,7 +294,7 @@ def start_nodes(env: dict[str, str], solver_cmd: list[str]) -> list[NodeProcess]
 def play_phase(driver, periods: list, k: int, seconds: float, pids: dict[str, int]) -> tuple[int, dict]:
     """Play control periods from ``periods[k]`` for ``seconds`` of wall time at :data:`PERIOD`, waiting for
     each command; returns the next period's index and the phase's figures."""
-    from solver_node import _stamp
+    from replay_inputs import stamp
 
     latencies, missing = [], 0
     rss = {name: [rss_mb(pid)] for name, pid in pids.items()}
@@ -308,8 +308,8 @@ def play_phase(driver, periods: list, k: int, seconds: float, pids: dict[str, in
         state, batch = periods[k % len(periods)]
         k += 1
         now = time.time()
-        t_bag = _stamp(state)
-        batch = [(topic, restamp(data, now - (t_bag - _stamp(data)))) for topic, data in batch if topic in PLAYED]
+        t_bag = stamp(state)
+        batch = [(topic, restamp(data, now - (t_bag - stamp(data)))) for topic, data in batch if topic in PLAYED]
         lat = driver.period(restamp(state, now), batch, timeout=0.25)
         sent += 1
         if lat is None:
@@ -336,7 +336,8 @@ def play_phase(driver, periods: list, k: int, seconds: float, pids: dict[str, in
 def run(args: argparse.Namespace) -> dict:
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.qos import QoSProfile
-    from solver_node import Driver, _env, input_bag, load_periods
+    from replay_inputs import _env, input_bag, load_periods
+    from solver_node import Driver
     from std_msgs.msg import String
 
     from itasc_core.description import cell
@@ -468,7 +469,7 @@ def summary(results: dict[str, dict]) -> dict[str, float]:
 
 
 def main() -> None:
-    from solver_node import input_options
+    from replay_inputs import input_options
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     input_options(parser, 60.0)

@@ -1,14 +1,17 @@
 """Speed of the step the solver node runs on the paper's task, against Pink on the same cell.
 
-Not a test: prints figures. The headline (``node_step_us``) is what the solver node does per control
-period besides ROS: the drives' limits for the step (:meth:`~itasc_core.control.drive_limits.DriveLimits.prepare`:
-the joint position, velocity and acceleration box around the last command), :meth:`itasc_core.controller.
-Controller.step` at 250 Hz with the sensors at the interface contract's rates (EKF prediction, the
-tracker's person estimate at 25 Hz, the force at 250 Hz, laser at 50 Hz and camera at 10 Hz measurement
-updates through the loop closure, the four loops' closure, J_q, J_f, J_u, A, B, the contour model update
-and the prioritised solve within that box), the command the drives get
-(:meth:`~itasc_core.control.drive_limits.DriveLimits.command`) and camera pointing's priority for the next
-step (``config/solver.yaml``'s defaults). A second run gives the same step without the acceleration box.
+Not a test: prints figures. The headline (``node_step_us``) is the solver node's own code per control
+period on experiment 1's recorded inputs (:class:`NodeReplay`, the recording ``benchmarks/replay_inputs.py``
+keeps, which ``benchmarks/solver_node.py`` replays into the process over DDS): the node's input callbacks
+and its step (the task runtime's hooks, the drives' box of
+:meth:`~itasc_core.control.drive_limits.DriveLimits.prepare` around the present velocity,
+:meth:`itasc_core.controller.Controller.step` with the EKF, the four loops' closure, J_q, J_f, J_u, A, B,
+the contour model update and the prioritised solve within that box, the command of
+:meth:`~itasc_core.control.drive_limits.DriveLimits.command`, camera pointing's priority for the next
+step, and the publications), with ``config/solver.yaml``; only the executor and DDS are left out. Its parts
+come from a second run with timers around them. For comparison, the controller alone on a synthetic
+contour following (:class:`ItascRun`: open loop, random readings at the interface contract's rates),
+with and without the box.
 
 Pink (pin-pink) solves differential IK on the same 12-DOF cell URDF with two frame tasks (probe,
 workpiece) and a posture task through its QP back-end, with the URDF's configuration and velocity limits
@@ -17,10 +20,10 @@ and the same acceleration limit (``acceleration_share`` of ``acceleration_limits
 The runs are timed in alternating blocks of steps (``--blocks``, each keeping its state), so that other
 processes on a shared machine load them alike.
 
-Run: ``.venv/bin/python benchmarks/solver.py [--steps N] [--blocks B]``. Where the
-environment tunes OpenBLAS (``OPENBLAS_CORETYPE``, ``OPENBLAS_L2_SIZE``), unset them
-for figures of the machine itself; tests never change them.
-The last line printed is JSON: ``{"node_step_us", "pink_step_us", "ratio", ...}``.
+Run: ``.venv/bin/python benchmarks/solver.py [--steps N] [--blocks B] [--bag DIR]`` (without a bag, the
+first run records 16 s of experiment 1, about a minute). Where the environment tunes OpenBLAS
+(``OPENBLAS_CORETYPE``, ``OPENBLAS_L2_SIZE``), unset them for figures of the machine itself; tests never
+change them. The last line printed is JSON: ``{"node_step_us", "pink_step_us", "ratio", ...}``.
 """
 
 from __future__ import annotations
@@ -30,6 +33,7 @@ import json
 import time
 
 import numpy as np
+from replay_inputs import JOINT_STATES
 
 
 def _stats(samples: list[float]) -> tuple[float, float]:
@@ -38,7 +42,8 @@ def _stats(samples: list[float]) -> tuple[float, float]:
 
 
 class ItascRun:
-    """The paper's task in the controller, stepped like the solver node at 250 Hz (state kept between blocks)."""
+    """The paper's task in the controller on a synthetic contour following at 250 Hz: the joints integrate the
+    commands, the readings are random around their targets (state kept between blocks)."""
 
     def __init__(self, dt: float = 0.004, acceleration_box: bool = False) -> None:
         from itasc_core.controller import ExternalEstimate
@@ -119,6 +124,72 @@ class ItascRun:
         return out
 
 
+class NodeReplay:
+    """The solver node's own code on experiment 1's recorded inputs, in this process and without DDS.
+
+    A :class:`~itasc_core.nodes.solver_node.SolverNode` with ``config/solver.yaml`` and
+    ``step_on_joint_states`` in a ROS context of its own (no other participant: its publications go to
+    no subscriber) is never spun. Per recorded period its input callbacks get that period's sensor
+    messages and its joint-state callback the joint state, which runs the step: the inputs' conversion,
+    the task runtime's hooks, the drives' box, :meth:`Controller.step <itasc_core.controller.Controller.step>`,
+    the command and its publication with ``/itasc/outputs``, ``/itasc/desired`` and ``/itasc/uncertainty``.
+    The messages are deserialised beforehand (in the node, the executor does that). Blocks of steps
+    continue the recording, the task's state kept; it has :attr:`steps_left`.
+    """
+
+    def __init__(self, periods: list, types: dict[str, str]) -> None:
+        import rclpy
+        from rclpy.serialization import deserialize_message
+
+        from itasc_core.bag.ros_shell import message_class
+        from itasc_core.description import cell
+        from itasc_core.nodes.solver_node import SolverNode
+
+        classes = {t: message_class(ty) for t, ty in types.items()}
+        self.periods = [(deserialize_message(state, classes[JOINT_STATES]),
+                         [(topic, deserialize_message(data, classes[topic])) for topic, data in batch])
+                        for state, batch in periods]
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, args=["--ros-args", "--params-file",
+                                               str(cell.find_config_dir() / "solver.yaml"),
+                                               "-p", "step_on_joint_states:=true"])
+        self.node = SolverNode(context=self.context)
+        self.callbacks = {sub.topic_name: sub.callback for sub in self.node.subscriptions}
+        self.k = 0
+        self.times: list[float] = []
+        self.cpu: list[float] = []
+        self.saturated_steps = 0
+
+    def run(self, steps: int) -> None:
+        callbacks, node = self.callbacks, self.node
+        on_joint_states = callbacks[JOINT_STATES]
+        for _ in range(steps):
+            state, batch = self.periods[self.k]
+            self.k += 1
+            t0, c0 = time.perf_counter(), time.thread_time()
+            for topic, msg in batch:
+                callbacks[topic](msg)
+            on_joint_states(state)
+            self.times.append(time.perf_counter() - t0)
+            self.cpu.append(time.thread_time() - c0)
+            res = node.last_result
+            if res is not None and res.solve is not None:
+                self.saturated_steps += bool(res.solve.saturated.any()) or min(res.solve.level_scale) < 1.0
+
+    @property
+    def steps_left(self) -> int:
+        return len(self.periods) - self.k
+
+    def stats(self) -> dict:
+        med, p99 = _stats(self.times)
+        return {"median_us": med, "p99_us": p99, "cpu_mean_us": float(np.mean(self.cpu)) * 1e6,
+                "saturated_share": self.saturated_steps / max(len(self.times), 1)}
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
 def _node_box() -> dict:
     """The solver node's box parameters from ``config/solver.yaml``."""
     import yaml
@@ -136,23 +207,29 @@ def _node_box() -> dict:
             "joint_limit_margin": float(prm["joint_limit_margin"])}
 
 
-def breakdown(steps: int) -> dict[str, float]:
-    """Median time per step [us] of the parts of the node's step (a second run, with timers around them):
-    the median per call times the calls per step, so that other processes' interruptions do not dominate."""
+def breakdown(periods: list, types: dict[str, str], warmup: int, steps: int) -> dict[str, float]:
+    """Median time per step [us] of the parts of the node's step (:class:`NodeReplay` again, with timers
+    around them): the median per call times the calls per step, so that other processes' interruptions do
+    not dominate."""
     from itasc_core.control.drive_limits import DriveLimits
     from itasc_core.control.solver import PrioritySolver
     from itasc_core.controller import Controller
     from itasc_core.estimation.ekf import UncertaintyEKF
     from itasc_core.model.task import Task
+    from itasc_core.nodes.solver_node import SolverNode
+    from itasc_core.runtime import TaskRuntime
 
     parts: dict[str, list[float]] = {}
-    patched = [(DriveLimits, "prepare", "drives' limits: the box"),
+    patched = [(TaskRuntime, "on_inputs", "the inputs to readings (the task's)"),
+               (DriveLimits, "prepare", "drives' limits: the box"),
                (Task, "update", "model: closure + J + A, B"), (Task, "levels", "levels (rhs with B chidot_u)"),
                (Controller, "_correct", "measurement updates (h, H_u + EKF)"),
                (UncertaintyEKF, "update", "  of which the EKF update"), (UncertaintyEKF, "predict", "EKF predict"),
                (DriveLimits, "solve", "solve within the box"),
                (PrioritySolver, "solve", "  prioritised solves in it"),
-               (DriveLimits, "command", "drives' limits: the command")]
+               (DriveLimits, "command", "drives' limits: the command"),
+               (SolverNode, "_publish_commands", "the command's publication"),
+               (SolverNode, "_publish_step", "outputs, desired, uncertainty published")]
     originals = []
     for cls, name, label in patched:
         f = getattr(cls, name)
@@ -165,9 +242,11 @@ def breakdown(steps: int) -> dict[str, float]:
             return r
         setattr(cls, name, timed)
     try:
-        run = ItascRun(acceleration_box=True)
-        parts.clear()  # the warm-up step
+        run = NodeReplay(periods, types)
+        run.run(warmup)
+        parts.clear()
         run.run(steps)
+        run.close()
     finally:
         for cls, name, f in originals:
             setattr(cls, name, f)
@@ -232,36 +311,51 @@ class PinkRun:
 
 
 def main() -> None:
+    from replay_inputs import INPUTS, input_bag, input_options, load_periods
+
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--steps", type=int, default=3000)
+    parser.add_argument("--steps", type=int, default=3000, help="steps timed (at most the recording's)")
+    parser.add_argument("--warmup", type=int, default=250, help="recorded periods before the timing starts")
     parser.add_argument("--blocks", type=int, default=6,
                         help="the runs are timed in this many alternating blocks of steps")
+    input_options(parser, 16.0, process=False)
     args = parser.parse_args()
+    types, periods = load_periods(input_bag(args, INPUTS))
+    steps = min(args.steps, len(periods) - args.warmup)
+    if steps <= 0:
+        raise SystemExit(f"the recording has {len(periods)} periods, not more than the warm-up ({args.warmup})")
+    node = NodeReplay(periods, types)
+    node.run(args.warmup)
+    node.times, node.cpu, node.saturated_steps = [], [], 0
+    pink, synthetic, unboxed = PinkRun(), ItascRun(acceleration_box=True), ItascRun()
     # alternating blocks: whatever else the machine runs weighs on all alike (on a shared machine the
     # load changes over a run of seconds); each keeps its state from block to block
-    node, pink, unboxed = ItascRun(acceleration_box=True), PinkRun(), ItascRun()
     blocks = max(1, args.blocks)
     for b in range(blocks):
-        n = args.steps // blocks + (1 if b < args.steps % blocks else 0)
-        node.run(n)
-        pink.run(n)
-        unboxed.run(n)
-    nd, pk, ub = node.stats(), pink.stats(), unboxed.stats()
-    parts = breakdown(min(args.steps, 1000))
-    print(f"the solver node's step (paper's task, 4 loops, 22 constraints, EKF, the drives' box): "
-          f"median {nd['median_us']:.0f} us, p99 {nd['p99_us']:.0f} us; the box binds at "
-          f"{100 * nd['saturated_share']:.0f} % of the steps")
+        n = steps // blocks + (1 if b < steps % blocks else 0)
+        for run in (node, pink, synthetic, unboxed):
+            run.run(n)
+    node.close()
+    nd, pk, sy, ub = node.stats(), pink.stats(), synthetic.stats(), unboxed.stats()
+    parts = breakdown(periods, types, args.warmup, min(steps, 1000))
+    print(f"the solver node's step on experiment 1's recorded inputs ({steps} periods; the paper's task, 4 loops, "
+          f"22 constraints, EKF, the drives' box, the node's inputs and publications without DDS): median "
+          f"{nd['median_us']:.0f} us, p99 {nd['p99_us']:.0f} us, CPU {nd['cpu_mean_us']:.0f} us a step on "
+          f"average; the box binds at {100 * nd['saturated_share']:.0f} % of the steps")
     print("  its parts, median per call x calls per step (a separate run with timers):")
     for label, us in parts.items():
-        print(f"    {label:38s} {us:7.1f} us")
-    print(f"the same step without the acceleration box: median {ub['median_us']:.0f} us, p99 {ub['p99_us']:.0f} us "
-          f"(the prioritised solve alone: median {ub['solve_median_us']:.0f} us)")
+        print(f"    {label:40s} {us:7.1f} us")
+    print(f"the controller's step on a synthetic contour following (open loop, random readings), with the box: "
+          f"median {sy['median_us']:.0f} us; without the box: median {ub['median_us']:.0f} us (the prioritised "
+          f"solve alone: median {ub['solve_median_us']:.0f} us)")
     print(f"Pink (12 DOF, 2 frame tasks + posture, configuration, velocity and acceleration limits, "
           f"{pk['qp_solver']}): median {pk['median_us']:.0f} us, p99 {pk['p99_us']:.0f} us")
     print(json.dumps({"node_step_us": round(nd["median_us"], 1), "pink_step_us": round(pk["median_us"], 1),
                       "ratio": round(nd["median_us"] / pk["median_us"], 3),
                       "node_p99_us": round(nd["p99_us"], 1), "pink_p99_us": round(pk["p99_us"], 1),
+                      "node_step_cpu_mean_us": round(nd["cpu_mean_us"], 1),
                       "box_binds_share": round(nd["saturated_share"], 3),
+                      "synthetic_step_us": round(sy["median_us"], 1),
                       "unboxed_step_us": round(ub["median_us"], 1),
                       "unboxed_solve_us": round(ub["solve_median_us"], 1)}))
 

@@ -10,9 +10,10 @@ as recorded), then the joint state, then it waits for the command. Measured:
   warm-up, the 1 Hz diagnostics included;
 * the input-to-command latency: from just before the joint state is published to the command's
   arrival in this process (DDS's reception stamp, so this process's executor does not count);
-* for comparison, ``benchmarks/solver.py``'s step with the node's acceleration box
-  (:class:`ItascRun` with ``acceleration_box=True``, the same number of steps, in this process after the
-  node has stopped) and the node's own step time from its ``/diagnostics``.
+* for comparison, ``benchmarks/solver.py``'s node step on the same periods (:class:`NodeReplay`: the
+  node's code in this process without DDS, after the node has stopped), its median and its CPU per step
+  on average (what CPU per period has beyond that is the shell: executor, DDS, deserialising), and the
+  node's own step time from its ``/diagnostics``.
 
 The inputs: a bag (``--bag``) with those topics, e.g. ``make run``'s ``output/experiment1/bag``; without
 one, the first run records ``--record-duration`` sim seconds of experiment 1 in lockstep into
@@ -34,7 +35,6 @@ import os
 import shlex
 import shutil
 import signal
-import struct
 import subprocess
 import sys
 import tempfile
@@ -45,77 +45,11 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
-INPUTS = ROOT / "output" / "benchmarks" / "solver_node_inputs"
-JOINT_STATES = "/joint_states"
-SENSORS = ("/ft_sensor/wrench", "/laser_distance/range", "/people/closest", "/contour/tangent")
 COMMANDS = "/joint_velocity_controller/commands"
 TICKS = os.sysconf("SC_CLK_TCK")
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-
-def _env() -> dict[str, str]:
-    """``benchmarks/bags.py``'s isolated domain (localhost discovery: never hear, or disturb, another run)."""
-    from bags import _env as isolated
-
-    env = isolated()
-    env["PATH"] = f"{VENV_BIN}{os.pathsep}{env.get('PATH', '')}"
-    return env
-
-
-def record_inputs(out: Path, duration: float) -> Path:
-    """Experiment 1 in lockstep for ``duration`` sim seconds; the bag of it."""
-    print(f"recording {duration:.0f} s of experiment 1 into {out.relative_to(ROOT)} (once) ...", flush=True)
-    subprocess.run([str(VENV_BIN / "itasc-experiment"), "experiment1", "--lockstep", "--rtf", "0",
-                    "--duration", str(duration), "--output", str(out)], env=_env(), check=True,
-                   stdout=subprocess.DEVNULL)
-    return out / "bag"
-
-
-def input_options(parser, record_duration: float) -> None:
-    """The options of a benchmark that replays experiment 1's solver inputs into a solver process: ``--bag``,
-    ``--record-duration`` (default ``record_duration`` sim seconds) and ``--solver-cmd``."""
-    parser.add_argument("--bag", type=Path, default=None, help="a bag with the solver's inputs")
-    parser.add_argument("--record-duration", type=float, default=record_duration,
-                        help="sim seconds of experiment 1 to record when there is no bag yet")
-    parser.add_argument("--solver-cmd", default=str(VENV_BIN / "itasc-solver"), help="the node's command")
-
-
-def input_bag(args, inputs: Path) -> Path:
-    """``--bag``, else the bag recorded in ``inputs`` (recorded now if there is none yet)."""
-    bag = args.bag or inputs / "bag"
-    return bag if bag.exists() else record_inputs(inputs, args.record_duration)
-
-
-def _stamp(data: bytes) -> float:
-    """The header stamp of a CDR message whose first field is a std_msgs/Header."""
-    if data[1] != 1:
-        raise ValueError("not little-endian CDR")
-    sec, nsec = struct.unpack_from("<iI", data, 4)
-    return sec + 1e-9 * nsec
-
-
-def load_periods(bag: Path) -> tuple[dict[str, str], list[tuple[bytes, list[tuple[str, bytes]]]]]:
-    """The topics' types and, per recorded joint state, the sensor messages to send before it (those stamped
-    before it not sent yet, in stamp order)."""
-    from itasc_core.bag.storage import BagReader
-
-    reader = BagReader(bag)
-    types = {name: t.type for name, t in reader.topics().items() if name in (JOINT_STATES, *SENSORS)}
-    if JOINT_STATES not in types:
-        raise SystemExit(f"{bag}: no {JOINT_STATES}")
-    states, sensors = [], []
-    for m in reader.messages(set(types)):
-        (states if m.topic == JOINT_STATES else sensors).append((_stamp(m.data), m.topic, m.data))
-    sensors.sort(key=lambda x: x[0])
-    periods, i = [], 0
-    for t, _, data in states:
-        batch = []
-        while i < len(sensors) and sensors[i][0] < t:
-            batch.append(sensors[i][1:])
-            i += 1
-        periods.append((data, batch))
-    return types, periods
+from replay_inputs import INPUTS, JOINT_STATES, _env, input_bag, input_options, load_periods  # noqa: E402
 
 
 def _cpu(pid: int) -> tuple[float, float, float]:
@@ -256,13 +190,17 @@ def run_node(periods, types, solver_cmd: list[str], warmup: int, profile: Path |
         _stop(proc)
 
 
-def bench_step(steps: int) -> float:
-    """``benchmarks/solver.py``'s step with the node's acceleration box: median [us]."""
-    from solver import ItascRun
+def bench_step(periods: list, types: dict[str, str], warmup: int) -> dict:
+    """``benchmarks/solver.py``'s node step (:class:`NodeReplay`) on the same periods, in this process:
+    its median [us] and its CPU per step on average [us]."""
+    from solver import NodeReplay
 
-    run = ItascRun(acceleration_box=True)
-    run.run(steps)
-    return run.stats()["median_us"]
+    run = NodeReplay(periods, types)
+    run.run(warmup)
+    run.times, run.cpu = [], []
+    run.run(run.steps_left)
+    run.close()
+    return run.stats()
 
 
 def main() -> None:
@@ -280,7 +218,8 @@ def main() -> None:
     if len(periods) <= args.warmup:
         raise SystemExit(f"{bag}: {len(periods)} joint states, not more than the warm-up ({args.warmup})")
     node = run_node(periods, types, shlex.split(args.solver_cmd), args.warmup, args.profile)
-    step_us = bench_step(node["periods"])
+    step = bench_step(periods, types, args.warmup)
+    step_us = step["median_us"]
     lat = node["latency_us"]
     med, p99 = (float(np.median(lat)), float(np.percentile(lat, 99))) if lat.size else (float("nan"),) * 2
     cpu = node["cpu_per_period_us"]
@@ -290,8 +229,10 @@ def main() -> None:
           f"{node['cpu_per_period_schedstat_us']:.0f} us, of which the main thread "
           f"{node['main_thread_cpu_per_period_us']:.0f} us); the node's own step time (its /diagnostics): "
           f"median {node['node_step_time_median_us']:.0f} us")
-    print(f"benchmarks/solver.py step with the acceleration box: median {step_us:.0f} us; "
-          f"CPU ratio {cpu / step_us:.2f} (required <= 1.5)")
+    shell = cpu - step["cpu_mean_us"]
+    print(f"benchmarks/solver.py's node step, the same periods in this process without DDS: median {step_us:.0f} "
+          f"us; CPU ratio {cpu / step_us:.2f} (required <= 1.5); its CPU {step['cpu_mean_us']:.0f} us a step on "
+          f"average, so the shell (executor, DDS, deserialising) costs {shell:.0f} us a period")
     print(f"input-to-command latency: median {med:.0f} us, p99 {p99:.0f} us, max {float(np.max(lat)):.0f} us "
           "(required p99 <= 2000 us)")
     print(json.dumps({"node_cpu_per_period_us": round(cpu, 1), "node_step_us": round(step_us, 1),
@@ -300,6 +241,7 @@ def main() -> None:
                       "node_cpu_per_period_schedstat_us": round(node["cpu_per_period_schedstat_us"], 1),
                       "node_main_thread_cpu_per_period_us": round(node["main_thread_cpu_per_period_us"], 1),
                       "node_inner_step_us": round(node["node_step_time_median_us"], 1),
+                      "step_cpu_mean_us": round(step["cpu_mean_us"], 1), "shell_cpu_per_period_us": round(shell, 1),
                       "periods": node["periods"], "missing_commands": node["missing_commands"]}))
 
 
