@@ -143,6 +143,7 @@ class NodeReplay:
 
         from itasc_core.bag.ros_shell import message_class
         from itasc_core.description import cell
+        from itasc_core.node_shell import settle_heap
         from itasc_core.nodes.solver_node import SolverNode
 
         classes = {t: message_class(ty) for t, ty in types.items()}
@@ -154,6 +155,7 @@ class NodeReplay:
                                                str(cell.find_config_dir() / "solver.yaml"),
                                                "-p", "step_on_joint_states:=true"])
         self.node = SolverNode(context=self.context)
+        settle_heap()  # as the node's shell does before it spins
         self.callbacks = {sub.topic_name: sub.callback for sub in self.node.subscriptions}
         self.k = 0
         self.times: list[float] = []

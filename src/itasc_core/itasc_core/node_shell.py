@@ -21,6 +21,7 @@ rclpy is imported inside the functions, so importing this module stays cheap
 from __future__ import annotations
 
 import argparse
+import gc
 import math
 import signal
 import sys
@@ -323,6 +324,16 @@ def stop_on_signals(wake: Callable[[], None] | None = None) -> threading.Event:
 _STOP_POLL_S = 0.05
 
 
+def settle_heap() -> None:
+    """Collect once, then exempt everything alive from the garbage collector (``gc.freeze``): what start-up
+    built (the model, the message classes, the task) is kept for the node's life, so the collector's passes
+    walk only what the node makes while it runs. Called again after a rebuild (a task reset), it first
+    returns the frozen objects to the collector, so the old ones are freed."""
+    gc.unfreeze()
+    gc.collect()
+    gc.freeze()
+
+
 def run(make_node: Callable[[], Node], argv: list[str] | None = None,
         parser: argparse.ArgumentParser | None = None) -> int:
     """The body of a node's ``main()``: parse, start ROS, spin, stop cleanly; returns the exit status.
@@ -342,7 +353,8 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
     the node does not declare is named with its file and key, and gives 2.
 
     Optional parts of the node: ``start()`` is called once its parameters
-    are checked, before spinning; ``done`` (a ``threading.Event``) ends the
+    are checked, before spinning (then the heap is settled,
+    :func:`settle_heap`); ``done`` (a ``threading.Event``) ends the
     spinning when set, for a node that ends its own run; ``shutdown()`` is
     called after spinning (of a started node), before ``destroy_node()``,
     and an int it returns is the exit status. After Ctrl-C or SIGTERM ROS is still up in
@@ -402,6 +414,7 @@ def run(make_node: Callable[[], Node], argv: list[str] | None = None,
         start = getattr(node, "start", None)
         if callable(start):
             start()
+        settle_heap()
         executor = EventsExecutor()
         executor.add_node(node)
         done = getattr(node, "done", None)

@@ -45,13 +45,13 @@ def box_violation(u: np.ndarray, box: np.ndarray, box_lo: np.ndarray, box_hi: np
     Returns:
         ``(joint, side)`` with ``side`` +1 above ``box_hi`` or -1 below ``box_lo``; None inside.
     """
-    free = box == 0
     scale = 1.0 + np.minimum(np.abs(box_lo), np.abs(box_hi))
     scale[~np.isfinite(scale)] = 1.0  # a joint without limits: its violation is -inf, not NaN
-    over = np.where(free, (u - box_hi) / scale, -np.inf)
-    under = np.where(free, (box_lo - u) / scale, -np.inf)
+    over = (u - box_hi) / scale
+    under = (box_lo - u) / scale
     worst = np.maximum(over, under)
-    j = int(np.argmax(worst))
+    worst[box != 0] = -np.inf
+    j = int(worst.argmax())
     if worst[j] > 1e-12:
         return j, 1 if over[j] >= under[j] else -1
     return None

@@ -36,6 +36,7 @@ from itasc_core.node_shell import (
     publication_message,
     qos,
     run,
+    settle_heap,
     split_ros_args,
     stamp_fault,
 )
@@ -310,6 +311,7 @@ class SolverNode(Node):
             self._build_task(self._load_runtime())
         except ValueError as e:
             raise SystemExit(f"solver: task reset: {e}") from None
+        settle_heap()  # the old task's objects go, the new one's are kept
         self.runtime.start()
 
     # ------------------------------------------------------------------ the runtime's host
