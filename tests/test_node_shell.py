@@ -131,6 +131,32 @@ def test_throttle_runs_on_the_wall_clock_by_default():
 
 
 # --- qos ----------------------------------------------------------------------------------------------------
+def test_settle_heap_freezes_what_lives_and_frees_it_when_called_again():
+    """A node's start-up objects leave the collector's passes; a rebuild (the solver's task reset) settles
+    again, and the old objects, cycles included, are collected then."""
+    import gc
+    import weakref
+
+    from itasc_core.node_shell import settle_heap
+
+    class Node:  # a start-up object that refers to itself, as a task's parts do
+        def __init__(self) -> None:
+            self.me = self
+
+    try:
+        old = Node()
+        alive = weakref.ref(old)
+        settle_heap()
+        assert gc.get_freeze_count() > 0
+        del old
+        gc.collect()
+        assert alive() is not None  # frozen: the full pass does not walk it
+        settle_heap()
+        assert alive() is None
+    finally:
+        gc.unfreeze()
+
+
 def test_qos_kinds_are_the_contracts():
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
