@@ -30,10 +30,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 
 import numpy as np
 from replay_inputs import JOINT_STATES
+
+#: NodeReplay's DDS domain is this plus the process id modulo 100 (Fast DDS takes domains up to 232)
+REPLAY_DOMAIN_BASE = 120
 
 
 def _stats(samples: list[float]) -> tuple[float, float]:
@@ -128,9 +132,9 @@ class NodeReplay:
     """The solver node's own code on experiment 1's recorded inputs, in this process and without DDS.
 
     A :class:`~itasc_core.nodes.solver_node.SolverNode` with ``config/solver.yaml`` and
-    ``step_on_joint_states`` in a ROS context of its own (no other participant: its publications go to
-    no subscriber) is never spun. Per recorded period its input callbacks get that period's sensor
-    messages and its joint-state callback the joint state, which runs the step: the inputs' conversion,
+    ``step_on_joint_states`` in a ROS context of its own (a DDS domain of its own with localhost discovery:
+    its publications go to no subscriber) is never spun. Per recorded period its input callbacks get that
+    period's sensor messages and its joint-state callback the joint state, which runs the step: the inputs' conversion,
     the task runtime's hooks, the drives' box, :meth:`Controller.step <itasc_core.controller.Controller.step>`,
     the command and its publication with ``/itasc/outputs``, ``/itasc/desired`` and ``/itasc/uncertainty``.
     The messages are deserialised beforehand (in the node, the executor does that). Blocks of steps
@@ -151,9 +155,11 @@ class NodeReplay:
                          [(topic, deserialize_message(data, classes[topic])) for topic, data in batch])
                         for state, batch in periods]
         self.context = rclpy.Context()
-        rclpy.init(context=self.context, args=["--ros-args", "--params-file",
-                                               str(cell.find_config_dir() / "solver.yaml"),
-                                               "-p", "step_on_joint_states:=true"])
+        # a domain of its own, localhost only: its commands reach no cell and no other benchmark's process
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        rclpy.init(context=self.context, domain_id=REPLAY_DOMAIN_BASE + os.getpid() % 100,
+                   args=["--ros-args", "--params-file", str(cell.find_config_dir() / "solver.yaml"),
+                         "-p", "step_on_joint_states:=true"])
         self.node = SolverNode(context=self.context)
         settle_heap()  # as the node's shell does before it spins
         self.callbacks = {sub.topic_name: sub.callback for sub in self.node.subscriptions}

@@ -11,7 +11,8 @@ as recorded), then the joint state, then it waits for the command. Measured:
 * the input-to-command latency: from just before the joint state is published to the command's
   arrival in this process (DDS's reception stamp, so this process's executor does not count);
 * for comparison, ``benchmarks/solver.py``'s node step on the same periods (:class:`NodeReplay`: the
-  node's code in this process without DDS, after the node has stopped), its median and its CPU per step
+  node's code in this process without DDS, in blocks of ``--block`` periods that alternate with the
+  node's, so that both see the machine alike), its median and its CPU per step
   on average (what CPU per period has beyond that is the shell: executor, DDS, deserialising), and the
   node's own step time from its ``/diagnostics``.
 
@@ -19,7 +20,7 @@ The inputs: a bag (``--bag``) with those topics, e.g. ``make run``'s ``output/ex
 one, the first run records ``--record-duration`` sim seconds of experiment 1 in lockstep into
 ``output/benchmarks/solver_node_inputs/`` and later runs reuse it.
 
-    .venv/bin/python benchmarks/solver_node.py [--bag DIR] [--steps N] [--warmup W]
+    .venv/bin/python benchmarks/solver_node.py [--bag DIR] [--steps N] [--warmup W] [--block N]
         [--solver-cmd "CMD ..."] [--profile FILE]
 
 ``--solver-cmd`` runs another build of the node (it gets the same ``--ros-args``); ``--profile`` samples
@@ -128,7 +129,12 @@ class Driver:
         self.context.try_shutdown()
 
 
-def run_node(periods, types, solver_cmd: list[str], warmup: int, profile: Path | None) -> dict:
+def run_node(periods, types, solver_cmd: list[str], warmup: int, profile: Path | None, block: int = 0,
+             between=None) -> dict:
+    """The node as a process on ``periods`` (after ``warmup`` of them): its CPU per period, latencies and
+    missed commands. With ``block``, ``between(n)`` is called after every ``block`` measured periods (and
+    after the last), outside the node's measurement: the in-process reference runs the same ``n``
+    periods there, so both see the machine alike."""
     from bags import _stop
 
     env = _env()
@@ -155,14 +161,27 @@ def run_node(periods, types, solver_cmd: list[str], warmup: int, profile: Path |
                 raise SystemExit("the solver's subscriptions did not match")
         driver.spin(1.0)  # the readers' side matches too
         latencies, missing = [], 0
-        cpu0 = wall0 = None
+        cpu = np.zeros(3)
+        wall = 0.0
+        start = None
+
+        def close_block(k: int) -> None:
+            nonlocal cpu, wall, start
+            c, w = np.array(_cpu(proc.pid)), time.monotonic()
+            cpu, wall = cpu + c - start[0], wall + w - start[1]
+            if between is not None:
+                between(k - start[2])
+            start = None
+
         for k, (state, batch) in enumerate(periods):
-            if k == warmup:
-                cpu0, wall0 = _cpu(proc.pid), time.monotonic()
-                if profile is not None and shutil.which("py-spy"):
-                    spy = subprocess.Popen(["py-spy", "record", "-p", str(proc.pid), "-r", "500", "-f", "raw",
-                                            "--nonblocking", "-o", str(profile)], stdout=subprocess.DEVNULL,
-                                           stderr=subprocess.DEVNULL)
+            if k > warmup and block and (k - warmup) % block == 0:
+                close_block(k)
+            if k >= warmup and start is None:
+                start = (np.array(_cpu(proc.pid)), time.monotonic(), k)
+            if k == warmup and profile is not None and shutil.which("py-spy"):
+                spy = subprocess.Popen(["py-spy", "record", "-p", str(proc.pid), "-r", "500", "-f", "raw",
+                                        "--nonblocking", "-o", str(profile)], stdout=subprocess.DEVNULL,
+                                       stderr=subprocess.DEVNULL)
             lat = driver.period(state, batch)
             if lat is None:
                 missing += 1
@@ -170,17 +189,17 @@ def run_node(periods, types, solver_cmd: list[str], warmup: int, profile: Path |
                     raise SystemExit(f"no command for {missing} joint states:\n{output()[-2000:]}")
             elif k >= warmup:
                 latencies.append(lat)
-        cpu1, wall1 = _cpu(proc.pid), time.monotonic()
+        close_block(len(periods))
         if spy is not None:
             spy.send_signal(signal.SIGINT)
             spy.wait(timeout=30)
         driver.spin(1.5)  # one more /diagnostics with the steps' times
         n = len(periods) - warmup
         return {"periods": n, "missing_commands": missing,
-                "cpu_per_period_us": 1e6 * (cpu1[0] - cpu0[0]) / n,
-                "cpu_per_period_schedstat_us": 1e6 * (cpu1[1] - cpu0[1]) / n,
-                "main_thread_cpu_per_period_us": 1e6 * (cpu1[2] - cpu0[2]) / n,
-                "wall_per_period_us": 1e6 * (wall1 - wall0) / n,
+                "cpu_per_period_us": 1e6 * cpu[0] / n,
+                "cpu_per_period_schedstat_us": 1e6 * cpu[1] / n,
+                "main_thread_cpu_per_period_us": 1e6 * cpu[2] / n,
+                "wall_per_period_us": 1e6 * wall / n,
                 "latency_us": np.array(latencies) * 1e6,
                 "node_step_time_median_us": float(driver.diagnostics.get("step_time_median_us", "nan"))}
     finally:
@@ -190,25 +209,14 @@ def run_node(periods, types, solver_cmd: list[str], warmup: int, profile: Path |
         _stop(proc)
 
 
-def bench_step(periods: list, types: dict[str, str], warmup: int) -> dict:
-    """``benchmarks/solver.py``'s node step (:class:`NodeReplay`) on the same periods, in this process:
-    its median [us] and its CPU per step on average [us]."""
-    from solver import NodeReplay
-
-    run = NodeReplay(periods, types)
-    run.run(warmup)
-    run.times, run.cpu = [], []
-    run.run(run.steps_left)
-    run.close()
-    return run.stats()
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     input_options(parser, 16.0)
     parser.add_argument("--steps", type=int, default=0, help="control periods to replay (0: the whole bag)")
     parser.add_argument("--warmup", type=int, default=250, help="periods before the measurement starts")
     parser.add_argument("--profile", type=Path, default=None, help="py-spy's collapsed stacks of the node here")
+    parser.add_argument("--block", type=int, default=500,
+                        help="periods per block: the node's blocks alternate with the in-process reference's")
     args = parser.parse_args()
 
     bag = input_bag(args, INPUTS)
@@ -217,8 +225,17 @@ def main() -> None:
         periods = periods[: args.warmup + args.steps]
     if len(periods) <= args.warmup:
         raise SystemExit(f"{bag}: {len(periods)} joint states, not more than the warm-up ({args.warmup})")
-    node = run_node(periods, types, shlex.split(args.solver_cmd), args.warmup, args.profile)
-    step = bench_step(periods, types, args.warmup)
+    from solver import NodeReplay
+
+    # benchmarks/solver.py's node step on the same periods in this process, in blocks between the node's
+    # (its own DDS domain: the node's driver does not hear it)
+    replay = NodeReplay(periods, types)
+    replay.run(args.warmup)
+    replay.times, replay.cpu = [], []
+    node = run_node(periods, types, shlex.split(args.solver_cmd), args.warmup, args.profile, args.block,
+                    replay.run)
+    replay.close()
+    step = replay.stats()
     step_us = step["median_us"]
     lat = node["latency_us"]
     med, p99 = (float(np.median(lat)), float(np.percentile(lat, 99))) if lat.size else (float("nan"),) * 2
