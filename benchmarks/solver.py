@@ -55,7 +55,7 @@ class ItascRun:
         from itasc_core.tasks import contour_following as cf
 
         self.dt = dt
-        self.box = _node_box() if acceleration_box else None
+        self.box = node_box() if acceleration_box else None
         self.saturated_steps = 0
         if acceleration_box:
             from itasc_core.control.drive_limits import DriveLimits
@@ -198,7 +198,7 @@ class NodeReplay:
         self.context.try_shutdown()
 
 
-def _node_box() -> dict:
+def node_box() -> dict:
     """The solver node's box parameters from ``config/solver.yaml``."""
     import yaml
 
@@ -290,8 +290,8 @@ class PinkRun:
         work.transform_target_to_world.translation[1] -= 0.05
         self.solver = "daqp" if "daqp" in qpsolvers.available_solvers else qpsolvers.available_solvers[0]
         self.tasks = [probe, work, posture]
-        # the URDF's joint and velocity limits, and the node's commanded acceleration (see _node_box)
-        self.acceleration = AccelerationLimit(self.model, _node_box()["acceleration_limits"])
+        # the URDF's joint and velocity limits, and the node's commanded acceleration (see node_box)
+        self.acceleration = AccelerationLimit(self.model, node_box()["acceleration_limits"])
         self.limits = [ConfigurationLimit(self.model), VelocityLimit(self.model), self.acceleration]
         self.q = q
         self.times: list[float] = []

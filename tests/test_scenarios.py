@@ -96,10 +96,11 @@ def test_the_rows_flag_every_figure_that_misses_its_goal() -> None:
 @pytest.mark.ros
 @pytest.mark.slow
 def test_two_short_seeds_run_end_to_end(tmp_path: Path, ros_env: dict[str, str]) -> None:
-    """Seeds 1 and 2, 20 s each (the approach and the first 8 s of following): every run ends with its
-    figures, and robot 1 keeps the minimum distance from people drawn to walk up to it."""
+    """Seeds 1 and 2, 15 s each (the approach, the first 8 s of following, and the first person's walk up to
+    robot 1, there from 6.6-6.8 s): every run ends with its figures, and robot 1 keeps the minimum distance
+    from the people drawn to walk up to it."""
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "scenarios.py"), "--seeds", "2", "--first", "1",
-                          "--duration", "20", "--output", str(tmp_path), "--domain", ros_env["ROS_DOMAIN_ID"]],
+                          "--duration", "15", "--output", str(tmp_path), "--domain", ros_env["ROS_DOMAIN_ID"]],
                          env=ros_env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     result = json.loads(out.stdout.strip().splitlines()[-1])

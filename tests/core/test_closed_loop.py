@@ -1,112 +1,32 @@
 """Closed-loop kinematic simulation of the paper's task in pure Python.
 
-The "true" cell is the cell URDF with calibration errors (robot 2's base,
-the workpiece plane: the latter is loop d's uncertainty). The true contour is
-a circle in the true workpiece plane, unknown to the controller apart from
-its curvature estimate. Synthetic sensors read the true geometry: contact
-force (stiffness K, with friction), the tangent angle as camera 2 would give
-it, the laser distance to the true front plane, and a person's position as
-the tracker would give it. The controller's joint velocities are integrated.
-Everything is judged on the TRUE geometry, not on the controller's estimates.
+The "true" cell (``benchmarks/closed_loop.py``'s :class:`TrueCell`) is the cell
+URDF with calibration errors (robot 2's base, the workpiece plane: the latter is
+loop d's uncertainty). The true contour is a circle in the true workpiece plane,
+unknown to the controller apart from its curvature estimate. Synthetic sensors
+read the true geometry: contact force (stiffness K, with friction), the tangent
+angle as camera 2 would give it, the laser distance to the true front plane, and
+a person's position as the tracker would give it. The controller's joint
+velocities are integrated, or (the tracker's fallback) the benchmark's loop with
+the drives runs. Everything is judged on the TRUE geometry, not on the
+controller's estimates.
 """
 
 from __future__ import annotations
 
-import math
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from itasc_core.controller import ExternalEstimate, Reading
 from itasc_core.description import cell
-from itasc_core.model.chains import invert
 from itasc_core.model.robots import RobotScene
-from itasc_core.runtime import _Quiet
 from itasc_core.tasks import contour_following as cf
 
-K = 5000.0
-MU = 0.05  # friction coefficient: biases the force-based tangent angle
-CIRCLE_R = 0.15
-
-
-class TrueCell:
-    """The real cell: kinematics with calibration errors, a circular contour, a walking person."""
-
-    def __init__(self, plane_error, robot2_error, gap: float = 0.003, person=None):
-        cfg = cell.load_cell_config()
-        errors = cell.CellErrors(robot2_base=tuple(robot2_error), workpiece=tuple(plane_error))
-        self.scene = RobotScene(cell.build_cell_urdf(cfg, errors), cell.joint_names(cfg))
-        self.R = float(cfg["probe"]["radius"])
-        self.rng = np.random.default_rng(5)
-        q0 = cell.nominal_posture(cfg)
-        self.scene.update(q0)
-        tip = self._in_workpiece(self.scene.pose("probe"))[:3, 3]
-        # circle tangent to the probe's -x side of the workpiece... its rightmost point gap away from the probe
-        self.centre = np.array([tip[0] - self.R - gap - CIRCLE_R, tip[1]])
-        self.person = person or (lambda t: (np.array([0.9, -2.5]), np.zeros(2)))
-        self.mass = float(cfg["probe"]["mass"])
-        self.bias = np.array([0.8, -0.5, 1.2])
-
-    def _in_workpiece(self, T):
-        return invert(self.scene.pose("workpiece")) @ T
-
-    def geometry(self, q):
-        """True quantities: penetration, contact angle on the circle, theta, depth, tilts."""
-        self.scene.update(q)
-        P = self._in_workpiece(self.scene.pose("probe"))
-        axis_pt = P[:3, 3]
-        v = axis_pt[:2] - self.centre
-        rho = float(np.hypot(*v))
-        n = v / rho  # outward normal at the closest contour point
-        tangent = np.array([-n[1], n[0], 0.0])  # counter-clockwise
-        o2a = P[:3, :3] @ np.diag([-1.0, 1.0, -1.0])  # probe rotated pi about y
-        t_o2a = o2a.T @ tangent
-        theta = -math.atan2(t_o2a[1], t_o2a[0])
-        z_axis = o2a[:, 2]  # should be the plane normal (0, 0, 1)
-        return {"penetration": self.R - (rho - CIRCLE_R), "angle": math.atan2(n[1], n[0]), "theta": theta,
-                "depth": -axis_pt[2], "tilt": math.hypot(z_axis[0], z_axis[1]), "normal": n, "tangent": tangent,
-                "P": P}
-
-    def sensors(self, q, t, model, sdot_sign=1.0):
-        g = self.geometry(q)
-        readings = []
-        pen = g["penetration"]
-        f_probe = self.rng.normal(0.0, 0.5, 3)
-        if pen > 0.0:
-            f_wp = K * pen * np.array([*g["normal"], 0.0]) - MU * K * pen * g["tangent"] * sdot_sign
-            f_probe += g["P"][:3, :3].T @ f_wp
-        # the sensor also carries the probe's weight and a bias; the controller's model removes them
-        R_ft = self.scene.pose("ft_sensor")[:3, :3]
-        reading = f_probe + self.mass * (R_ft.T @ np.array([0.0, 0.0, -9.81])) + self.bias
-        model.update(q)
-        contact = cf.contact_force(reading, model.pose("ft_sensor")[:3, :3], self.mass, self.bias)
-        z1, z2 = cf.force_measurements(contact)
-        readings += [Reading("z1", z1, stamp=t), Reading("z2", z2, stamp=t)]
-        if pen > 0.0:
-            # camera 2: the true tangent line's angle in the image (from +u towards +v)
-            C = invert(self.scene.pose("camera2_optical_frame")) @ self.scene.pose("workpiece")
-            d = C[:3, :3] @ g["tangent"]
-            angle = (np.arctan2(d[1], d[0]) + np.pi / 2) % np.pi - np.pi / 2 + self.rng.normal(0.0, 0.01)
-            readings.append(Reading("z3", cf.camera_theta(angle, cf.camera2_rotation(model)), stamp=t))
-        L = self._in_workpiece(self.scene.pose("laser_distance"))
-        o, b = L[:3, 3], L[:3, 2]
-        readings.append(Reading("z6", float(-o[2] / b[2]) + self.rng.normal(0.0, 2e-4), stamp=t))
-        pos, vel = self.person(t)
-        person = ExternalEstimate(["x_p", "y_p"], pos + self.rng.normal(0.0, 0.01, 2), vel,
-                                  np.eye(2) * 1e-4, np.eye(2) * 1e-2, stamp=t)
-        return g, readings, person
-
-    def person_distance(self, q, t):
-        self.scene.update(q)
-        p = self.scene.pose("workpiece")[:3, 3]
-        pos, _ = self.person(t)
-        return float(np.hypot(*(pos - p[:2])))
-
-    def head_in_camera(self, q, t, head=1.7):
-        self.scene.update(q)
-        pos, _ = self.person(t)
-        C = self.scene.pose("camera1_optical_frame")
-        return invert(C) @ np.array([pos[0], pos[1], head, 1.0])
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+import closed_loop  # noqa: E402 - the benchmark's own module: the true cell and the loop with the drives
+from closed_loop import CIRCLE_R, TrueCell  # noqa: E402
 
 
 def _run(true: TrueCell, duration: float, dt: float = 0.01, weights=None, drift: bool = True):
@@ -249,91 +169,14 @@ def test_reported_arc_length_and_contour_in_the_workpiece_frame(experiment1):
     assert np.abs(pts[:, 2]).max() < 0.01 and np.abs(pts[:, 2]).mean() > 5e-4
 
 
-class _Host(_Quiet):
-    """What the solver node does for a runtime offline: the effective weights (configured x the runtime's
-    supervision, as the node's ``reweigh``); publications and logs are dropped."""
-
-    def __init__(self, runtime) -> None:
-        self.runtime = runtime
-        self.configured: dict[str, float] = {}
-
-    def reweigh(self) -> None:
-        task = self.runtime.task
-        for name, w in self.configured.items():
-            task.set_weight(name, w * self.runtime.weight_scale(name))
-
-
-def _odometry(est: ExternalEstimate, stamp: float):
-    """The tracker's closest person as it publishes it (/people/closest)."""
-    from nav_msgs.msg import Odometry
-
-    from itasc_core.node_shell import to_stamp
-
-    msg = Odometry()
-    msg.header.frame_id, msg.header.stamp, msg.child_frame_id = "world", to_stamp(stamp), "person_1"
-    msg.pose.pose.position.x, msg.pose.pose.position.y = (float(v) for v in est.value)
-    msg.twist.twist.linear.x, msg.twist.twist.linear.y = (float(v) for v in est.velocity)
-    cp, cv = np.zeros((6, 6)), np.zeros((6, 6))
-    cp[:2, :2], cv[:2, :2] = est.cov_pos, est.cov_vel
-    msg.pose.covariance, msg.twist.covariance = cp.ravel().tolist(), cv.ravel().tolist()
-    return msg
-
-
 def run_outage(person_xy, silent=(4.0, 12.0), duration: float = 15.0, period: float = 0.004,
                **params) -> dict[str, np.ndarray]:
-    """The paper's task's runtime (its supervision, fallback and camera priority; ``params`` override its
-    parameters, e.g. ``fallback_speed``) on the true cell with the sim's calibration errors and drives: each
-    joint's velocity moves towards the command at most by its acceleration limit (1 ms steps), the solver
-    within ``acceleration_share`` 0.7 of those limits. One person stands at ``person_xy`` [m]; the tracker is
-    silent from ``silent[0]`` to ``silent[1]`` [s]. Returns per period: time ``t`` [s], the true contact force
-    ``force`` [N] (K x penetration, 0 without contact), ``distance`` [m] of robot 1's flange from the person and
-    ``lost`` (the fallback in force)."""
-    from itasc_core.control.drive_limits import DriveLimits, commanded_acceleration
-    from itasc_core.runtime import StepInputs
-    from itasc_core.tasks.contour_following.runtime import ACCELERATION_LIMITS, ContourFollowingRuntime
-
-    person = np.asarray(person_xy, dtype=float)
-    true = TrueCell(plane_error=(0.0, 0.0, 0.002, 0.005, -0.005, 0.0),
-                    robot2_error=(0.004, -0.012, 0.006, 0.0, 0.0, 0.008), person=lambda t: (person, np.zeros(2)))
-    rt = ContourFollowingRuntime()
-    rt.params.update(params)
-    rt.host = host = _Host(rt)
-    model = RobotScene.from_cell()
-    rt.build(model)
-    ctl = rt.controller
-    ctl.task.contour.set_curvature(1.0 / CIRCLE_R)
-    host.configured = {c.name: c.weight for c in ctl.task.constraints}
-    host.reweigh()
-    limits = np.asarray(ACCELERATION_LIMITS)
-    drive = ctl.drive_limits = DriveLimits.for_scene(model, commanded_acceleration(list(limits), 0.7, 12),
-                                                     period=period)
-    sensor_model = RobotScene.from_cell()
-    q, qdot = cell.nominal_posture(), np.zeros(12)
-    log: dict[str, list] = {"t": [], "force": [], "distance": [], "lost": []}
-    for k in range(int(round(duration / period))):
-        t = k * period
-        g, readings, est = true.sensors(q, t, sensor_model)
-        rt.q = q
-        step = StepInputs(readings=list(readings))
-        rt.sup.ft(t, next(r.value for r in readings if r.name == "z1"))  # the F/T watchdog's arrival
-        if not silent[0] <= t < silent[1]:
-            rt.on_inputs([("person", t, _odometry(est, t))], step)
-        rt.supervise(t)
-        rt.before_step(t, step)
-        drive.prepare(q, qdot, t)
-        res = ctl.step(t, q, step.readings, step.externals)
-        assert not res.fault, res.fault
-        rt.after_step(t, res)
-        command = drive.command(res.qdot, res.solved)
-        for _ in range(int(round(period / 0.001))):  # the sim's drives
-            dv = np.clip(command - qdot, -limits * 0.001, limits * 0.001)
-            q, qdot = q + 0.001 * (qdot + 0.5 * dv), qdot + dv
-        true.scene.update(q)
-        log["t"].append(t)
-        log["force"].append(K * max(g["penetration"], 0.0))
-        log["distance"].append(float(np.hypot(*(true.scene.pose("robot1_tool0")[:2, 3] - person))))
-        log["lost"].append(rt.person_lost)
-    return {k: np.asarray(v) for k, v in log.items()}
+    """``benchmarks/closed_loop.py``'s loop (the task's runtime with its supervision, fallback and camera
+    priority; the node's drives' limits; the drives following at their acceleration limits) with one person
+    standing at ``person_xy`` [m], the tracker's estimate every period but silent from ``silent[0]`` to
+    ``silent[1]`` [s]; ``params`` override the runtime's parameters, e.g. ``fallback_speed``."""
+    return closed_loop.run(closed_loop.standing(*person_xy), duration=duration, silent=silent, period=period,
+                           tracker_period=period, **params)
 
 
 @pytest.mark.slow

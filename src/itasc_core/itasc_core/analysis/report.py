@@ -225,21 +225,26 @@ def speed_metrics(t: np.ndarray, arc: np.ndarray, speed: float) -> dict[str, Any
 
 
 def command_metrics(s: Series, t_from: float = -np.inf, reversal: float = 0.5) -> dict[str, Any]:
-    """How smooth the joint velocity commands are from ``t_from`` on: the RMS of each joint's change from
-    one command to the next over the commands' median interval in sim time (their receive times jitter
-    too much for each interval of its own), the largest over the joints and which joint that is; and the
-    share of the periods in which some joint's command reverses its change, both changes faster than
-    ``reversal`` [rad/s^2] (``command_reversal_share``: a command alternating between two values is 1,
-    sensor noise on a smooth one counts below that rate). A command that reverses at the drives'
-    acceleration limit every period is as far from a smooth one as the drives allow, and each drive's
-    ramp to it leaves the joints' motion off the commanded one."""
+    """How smooth the joint velocity commands of a run are from ``t_from`` [s of sim time] on
+    (:func:`smoothness` of the commands at their sim times)."""
     if len(s.commands) < 3 or len({c.shape for c in s.commands}) != 1:
         return {}
     t = s.sim_time(s.command_t)
     keep = t >= t_from
-    if np.count_nonzero(keep) < 3:
+    return smoothness(np.asarray(s.commands)[keep], t[keep], reversal)
+
+
+def smoothness(C: np.ndarray, t: np.ndarray, reversal: float = 0.5) -> dict[str, Any]:
+    """How smooth joint velocity commands ``C`` (``(k, n)`` [rad/s], sent at times ``t`` [s]) are: the RMS
+    of each joint's change from one command to the next over the commands' median interval (receive times
+    jitter too much for each interval of its own), the largest over the joints and which joint that is;
+    and the share of the periods in which some joint's command reverses its change, both changes faster
+    than ``reversal`` [rad/s^2] (``command_reversal_share``: a command alternating between two values is
+    1, sensor noise on a smooth one counts below that rate). A command that reverses at the drives'
+    acceleration limit every period is as far from a smooth one as the drives allow, and each drive's
+    ramp to it leaves the joints' motion off the commanded one. Empty for fewer than 3 commands."""
+    if C.shape[0] < 3:
         return {}
-    C, t = np.asarray(s.commands)[keep], t[keep]
     period = float(np.median(np.diff(t)))
     if period <= 0.0:
         return {}
