@@ -22,8 +22,6 @@ INPUTS = ROOT / "output" / "benchmarks" / "solver_node_inputs"
 JOINT_STATES = "/joint_states"
 SENSORS = ("/ft_sensor/wrench", "/laser_distance/range", "/people/closest", "/contour/tangent")
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
 
 def _env() -> dict[str, str]:
     """``benchmarks/bags.py``'s isolated domain (localhost discovery: never hear, or disturb, another run)."""
@@ -88,5 +86,3 @@ def load_periods(bag: Path) -> tuple[dict[str, str], list[tuple[bytes, list[tupl
             i += 1
         periods.append((data, batch))
     return types, periods
-
-

@@ -137,11 +137,12 @@ class NodeReplay:
     period's sensor messages and its joint-state callback the joint state, which runs the step: the inputs' conversion,
     the task runtime's hooks, the drives' box, :meth:`Controller.step <itasc_core.controller.Controller.step>`,
     the command and its publication with ``/itasc/outputs``, ``/itasc/desired`` and ``/itasc/uncertainty``.
-    The messages are deserialised beforehand (in the node, the executor does that). Blocks of steps
-    continue the recording, the task's state kept; it has :attr:`steps_left`.
+    The messages are deserialised beforehand (in the node, the executor does that). The first ``warmup``
+    periods are run untimed; blocks of steps continue the recording, the task's state kept; it has
+    :attr:`steps_left`.
     """
 
-    def __init__(self, periods: list, types: dict[str, str]) -> None:
+    def __init__(self, periods: list, types: dict[str, str], warmup: int = 0) -> None:
         import rclpy
         from rclpy.serialization import deserialize_message
 
@@ -167,6 +168,8 @@ class NodeReplay:
         self.times: list[float] = []
         self.cpu: list[float] = []
         self.saturated_steps = 0
+        self.run(warmup)
+        self.times, self.cpu, self.saturated_steps = [], [], 0
 
     def run(self, steps: int) -> None:
         callbacks, node = self.callbacks, self.node
@@ -250,8 +253,7 @@ def breakdown(periods: list, types: dict[str, str], warmup: int, steps: int) -> 
             return r
         setattr(cls, name, timed)
     try:
-        run = NodeReplay(periods, types)
-        run.run(warmup)
+        run = NodeReplay(periods, types, warmup)
         parts.clear()
         run.run(steps)
         run.close()
@@ -332,9 +334,7 @@ def main() -> None:
     steps = min(args.steps, len(periods) - args.warmup)
     if steps <= 0:
         raise SystemExit(f"the recording has {len(periods)} periods, not more than the warm-up ({args.warmup})")
-    node = NodeReplay(periods, types)
-    node.run(args.warmup)
-    node.times, node.cpu, node.saturated_steps = [], [], 0
+    node = NodeReplay(periods, types, args.warmup)
     pink, synthetic, unboxed = PinkRun(), ItascRun(acceleration_box=True), ItascRun()
     # alternating blocks: whatever else the machine runs weighs on all alike (on a shared machine the
     # load changes over a run of seconds); each keeps its state from block to block

@@ -45,7 +45,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-VENV_BIN = Path(sys.executable).parent
 COMMANDS = "/joint_velocity_controller/commands"
 TICKS = os.sysconf("SC_CLK_TCK")
 
@@ -229,9 +228,7 @@ def main() -> None:
 
     # benchmarks/solver.py's node step on the same periods in this process, in blocks between the node's
     # (its own DDS domain: the node's driver does not hear it)
-    replay = NodeReplay(periods, types)
-    replay.run(args.warmup)
-    replay.times, replay.cpu = [], []
+    replay = NodeReplay(periods, types, args.warmup)
     node = run_node(periods, types, shlex.split(args.solver_cmd), args.warmup, args.profile, args.block,
                     replay.run)
     replay.close()
