@@ -157,3 +157,22 @@ def test_a_cell_restart_rebuilds_the_task_and_keeps_what_was_set_while_running(c
         assert node.last_result is not None and not any("joint state" in f for f in node.faults), node.faults
     finally:
         node.destroy_node()
+
+
+@pytest.mark.ros
+def test_a_runtimes_plain_values_become_their_messages() -> None:
+    import math
+
+    from itasc_core.nodes.solver_node import publication_message
+    from itasc_core.runtime import StampedPath, StampedPoint
+
+    assert publication_message(True).data is True
+    point = publication_message(StampedPoint(1.5, (1.0, 2.0, 3.0), "workpiece"))
+    assert (point.point.x, point.point.z, point.header.frame_id, point.header.stamp.nanosec) == \
+        (1.0, 3.0, "workpiece", 500_000_000)
+    path = publication_message(StampedPath(2.0, "workpiece", ((0.1, 0.2, math.pi / 2),)))
+    pose = path.poses[0].pose
+    assert (pose.position.y, path.header.frame_id) == (0.2, "workpiece")
+    assert math.isclose(2 * math.atan2(pose.orientation.z, pose.orientation.w), math.pi / 2)
+    other = object()
+    assert publication_message(other) is other

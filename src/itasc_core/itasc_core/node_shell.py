@@ -174,48 +174,6 @@ def to_stamp(t: float) -> Any:
     return Time(sec=int(sec), nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
 
 
-def point_message(t: float, xyz: Any, frame: str = "world") -> Any:
-    """A ``geometry_msgs/PointStamped`` at ``xyz`` [m] in ``frame``, stamped ``t`` [s] (e.g. the people
-    tracker's ``/people/reference_point``)."""
-    from geometry_msgs.msg import PointStamped
-
-    msg = PointStamped()
-    msg.header.stamp = to_stamp(t)
-    msg.header.frame_id = frame
-    msg.point.x, msg.point.y, msg.point.z = (float(v) for v in xyz)
-    return msg
-
-
-def publication_message(value: Any) -> Any:
-    """The message of what a task runtime publishes (:meth:`itasc_core.runtime.Host.publish`): a ``bool`` as
-    ``std_msgs/Bool``, a :class:`~itasc_core.runtime.StampedPoint` as ``geometry_msgs/PointStamped``, a
-    :class:`~itasc_core.runtime.StampedPath` as ``nav_msgs/Path`` (each pose's x axis along its heading);
-    anything else is taken as the message itself."""
-    from itasc_core.runtime import StampedPath, StampedPoint
-
-    if isinstance(value, bool):
-        from std_msgs.msg import Bool
-
-        return Bool(data=value)
-    if isinstance(value, StampedPoint):
-        return point_message(value.t, value.xyz, value.frame)
-    if isinstance(value, StampedPath):
-        from geometry_msgs.msg import PoseStamped
-        from nav_msgs.msg import Path
-
-        path = Path()
-        path.header.stamp = to_stamp(value.t)
-        path.header.frame_id = value.frame
-        for x, y, heading in value.poses:
-            ps = PoseStamped()
-            ps.header = path.header
-            ps.pose.position.x, ps.pose.position.y = float(x), float(y)
-            ps.pose.orientation.z, ps.pose.orientation.w = math.sin(heading / 2), math.cos(heading / 2)
-            path.poses.append(ps)
-        return path
-    return value
-
-
 def stamp_fault(stamp: float, last: float | None, now: float, max_ahead: float,
                 restarts: bool = True) -> tuple[str, str] | None:
     """What is wrong with a message stamped ``stamp`` [s]: ``None``, or ``(kind, text)``.
