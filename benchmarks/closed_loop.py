@@ -221,9 +221,8 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
         for _ in range(int(round(period / 0.001))):  # the sim's drives
             dv = np.clip(command - qdot, -reach, reach)
             q, qdot = q + 0.001 * (qdot + 0.5 * dv), qdot + dv
-        true.scene.update(q)
+        head = true.head_in_camera(q, t)  # the true cell at the new q (it updates its scene)
         pos, _ = person(t)
-        head = true.head_in_camera(q, t)
         log["t"].append(t)
         log["force"].append(K * max(g["penetration"], 0.0))
         log["distance"].append(float(np.hypot(*(true.scene.pose("robot1_tool0")[:2, 3] - pos))))
