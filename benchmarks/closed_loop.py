@@ -12,7 +12,8 @@ judged on the true geometry. No PyBullet and no ROS graph: a case of 40 s runs i
 the place to try a change of the drives' limits before a full lockstep run.
 
 ``tests/core/test_closed_loop.py`` uses the same cell and loop. Run:
-``.venv/bin/python benchmarks/closed_loop.py [--duration S] [--cases NAME,...] [--lower-level-reach R]``.
+``.venv/bin/python benchmarks/closed_loop.py [--duration S] [--cases NAME,...] [--lower-level-reach R]
+[--solve-from rest|present]``.
 Per case (a person standing at one place, or walking to and fro) it prints the commands' reversal share and
 acceleration (``command_reversal_share``, ``command_acceleration_rms_rad_s2`` as the experiments' report
 computes them), the true force's RMS error, robot 1's least flange distance from the person, camera 1's
@@ -30,6 +31,7 @@ from collections.abc import Callable
 import numpy as np
 
 from itasc_core.analysis.report import smoothness
+from itasc_core.control.drive_limits import SOLVE_FROM
 from itasc_core.controller import ExternalEstimate, Reading
 from itasc_core.description import cell
 from itasc_core.model.chains import invert
@@ -167,7 +169,7 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
     ``silent[0]`` to ``silent[1]`` [s], for ``duration`` [s] at the control ``period`` [s].
 
     ``drive`` overrides :func:`solver.node_box`'s settings (``config/solver.yaml``: ``acceleration_limits``
-    as commanded, ``lower_level_reach``, ``joint_limit_margin``, ``joint_limit_horizon``); ``params``
+    as commanded, ``lower_level_reach``, ``solve_from``, ``joint_limit_margin``, ``joint_limit_horizon``); ``params``
     override the task runtime's parameters (e.g. ``fallback_speed``). The drives follow each command at
     the task's acceleration limits in 1 ms steps.
 
@@ -194,7 +196,7 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
     host.reweigh()
     box = {**node_box(), **(drive or {})}
     ctl.drive_limits = limits = DriveLimits.for_scene(
-        model, box["acceleration_limits"], lower_level_reach=box["lower_level_reach"],
+        model, box["acceleration_limits"], lower_level_reach=box["lower_level_reach"], solve_from=box["solve_from"],
         margin=box["joint_limit_margin"], horizon=box["joint_limit_horizon"], period=period)
     reach = np.asarray(ACCELERATION_LIMITS) * 0.001  # the drives' change in one 1 ms step
     sensor_model = RobotScene.from_cell()
@@ -281,17 +283,19 @@ def main() -> None:
     parser.add_argument("--cases", default=",".join(CASES), help="comma separated, from: " + ", ".join(CASES))
     parser.add_argument("--lower-level-reach", type=float, default=None,
                         help="instead of config/solver.yaml's (0: off)")
+    parser.add_argument("--solve-from", choices=SOLVE_FROM, default=None,
+                        help="where the solve within the box starts, instead of config/solver.yaml's")
     args = parser.parse_args()
     names = [n.strip() for n in args.cases.split(",") if n.strip()]
     unknown = [n for n in names if n not in CASES]
     if unknown:
         raise SystemExit(f"closed_loop.py: no case {unknown[0]!r}; the cases are {', '.join(CASES)}")
-    drive = None
+    drive = {} if args.solve_from is None else {"solve_from": args.solve_from}
     if args.lower_level_reach is not None:
         from itasc_core.control.drive_limits import share_of
 
         try:
-            drive = {"lower_level_reach": share_of("lower_level_reach", args.lower_level_reach, off=True)}
+            drive["lower_level_reach"] = share_of("lower_level_reach", args.lower_level_reach, off=True)
         except ValueError as e:
             raise SystemExit(f"closed_loop.py: {e}") from None
     out = {}

@@ -68,7 +68,7 @@ class ItascRun:
             b = self.box
             self.ctl.drive_limits = DriveLimits.for_scene(
                 self.task.scene, b["acceleration_limits"], lower_level_reach=b["lower_level_reach"],
-                margin=b["joint_limit_margin"], horizon=b["joint_limit_horizon"], period=dt)
+                solve_from=b["solve_from"], margin=b["joint_limit_margin"], horizon=b["joint_limit_horizon"], period=dt)
         self.qdot = np.zeros(self.task.scene.n)  # the last command (the node's box is around it)
         self.task.contour.set_curvature(5.0)
         self.q = cell.nominal_posture()
@@ -214,6 +214,7 @@ def node_box() -> dict:
     accel = commanded_acceleration(prm["acceleration_limits"], prm["acceleration_share"], 12)
     return {"acceleration_limits": accel,
             "lower_level_reach": share_of("lower_level_reach", prm["lower_level_reach"], off=True),
+            "solve_from": str(prm["solve_from"]),
             "joint_limit_horizon": float(prm["joint_limit_horizon"]),
             "joint_limit_margin": float(prm["joint_limit_margin"])}
 

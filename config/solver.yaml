@@ -45,6 +45,9 @@ solver:
     # share of one period's reach the levels below the top may take each joint away from the top level's
     # own motion (0: no such bound); it removes the commands' two-period cycle (docs/solver.md)
     lower_level_reach: 0.0
+    # where the solve within that box starts: rest (the free directions and a scaled top level slow
+    # down) or present (they keep the joints' present velocity: the least acceleration; docs/solver.md)
+    solve_from: rest
     acceleration_box: true       # the solver's joint box also holds what the drives reach in one period
     retreat_speed: 0.005         # m/s: above force_limit the probe backs off at this rate
     use_vision: true             # false: ignore /contour/tangent (a cell without camera 2)

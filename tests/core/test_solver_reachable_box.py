@@ -112,3 +112,60 @@ def test_the_drive_limits_give_the_solver_its_lower_level_reach_with_a_box_only(
     drive.set(lo, hi)
     drive.solve(ctl.solver, ctl.task.levels(0.0))
     assert ctl.solver.lower_level_reach is None
+
+
+def test_a_centred_solve_is_the_least_change_from_its_centre() -> None:
+    """With a ``centre`` the levels' free directions keep it: one row over two joints met at the least
+    change from the centre (``centre + A^+ (b - A centre)``), where the solve from rest gives the
+    least-norm velocity; both inside the box, and the fast path and the general path agree."""
+    A = np.array([[1.0, 1.0]])
+    solver = PrioritySolver(2, qdot_max=np.array([1.0, 1.0]))
+    centre = np.array([0.3, -0.1])
+    level = Level.equality(A, [0.4])
+    np.testing.assert_allclose(solver.solve([level]).qdot, [0.2, 0.2], atol=1e-12)
+    solver.centre = centre
+    expected = centre + np.linalg.pinv(A) @ (np.array([0.4]) - A @ centre)
+    np.testing.assert_allclose(solver.solve([level]).qdot, expected, atol=1e-12)
+    # a box around the centre that excludes rest, and a second level: the general path
+    ineq = Level.inequality(np.array([[1.0, 0.0]]), upper=[0.35])
+    res = solver.solve([level, ineq], centre - 0.2, centre + 0.2)
+    np.testing.assert_allclose(res.qdot, [0.35, 0.05], atol=1e-12)
+
+
+def test_damping_pulls_towards_rest_whatever_the_centre() -> None:
+    """A row below the damping threshold: the damped answer is the same from any centre (the damping
+    acts on the velocity, not on its change), so a solve repeated from its own last answer stays damped
+    instead of converging to the undamped inverse."""
+    solver = PrioritySolver(1, eps=0.02, lambda_max=0.05)
+    s = 0.005
+    level = Level.equality(np.array([[s]]), [s * 1.0])
+    damped = solver.solve([level]).qdot
+    assert 0.0 < damped[0] < 0.2
+    qdot = np.zeros(1)
+    for centre in (np.array([1.0]), np.array([-3.0]), np.array([0.5])):
+        solver.centre = centre
+        np.testing.assert_allclose(solver.solve([level]).qdot, damped, rtol=1e-9)
+    for _ in range(50):
+        solver.centre = qdot
+        qdot = solver.solve([level]).qdot
+    np.testing.assert_allclose(qdot, damped, rtol=1e-9)
+
+
+def test_the_drive_limits_solve_from_the_present_velocity_when_asked() -> None:
+    """Two joints moving together at 0.5 rad/s, one level asking only that they move together: solved
+    from the present velocity they keep it (no acceleration), solved from rest the free direction brakes
+    at the drives' limit (the box's edge towards rest); a bad value is refused naming the parameter."""
+    import pytest
+
+    level = Level.equality(np.array([[1.0, -1.0]]), [0.0])
+    accel = np.array([2.0, 2.0])  # rad/s^2: 0.008 rad/s in a 4 ms period
+    limits = {sf: DriveLimits(np.full(2, -3.0), np.full(2, 3.0), np.full(2, 2.0), accel, solve_from=sf)
+              for sf in ("rest", "present")}
+    moving = np.array([0.5, 0.5])
+    for drive in limits.values():
+        drive.prepare(np.zeros(2), moving, 0.0)
+    np.testing.assert_allclose(limits["present"].solve(PrioritySolver(2), [level]).solve.qdot, moving, atol=1e-12)
+    np.testing.assert_allclose(limits["rest"].solve(PrioritySolver(2), [level]).solve.qdot, moving - 0.008,
+                               atol=1e-12)
+    with pytest.raises(ValueError, match="solve_from"):
+        DriveLimits(np.full(2, -3.0), np.full(2, 3.0), np.full(2, 2.0), accel, solve_from="now")

@@ -36,7 +36,7 @@ def test_start_up_parameters_are_refused_while_running_and_task_values_taken(sol
 
     node = solver
     for name, value in (("rate", 100.0), ("acceleration_share", 0.5), ("lower_level_reach", 0.3),
-                        ("joint_names", ["a"] * 12)):
+                        ("solve_from", "present"), ("joint_names", ["a"] * 12)):
         result = node.set_parameters([Parameter(name, value=value)])[0]
         assert not result.successful, name
         assert node.get_parameter(name).value != value

@@ -7,7 +7,8 @@ only so much of it: every joint's velocity changes by at most its acceleration l
 1. :meth:`DriveLimits.prepare`, before the solve: the joint position and velocity limits as velocity
    bounds (:func:`joint_velocity_bounds`), narrowed to what the drives reach from their present velocity
    within the interval the command will stand (:func:`acceleration_box`, :func:`command_interval`);
-2. :meth:`DriveLimits.solve`, the prioritised solve within that box; where the box cannot meet the top
+2. :meth:`DriveLimits.solve`, the prioritised solve within that box, from rest or from the present
+   velocity (:data:`SOLVE_FROM`, the solver's ``centre``); where the box cannot meet the top
    level, not even with its targets scaled to rest, the levels in the least-squares sense within the box
    (a hierarchical QP, :meth:`~itasc_core.control.solver.PrioritySolver.twin`), and where that fails the
    top level alone within the joint limits;
@@ -111,6 +112,12 @@ def drive_command(qdot: np.ndarray, solved_within: tuple[np.ndarray, np.ndarray]
     return np.clip(cmd, lo, hi), fraction
 
 
+#: where the solve within the acceleration box starts: ``rest`` (every level's free directions and the
+#: top level's scaling towards zero velocity) or ``present`` (towards the joints' present velocity: the
+#: least acceleration, the box centred on the solve's own starting point; damping still pulls towards rest)
+SOLVE_FROM = ("rest", "present")
+
+
 @dataclass
 class Solved:
     """One solve within the drives' limits."""
@@ -128,19 +135,24 @@ class DriveLimits:
     ``lower``/``upper`` [rad] and ``velocity_limit`` [rad/s] are the joints' (the URDF's);
     ``acceleration`` [rad/s^2] what the commands may change by per second (None: no acceleration box,
     only position and velocity limits); ``lower_level_reach`` a share of one interval's reach the levels
-    below the top may add to its own motion (None: no such bound); ``margin`` [rad] and ``horizon`` [s] as
+    below the top may add to its own motion (None: no such bound); ``solve_from`` where the solve within
+    the box starts (:data:`SOLVE_FROM`); ``margin`` [rad] and ``horizon`` [s] as
     in :func:`joint_velocity_bounds`; ``period`` [s] the control period and ``max_periods`` the longest a
     command stands (:func:`command_interval`).
     """
 
     def __init__(self, lower: np.ndarray, upper: np.ndarray, velocity_limit: np.ndarray,
                  acceleration: np.ndarray | None = None, *, lower_level_reach: float | None = None,
+                 solve_from: str = "rest",
                  margin: float = 0.02, horizon: float = 0.2, period: float = 0.004, max_periods: float = 3.0):
         self.lower = np.asarray(lower, dtype=float)
         self.upper = np.asarray(upper, dtype=float)
         self.velocity_limit = np.asarray(velocity_limit, dtype=float)
         self.acceleration = None if acceleration is None else np.asarray(acceleration, dtype=float)
         self.lower_level_reach = lower_level_reach
+        if solve_from not in SOLVE_FROM:
+            raise ValueError(f"solve_from must be one of {', '.join(SOLVE_FROM)}, got {solve_from!r}")
+        self.solve_from = solve_from
         self.margin = margin
         self.horizon = horizon
         self.period = period
@@ -189,10 +201,11 @@ class DriveLimits:
         """The prioritised solve of ``levels`` within the limits :meth:`prepare` (or :meth:`set`) gave."""
         if self.box is None:
             solver.qdot_min, solver.qdot_max = self.bounds
-            solver.lower_level_reach = None
+            solver.lower_level_reach = solver.centre = None
             return Solved(solver.solve(levels))
         solver.qdot_min, solver.qdot_max = self.box
         solver.lower_level_reach = self._reach
+        solver.centre = self.qdot_now if self.solve_from == "present" else None
         sol = solver.solve(levels)
         if not _top_unmet(sol):
             return Solved(sol)
@@ -234,6 +247,7 @@ class DriveLimits:
         """
         if self._box_solver is None:
             self._box_solver = solver.twin("daqp")
+        self._box_solver.centre = solver.centre
         res = self._box_solver.solve(levels, *self.box)
         return res if res.feasible and np.isfinite(res.qdot).all() else None
 

@@ -66,7 +66,8 @@ class Hierarchy:
     ``_eye``) and the state the stages leave for the layers above: ``_solves`` (hierarchy
     solves so far), ``_factors`` (the last stage's factorisation), ``_trace`` (the last
     hierarchy solve's stages as ``(level, active rows or None, factorisation)``) and ``_u_top``
-    (level 0's solution in the last hierarchy solve).
+    (level 0's solution in the last hierarchy solve); ``_rest`` (zero velocity in the solve's variable
+    when it is relative to a centre, else None).
     """
 
     n: int
@@ -78,6 +79,7 @@ class Hierarchy:
     _factors: tuple
     _trace: list
     _u_top: np.ndarray
+    _rest: np.ndarray | None
 
     def _stage(self, M: np.ndarray, b: np.ndarray, u: np.ndarray | None, Z: np.ndarray | None,
                null_space: bool = True) -> tuple[np.ndarray, np.ndarray, float, float]:
@@ -85,7 +87,11 @@ class Hierarchy:
 
         The damped inverse takes each singular value ``s_i`` of ``M Z`` to ``s_i / (s_i^2 +
         lambda_i^2)`` with ``lambda_i^2 = (1 - (s_i / eps)^2) lambda_max^2`` below ``eps`` and 0
-        above. The stage's factorisation is left in ``_factors``.
+        above. The stage's factorisation is left in ``_factors``. With ``_rest`` set (the variable's
+        origin moved to the solver's ``centre``; ``_rest`` is where zero velocity lies), a damped
+        direction ``i`` minimises ``(s_i y_i - r_i)^2 + lambda_i^2 (y_i + g_i)^2``, ``g`` the stage's
+        solution so far relative to ``_rest`` in its singular directions: the damping pulls towards
+        rest wherever the origin lies.
 
         Args:
             M: ``(m, n)`` the stage's rows [weighted row units per scaled joint unit].
@@ -116,7 +122,13 @@ class Hierarchy:
             denom = s * s + lam2
             inv = np.divide(s, denom, out=np.zeros_like(s), where=denom > 0.0)
             lam = float(np.sqrt(lam2[-1]))
-        z = Vt[:k].T @ (inv * (U.T @ r))  # U has k columns (svd)
+        y = inv * (U.T @ r)  # U has k columns (svd)
+        if lam > 0.0 and self._rest is not None:
+            # the damping pulls the velocity towards rest, wherever the variable's origin lies
+            d = -self._rest if u is None else u - self._rest
+            g = d if Z is None else Z.T @ d
+            y = y - np.divide(lam2, denom, out=np.zeros_like(s), where=denom > 0.0) * (Vt[:k] @ g)
+        z = Vt[:k].T @ y
         self._factors = (M, b, Z, U, inv, Vt, k, lam > 0.0, MZ)
         step = z if Z is None else Z @ z
         if not null_space:

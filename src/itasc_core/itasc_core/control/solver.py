@@ -85,6 +85,12 @@ class PrioritySolver(Saturation):
     level's own motion within one period, so the top level is never cut for the momentum the
     levels below gave the arms, and the commands do not chatter (docs/solver.md).
     The null-space backend only.
+
+    Attribute ``centre`` (``(n,)`` [rad/s] or None): the velocity the solve starts from. Each level's
+    free directions keep it (the minimum-norm point of ``qdot - centre``, as if the levels' targets and
+    the box were given relative to it) and a top level that does not fit is scaled from it:
+    ``A qdot = A centre + scale (target - A centre)``. Damping near a singularity still pulls towards
+    ``qdot = 0``, so iterating the solve from its last answer does not undo the damping. None: from rest.
     """
 
     def __init__(self, n: int, joint_weights: np.ndarray | float | None = None,
@@ -105,6 +111,8 @@ class PrioritySolver(Saturation):
         self._unit_wq = not np.any(wq != 1.0)  # W_q = I: the scaled variable is qdot itself
         self.qdot_min, self.qdot_max = self._limits(qdot_min, qdot_max)
         self.lower_level_reach: np.ndarray | None = None
+        self.centre: np.ndarray | None = None
+        self._rest: np.ndarray | None = None
         if eps <= 0 or lambda_max < 0:
             raise ValueError("eps must be > 0 and lambda_max >= 0")
         self.eps = float(eps)
@@ -157,6 +165,7 @@ class PrioritySolver(Saturation):
                               backend=backend or self.backend, max_iterations=self.max_iterations,
                               rank_tol=self.rank_tol)
         twin.lower_level_reach = self.lower_level_reach
+        twin.centre = self.centre
         return twin
 
     # ------------------------------------------------------------------ public API
@@ -185,6 +194,22 @@ class PrioritySolver(Saturation):
             lo_q, hi_q = self.qdot_min, self.qdot_max
         else:
             lo_q, hi_q = self._limits(qdot_min, qdot_max)
+        if self.centre is None:
+            self._rest = None
+            return self._solve(levels, lo_q, hi_q)
+        # in the deviation from the centre: v = qdot - centre, min-norm in v, the damping towards qdot = 0
+        c = np.broadcast_to(np.asarray(self.centre, dtype=float), (self.n,))
+        shifted = []
+        for lv in levels:
+            Ac = lv.A @ c if lv.A.shape[0] else np.zeros(0)
+            shifted.append(Level(lv.A, lv.lower - Ac, lv.upper - Ac, lv.weights, lv.name))
+        self._rest = -(c if self._unit_wq else c * self._wq_sqrt)
+        res = self._solve(shifted, None if lo_q is None else lo_q - c, None if hi_q is None else hi_q - c)
+        res.qdot = res.qdot + c
+        return res
+
+    def _solve(self, levels: Sequence[Level], lo_q: np.ndarray | None, hi_q: np.ndarray | None) -> SolveResult:
+        """:meth:`solve` in the solver's own variable (no centre), within ``lo_q``/``hi_q`` [rad/s] or None."""
         has_box = lo_q is not None
         reach = self.lower_level_reach if has_box and len(levels) > 1 else None
         if fast_path.AVAILABLE and self.backend == "nullspace" and reach is None:
@@ -272,8 +297,8 @@ class PrioritySolver(Saturation):
                                                  box_hi, has_box, self.eps, self.lambda_max, self.rank_tol)
         except np.linalg.LinAlgError:  # the SVD did not converge: the general path's fallback driver
             return None
-        if not ok:
-            return None
+        if not ok or (self._rest is not None and np.any(diag[1:3 * L:3] > 0.0)):
+            return None  # a damped stage around a centre: the general path damps towards rest
         if signature != self._signature:
             self._signature = signature
             self._states = [np.zeros(m, dtype=np.int8) for m in signature]

@@ -73,6 +73,8 @@ PARAMETERS: dict[str, tuple[Any, str, str, bool]] = {
     "acceleration_share": (0.7, "0..1", "share of those limits a command may change by per period", True),
     "lower_level_reach": (0.0, "0..1", "share of a period's reach the lower levels may add to the top's "
                           "motion (0 = off)", True),
+    "solve_from": ("rest", "", "where the solve within the box starts: rest or present (the joints' velocity)",
+                   True),
     "acceleration_box": (True, "bool", "the solve holds what the drives reach in one period", False),
     "max_rejections": (15, "readings", "rejections in a row after which an estimate starts over", False),
     "recover_measurements": (None, "", "the measurements that may re-open their estimate (default: the task's)",
@@ -271,6 +273,7 @@ class SolverNode(Node):
         self.drive = DriveLimits.for_scene(scene, accel,
                                            lower_level_reach=share_of("lower_level_reach",
                                                                       g("lower_level_reach").value, off=True),
+                                           solve_from=str(g("solve_from").value),
                                            margin=float(g("joint_limit_margin").value),
                                            horizon=float(g("joint_limit_horizon").value), period=self.period,
                                            max_periods=self.watchdog.periods)
