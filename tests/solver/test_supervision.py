@@ -88,6 +88,30 @@ def test_joint_bounds_respect_position_and_velocity_limits() -> None:
     assert np.all(q <= upper - 0.02 + 1e-12)
 
 
+def test_joint_bounds_with_a_deceleration_never_fall_faster_than_the_drives_follow() -> None:
+    """A joint running at its velocity limit towards its position limit, each period commanded the fastest
+    its bounds and the acceleration box allow: with a deceleration of half the box's acceleration the
+    bounds stay within one period's reach of the present velocity (braking at the drives' limit always
+    meets them) and the joint stops inside the margin; with the horizon's bound alone, the bound falls
+    faster than the drives can brake and the present velocity ends up more than a period's reach beyond it."""
+    lower, upper, v = np.array([-3.0]), np.array([3.0]), np.array([2.0])
+    accel, dt = np.array([2.8]), 0.004
+
+    def approach(deceleration):
+        q, qdot, beyond = np.array([0.0]), v.copy(), 0.0
+        for _ in range(2000):
+            lo, hi = joint_velocity_bounds(q, lower, upper, v, 0.2, 0.02, deceleration)
+            beyond = max(beyond, float(qdot[0] - hi[0]))
+            qdot = acceleration_box(lo, hi, qdot, accel, dt)[1]
+            q = q + dt * qdot
+        return beyond, float(q[0]), float(qdot[0])
+
+    beyond, q, qdot = approach(0.5 * accel)
+    reach = float(accel[0]) * dt
+    assert beyond <= reach + 1e-12 and q <= upper[0] - 0.02 + 1e-9 and abs(qdot) < 1e-3
+    assert approach(None)[0] > 10 * reach  # the horizon's bound alone falls faster than the drives brake
+
+
 def test_acceleration_limit_blends_all_joints_by_one_fraction() -> None:
     from itasc_core.control.drive_limits import limit_acceleration
 

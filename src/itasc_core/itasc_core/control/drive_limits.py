@@ -29,18 +29,27 @@ from itasc_core.control.solver import Level, PrioritySolver, SolveResult
 
 
 def joint_velocity_bounds(q: np.ndarray, lower: np.ndarray, upper: np.ndarray, velocity_limit: np.ndarray,
-                          horizon: float, margin: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+                          horizon: float, margin: float = 0.02, deceleration: np.ndarray | None = None
+                          ) -> tuple[np.ndarray, np.ndarray]:
     """Velocity bounds [rad/s] that keep ``q`` [rad] inside ``[lower + margin, upper - margin]``.
 
-    A joint may move towards its limit only as fast as it can still stop there within ``horizon`` [s];
-    never faster than ``velocity_limit`` [rad/s]: ``lo = clip((lower + margin - q) / horizon, -v, 0)``,
-    ``hi = clip((upper - margin - q) / horizon, 0, v)``.
+    A joint may move towards its limit only as fast as it can still stop there within ``horizon`` [s]
+    and, with a ``deceleration`` [rad/s^2] (half the commands' acceleration: the bound then never falls
+    faster than the drives can follow it), as fast as it can still stop there braking at it; never
+    faster than ``velocity_limit`` [rad/s]. With ``d`` the distance to the limit:
+    ``hi = clip(min(d / horizon, sqrt(2 deceleration d)), 0, v)``, ``lo`` the same towards ``lower``.
     """
     q = np.asarray(q, dtype=float)
     v = np.asarray(velocity_limit, dtype=float)
-    lo = np.clip((lower + margin - q) / horizon, -v, 0.0)  # 0 once at (or past) the lower margin
-    hi = np.clip((upper - margin - q) / horizon, 0.0, v)
-    return lo, hi
+    to_lo = q - (lower + margin)
+    to_hi = upper - margin - q
+    lo = -to_lo / horizon
+    hi = to_hi / horizon
+    if deceleration is not None:
+        two_a = 2.0 * np.asarray(deceleration, dtype=float)
+        lo = np.maximum(lo, -np.sqrt(two_a * np.maximum(to_lo, 0.0)))
+        hi = np.minimum(hi, np.sqrt(two_a * np.maximum(to_hi, 0.0)))
+    return np.clip(lo, -v, 0.0), np.clip(hi, 0.0, v)  # 0 once at (or past) the margin
 
 
 def command_interval(t: float, t_last: float | None, period: float, max_periods: float = 3.0) -> float:
@@ -178,7 +187,9 @@ class DriveLimits:
 
     def prepare(self, q: np.ndarray, qdot_now: np.ndarray, t: float) -> None:
         """The limits of a step at ``t`` [s] with joints at ``q`` [rad] moving at ``qdot_now`` [rad/s]."""
-        lo, hi = joint_velocity_bounds(q, self.lower, self.upper, self.velocity_limit, self.horizon, self.margin)
+        stop = None if self.acceleration is None or not self.box_enabled else 0.5 * self.acceleration
+        lo, hi = joint_velocity_bounds(q, self.lower, self.upper, self.velocity_limit, self.horizon, self.margin,
+                                       stop)
         self.interval = command_interval(t, self._t_last, self.period, self.max_periods)
         self._t_last = t
         self.qdot_now = np.asarray(qdot_now, dtype=float)
