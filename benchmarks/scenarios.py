@@ -21,6 +21,10 @@ JSON: ``{"seeds", "seeds_all_met", "runs_failed", "all_met", "missed": {figure: 
 Exit code 0 whether or not the goals are met (it is a benchmark), 1 if a run failed.
 
     .venv/bin/python benchmarks/scenarios.py --seeds 10 [--first 101] [--duration 160] [--output DIR]
+        [--solver NAME=VALUE ...]
+
+``--solver`` sets a solver node parameter in every cell: the way to choose a default on seeds other than
+the ones it is then reported on.
 """
 
 from __future__ import annotations
@@ -182,8 +186,9 @@ def draw_cell(seed: int) -> dict[str, Any]:
     }
 
 
-def write_config(cell: dict[str, Any], folder: Path) -> Path:
-    """``config/`` copied to ``folder`` with the cell's workpiece, people and sim parameters in it."""
+def write_config(cell: dict[str, Any], folder: Path, solver: dict[str, Any] | None = None) -> Path:
+    """``config/`` copied to ``folder`` with the cell's workpiece, people and sim parameters in it, and the
+    solver node's parameters ``solver`` (name: value) set in its ``solver.yaml``."""
 
     def sim(doc: dict[str, Any]) -> None:
         prm = doc["sim_bridge"]["ros__parameters"]
@@ -195,6 +200,7 @@ def write_config(cell: dict[str, Any], folder: Path) -> Path:
         "workpiece.yaml": lambda doc: doc.update(contour=dict(cell["workpiece"])),
         "sim.yaml": sim,
         "experiment1.yaml": lambda doc: doc["nodes"]["sim_bridge"]["parameters"].update(people_scenario="heldout"),
+        "solver.yaml": lambda doc: doc["solver"]["ros__parameters"].update(solver or {}),
     })
     (folder / "people" / "heldout.yaml").write_text(yaml.safe_dump(cell["people"], sort_keys=False),
                                                    encoding="utf-8")
@@ -235,10 +241,12 @@ def row(metrics: dict[str, Any]) -> tuple[dict[str, float | None], list[str]]:
     return figures, missed
 
 
-def run_seed(seed: int, duration: float | None, out: Path, domain: int) -> dict[str, Any]:
-    """Draw, write and run the cell of ``seed``; its row (``"error"`` if the run gave no figures)."""
+def run_seed(seed: int, duration: float | None, out: Path, domain: int, solver: dict[str, Any] | None = None
+             ) -> dict[str, Any]:
+    """Draw, write and run the cell of ``seed`` (with the solver parameters ``solver``); its row (``"error"``
+    if the run gave no figures)."""
     cell = draw_cell(seed)
-    config = write_config(cell, out / f"seed{seed}" / "config")
+    config = write_config(cell, out / f"seed{seed}" / "config", solver)
     run_out = out / f"seed{seed}" / "run"
     if run_out.exists():
         shutil.rmtree(run_out)  # a run of the same seed before: this one starts afresh
@@ -291,14 +299,26 @@ def main(argv: list[str] | None = None) -> int:
                     help="sim seconds per run (default: experiment 1's, the whole contour)")
     ap.add_argument("--output", type=Path, default=ROOT / "output" / "benchmarks" / "scenarios")
     ap.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: 60 + this pid % 40)")
+    ap.add_argument("--solver", action="append", default=[], metavar="NAME=VALUE",
+                    help="a solver node parameter for every cell, instead of config/solver.yaml's (repeatable; "
+                         "the value in YAML: 0.5, present, [1, 2])")
     args = ap.parse_args(argv)
     if args.seeds < 1:
         ap.error("--seeds must be at least 1")
+    solver = {}
+    for item in args.solver:
+        name, sep, value = item.partition("=")
+        if not sep or not name.strip():
+            ap.error(f"--solver takes NAME=VALUE, got {item!r}")
+        try:
+            solver[name.strip()] = yaml.safe_load(value)
+        except yaml.YAMLError as e:
+            ap.error(f"--solver {name}: not a YAML value ({e})")
     args.output.mkdir(parents=True, exist_ok=True)
     domain = args.domain if args.domain is not None else 60 + os.getpid() % 40
     rows = []
     for seed in range(args.first, args.first + args.seeds):
-        r = run_seed(seed, args.duration, args.output, domain)
+        r = run_seed(seed, args.duration, args.output, domain, solver)
         rows.append(r)
         status = r.get("error") or ("all goals met" if not r["missed"] else "missed: " + ", ".join(r["missed"]))
         print(f"seed {seed}: {r['cell']}\n  {status}", flush=True)

@@ -66,7 +66,7 @@ def test_a_written_cell_loads_in_the_sim(tmp_path: Path) -> None:
 
     for seed in (3, 4):
         cell = scenarios.draw_cell(seed)
-        folder = scenarios.write_config(cell, tmp_path / f"seed{seed}")
+        folder = scenarios.write_config(cell, tmp_path / f"seed{seed}", {"lower_level_reach": 0.5})
         prm = load_sim_config(folder / "sim.yaml")
         assert prm["people_scenario"] == "heldout"
         assert prm["calibration.robot2_base"] == cell["sim"]["calibration"]["robot2_base"]
@@ -78,6 +78,14 @@ def test_a_written_cell_loads_in_the_sim(tmp_path: Path) -> None:
         assert contour is not None
         exp = yaml.safe_load((folder / "experiment1.yaml").read_text(encoding="utf-8"))
         assert exp["nodes"]["sim_bridge"]["parameters"]["people_scenario"] == "heldout"
+        solver = yaml.safe_load((folder / "solver.yaml").read_text(encoding="utf-8"))["solver"]["ros__parameters"]
+        assert solver["lower_level_reach"] == 0.5 and solver["acceleration_share"] == 0.7
+
+
+def test_a_solver_override_without_a_value_is_refused() -> None:
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "scenarios.py"), "--solver", "lower_level_reach"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "--solver takes NAME=VALUE" in out.stderr and "Traceback" not in out.stderr
 
 
 def test_the_rows_flag_every_figure_that_misses_its_goal() -> None:
@@ -97,10 +105,11 @@ def test_the_rows_flag_every_figure_that_misses_its_goal() -> None:
 @pytest.mark.slow
 def test_two_short_seeds_run_end_to_end(tmp_path: Path, ros_env: dict[str, str]) -> None:
     """Seeds 1 and 2, 15 s each (the approach, the first 8 s of following, and the first person's walk up to
-    robot 1, there from 6.6-6.8 s): every run ends with its figures, and robot 1 keeps the minimum distance
-    from the people drawn to walk up to it."""
+    robot 1, there from 6.6-6.8 s), a solver parameter set through ``--solver`` (to its default value): every
+    run ends with its figures, and robot 1 keeps the minimum distance from the people drawn to walk up to it."""
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "scenarios.py"), "--seeds", "2", "--first", "1",
-                          "--duration", "15", "--output", str(tmp_path), "--domain", ros_env["ROS_DOMAIN_ID"]],
+                          "--duration", "15", "--output", str(tmp_path), "--domain", ros_env["ROS_DOMAIN_ID"],
+                          "--solver", "joint_limit_margin=0.02"],
                          env=ros_env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     result = json.loads(out.stdout.strip().splitlines()[-1])
