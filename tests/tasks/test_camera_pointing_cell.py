@@ -24,6 +24,7 @@ from itasc_core.analysis.tf_tree import TfTree
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 DURATION = 30.0
 SETTLE = 3.0
+JUDGED = 15.0  # s of the run at least left to judge the pointing on
 
 
 def test_camera_pointing_keeps_the_walking_persons_head_on_the_optical_axis(launch, tmp_path: Path) -> None:
@@ -57,7 +58,10 @@ def test_camera_pointing_keeps_the_walking_persons_head_on_the_optical_axis(laun
             heads.append((m.stamp, np.array([[p.position.x, p.position.y, p.position.z] for p in m.msg.poses])))
         elif first_person is None:
             first_person = m.stamp
-    assert first_person is not None and first_person < 5.0, "no person estimate from the tracker"
+    # the tracker runs on its own time beside the lockstep sim: when its first estimate comes (in sim time)
+    # depends on the machine's load, so only ask for one that leaves most of the run to judge
+    assert first_person is not None, "no person estimate from the tracker"
+    assert first_person < DURATION - SETTLE - JUDGED, f"the tracker's first estimate only at {first_person:.2f} s"
     offsets, depths = [], []
     for stamp, h in heads:
         T = camera_at.get(round(stamp, 4))  # the camera's pose at the same sim time (tf at 50 Hz, people at 25)
