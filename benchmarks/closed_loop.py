@@ -168,8 +168,9 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
     velocity [m, m/s] in the world), the tracker's estimate every ``tracker_period`` [s] but silent from
     ``silent[0]`` to ``silent[1]`` [s], for ``duration`` [s] at the control ``period`` [s].
 
-    ``drive`` overrides :func:`solver.node_box`'s settings (``config/solver.yaml``: ``acceleration_limits``
-    as commanded, ``lower_level_reach``, ``solve_from``, ``joint_limit_margin``, ``joint_limit_horizon``); ``params``
+    ``drive`` overrides the solver node's parameters of the drives' limits (``config/solver.yaml``:
+    ``acceleration_limits``, ``acceleration_share``, ``lower_level_reach``, ``solve_from``,
+    ``joint_limit_margin``, ``joint_limit_horizon``; ValueError for a bad value); ``params``
     override the task runtime's parameters (e.g. ``fallback_speed``). The drives follow each command at
     the task's acceleration limits in 1 ms steps.
 
@@ -178,7 +179,7 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
     force), ``command`` [rad/s], ``camera_offset`` [m] (the true head's horizontal offset from camera 1's
     optical axis at its distance) and ``demoted`` (camera pointing below the contact).
     """
-    from solver import node_box
+    from solver import node_parameters
 
     from itasc_core.control.drive_limits import DriveLimits
     from itasc_core.runtime import StepInputs
@@ -194,10 +195,7 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
     ctl.task.contour.set_curvature(1.0 / CIRCLE_R)
     host.configured = {c.name: c.weight for c in ctl.task.constraints}
     host.reweigh()
-    box = {**node_box(), **(drive or {})}
-    ctl.drive_limits = limits = DriveLimits.for_scene(
-        model, box["acceleration_limits"], lower_level_reach=box["lower_level_reach"], solve_from=box["solve_from"],
-        margin=box["joint_limit_margin"], horizon=box["joint_limit_horizon"], period=period)
+    ctl.drive_limits = limits = DriveLimits.from_parameters(model, {**node_parameters(), **(drive or {})}, period)
     reach = np.asarray(ACCELERATION_LIMITS) * 0.001  # the drives' change in one 1 ms step
     sensor_model = RobotScene.from_cell()
     q, qdot = cell.nominal_posture(), np.zeros(12)
@@ -295,9 +293,10 @@ def main() -> None:
         from itasc_core.control.drive_limits import share_of
 
         try:
-            drive["lower_level_reach"] = share_of("lower_level_reach", args.lower_level_reach, off=True)
+            share_of("lower_level_reach", args.lower_level_reach, off=True)
         except ValueError as e:
             raise SystemExit(f"closed_loop.py: {e}") from None
+        drive["lower_level_reach"] = args.lower_level_reach
     out = {}
     print(f"{'case':10s} {'reversals':>9s} {'accel.':>7s} {'force':>6s} {'min d':>6s} {'camera':>7s} {'demoted':>7s}")
     print(f"{'':10s} {'[%]':>9s} {'[r/s2]':>7s} {'[N]':>6s} {'[m]':>6s} {'[m]':>7s} {'[%]':>7s}")

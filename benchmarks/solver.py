@@ -55,7 +55,7 @@ class ItascRun:
         from itasc_core.tasks import contour_following as cf
 
         self.dt = dt
-        self.box = node_box() if acceleration_box else None
+        self.box = acceleration_box
         self.saturated_steps = 0
         if acceleration_box:
             from itasc_core.control.drive_limits import DriveLimits
@@ -65,10 +65,7 @@ class ItascRun:
         self.task = cf.build()
         self.ctl = cf.make_controller(self.task, phase=cf.CONTOUR)
         if acceleration_box:
-            b = self.box
-            self.ctl.drive_limits = DriveLimits.for_scene(
-                self.task.scene, b["acceleration_limits"], lower_level_reach=b["lower_level_reach"],
-                solve_from=b["solve_from"], margin=b["joint_limit_margin"], horizon=b["joint_limit_horizon"], period=dt)
+            self.ctl.drive_limits = DriveLimits.from_parameters(self.task.scene, node_parameters(), dt)
         self.qdot = np.zeros(self.task.scene.n)  # the last command (the node's box is around it)
         self.task.contour.set_curvature(5.0)
         self.q = cell.nominal_posture()
@@ -99,17 +96,17 @@ class ItascRun:
                 readings.append(Reading("z3", rng.normal(0, 0.02)))
             externals = [self.person] if k % 10 == 0 else []
             t0 = time.perf_counter()
-            if self.box is not None:
+            if self.box:
                 # the solver node's joint limits: the drives' box around the last command
                 ctl.drive_limits.prepare(self.q, self.qdot, self.t)
             res = ctl.step(self.t, self.q, readings, externals)
             qdot = res.qdot
-            if self.box is not None:
+            if self.box:
                 # what the node sends (the next step's box is around it), and camera pointing's level
                 qdot = ctl.drive_limits.command(qdot, res.solved)
                 self._cf.apply_camera_priority(self.camera, task, ctl.solver, self.t, res.solve)
             self.step_times.append(time.perf_counter() - t0)
-            if self.box is not None:
+            if self.box:
                 self.qdot = qdot
                 self.saturated_steps += bool(res.solve.saturated.any()) or min(res.solve.level_scale) < 1.0
             else:
@@ -201,22 +198,14 @@ class NodeReplay:
         self.context.try_shutdown()
 
 
-def node_box() -> dict:
-    """The solver node's box parameters from ``config/solver.yaml``."""
+def node_parameters() -> dict:
+    """The solver node's parameters as ``config/solver.yaml`` gives them (for
+    :meth:`~itasc_core.control.drive_limits.DriveLimits.from_parameters`)."""
     import yaml
 
     from itasc_core.description import cell
 
-    prm = yaml.safe_load((cell.find_config_dir() / "solver.yaml").read_text())["solver"]["ros__parameters"]
-    from itasc_core.control.drive_limits import commanded_acceleration, share_of
-
-    # the node's box: the share of the drives' limits its commands use (solver_node: acceleration_share)
-    accel = commanded_acceleration(prm["acceleration_limits"], prm["acceleration_share"], 12)
-    return {"acceleration_limits": accel,
-            "lower_level_reach": share_of("lower_level_reach", prm["lower_level_reach"], off=True),
-            "solve_from": str(prm["solve_from"]),
-            "joint_limit_horizon": float(prm["joint_limit_horizon"]),
-            "joint_limit_margin": float(prm["joint_limit_margin"])}
+    return yaml.safe_load((cell.find_config_dir() / "solver.yaml").read_text())["solver"]["ros__parameters"]
 
 
 def breakdown(periods: list, types: dict[str, str], warmup: int, steps: int) -> dict[str, float]:
@@ -275,6 +264,7 @@ class PinkRun:
         from pink.limits import AccelerationLimit, ConfigurationLimit, VelocityLimit
         from pink.tasks import FrameTask, PostureTask
 
+        from itasc_core.control.drive_limits import commanded_acceleration
         from itasc_core.description import cell
 
         self.dt = dt
@@ -293,8 +283,10 @@ class PinkRun:
         work.transform_target_to_world.translation[1] -= 0.05
         self.solver = "daqp" if "daqp" in qpsolvers.available_solvers else qpsolvers.available_solvers[0]
         self.tasks = [probe, work, posture]
-        # the URDF's joint and velocity limits, and the node's commanded acceleration (see node_box)
-        self.acceleration = AccelerationLimit(self.model, node_box()["acceleration_limits"])
+        # the URDF's joint and velocity limits, and the node's commanded acceleration
+        prm = node_parameters()
+        self.acceleration = AccelerationLimit(self.model, commanded_acceleration(
+            prm["acceleration_limits"], prm["acceleration_share"], self.model.nv))
         self.limits = [ConfigurationLimit(self.model), VelocityLimit(self.model), self.acceleration]
         self.q = q
         self.times: list[float] = []

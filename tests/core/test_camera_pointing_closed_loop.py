@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from itasc_core.control.drive_limits import DriveLimits, commanded_acceleration
+from itasc_core.control.drive_limits import DriveLimits
 from itasc_core.controller import ExternalEstimate
 from itasc_core.description.cell import find_config_dir, pose_matrix
 from itasc_core.tasks import camera_pointing as cp
@@ -82,10 +82,9 @@ def run_closed_loop(scenario: str, duration: float, truth: bool = False, task_cf
     solver_prm = yaml.safe_load((CONFIG / "solver.yaml").read_text())["solver"]["ros__parameters"]
     sim_prm = {**load_sim_config(CONFIG / "sim_camera_cell.yaml"), "people_scenario": scenario}
     tracker = PeopleTracker(tracker_config())
-    accel = commanded_acceleration(sim_prm["acceleration_limits"], solver_prm["acceleration_share"], task.scene.n)
-    drive = ctl.drive_limits = DriveLimits.for_scene(
-        task.scene, accel, margin=float(solver_prm["joint_limit_margin"]),
-        horizon=float(solver_prm["joint_limit_horizon"]), period=PERIOD)
+    # the node's drives' limits, with the camera cell's drives (config/sim_camera_cell.yaml)
+    drive = ctl.drive_limits = DriveLimits.from_parameters(
+        task.scene, {**solver_prm, "acceleration_limits": sim_prm["acceleration_limits"]}, PERIOD)
     log, errors, pending = [], [], []
     recoveries, first = 0, None
     with Scene(sim_prm, cameras=False) as sim:

@@ -169,3 +169,20 @@ def test_the_drive_limits_solve_from_the_present_velocity_when_asked() -> None:
                                atol=1e-12)
     with pytest.raises(ValueError, match="solve_from"):
         DriveLimits(np.full(2, -3.0), np.full(2, 3.0), np.full(2, 2.0), accel, solve_from="now")
+
+
+def test_the_drive_limits_from_the_solver_nodes_parameters() -> None:
+    """``config/solver.yaml``'s parameters give the node's limits: the commanded share of the drives'
+    acceleration, the solve's start and the box switch; all-zero limits give no acceleration box, and a
+    bad value is refused naming its parameter."""
+    import pytest
+    import yaml
+
+    prm = yaml.safe_load((cell.find_config_dir() / "solver.yaml").read_text())["solver"]["ros__parameters"]
+    scene = cf.build().scene
+    drive = DriveLimits.from_parameters(scene, prm, 0.004)
+    np.testing.assert_allclose(drive.acceleration, np.array(prm["acceleration_limits"]) * prm["acceleration_share"])
+    assert drive.solve_from == prm["solve_from"] and drive.box_enabled == prm["acceleration_box"]
+    assert DriveLimits.from_parameters(scene, {**prm, "acceleration_limits": [0.0]}, 0.004).acceleration is None
+    with pytest.raises(ValueError, match="lower_level_reach"):
+        DriveLimits.from_parameters(scene, {**prm, "lower_level_reach": 2.0}, 0.004)

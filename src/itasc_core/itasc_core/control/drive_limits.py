@@ -20,7 +20,7 @@ The functions below are its parts, usable alone (the benchmark, tests).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -158,6 +158,8 @@ class DriveLimits:
         self.upper = np.asarray(upper, dtype=float)
         self.velocity_limit = np.asarray(velocity_limit, dtype=float)
         self.acceleration = None if acceleration is None else np.asarray(acceleration, dtype=float)
+        #: the deceleration the joint position limits' bounds assume (:func:`joint_velocity_bounds`)
+        self._stop = None if self.acceleration is None else 0.5 * self.acceleration
         self.lower_level_reach = lower_level_reach
         if solve_from not in SOLVE_FROM:
             raise ValueError(f"solve_from must be one of {', '.join(SOLVE_FROM)}, got {solve_from!r}")
@@ -185,11 +187,26 @@ class DriveLimits:
         """The limits of ``scene``'s joints (a :class:`~itasc_core.model.robots.RobotScene`)."""
         return cls(scene.lower, scene.upper, scene.velocity_limit, acceleration, **kwargs)
 
+    @classmethod
+    def from_parameters(cls, scene, params: Mapping, period: float, max_periods: float = 3.0) -> DriveLimits:
+        """The limits the solver node's parameters give ``scene``'s joints (``config/solver.yaml``'s names):
+        ``acceleration_limits`` [rad/s^2] (all 0: no acceleration box) times ``acceleration_share``,
+        ``lower_level_reach``, ``solve_from``, ``joint_limit_margin`` [rad], ``joint_limit_horizon`` [s] and
+        ``acceleration_box`` (missing: on); ``period`` [s] and ``max_periods`` as in the constructor.
+        Raises ValueError naming the parameter to fix."""
+        limits = list(params["acceleration_limits"])
+        accel = commanded_acceleration(limits, params["acceleration_share"], scene.n) if any(limits) else None
+        drive = cls.for_scene(scene, accel,
+                              lower_level_reach=share_of("lower_level_reach", params["lower_level_reach"], off=True),
+                              solve_from=str(params["solve_from"]), margin=float(params["joint_limit_margin"]),
+                              horizon=float(params["joint_limit_horizon"]), period=period, max_periods=max_periods)
+        drive.box_enabled = bool(params.get("acceleration_box", True))
+        return drive
+
     def prepare(self, q: np.ndarray, qdot_now: np.ndarray, t: float) -> None:
         """The limits of a step at ``t`` [s] with joints at ``q`` [rad] moving at ``qdot_now`` [rad/s]."""
-        stop = None if self.acceleration is None or not self.box_enabled else 0.5 * self.acceleration
         lo, hi = joint_velocity_bounds(q, self.lower, self.upper, self.velocity_limit, self.horizon, self.margin,
-                                       stop)
+                                       self._stop if self.box_enabled else None)
         self.interval = command_interval(t, self._t_last, self.period, self.max_periods)
         self._t_last = t
         self.qdot_now = np.asarray(qdot_now, dtype=float)

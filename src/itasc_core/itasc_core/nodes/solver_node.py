@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 
-from itasc_core.control.drive_limits import DriveLimits, commanded_acceleration, share_of
+from itasc_core.control.drive_limits import DriveLimits
 from itasc_core.node_shell import (
     COUNT,
     NON_NEGATIVE,
@@ -80,6 +80,9 @@ PARAMETERS: dict[str, tuple[Any, str, str, bool]] = {
     "recover_measurements": (None, "", "the measurements that may re-open their estimate (default: the task's)",
                              False),
 }
+#: the parameters :meth:`DriveLimits.from_parameters` reads
+DRIVE_PARAMETERS = ("acceleration_limits", "acceleration_share", "lower_level_reach", "solve_from",
+                    "joint_limit_margin", "joint_limit_horizon", "acceleration_box")
 #: the values the node's numbers may take (:func:`~itasc_core.node_shell.descriptor`)
 BOUNDS: dict[str, tuple] = {
     "rate": POSITIVE, "joint_state_timeout_periods": (1.0, math.inf), "joint_limit_margin": NON_NEGATIVE,
@@ -268,16 +271,8 @@ class SolverNode(Node):
         self.ctl.max_rejections = int(g("max_rejections").value)
         self.n = scene.n
         self.watchdog = JointStateWatchdog(self.period, float(g("joint_state_timeout_periods").value))
-        limits = list(g("acceleration_limits").value)
-        accel = commanded_acceleration(limits, g("acceleration_share").value, scene.n) if any(limits) else None
-        self.drive = DriveLimits.for_scene(scene, accel,
-                                           lower_level_reach=share_of("lower_level_reach",
-                                                                      g("lower_level_reach").value, off=True),
-                                           solve_from=str(g("solve_from").value),
-                                           margin=float(g("joint_limit_margin").value),
-                                           horizon=float(g("joint_limit_horizon").value), period=self.period,
-                                           max_periods=self.watchdog.periods)
-        self.drive.box_enabled = bool(g("acceleration_box").value)
+        self.drive = DriveLimits.from_parameters(scene, {name: g(name).value for name in DRIVE_PARAMETERS},
+                                                 self.period, self.watchdog.periods)
         self.ctl.drive_limits = self.drive
 
         # configured weights/gains/desired, changeable while running; effective = configured x loop x task
