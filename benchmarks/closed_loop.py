@@ -82,13 +82,13 @@ class TrueCell:
                 "depth": -axis_pt[2], "tilt": math.hypot(z_axis[0], z_axis[1]), "normal": n, "tangent": tangent,
                 "P": P}
 
-    def sensors(self, q, t, model, sdot_sign=1.0):
+    def sensors(self, q, t, model):
         g = self.geometry(q)
         readings = []
         pen = g["penetration"]
         f_probe = self.rng.normal(0.0, 0.5, 3)
         if pen > 0.0:
-            f_wp = K * pen * np.array([*g["normal"], 0.0]) - MU * K * pen * g["tangent"] * sdot_sign
+            f_wp = K * pen * np.array([*g["normal"], 0.0]) - MU * K * pen * g["tangent"]
             f_probe += g["P"][:3, :3].T @ f_wp
         # the sensor also carries the probe's weight and a bias; the controller's model removes them
         R_ft = self.scene.pose("ft_sensor")[:3, :3]
