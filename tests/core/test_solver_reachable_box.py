@@ -9,6 +9,7 @@ run: such boxes made the release step fail (matmul on a 0-d operand).
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from itasc_core.control.drive_limits import DriveLimits
 from itasc_core.control.solver import Level, PrioritySolver
@@ -186,3 +187,23 @@ def test_the_drive_limits_from_the_solver_nodes_parameters() -> None:
     assert DriveLimits.from_parameters(scene, {**prm, "acceleration_limits": [0.0]}, 0.004).acceleration is None
     with pytest.raises(ValueError, match="lower_level_reach"):
         DriveLimits.from_parameters(scene, {**prm, "lower_level_reach": 2.0}, 0.004)
+
+
+def test_a_top_level_the_box_cannot_hold_keeps_its_equalities_before_its_inequalities() -> None:
+    """DriveLimits.solve's least squares within the box: two arms that must move together (the equality
+    ``q1 - q2 = 0``, the contact) already move apart, and an inequality asks for a retreat
+    (``q1 + q2 + q3 >= 5``) far beyond what the drives reach in a period. No velocity in the box meets the
+    top level, not even holding still. The equality is then brought as close to its target as the box
+    allows (``q1 - q2 = -0.03``), and the retreat takes what that leaves; one least squares over both rows
+    would have kept the arms apart (``-0.05``) for a hundredth more of retreat."""
+    now = np.array([0.0, 0.05, 0.0])
+    drive = DriveLimits(np.full(3, -10.0), np.full(3, 10.0), np.ones(3), np.full(3, 2.5))
+    drive.prepare(np.zeros(3), now, 0.0)  # the box: now +- 2.5 rad/s^2 x 4 ms
+    top = Level.stack([Level.equality([[1.0, -1.0, 0.0]], [0.0]), Level.inequality([[1.0, 1.0, 1.0]], lower=[5.0])])
+    solved = drive.solve(PrioritySolver(3, qdot_max=np.ones(3)), [top])
+    assert solved.recovery and not solved.fallback
+    qdot = solved.solve.qdot
+    assert np.allclose(qdot, [0.01, 0.04, 0.01], atol=1e-6)
+    assert qdot[0] - qdot[1] == pytest.approx(-0.03, abs=1e-6)
+    assert len(solved.solve.active) == 1 and solved.solve.active[0].tolist() == [False, True]
+    assert solved.solve.residual[0] == pytest.approx(0.03, abs=1e-6)

@@ -258,10 +258,11 @@ def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the
     reach in a period, and the arms already move, so that no velocity in the box (what the drives reach in
     one period) meets the top level, not even holding its rows still. The step is then the levels'
     least squares within the box, not the joint limits' answer the node would blend in at the pace of the
-    joint furthest from it: within the box, the top level as close to its targets as any velocity there
-    (scipy's bounded least squares on the same rows), and robot 1's joint moving against the task slowing
+    joint furthest from it: within the box, the top level's equalities as close to their targets as any
+    velocity there (scipy's bounded least squares on the same rows), among those the retreat (y7 >= its
+    bound) as fast as any (scipy's linear program), and robot 1's joint moving against the task slowing
     down as far as the box allows."""
-    from scipy.optimize import lsq_linear
+    from scipy.optimize import linprog, lsq_linear
 
     task = cf.build()
     q, seen = _person_walking_up(task, 0.85, 1.2)
@@ -283,16 +284,20 @@ def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the
     lo, hi = drive.solved_within(res.solved)  # the node clips to the box: nothing to blend
     assert np.array_equal(lo, box[0]) and np.array_equal(hi, box[1])
     top = task.levels(0.008, ctl.ekf.x[task.nu:])[0]
-    i7 = [c.name for c in task.constraints if c.level == 0].index("y7")
+    names = [c.name for c in task.constraints if c.level == 0]
+    i7 = names.index("y7")
+    assert len(res.solve.active) == len(task.levels(0.008, ctl.ekf.x[task.nu:]))  # reported per level
+    assert res.solve.active[0].shape == (len(names),) and res.solve.active[0][i7]
     assert top.A[i7] @ res.qdot > top.A[i7] @ centre  # the retreat started
-    # the top level's equalities and the retreat (y7 >= its bound) as rows of one bounded least squares
-    rows = (top.lower == top.upper) & (top.weights > 0)
-    rows[i7] = True
-    target = np.where(np.isfinite(top.lower), top.lower, top.upper)
-    sw = np.sqrt(top.weights[rows])
-    best = lsq_linear(sw[:, None] * top.A[rows], sw * target[rows], bounds=box, tol=1e-12)
-    assert top.A[i7] @ best.x < target[i7]  # the bound out of reach: its row is one of the least squares
-    assert _weighted_residual(top, res.qdot) <= _weighted_residual(top, best.x) * (1 + 1e-3) + 1e-12
+    eq = (top.lower == top.upper) & (top.weights > 0)
+    sw = np.sqrt(top.weights[eq])
+    best = lsq_linear(sw[:, None] * top.A[eq], sw * top.lower[eq], bounds=box, tol=1e-12)
+    fit = float(np.sum((sw * (top.A[eq] @ res.qdot - top.lower[eq])) ** 2))
+    assert fit <= best.cost * 2 * (1 + 1e-3) + 1e-10  # lsq_linear's cost is half the sum of squares
+    # among the velocities that fit the equalities as well, none retreats faster
+    fastest = linprog(-top.A[i7], A_eq=top.A[eq], b_eq=top.A[eq] @ res.qdot, bounds=list(zip(*box, strict=True)))
+    assert fastest.status == 0 and -fastest.fun < top.lower[i7]  # the bound out of reach
+    assert top.A[i7] @ res.qdot >= -fastest.fun - 1e-5
     assert _weighted_residual(top, res.qdot) < _weighted_residual(top, centre) - 1e-3  # towards the targets
     assert abs(res.qdot[0]) < abs(centre[0])  # slowing down within the box
     # the least squares failing (no answer from the QP): the top level alone within the joint limits

@@ -10,8 +10,8 @@ only so much of it: every joint's velocity changes by at most its acceleration l
 2. :meth:`DriveLimits.solve`, the prioritised solve within that box, from rest or from the present
    velocity (:data:`SOLVE_FROM`, the solver's ``centre``); where the box cannot meet the top
    level, not even with its targets scaled to rest, the levels in the least-squares sense within the box
-   (a hierarchical QP, :meth:`~itasc_core.control.solver.PrioritySolver.twin`), and where that fails the
-   top level alone within the joint limits;
+   (a hierarchical QP, :meth:`~itasc_core.control.solver.PrioritySolver.twin`, the top level's equalities
+   above its inequalities), and where that fails the top level alone within the joint limits;
 3. :meth:`DriveLimits.command`, the command the drives get: within the limits it was solved within and
    reached from the present velocity by one common fraction (:func:`limit_acceleration`).
 
@@ -20,6 +20,7 @@ The functions below are its parts, usable alone (the benchmark, tests).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -269,15 +270,52 @@ class DriveLimits:
         top level, not even with its targets scaled to rest (a bound that jumps beyond what the drives reach
         in a period, arms moving fast); None if that solve fails.
 
-        Each level gets the velocity within the box closest to its targets (weighted, giving up none of a
-        higher level's), its inequalities' breach as small as the box allows, and what no level asks for
-        slows down (the hierarchical QP breaks ties towards rest).
+        The top level's equalities come first (:func:`equalities_first`): the velocity within the box
+        closest to their targets (weighted); then its inequalities' breach as small as that leaves; then
+        each level below, giving up none of a higher one's; what no level asks for slows down (the
+        hierarchical QP breaks ties towards rest). One least squares over the whole top level would trade
+        its equalities against a breach the box cannot undo anyway: the contact's rows against hundredths of
+        a metre per second more retreat from a person whose estimate jumped.
         """
         if self._box_solver is None:
             self._box_solver = solver.twin("daqp")
         self._box_solver.centre = solver.centre
-        res = self._box_solver.solve(levels, *self.box)
-        return res if res.feasible and np.isfinite(res.qdot).all() else None
+        split = equalities_first(levels)
+        res = self._box_solver.solve(split, *self.box)
+        if not (res.feasible and np.isfinite(res.qdot).all()):
+            return None
+        return merge_top(res, levels[0].lower == levels[0].upper) if len(split) > len(levels) else res
+
+
+def equalities_first(levels: Sequence[Level]) -> list[Level]:
+    """``levels`` with the top level split in two, its equality rows (``lower == upper``) above its
+    inequality rows (unchanged when it has only one kind)."""
+    top = levels[0]
+    eq = top.lower == top.upper
+    if eq.all() or not eq.any():
+        return list(levels)
+    return [Level(top.A[rows], top.lower[rows], top.upper[rows], top.weights[rows], top.name)
+            for rows in (eq, ~eq)] + list(levels[1:])
+
+
+def merge_top(res: SolveResult, eq: np.ndarray) -> SolveResult:
+    """A solve of :func:`equalities_first`'s levels reported per the original levels: the first two
+    levels' entries merged into the top level's (``eq`` its equality rows): active and dropped rows in the
+    rows' order, its residual the equalities', the smaller ``sigma_min``, the larger damping and scale."""
+
+    def rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        out = np.zeros(eq.shape[0], dtype=np.asarray(a).dtype)
+        out[eq], out[~eq] = a, b
+        return out
+
+    def fold(values: list, pick) -> list:
+        return [pick(values[0], values[1]), *values[2:]] if len(values) >= 2 else list(values)
+
+    return dataclasses.replace(
+        res, active=fold(res.active, rows), dropped=fold(res.dropped, rows),
+        residual=fold(res.residual, lambda a, b: a), sigma_min=fold(res.sigma_min, lambda a, b: float(np.fmin(a, b))),
+        damping=fold(res.damping, lambda a, b: float(np.fmax(a, b))),
+        level_scale=fold(res.level_scale, lambda a, b: min(a, b)))
 
 
 def _top_unmet(sol: SolveResult) -> bool:
