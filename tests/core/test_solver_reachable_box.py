@@ -189,13 +189,13 @@ def test_the_drive_limits_from_the_solver_nodes_parameters() -> None:
         DriveLimits.from_parameters(scene, {**prm, "lower_level_reach": 2.0}, 0.004)
 
 
-def test_a_top_level_the_box_cannot_hold_keeps_its_equalities_before_its_inequalities() -> None:
+def test_a_top_level_the_box_cannot_hold_holds_its_equalities_before_its_inequalities() -> None:
     """DriveLimits.solve's least squares within the box: two arms that must move together (the equality
     ``q1 - q2 = 0``, the contact) already move apart, and an inequality asks for a retreat
     (``q1 + q2 + q3 >= 5``) far beyond what the drives reach in a period. No velocity in the box meets the
-    top level, not even holding still. The equality is then brought as close to its target as the box
-    allows (``q1 - q2 = -0.03``), and the retreat takes what that leaves; one least squares over both rows
-    would have kept the arms apart (``-0.05``) for a hundredth more of retreat."""
+    top level, not even holding still. The equality is then held, the arms' relative motion as close to
+    zero as the box allows (``q1 - q2 = -0.03``), and the retreat takes what that leaves; one least
+    squares over both rows would have kept the arms apart (``-0.05``) for a hundredth more of retreat."""
     now = np.array([0.0, 0.05, 0.0])
     drive = DriveLimits(np.full(3, -10.0), np.full(3, 10.0), np.ones(3), np.full(3, 2.5))
     drive.prepare(np.zeros(3), now, 0.0)  # the box: now +- 2.5 rad/s^2 x 4 ms

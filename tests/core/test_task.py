@@ -246,22 +246,15 @@ def _person_walking_up(task, distance: float, speed: float):
     return q, seen
 
 
-def _weighted_residual(level, qdot: np.ndarray) -> float:
-    """sum w (a qdot - target)^2 over a level's rows, an inequality counting only where it is broken."""
-    y = level.A @ qdot
-    breach = np.maximum(level.lower - y, 0.0) + np.maximum(y - level.upper, 0.0)
-    return float(level.weights @ breach**2)
-
-
 def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the_box():
     """DriveLimits.solve: a person walking up asks robot 1 at once for more than the drives
     reach in a period, and the arms already move, so that no velocity in the box (what the drives reach in
     one period) meets the top level, not even holding its rows still. The step is then the levels'
     least squares within the box, not the joint limits' answer the node would blend in at the pace of the
-    joint furthest from it: within the box, the top level's equalities as close to their targets as any
-    velocity there (scipy's bounded least squares on the same rows), among those the retreat (y7 >= its
-    bound) as fast as any (scipy's linear program), and robot 1's joint moving against the task slowing
-    down as far as the box allows."""
+    joint furthest from it: within the box, the top level's equalities held (their rates as close to zero
+    as any velocity there: scipy's bounded least squares on the same rows), among those velocities the
+    retreat (y7 >= its bound) as fast as any (scipy's linear program), and robot 1's joint moving against
+    the task slowing down as far as the box allows."""
     from scipy.optimize import linprog, lsq_linear
 
     task = cf.build()
@@ -291,14 +284,16 @@ def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the
     assert top.A[i7] @ res.qdot > top.A[i7] @ centre  # the retreat started
     eq = (top.lower == top.upper) & (top.weights > 0)
     sw = np.sqrt(top.weights[eq])
-    best = lsq_linear(sw[:, None] * top.A[eq], sw * top.lower[eq], bounds=box, tol=1e-12)
-    fit = float(np.sum((sw * (top.A[eq] @ res.qdot - top.lower[eq])) ** 2))
-    assert fit <= best.cost * 2 * (1 + 1e-3) + 1e-10  # lsq_linear's cost is half the sum of squares
+    best = lsq_linear(sw[:, None] * top.A[eq], np.zeros(int(eq.sum())), bounds=box, tol=1e-12)
+    held = float(np.sum((sw * (top.A[eq] @ res.qdot)) ** 2))
+    assert held <= best.cost * 2 * (1 + 1e-3) + 1e-10  # lsq_linear's cost is half the sum of squares
+    assert held < float(np.sum((sw * (top.A[eq] @ centre)) ** 2)) - 1e-6  # the present motion slowed down
+    target_error = sw * (top.A[eq] @ res.qdot - top.lower[eq])
+    assert res.solve.residual[0] == pytest.approx(float(np.sqrt(target_error @ target_error)), rel=1e-9)
     # among the velocities that fit the equalities as well, none retreats faster
     fastest = linprog(-top.A[i7], A_eq=top.A[eq], b_eq=top.A[eq] @ res.qdot, bounds=list(zip(*box, strict=True)))
     assert fastest.status == 0 and -fastest.fun < top.lower[i7]  # the bound out of reach
     assert top.A[i7] @ res.qdot >= -fastest.fun - 1e-5
-    assert _weighted_residual(top, res.qdot) < _weighted_residual(top, centre) - 1e-3  # towards the targets
     assert abs(res.qdot[0]) < abs(centre[0])  # slowing down within the box
     # the least squares failing (no answer from the QP): the top level alone within the joint limits
     drive._box_solver.solve = lambda *a, **k: dataclasses.replace(res.solve, feasible=False)

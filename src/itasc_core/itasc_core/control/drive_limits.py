@@ -11,7 +11,7 @@ only so much of it: every joint's velocity changes by at most its acceleration l
    velocity (:data:`SOLVE_FROM`, the solver's ``centre``); where the box cannot meet the top
    level, not even with its targets scaled to rest, the levels in the least-squares sense within the box
    (a hierarchical QP, :meth:`~itasc_core.control.solver.PrioritySolver.twin`, the top level's equalities
-   above its inequalities), and where that fails the top level alone within the joint limits;
+   held above its inequalities), and where that fails the top level alone within the joint limits;
 3. :meth:`DriveLimits.command`, the command the drives get: within the limits it was solved within and
    reached from the present velocity by one common fraction (:func:`limit_acceleration`).
 
@@ -270,38 +270,43 @@ class DriveLimits:
         top level, not even with its targets scaled to rest (a bound that jumps beyond what the drives reach
         in a period, arms moving fast); None if that solve fails.
 
-        The top level's equalities come first (:func:`equalities_first`): the velocity within the box
-        closest to their targets (weighted); then its inequalities' breach as small as that leaves; then
-        each level below, giving up none of a higher one's; what no level asks for slows down (the
-        hierarchical QP breaks ties towards rest). One least squares over the whole top level would trade
-        its equalities against a breach the box cannot undo anyway: the contact's rows against hundredths of
-        a metre per second more retreat from a person whose estimate jumped.
+        The task scaling's own limit comes first (:func:`held_equalities_first`): the top level's equalities
+        held, their rows' rates as close to zero as the box allows (weighted); then its inequalities' breach
+        as small as that leaves; then each level below, giving up none of a higher one's; what no level asks
+        for slows down (the hierarchical QP breaks ties towards rest). One least squares over the whole top
+        level would trade its equalities against a breach the box cannot undo anyway (the contact's rows
+        against hundredths of a metre per second more retreat from a person whose estimate jumped), and their
+        full targets first would starve the inequalities when they are large (a contact lost, the model's
+        feedback asking for metres per second).
         """
         if self._box_solver is None:
             self._box_solver = solver.twin("daqp")
         self._box_solver.centre = solver.centre
-        split = equalities_first(levels)
+        split = held_equalities_first(levels)
         res = self._box_solver.solve(split, *self.box)
         if not (res.feasible and np.isfinite(res.qdot).all()):
             return None
-        return merge_top(res, levels[0].lower == levels[0].upper) if len(split) > len(levels) else res
+        return merge_top(res, levels[0]) if len(split) > len(levels) else res
 
 
-def equalities_first(levels: Sequence[Level]) -> list[Level]:
-    """``levels`` with the top level split in two, its equality rows (``lower == upper``) above its
-    inequality rows (unchanged when it has only one kind)."""
+def held_equalities_first(levels: Sequence[Level]) -> list[Level]:
+    """``levels`` with the top level split in two: its equality rows (``lower == upper``) held, targets 0
+    (their outputs kept still, the limit of scaling the targets), above its inequality rows as they are;
+    unchanged when the top level has only one kind of row."""
     top = levels[0]
     eq = top.lower == top.upper
     if eq.all() or not eq.any():
         return list(levels)
-    return [Level(top.A[rows], top.lower[rows], top.upper[rows], top.weights[rows], top.name)
-            for rows in (eq, ~eq)] + list(levels[1:])
+    held = Level.equality(top.A[eq], np.zeros(int(eq.sum())), top.weights[eq], top.name)
+    return [held, Level(top.A[~eq], top.lower[~eq], top.upper[~eq], top.weights[~eq], top.name)] + list(levels[1:])
 
 
-def merge_top(res: SolveResult, eq: np.ndarray) -> SolveResult:
-    """A solve of :func:`equalities_first`'s levels reported per the original levels: the first two
-    levels' entries merged into the top level's (``eq`` its equality rows): active and dropped rows in the
-    rows' order, its residual the equalities', the smaller ``sigma_min``, the larger damping and scale."""
+def merge_top(res: SolveResult, top: Level) -> SolveResult:
+    """A solve of :func:`held_equalities_first`'s levels reported per the original ones: the first two levels'
+    entries merged into ``top``'s, active and dropped rows in its rows' order, its residual the weighted
+    norm of its equality rows' error against their own targets, the smaller ``sigma_min``, the larger
+    damping, the smaller level scale."""
+    eq = top.lower == top.upper
 
     def rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         out = np.zeros(eq.shape[0], dtype=np.asarray(a).dtype)
@@ -311,11 +316,14 @@ def merge_top(res: SolveResult, eq: np.ndarray) -> SolveResult:
     def fold(values: list, pick) -> list:
         return [pick(values[0], values[1]), *values[2:]] if len(values) >= 2 else list(values)
 
+    ok = eq & np.isfinite(top.A).all(axis=1) & np.isfinite(top.lower)  # dropped rows count for nothing
+    e = np.sqrt(top.weights[ok]) * (top.A[ok] @ res.qdot - top.lower[ok])
     return dataclasses.replace(
         res, active=fold(res.active, rows), dropped=fold(res.dropped, rows),
-        residual=fold(res.residual, lambda a, b: a), sigma_min=fold(res.sigma_min, lambda a, b: float(np.fmin(a, b))),
+        residual=fold(res.residual, lambda a, b: float(np.sqrt(e @ e))),
+        sigma_min=fold(res.sigma_min, lambda a, b: float(np.fmin(a, b))),
         damping=fold(res.damping, lambda a, b: float(np.fmax(a, b))),
-        level_scale=fold(res.level_scale, lambda a, b: min(a, b)))
+        level_scale=fold(res.level_scale, min))
 
 
 def _top_unmet(sol: SolveResult) -> bool:
