@@ -21,7 +21,10 @@ JSON: ``{"seeds", "seeds_all_met", "runs_failed", "all_met", "missed": {figure: 
 Exit code 0 whether or not the goals are met (it is a benchmark), 1 if a run failed.
 
     .venv/bin/python benchmarks/scenarios.py --seeds 10 [--first 101] [--duration 160] [--output DIR]
-        [--solver NAME=VALUE ...]
+        [--solver NAME=VALUE ...] [--jobs 2]
+
+``--jobs`` runs that many cells at once, each on a DDS domain of its own (a lockstep run's figures do not
+depend on the machine's load); the rows come out as the cells finish, the table in seed order.
 
 ``--solver`` sets a solver node parameter in every cell: the way to choose a default on seeds other than
 the ones it is then reported on.
@@ -33,9 +36,11 @@ import argparse
 import json
 import math
 import os
+import queue
 import shutil
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -298,13 +303,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=None,
                     help="sim seconds per run (default: experiment 1's, the whole contour)")
     ap.add_argument("--output", type=Path, default=ROOT / "output" / "benchmarks" / "scenarios")
-    ap.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: 60 + this pid % 40)")
+    ap.add_argument("--domain", type=int, default=None,
+                    help="ROS_DOMAIN_ID (default: 60 + this pid % 40); with --jobs, job k uses this + k")
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="cells run at once, each on a DDS domain of its own (default 1)")
     ap.add_argument("--solver", action="append", default=[], metavar="NAME=VALUE",
                     help="a solver node parameter for every cell, instead of config/solver.yaml's (repeatable; "
                          "the value in YAML: 0.5, present, [1, 2])")
     args = ap.parse_args(argv)
     if args.seeds < 1:
         ap.error("--seeds must be at least 1")
+    if args.jobs < 1:
+        ap.error("--jobs must be at least 1")
     solver = {}
     for item in args.solver:
         name, sep, value = item.partition("=")
@@ -316,12 +326,26 @@ def main(argv: list[str] | None = None) -> int:
             ap.error(f"--solver {name}: not a YAML value ({e})")
     args.output.mkdir(parents=True, exist_ok=True)
     domain = args.domain if args.domain is not None else 60 + os.getpid() % 40
+    seeds = list(range(args.first, args.first + args.seeds))
+    jobs = min(args.jobs, len(seeds))
+    free = queue.SimpleQueue()  # the jobs' domains: a cell takes one while it runs
+    for k in range(jobs):
+        free.put(domain + k)
+
+    def run(seed: int) -> dict[str, Any]:
+        d = free.get()
+        try:
+            return run_seed(seed, args.duration, args.output, d, solver)
+        finally:
+            free.put(d)
+
     rows = []
-    for seed in range(args.first, args.first + args.seeds):
-        r = run_seed(seed, args.duration, args.output, domain, solver)
-        rows.append(r)
-        status = r.get("error") or ("all goals met" if not r["missed"] else "missed: " + ", ".join(r["missed"]))
-        print(f"seed {seed}: {r['cell']}\n  {status}", flush=True)
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        for r in (f.result() for f in as_completed([pool.submit(run, seed) for seed in seeds])):
+            rows.append(r)
+            status = r.get("error") or ("all goals met" if not r["missed"] else "missed: " + ", ".join(r["missed"]))
+            print(f"seed {r['seed']}: {r['cell']}\n  {status}", flush=True)
+    rows.sort(key=lambda r: r["seed"])
     print(table(rows))
     print(json.dumps(summary(rows)))
     return 1 if any("error" in r for r in rows) else 0

@@ -119,3 +119,9 @@ def test_two_short_seeds_run_end_to_end(tmp_path: Path, ros_env: dict[str, str])
         assert all(v is not None for v in r["figures"].values()), r
         assert "contact never made" not in r["missed"], r
         assert r["figures"]["min_person_distance_m"] >= 0.68, r
+
+
+def test_bad_jobs_are_refused() -> None:
+    out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "scenarios.py"), "--jobs", "0"],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 2 and "--jobs must be at least 1" in out.stderr and "Traceback" not in out.stderr
