@@ -108,7 +108,7 @@ class ItascRun:
             self.step_times.append(time.perf_counter() - t0)
             if self.box:
                 self.qdot = qdot
-                self.saturated_steps += bool(res.solve.saturated.any()) or min(res.solve.level_scale) < 1.0
+                self.saturated_steps += box_binds(res.solve)
             else:
                 levels = task.levels(self.t, ctl.ekf.chidot_u)
                 t2 = time.perf_counter()
@@ -123,6 +123,12 @@ class ItascRun:
         if self.solve_times:
             out["solve_median_us"], out["solve_p99_us"] = _stats(self.solve_times)
         return out
+
+
+def box_binds(sol) -> bool:
+    """Whether the box bound a solve: a joint held at it or a level scaled to fit (a least squares within the
+    box reports no level scale)."""
+    return bool(sol.saturated.any()) or min(sol.level_scale, default=1.0) < 1.0
 
 
 class NodeReplay:
@@ -182,7 +188,7 @@ class NodeReplay:
             self.cpu.append(time.thread_time() - c0)
             res = node.last_result
             if res is not None and res.solve is not None:
-                self.saturated_steps += bool(res.solve.saturated.any()) or min(res.solve.level_scale) < 1.0
+                self.saturated_steps += box_binds(res.solve)
 
     @property
     def steps_left(self) -> int:
