@@ -252,12 +252,14 @@ def to_and_fro(x: float, y: float, dy: float = 1.2, speed: float = 0.3) -> Calla
     return person
 
 
-#: the cases: people in front of robot 1, beside it, out of camera 1's reach, and walking to and fro
+#: the cases: people in front of robot 1, beside it, out of camera 1's reach, walking to and fro, and walking
+#: up to 0.55 m of robot 1's flange (at 0.87, 0) at 1.5 m/s from 3 m away and back, as the held-out cells draw
 CASES: dict[str, Callable[[float], tuple[np.ndarray, np.ndarray]]] = {
     "front": standing(1.2, -1.0),
     "left": standing(0.4, -0.9),
     "far": standing(3.0, -2.5),
     "walking": to_and_fro(1.2, -1.0),
+    "walk_up": to_and_fro(0.87, -3.0, dy=2.45, speed=1.5),
 }
 #: figures from this time [s] on (the approach and the first contact before it)
 SETTLED = 4.0
