@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from itasc_core.control.drive_limits import DriveLimits
+from itasc_core.control.drive_limits import DriveLimits, held_equalities_first
 from itasc_core.control.solver import Level, PrioritySolver
 from itasc_core.description import cell
 from itasc_core.tasks import contour_following as cf
@@ -187,17 +187,16 @@ def test_the_drive_limits_from_the_solver_nodes_parameters() -> None:
         DriveLimits.from_parameters(scene, {**prm, "lower_level_reach": 2.0}, 0.004)
 
 
-def test_a_top_level_the_box_cannot_hold_keeps_its_equalities_before_its_inequalities() -> None:
+def test_a_top_level_the_box_cannot_hold_holds_its_equalities_before_its_inequalities() -> None:
     """DriveLimits.solve's least squares within the box: two arms that must move together (the equality
     ``q1 - q2 = 0.5``, the contact's feedback closing a gap) already move apart, and an inequality asks for a
     retreat (``q1 + q2 + q3 >= 5``) far beyond what the drives reach in a period. No velocity in the box
-    meets the top level, not even holding still. The equality then gets what it reaches alone within the
-    box, scaled as the regular solve scales it: not even its target scaled to zero fits, so its rate as
-    close to zero as the box allows (``q1 - q2 = -0.03``); the retreat takes what that leaves. One least
-    squares over both rows would have kept the arms apart (``-0.05``) for two hundredths more of retreat.
-    The result is reported per the original rows. Where the equality's target fits the box, it is kept
-    and the retreat takes the rest (the regular solve does that itself); a top level of equalities only is
-    solved the same way."""
+    meets the top level, not even holding still. The equality is then held, the arms' relative motion as
+    close to zero as the box allows (``q1 - q2 = -0.03``, not towards its target, which is further), and
+    the retreat takes what that leaves; one least squares over both rows would have kept the arms apart
+    (``-0.05``) for two hundredths more of retreat. The result is reported per the original rows; a top
+    level of equalities only is held too, and solving from the present velocity the rates are held at the
+    present ones."""
     now = np.array([0.0, 0.05, 0.0])
     drive = DriveLimits(np.full(3, -10.0), np.full(3, 10.0), np.ones(3), np.full(3, 2.5))
     drive.prepare(np.zeros(3), now, 0.0)  # the box: now +- 2.5 rad/s^2 x 4 ms
@@ -208,12 +207,11 @@ def test_a_top_level_the_box_cannot_hold_keeps_its_equalities_before_its_inequal
     assert np.allclose(qdot, [0.01, 0.04, 0.01], atol=1e-6)
     assert len(solved.solve.active) == 1 and solved.solve.active[0].tolist() == [True, False]
     assert solved.solve.residual[0] == pytest.approx(0.53, abs=1e-6)  # against its own target
-    # the arms moving together: the equality's target (-0.05, the present rate) fits the box and is kept
-    apart = Level.equality([[1.0, -1.0, 0.0]], [-0.05])
-    solved = drive.solve(PrioritySolver(3, qdot_max=np.ones(3)), [Level.stack([retreat, apart])])
-    assert solved.solve.qdot[0] - solved.solve.qdot[1] == pytest.approx(-0.05, abs=1e-6)
-    assert np.allclose(solved.solve.qdot, [0.01, 0.06, 0.01], atol=1e-6)  # the rest to the retreat
-    # equalities only, their targets out of reach: as close to rest as the box allows, as above
+    # equalities only: held as well, not drawn towards their targets (which give [0.01, 0.06, -0.01])
     alone = Level.equality([[1.0, -1.0, 0.0], [0.0, 1.0, -1.0]], [0.5, 1.0])
     solved = drive.solve(PrioritySolver(3, qdot_max=np.ones(3)), [alone])
     assert solved.recovery and np.allclose(solved.solve.qdot, [0.01, 0.04, 0.01], atol=1e-6)
+    # solving from the present velocity, the equalities are held at their present rates
+    split, eq = held_equalities_first([Level.stack([retreat, together])], centre=now)
+    assert eq.tolist() == [False, True] and split[0].lower.tolist() == pytest.approx([-0.05])
+    assert np.isinf(split[1].upper).all() and split[1].lower.tolist() == [5.0]

@@ -251,11 +251,11 @@ def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the
     reach in a period, and the arms already move, so that no velocity in the box (what the drives reach in
     one period) meets the top level, not even holding its rows still. The step is then the levels'
     least squares within the box, not the joint limits' answer the node would blend in at the pace of the
-    joint furthest from it: within the box, the top level's equalities at the rates they reach alone in
-    it (the same rows solved alone by the solver, their targets scaled), among the velocities with those
-    rates the retreat (y7 >= its bound) as fast as any (scipy's linear program), and robot 1's joint
-    moving against the task slowing down as far as the box allows."""
-    from scipy.optimize import linprog
+    joint furthest from it: within the box, the top level's equalities held (their rates as close to zero
+    as any velocity there: scipy's bounded least squares on the same rows), among those velocities the
+    retreat (y7 >= its bound) as fast as any (scipy's linear program), and robot 1's joint moving against
+    the task slowing down as far as the box allows."""
+    from scipy.optimize import linprog, lsq_linear
 
     task = cf.build()
     q, seen = _person_walking_up(task, 0.85, 1.2)
@@ -281,12 +281,13 @@ def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the
     i7 = names.index("y7")
     assert len(res.solve.active) == len(task.levels(0.008, ctl.ekf.x[task.nu:]))  # reported per level
     assert res.solve.active[0].shape == (len(names),) and res.solve.active[0][i7]
+    assert top.A[i7] @ res.qdot > top.A[i7] @ centre  # the retreat started
     eq = (top.lower == top.upper) & (top.weights > 0)
     sw = np.sqrt(top.weights[eq])
-    alone = PrioritySolver(12, ctl.solver.joint_weights, qdot_max=v).solve(
-        [Level(top.A[eq], top.lower[eq], top.upper[eq], top.weights[eq])], *box)
-    assert alone.scale < 1.0  # their targets do not fit the box either: scaled
-    assert np.allclose(top.A[eq] @ res.qdot, top.A[eq] @ alone.qdot, atol=1e-6)
+    best = lsq_linear(sw[:, None] * top.A[eq], np.zeros(int(eq.sum())), bounds=box, tol=1e-12)
+    held = float(np.sum((sw * (top.A[eq] @ res.qdot)) ** 2))
+    assert held <= best.cost * 2 * (1 + 1e-3) + 1e-10  # lsq_linear's cost is half the sum of squares
+    assert held < float(np.sum((sw * (top.A[eq] @ centre)) ** 2)) - 1e-6  # the present motion slowed down
     target_error = sw * (top.A[eq] @ res.qdot - top.lower[eq])
     assert res.solve.residual[0] == pytest.approx(float(np.sqrt(target_error @ target_error)), rel=1e-9)
     # among the velocities that fit the equalities as well, none retreats faster

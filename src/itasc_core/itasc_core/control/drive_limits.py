@@ -11,8 +11,7 @@ only so much of it: every joint's velocity changes by at most its acceleration l
    velocity (:data:`SOLVE_FROM`, the solver's ``centre``); where the box cannot meet the top
    level, not even with its targets scaled to rest, the levels in the least-squares sense within the box
    (a hierarchical QP, :meth:`~itasc_core.control.solver.PrioritySolver.twin`, the top level's equalities
-   at the rates they reach alone in the box above its inequalities), and where that fails the top level
-   alone within the joint limits;
+   held above its inequalities), and where that fails the top level alone within the joint limits;
 3. :meth:`DriveLimits.command`, the command the drives get: within the limits it was solved within and
    reached from the present velocity by one common fraction (:func:`limit_acceleration`).
 
@@ -178,7 +177,6 @@ class DriveLimits:
         self._t_last: float | None = None
         self._reach: np.ndarray | None = None
         self._box_solver: PrioritySolver | None = None
-        self._equality_solver: PrioritySolver | None = None
         #: steps solved by the least squares within the box / by the top level within the joint limits
         self.recoveries = 0
         self.fallbacks = 0
@@ -272,36 +270,24 @@ class DriveLimits:
         top level, not even with its targets scaled to rest (a bound that jumps beyond what the drives reach
         in a period, arms moving fast); None if that solve fails.
 
-        The top level's equalities come first (:func:`equalities_first`), at the rates they reach alone
-        within the box, scaled as the regular solve scales a top level that does not fit
-        (:meth:`_equality_rates`); then its inequalities' breach as small as that leaves; then each level
-        below, giving up none of a higher one's; what no level asks for slows down (the hierarchical QP
-        breaks ties towards rest). One least squares over the whole top level would trade its equalities
-        against a breach the box cannot undo anyway (the contact's rows against hundredths of a metre per
-        second more retreat from a person whose estimate jumped); their full targets first would starve the
-        inequalities when they are large (a contact lost, the model's feedback asking for metres per
-        second); holding them still would stop the task for as long as the box cannot reach the bound.
+        The task scaling's own limit comes first (:func:`held_equalities_first`): the top level's equalities
+        held, their rows' rates as close to zero (to the centre's, solving from the present velocity) as the
+        box allows, weighted; then its inequalities' breach as small as that leaves; then each level below,
+        giving up none of a higher one's; what no level asks for slows down (the hierarchical QP breaks ties
+        towards rest). One least squares over the whole top
+        level would trade its equalities against a breach the box cannot undo anyway (the contact's rows
+        against hundredths of a metre per second more retreat from a person whose estimate jumped), and their
+        full targets first would starve the inequalities when they are large (a contact lost, the model's
+        feedback asking for metres per second).
         """
         if self._box_solver is None:
             self._box_solver = solver.twin("daqp")
         self._box_solver.centre = solver.centre
-        split, eq = equalities_first(levels, self._equality_rates(solver, levels[0]))
+        split, eq = held_equalities_first(levels, solver.centre)
         res = self._box_solver.solve(split, *self.box)
         if not (res.feasible and np.isfinite(res.qdot).all()):
             return None
         return res if eq is None else merge_top(res, levels[0], eq, len(split) - len(levels) + 1)
-
-    def _equality_rates(self, solver: PrioritySolver, top: Level) -> np.ndarray | None:
-        """``A qdot`` [row units/s] of the top level's equality rows (:func:`equality_rows`) solved alone within
-        the box by a twin of ``solver`` (its targets scaled when they do not fit); None without such rows."""
-        eq = equality_rows(top)
-        if not eq.any():
-            return None
-        if self._equality_solver is None:
-            self._equality_solver = solver.twin()
-        self._equality_solver.centre = solver.centre
-        alone = Level(top.A[eq], top.lower[eq], top.upper[eq], top.weights[eq], top.name)
-        return top.A[eq] @ self._equality_solver.solve([alone], *self.box).qdot
 
 
 def equality_rows(level: Level) -> np.ndarray:
@@ -309,23 +295,25 @@ def equality_rows(level: Level) -> np.ndarray:
     return (level.lower == level.upper) & np.isfinite(level.lower)
 
 
-def equalities_first(levels: Sequence[Level], rates: np.ndarray | None) -> tuple[list[Level], np.ndarray | None]:
-    """``levels`` with the top level's equality rows (:func:`equality_rows`) asked for ``rates``
-    (``A qdot = rates``, one per equality row [row units/s]) as a level above its inequality rows, which
-    keep their bounds. Returns the levels and the equality mask (None, the levels unchanged, when the top
-    level has no equality row)."""
+def held_equalities_first(levels: Sequence[Level], centre: np.ndarray | None = None
+                          ) -> tuple[list[Level], np.ndarray | None]:
+    """``levels`` with the top level's equality rows (:func:`equality_rows`) held, ``A qdot = A centre``
+    (``A qdot = 0`` without a ``centre`` [rad/s]: the limit of scaling their targets either way), as a
+    level above its inequality rows, which keep their bounds. Returns the levels and the equality mask
+    (None, the levels unchanged, when the top level has no equality row)."""
     top = levels[0]
     eq = equality_rows(top)
-    if not eq.any() or rates is None:
+    if not eq.any():
         return list(levels), None
-    out = [Level.equality(top.A[eq], rates, top.weights[eq], top.name)]
+    target = np.zeros(int(eq.sum())) if centre is None else top.A[eq] @ centre
+    out = [Level.equality(top.A[eq], target, top.weights[eq], top.name)]
     if not eq.all():
         out.append(Level(top.A[~eq], top.lower[~eq], top.upper[~eq], top.weights[~eq], top.name))
     return out + list(levels[1:]), eq
 
 
 def merge_top(res: SolveResult, top: Level, eq: np.ndarray, parts: int) -> SolveResult:
-    """A solve of :func:`equalities_first`'s levels reported per the original ones: the first ``parts``
+    """A solve of :func:`held_equalities_first`'s levels reported per the original ones: the first ``parts``
     levels' entries (2, or 1 for a top level of equalities only) merged into ``top``'s, active and dropped
     rows in its rows' order (``eq`` its equality rows), its residual the weighted norm of its equality rows'
     error against their own targets, ``||W^1/2 (A qdot - target)||`` over the rows not dropped, the smaller
