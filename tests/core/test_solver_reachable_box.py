@@ -9,9 +9,8 @@ run: such boxes made the release step fail (matmul on a 0-d operand).
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
-from itasc_core.control.drive_limits import DriveLimits, held_equalities_first
+from itasc_core.control.drive_limits import DriveLimits
 from itasc_core.control.solver import Level, PrioritySolver
 from itasc_core.description import cell
 from itasc_core.tasks import contour_following as cf
@@ -156,6 +155,7 @@ def test_the_drive_limits_solve_from_the_present_velocity_when_asked() -> None:
     """Two joints moving together at 0.5 rad/s, one level asking only that they move together: solved
     from the present velocity they keep it (no acceleration), solved from rest the free direction brakes
     at the drives' limit (the box's edge towards rest); a bad value is refused naming the parameter."""
+    import pytest
 
     level = Level.equality(np.array([[1.0, -1.0]]), [0.0])
     accel = np.array([2.0, 2.0])  # rad/s^2: 0.008 rad/s in a 4 ms period
@@ -175,6 +175,7 @@ def test_the_drive_limits_from_the_solver_nodes_parameters() -> None:
     """``config/solver.yaml``'s parameters give the node's limits: the commanded share of the drives'
     acceleration, the solve's start and the box switch; all-zero limits give no acceleration box, and a
     bad value is refused naming its parameter."""
+    import pytest
     import yaml
 
     prm = yaml.safe_load((cell.find_config_dir() / "solver.yaml").read_text())["solver"]["ros__parameters"]
@@ -185,33 +186,3 @@ def test_the_drive_limits_from_the_solver_nodes_parameters() -> None:
     assert DriveLimits.from_parameters(scene, {**prm, "acceleration_limits": [0.0]}, 0.004).acceleration is None
     with pytest.raises(ValueError, match="lower_level_reach"):
         DriveLimits.from_parameters(scene, {**prm, "lower_level_reach": 2.0}, 0.004)
-
-
-def test_a_top_level_the_box_cannot_hold_holds_its_equalities_before_its_inequalities() -> None:
-    """DriveLimits.solve's least squares within the box: two arms that must move together (the equality
-    ``q1 - q2 = 0.5``, the contact's feedback closing a gap) already move apart, and an inequality asks for a
-    retreat (``q1 + q2 + q3 >= 5``) far beyond what the drives reach in a period. No velocity in the box
-    meets the top level, not even holding still. The equality is then held, the arms' relative motion as
-    close to zero as the box allows (``q1 - q2 = -0.03``, not towards its target, which is further), and
-    the retreat takes what that leaves; one least squares over both rows would have kept the arms apart
-    (``-0.05``) for two hundredths more of retreat. The result is reported per the original rows; a top
-    level of equalities only is held too, and solving from the present velocity the rates are held at the
-    present ones."""
-    now = np.array([0.0, 0.05, 0.0])
-    drive = DriveLimits(np.full(3, -10.0), np.full(3, 10.0), np.ones(3), np.full(3, 2.5))
-    drive.prepare(np.zeros(3), now, 0.0)  # the box: now +- 2.5 rad/s^2 x 4 ms
-    retreat, together = Level.inequality([[1.0, 1.0, 1.0]], lower=[5.0]), Level.equality([[1.0, -1.0, 0.0]], [0.5])
-    solved = drive.solve(PrioritySolver(3, qdot_max=np.ones(3)), [Level.stack([retreat, together])])
-    assert solved.recovery and not solved.fallback
-    qdot = solved.solve.qdot
-    assert np.allclose(qdot, [0.01, 0.04, 0.01], atol=1e-6)
-    assert len(solved.solve.active) == 1 and solved.solve.active[0].tolist() == [True, False]
-    assert solved.solve.residual[0] == pytest.approx(0.53, abs=1e-6)  # against its own target
-    # equalities only: held as well, not drawn towards their targets (which give [0.01, 0.06, -0.01])
-    alone = Level.equality([[1.0, -1.0, 0.0], [0.0, 1.0, -1.0]], [0.5, 1.0])
-    solved = drive.solve(PrioritySolver(3, qdot_max=np.ones(3)), [alone])
-    assert solved.recovery and np.allclose(solved.solve.qdot, [0.01, 0.04, 0.01], atol=1e-6)
-    # solving from the present velocity, the equalities are held at their present rates
-    split, eq = held_equalities_first([Level.stack([retreat, together])], centre=now)
-    assert eq.tolist() == [False, True] and split[0].lower.tolist() == pytest.approx([-0.05])
-    assert np.isinf(split[1].upper).all() and split[1].lower.tolist() == [5.0]

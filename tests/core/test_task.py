@@ -246,16 +246,22 @@ def _person_walking_up(task, distance: float, speed: float):
     return q, seen
 
 
+def _weighted_residual(level, qdot: np.ndarray) -> float:
+    """sum w (a qdot - target)^2 over a level's rows, an inequality counting only where it is broken."""
+    y = level.A @ qdot
+    breach = np.maximum(level.lower - y, 0.0) + np.maximum(y - level.upper, 0.0)
+    return float(level.weights @ breach**2)
+
+
 def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the_box():
     """DriveLimits.solve: a person walking up asks robot 1 at once for more than the drives
     reach in a period, and the arms already move, so that no velocity in the box (what the drives reach in
     one period) meets the top level, not even holding its rows still. The step is then the levels'
     least squares within the box, not the joint limits' answer the node would blend in at the pace of the
-    joint furthest from it: within the box, the top level's equalities held (their rates as close to zero
-    as any velocity there: scipy's bounded least squares on the same rows), among those velocities the
-    retreat (y7 >= its bound) as fast as any (scipy's linear program), and robot 1's joint moving against
-    the task slowing down as far as the box allows."""
-    from scipy.optimize import linprog, lsq_linear
+    joint furthest from it: within the box, the top level as close to its targets as any velocity there
+    (scipy's bounded least squares on the same rows), and robot 1's joint moving against the task slowing
+    down as far as the box allows."""
+    from scipy.optimize import lsq_linear
 
     task = cf.build()
     q, seen = _person_walking_up(task, 0.85, 1.2)
@@ -277,23 +283,17 @@ def test_a_box_that_cannot_hold_the_top_level_gives_its_least_squares_within_the
     lo, hi = drive.solved_within(res.solved)  # the node clips to the box: nothing to blend
     assert np.array_equal(lo, box[0]) and np.array_equal(hi, box[1])
     top = task.levels(0.008, ctl.ekf.x[task.nu:])[0]
-    names = [c.name for c in task.constraints if c.level == 0]
-    i7 = names.index("y7")
-    assert len(res.solve.active) == len(task.levels(0.008, ctl.ekf.x[task.nu:]))  # reported per level
-    assert res.solve.active[0].shape == (len(names),) and res.solve.active[0][i7]
+    i7 = [c.name for c in task.constraints if c.level == 0].index("y7")
     assert top.A[i7] @ res.qdot > top.A[i7] @ centre  # the retreat started
-    eq = (top.lower == top.upper) & (top.weights > 0)
-    sw = np.sqrt(top.weights[eq])
-    best = lsq_linear(sw[:, None] * top.A[eq], np.zeros(int(eq.sum())), bounds=box, tol=1e-12)
-    held = float(np.sum((sw * (top.A[eq] @ res.qdot)) ** 2))
-    assert held <= best.cost * 2 * (1 + 1e-3) + 1e-10  # lsq_linear's cost is half the sum of squares
-    assert held < float(np.sum((sw * (top.A[eq] @ centre)) ** 2)) - 1e-6  # the present motion slowed down
-    target_error = sw * (top.A[eq] @ res.qdot - top.lower[eq])
-    assert res.solve.residual[0] == pytest.approx(float(np.sqrt(target_error @ target_error)), rel=1e-9)
-    # among the velocities that fit the equalities as well, none retreats faster
-    fastest = linprog(-top.A[i7], A_eq=top.A[eq], b_eq=top.A[eq] @ res.qdot, bounds=list(zip(*box, strict=True)))
-    assert fastest.status == 0 and -fastest.fun < top.lower[i7]  # the bound out of reach
-    assert top.A[i7] @ res.qdot >= -fastest.fun - 1e-5
+    # the top level's equalities and the retreat (y7 >= its bound) as rows of one bounded least squares
+    rows = (top.lower == top.upper) & (top.weights > 0)
+    rows[i7] = True
+    target = np.where(np.isfinite(top.lower), top.lower, top.upper)
+    sw = np.sqrt(top.weights[rows])
+    best = lsq_linear(sw[:, None] * top.A[rows], sw * target[rows], bounds=box, tol=1e-12)
+    assert top.A[i7] @ best.x < target[i7]  # the bound out of reach: its row is one of the least squares
+    assert _weighted_residual(top, res.qdot) <= _weighted_residual(top, best.x) * (1 + 1e-3) + 1e-12
+    assert _weighted_residual(top, res.qdot) < _weighted_residual(top, centre) - 1e-3  # towards the targets
     assert abs(res.qdot[0]) < abs(centre[0])  # slowing down within the box
     # the least squares failing (no answer from the QP): the top level alone within the joint limits
     drive._box_solver.solve = lambda *a, **k: dataclasses.replace(res.solve, feasible=False)

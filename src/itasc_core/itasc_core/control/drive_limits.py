@@ -10,8 +10,8 @@ only so much of it: every joint's velocity changes by at most its acceleration l
 2. :meth:`DriveLimits.solve`, the prioritised solve within that box, from rest or from the present
    velocity (:data:`SOLVE_FROM`, the solver's ``centre``); where the box cannot meet the top
    level, not even with its targets scaled to rest, the levels in the least-squares sense within the box
-   (a hierarchical QP, :meth:`~itasc_core.control.solver.PrioritySolver.twin`, the top level's equalities
-   held above its inequalities), and where that fails the top level alone within the joint limits;
+   (a hierarchical QP, :meth:`~itasc_core.control.solver.PrioritySolver.twin`), and where that fails the
+   top level alone within the joint limits;
 3. :meth:`DriveLimits.command`, the command the drives get: within the limits it was solved within and
    reached from the present velocity by one common fraction (:func:`limit_acceleration`).
 
@@ -20,7 +20,6 @@ The functions below are its parts, usable alone (the benchmark, tests).
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -270,73 +269,15 @@ class DriveLimits:
         top level, not even with its targets scaled to rest (a bound that jumps beyond what the drives reach
         in a period, arms moving fast); None if that solve fails.
 
-        The task scaling's own limit comes first (:func:`held_equalities_first`): the top level's equalities
-        held, their rows' rates as close to zero (to the centre's, solving from the present velocity) as the
-        box allows, weighted; then its inequalities' breach as small as that leaves; then each level below,
-        giving up none of a higher one's; what no level asks for slows down (the hierarchical QP breaks ties
-        towards rest). One least squares over the whole top
-        level would trade its equalities against a breach the box cannot undo anyway (the contact's rows
-        against hundredths of a metre per second more retreat from a person whose estimate jumped), and their
-        full targets first would starve the inequalities when they are large (a contact lost, the model's
-        feedback asking for metres per second).
+        Each level gets the velocity within the box closest to its targets (weighted, giving up none of a
+        higher level's), its inequalities' breach as small as the box allows, and what no level asks for
+        slows down (the hierarchical QP breaks ties towards rest).
         """
         if self._box_solver is None:
             self._box_solver = solver.twin("daqp")
         self._box_solver.centre = solver.centre
-        split, eq = held_equalities_first(levels, solver.centre)
-        res = self._box_solver.solve(split, *self.box)
-        if not (res.feasible and np.isfinite(res.qdot).all()):
-            return None
-        return res if eq is None else merge_top(res, levels[0], eq, len(split) - len(levels) + 1)
-
-
-def equality_rows(level: Level) -> np.ndarray:
-    """``(m,)`` bool: the level's equality rows (``lower == upper``, finite), as the solver tells them."""
-    return (level.lower == level.upper) & np.isfinite(level.lower)
-
-
-def held_equalities_first(levels: Sequence[Level], centre: np.ndarray | None = None
-                          ) -> tuple[list[Level], np.ndarray | None]:
-    """``levels`` with the top level's equality rows (:func:`equality_rows`) held, ``A qdot = A centre``
-    (``A qdot = 0`` without a ``centre`` [rad/s]: the limit of scaling their targets either way), as a
-    level above its inequality rows, which keep their bounds. Returns the levels and the equality mask
-    (None, the levels unchanged, when the top level has no equality row)."""
-    top = levels[0]
-    eq = equality_rows(top)
-    if not eq.any():
-        return list(levels), None
-    target = np.zeros(int(eq.sum())) if centre is None else top.A[eq] @ centre
-    out = [Level.equality(top.A[eq], target, top.weights[eq], top.name)]
-    if not eq.all():
-        out.append(Level(top.A[~eq], top.lower[~eq], top.upper[~eq], top.weights[~eq], top.name))
-    return out + list(levels[1:]), eq
-
-
-def merge_top(res: SolveResult, top: Level, eq: np.ndarray, parts: int) -> SolveResult:
-    """A solve of :func:`held_equalities_first`'s levels reported per the original ones: the first ``parts``
-    levels' entries (2, or 1 for a top level of equalities only) merged into ``top``'s, active and dropped
-    rows in its rows' order (``eq`` its equality rows), its residual the weighted norm of its equality rows'
-    error against their own targets, ``||W^1/2 (A qdot - target)||`` over the rows not dropped, the smaller
-    ``sigma_min`` and the larger damping."""
-
-    def rows(*masks: np.ndarray) -> np.ndarray:
-        out = np.zeros(eq.shape[0], dtype=bool)
-        out[eq] = masks[0]
-        if len(masks) > 1:
-            out[~eq] = masks[1]
-        return out
-
-    def fold(values: list, pick) -> list:
-        return [pick(*values[:parts]), *values[parts:]] if len(values) >= parts else list(values)
-
-    dropped = fold(res.dropped, rows)
-    ok = eq & ~dropped[0] & (top.weights > 0) if dropped else eq & (top.weights > 0)
-    e = np.sqrt(top.weights[ok]) * (top.A[ok] @ res.qdot - top.lower[ok])
-    return dataclasses.replace(
-        res, active=fold(res.active, rows), dropped=dropped,
-        residual=fold(res.residual, lambda *_: float(np.sqrt(e @ e))),
-        sigma_min=fold(res.sigma_min, lambda *v: float(np.nanmin(v)) if not np.isnan(v).all() else float("nan")),
-        damping=fold(res.damping, lambda *v: float(np.nanmax(v)) if not np.isnan(v).all() else float("nan")))
+        res = self._box_solver.solve(levels, *self.box)
+        return res if res.feasible and np.isfinite(res.qdot).all() else None
 
 
 def _top_unmet(sol: SolveResult) -> bool:
