@@ -7,6 +7,7 @@ import json
 import math
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -125,3 +126,33 @@ def test_bad_jobs_are_refused() -> None:
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "scenarios.py"), "--jobs", "0"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "--jobs must be at least 1" in out.stderr and "Traceback" not in out.stderr
+
+
+def test_jobs_run_cells_at_once_each_on_a_domain_of_its_own(monkeypatch, capsys, tmp_path: Path) -> None:
+    """``--jobs 2``: two cells run at a time, never two on one DDS domain, and the table comes out in seed
+    order whatever order the cells finish in (the cells' runs themselves are timed by the sleep here)."""
+    import threading
+
+    running: dict[int, int] = {}
+    seen: list[tuple[int, int]] = []
+    most = [0]
+    lock = threading.Lock()
+
+    def run_seed(seed, duration, out, domain, solver=None):
+        with lock:
+            assert domain not in running.values(), (seed, domain, running)
+            running[seed] = domain
+            most[0] = max(most[0], len(running))
+            seen.append((seed, domain))
+        time.sleep(0.3 if seed % 2 else 0.05)  # odd seeds finish after the even ones started with them
+        with lock:
+            del running[seed]
+        return {"seed": seed, "cell": "drawn", "figures": {k: 1.0 for _, keys, _, _ in scenarios.FIGURES
+                                                          for k in keys}, "missed": []}
+
+    monkeypatch.setattr(scenarios, "run_seed", run_seed)
+    assert scenarios.main(["--seeds", "5", "--first", "11", "--jobs", "2", "--domain", "40",
+                           "--output", str(tmp_path)]) == 0
+    result = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert [r["seed"] for r in result["rows"]] == [11, 12, 13, 14, 15]
+    assert most[0] == 2 and {d for _, d in seen} == {40, 41}
