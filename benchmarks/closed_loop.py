@@ -292,13 +292,15 @@ def main() -> None:
         raise SystemExit(f"closed_loop.py: no case {unknown[0]!r}; the cases are {', '.join(CASES)}")
     drive = {} if args.solve_from is None else {"solve_from": args.solve_from}
     if args.lower_level_reach is not None:
-        from itasc_core.control.drive_limits import share_of
-
-        try:
-            share_of("lower_level_reach", args.lower_level_reach, off=True)
-        except ValueError as e:
-            raise SystemExit(f"closed_loop.py: {e}") from None
         drive["lower_level_reach"] = args.lower_level_reach
+    from solver import node_parameters
+
+    from itasc_core.control.drive_limits import DriveLimits
+
+    try:  # the overrides checked where run() uses them, before the first case
+        DriveLimits.from_parameters(RobotScene.from_cell(), {**node_parameters(), **drive}, 0.004)
+    except ValueError as e:
+        raise SystemExit(f"closed_loop.py: {e}") from None
     out = {}
     print(f"{'case':10s} {'reversals':>9s} {'accel.':>7s} {'force':>6s} {'min d':>6s} {'camera':>7s} {'demoted':>7s}")
     print(f"{'':10s} {'[%]':>9s} {'[r/s2]':>7s} {'[N]':>6s} {'[m]':>6s} {'[m]':>7s} {'[%]':>7s}")

@@ -187,6 +187,10 @@ class DriveLimits:
         """The limits of ``scene``'s joints (a :class:`~itasc_core.model.robots.RobotScene`)."""
         return cls(scene.lower, scene.upper, scene.velocity_limit, acceleration, **kwargs)
 
+    #: the solver node's parameters :meth:`from_parameters` reads (``config/solver.yaml``'s names)
+    PARAMETERS = ("acceleration_limits", "acceleration_share", "lower_level_reach", "solve_from",
+                  "joint_limit_margin", "joint_limit_horizon", "acceleration_box")
+
     @classmethod
     def from_parameters(cls, scene, params: Mapping, period: float, max_periods: float = 3.0) -> DriveLimits:
         """The limits the solver node's parameters give ``scene``'s joints (``config/solver.yaml``'s names):

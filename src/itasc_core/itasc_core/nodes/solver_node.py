@@ -80,9 +80,6 @@ PARAMETERS: dict[str, tuple[Any, str, str, bool]] = {
     "recover_measurements": (None, "", "the measurements that may re-open their estimate (default: the task's)",
                              False),
 }
-#: the parameters :meth:`DriveLimits.from_parameters` reads
-DRIVE_PARAMETERS = ("acceleration_limits", "acceleration_share", "lower_level_reach", "solve_from",
-                    "joint_limit_margin", "joint_limit_horizon", "acceleration_box")
 #: the values the node's numbers may take (:func:`~itasc_core.node_shell.descriptor`)
 BOUNDS: dict[str, tuple] = {
     "rate": POSITIVE, "joint_state_timeout_periods": (1.0, math.inf), "joint_limit_margin": NON_NEGATIVE,
@@ -271,7 +268,7 @@ class SolverNode(Node):
         self.ctl.max_rejections = int(g("max_rejections").value)
         self.n = scene.n
         self.watchdog = JointStateWatchdog(self.period, float(g("joint_state_timeout_periods").value))
-        self.drive = DriveLimits.from_parameters(scene, {name: g(name).value for name in DRIVE_PARAMETERS},
+        self.drive = DriveLimits.from_parameters(scene, {name: g(name).value for name in DriveLimits.PARAMETERS},
                                                  self.period, self.watchdog.periods)
         self.ctl.drive_limits = self.drive
 
