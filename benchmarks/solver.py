@@ -55,7 +55,7 @@ class ItascRun:
         from itasc_core.tasks import contour_following as cf
 
         self.dt = dt
-        self.box = acceleration_box
+        self.acceleration_box = acceleration_box
         self.saturated_steps = 0
         if acceleration_box:
             from itasc_core.control.drive_limits import DriveLimits
@@ -96,17 +96,17 @@ class ItascRun:
                 readings.append(Reading("z3", rng.normal(0, 0.02)))
             externals = [self.person] if k % 10 == 0 else []
             t0 = time.perf_counter()
-            if self.box:
+            if self.acceleration_box:
                 # the solver node's joint limits: the drives' box around the last command
                 ctl.drive_limits.prepare(self.q, self.qdot, self.t)
             res = ctl.step(self.t, self.q, readings, externals)
             qdot = res.qdot
-            if self.box:
+            if self.acceleration_box:
                 # what the node sends (the next step's box is around it), and camera pointing's level
                 qdot = ctl.drive_limits.command(qdot, res.solved)
                 self._cf.apply_camera_priority(self.camera, task, ctl.solver, self.t, res.solve)
             self.step_times.append(time.perf_counter() - t0)
-            if self.box:
+            if self.acceleration_box:
                 self.qdot = qdot
                 self.saturated_steps += box_binds(res.solve)
             else:
