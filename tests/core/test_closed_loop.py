@@ -194,3 +194,19 @@ def test_the_tracker_fallback_grows_no_faster_than_robot_2_keeps_the_contact(per
     assert error[(log["t"] >= 3.0) & (log["t"] < 18.0)].max() <= 3.0
     assert error[log["t"] >= 18.0].max() <= 5.0
     assert log["distance"][-1] - log["distance"][lost[0]] > 0.1  # the fallback's growth made robot 1 retreat
+
+
+@pytest.mark.slow
+def test_a_walker_coming_up_fast_neither_breaks_the_contact_nor_comes_too_close():
+    """``benchmarks/closed_loop.py``'s ``walk_up``: a person walks up to 0.55 m of robot 1's flange at 1.5 m/s
+    from 3 m away and back, again and again, as the held-out cells draw them. Each time the minimum distance's
+    bound rises faster than the drives' box lets robot 1 follow, and the box cannot hold the top level. With
+    the probe on the contour that step keeps the contact's rows first (``DriveLimits.keep_equalities``): the
+    contact is never lost (the true force stays above the task's contact threshold) and the flange stays at
+    least 0.68 m from the person. One least squares over the whole top level traded the contact's rows for
+    more retreat here, and the true force reached 770 N."""
+    log = closed_loop.run(closed_loop.CASES["walk_up"], duration=9.0)
+    after = log["t"] >= closed_loop.SETTLED
+    contact = float(cf.build().params["approach"]["contact_force"])
+    assert log["force"][after].min() > contact
+    assert log["distance"].min() >= 0.68

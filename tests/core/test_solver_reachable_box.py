@@ -186,3 +186,32 @@ def test_the_drive_limits_from_the_solver_nodes_parameters() -> None:
     assert DriveLimits.from_parameters(scene, {**prm, "acceleration_limits": [0.0]}, 0.004).acceleration is None
     with pytest.raises(ValueError, match="lower_level_reach"):
         DriveLimits.from_parameters(scene, {**prm, "lower_level_reach": 2.0}, 0.004)
+
+
+def test_a_top_level_the_box_cannot_hold_keeps_its_equalities_first_while_a_contact_is_held() -> None:
+    """DriveLimits.solve's least squares within the box: two arms that must move together (the equality
+    ``q1 - q2 = 0``, the contact) already move apart, and an inequality asks for a retreat
+    (``q1 + q2 + q3 >= 5``) far beyond what the drives reach in a period. No velocity in the box meets the
+    top level, not even holding still. With ``keep_equalities`` (a task holding a contact) the equality is
+    brought as close to its target as the box allows (``q1 - q2 = -0.03``) and the retreat takes what that
+    leaves; without it one least squares over both rows keeps the arms further apart for a little more
+    retreat. Either way the step is reported per the task's levels."""
+    import pytest
+
+    now = np.array([0.0, 0.05, 0.0])
+    top = Level.stack([Level.equality([[1.0, -1.0, 0.0]], [0.0]), Level.inequality([[1.0, 1.0, 1.0]], lower=[5.0])])
+    steps = {}
+    for keep in (True, False):
+        drive = DriveLimits(np.full(3, -10.0), np.full(3, 10.0), np.ones(3), np.full(3, 2.5))
+        drive.keep_equalities = keep
+        drive.prepare(np.zeros(3), now, 0.0)  # the box: now +- 2.5 rad/s^2 x 4 ms
+        solved = drive.solve(PrioritySolver(3, qdot_max=np.ones(3)), [top])
+        assert solved.recovery and not solved.fallback
+        assert len(solved.solve.active) == 1 and solved.solve.active[0].tolist() == [False, True]
+        steps[keep] = solved.solve
+    kept, one = steps[True].qdot, steps[False].qdot
+    assert np.allclose(kept, [0.01, 0.04, 0.01], atol=1e-6)
+    assert kept[0] - kept[1] == pytest.approx(-0.03, abs=1e-6)
+    assert steps[True].residual[0] == pytest.approx(0.03, abs=1e-6)
+    assert one[0] - one[1] < -0.03 - 1e-3  # the contact traded ...
+    assert one.sum() > kept.sum() + 1e-4  # ... for more retreat

@@ -10,8 +10,9 @@ only so much of it: every joint's velocity changes by at most its acceleration l
 2. :meth:`DriveLimits.solve`, the prioritised solve within that box, from rest or from the present
    velocity (:data:`SOLVE_FROM`, the solver's ``centre``); where the box cannot meet the top
    level, not even with its targets scaled to rest, the levels in the least-squares sense within the box
-   (a hierarchical QP, :meth:`~itasc_core.control.solver.PrioritySolver.twin`), and where that fails the
-   top level alone within the joint limits;
+   (a hierarchical QP, :meth:`~itasc_core.control.solver.PrioritySolver.twin`; the top level's equalities
+   above its inequalities while a task holds a contact, :attr:`DriveLimits.keep_equalities`), and where
+   that fails the top level alone within the joint limits;
 3. :meth:`DriveLimits.command`, the command the drives get: within the limits it was solved within and
    reached from the present velocity by one common fraction (:func:`limit_acceleration`).
 
@@ -20,6 +21,7 @@ The functions below are its parts, usable alone (the benchmark, tests).
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -181,6 +183,9 @@ class DriveLimits:
         self.fallbacks = 0
         #: the last command's blend fraction (:func:`limit_acceleration`; 1: the solve as it is)
         self.fraction = 1.0
+        #: where the box cannot hold the top level: its equalities before its inequalities (a task sets it
+        #: while it holds a contact) instead of one least squares over the whole level
+        self.keep_equalities = False
 
     @classmethod
     def for_scene(cls, scene, acceleration: np.ndarray | None = None, **kwargs) -> DriveLimits:
@@ -275,13 +280,64 @@ class DriveLimits:
 
         Each level gets the velocity within the box closest to its targets (weighted, giving up none of a
         higher level's), its inequalities' breach as small as the box allows, and what no level asks for
-        slows down (the hierarchical QP breaks ties towards rest).
+        slows down (the hierarchical QP breaks ties towards rest). With :attr:`keep_equalities` the top
+        level's equalities come first (:func:`equalities_first`), then its inequalities' breach as small as
+        that leaves: one least squares over the whole level trades a held contact's rows against a breach the
+        box cannot undo anyway (hundredths of a metre per second more retreat from a person whose estimate
+        jumped), while without a contact the equalities' targets are large (the guarded approach's, a lost
+        contact's) and would take the box from the inequalities.
         """
         if self._box_solver is None:
             self._box_solver = solver.twin("daqp")
         self._box_solver.centre = solver.centre
-        res = self._box_solver.solve(levels, *self.box)
-        return res if res.feasible and np.isfinite(res.qdot).all() else None
+        split, eq = equalities_first(levels) if self.keep_equalities else (list(levels), None)
+        res = self._box_solver.solve(split, *self.box)
+        if not (res.feasible and np.isfinite(res.qdot).all()):
+            return None
+        return res if eq is None else merge_top(res, levels[0], eq, len(split) - len(levels) + 1)
+
+
+def equality_rows(level: Level) -> np.ndarray:
+    """``(m,)`` bool: the level's equality rows (``lower == upper``, finite), as the solver tells them."""
+    return (level.lower == level.upper) & np.isfinite(level.lower)
+
+
+def equalities_first(levels: Sequence[Level]) -> tuple[list[Level], np.ndarray | None]:
+    """``levels`` with the top level's equality rows (:func:`equality_rows`) as a level of their own above
+    its inequality rows, each with its own targets and bounds. Returns the levels and the equality mask
+    (None, the levels unchanged, when the top level has no equality row or nothing else)."""
+    top = levels[0]
+    eq = equality_rows(top)
+    if not eq.any() or eq.all():
+        return list(levels), None
+    return [Level(top.A[rows], top.lower[rows], top.upper[rows], top.weights[rows], top.name)
+            for rows in (eq, ~eq)] + list(levels[1:]), eq
+
+
+def merge_top(res: SolveResult, top: Level, eq: np.ndarray, parts: int) -> SolveResult:
+    """A solve of :func:`equalities_first`'s levels reported per the original ones: the first ``parts``
+    levels' entries merged into ``top``'s, active and dropped rows in its rows' order (``eq`` its equality
+    rows), its residual the weighted norm of its equality rows' error, ``||W^1/2 (A qdot - target)||`` over
+    the rows not dropped, the smaller ``sigma_min`` and the larger damping."""
+
+    def rows(*masks: np.ndarray) -> np.ndarray:
+        out = np.zeros(eq.shape[0], dtype=bool)
+        out[eq] = masks[0]
+        if len(masks) > 1:
+            out[~eq] = masks[1]
+        return out
+
+    def fold(values: list, pick) -> list:
+        return [pick(*values[:parts]), *values[parts:]] if len(values) >= parts else list(values)
+
+    dropped = fold(res.dropped, rows)
+    ok = eq & ~dropped[0] & (top.weights > 0) if dropped else eq & (top.weights > 0)
+    e = np.sqrt(top.weights[ok]) * (top.A[ok] @ res.qdot - top.lower[ok])
+    return dataclasses.replace(
+        res, active=fold(res.active, rows), dropped=dropped,
+        residual=fold(res.residual, lambda *_: float(np.sqrt(e @ e))),
+        sigma_min=fold(res.sigma_min, lambda *v: float(np.nanmin(v)) if not np.isnan(v).all() else float("nan")),
+        damping=fold(res.damping, lambda *v: float(np.nanmax(v)) if not np.isnan(v).all() else float("nan")))
 
 
 def _top_unmet(sol: SolveResult) -> bool:

@@ -332,6 +332,9 @@ class ContourFollowingRuntime(TaskRuntime):
     def before_step(self, t: float, step: StepInputs) -> None:
         d = self._decision
         task, ctl = self.task, self.controller
+        if ctl.drive_limits is not None:
+            # while the probe is on the contour, a box that cannot hold the primaries keeps the contact first
+            ctl.drive_limits.keep_equalities = ctl.phase == CONTOUR
         hold = (d.contour_hold, d.retreat)
         if hold != (self.contour_hold, self._retreat):
             self.contour_hold, self._retreat = hold
