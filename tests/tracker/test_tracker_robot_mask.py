@@ -139,3 +139,34 @@ def test_a_person_standing_0_3_m_from_a_robot_base_is_tracked(tmp_path):
     # the former world circles around the bases (radius 0.65 m at robot 2) hid this person
     circles = ((0.0, 0.0, 0.45), (2.3, 0.0, 0.65))
     assert np.mean(_track(scans, None, circles) < 0.3) < 0.1
+
+
+def test_the_plate_robot_1_carries_through_the_scan_plane_is_masked():
+    """Robot 1 turned and bent far over (a posture a held-out cell reached while it retreated from people)
+    lowers the workpiece plate through the scanner's plane. The plate is a mesh the sim builds, not part of
+    the arms' URDF: the description the sim publishes carries its bounding cylinder, and the robot mask
+    built from that description covers every beam the plate returns (the arms' URDF alone covers none of
+    them: they looked like a person at robot 1's flange), while a point 0.5 m from the plate stays seen."""
+    from itasc_sim_bridge.scene import Scene
+
+    robot1 = [1.405, 1.389, -0.891, 1.225, -1.243, -0.263]
+    with Scene({"people_scenario": "none"}, cameras=False, environment=False) as scene:
+        q = nominal_posture()
+        q[:6] = robot1
+        scene.set_joint_positions(q)
+        r = scene.scan()
+        on_plate = scene.scanner.last_hit_bodies == scene.workpiece_body
+        pose = scene.scanner.params()["scanner_pose"]
+        a = scene.scanner.angles + pose[3]
+        published = scene.nominal_urdf
+    r = np.where(np.isfinite(r), r, 0.0)  # beams without a return: not on the plate either
+    xy = np.stack([pose[0] + r * np.cos(a), pose[1] + r * np.sin(a)], axis=1)
+    assert on_plate.sum() >= 2  # the plate really is in the scan plane (a leg-sized run of beams)
+    names, positions = joint_names(), q.tolist()
+    mask, arms = RobotMask(published), RobotMask(build_cell_urdf())
+    mask.set_joint_positions(names, positions)
+    arms.set_joint_positions(names, positions)
+    assert mask.covers(xy[on_plate], pose[2]).all()
+    assert not arms.covers(xy[on_plate], pose[2]).any()
+    beside = xy[on_plate].mean(axis=0) + np.array([0.0, -0.5])  # towards the scanner, where people walk
+    assert not mask.covers(beside[None], pose[2]).any()

@@ -280,6 +280,17 @@ class Workpiece:
     rgba: tuple[float, float, float, float] = (0.05, 0.25, 0.95, 1.0)
     mesh_spacing: float = 0.002
 
+    def bounding_cylinder(self) -> dict[str, Any]:
+        """The plate's bounds as a ``cell.yaml`` geometry entry in the workpiece frame: a cylinder along z
+        through the front (z = 0) and back (z = -thickness) faces, about the centre of the outline's
+        bounding box, with the radius of its furthest point [m]."""
+        c = self.contour
+        ring = c.point(np.linspace(0.0, c.length, 2048, endpoint=False))
+        centre = 0.5 * (ring.min(axis=0) + ring.max(axis=0))
+        radius = float(np.max(np.linalg.norm(ring - centre, axis=1)))
+        return {"cylinder": {"radius": radius, "length": self.thickness},
+                "xyz": [float(centre[0]), float(centre[1]), -0.5 * self.thickness]}
+
     @classmethod
     def from_yaml(cls, path: str | Path) -> Workpiece:
         """Read ``config/workpiece.yaml``."""

@@ -113,9 +113,10 @@ def _numbers(values: list[float]) -> str:
     return " ".join(f"{v:.17g}" for v in values)
 
 
-def _geometry(link: ET.Element, spec: Mapping[str, Any], name: str) -> None:
-    """Visual + collision for a tool frame from its ``geometry`` entry."""
-    for tag in ("visual", "collision"):
+def _geometry(link: ET.Element, spec: Mapping[str, Any], name: str,
+              tags: tuple[str, ...] = ("visual", "collision")) -> None:
+    """Visual + collision (or only ``tags``) for a tool frame from its ``geometry`` entry."""
+    for tag in tags:
         el = ET.SubElement(link, tag)
         _origin(el, pose_matrix(spec.get("xyz", [0, 0, 0]), spec.get("rpy", [0, 0, 0])))
         g = ET.SubElement(el, "geometry")
@@ -152,14 +153,22 @@ def _prefixed_arm(urdf_file: str, prefix: str) -> list[ET.Element]:
     return out
 
 
-def build_cell_urdf(cfg: Mapping[str, Any] | None = None, errors: CellErrors | None = None) -> str:
+def build_cell_urdf(cfg: Mapping[str, Any] | None = None, errors: CellErrors | None = None,
+                    carried: Mapping[str, Mapping[str, Any]] | None = None) -> str:
     """The whole cell as one URDF string rooted at ``world``.
 
     ``errors`` (the simulated cell's truth) moves robot 2's base and the
     workpiece frame by the calibration errors; ``None`` gives the nominal model.
+    ``carried`` adds collision-only shapes to tool frames, by frame name, each a
+    ``geometry`` entry as in ``cell.yaml`` (the plate robot 1 carries, whose
+    mesh the simulation builds itself): what a consumer that keeps clear of the
+    robots, such as the people tracker's robot mask, must see of them.
     """
     cfg = load_cell_config() if cfg is None else cfg
     errors = errors or CellErrors()
+    unknown = set(carried or ()) - set(cfg.get("tools", {})) - set(cfg.get("fixed_frames", {}))
+    if unknown:
+        raise ValueError(f"carried shapes on frames the cell does not have: {sorted(unknown)}")
     robot = ET.Element("robot", name="itasc_cell")
     ET.SubElement(robot, "link", name="world")
     for key, rc in cfg["robots"].items():
@@ -181,6 +190,8 @@ def build_cell_urdf(cfg: Mapping[str, Any] | None = None, errors: CellErrors | N
         link = ET.SubElement(robot, "link", name=name)
         if "geometry" in tc:
             _geometry(link, tc["geometry"], name)
+        if carried and name in carried:
+            _geometry(link, carried[name], name, ("collision",))
         j = ET.SubElement(robot, "joint", name=f"{tc['parent']}-{name}", type="fixed")
         ET.SubElement(j, "parent", link=tc["parent"])
         ET.SubElement(j, "child", link=name)
