@@ -163,7 +163,8 @@ ROBOT2_ERROR = (0.004, -0.012, 0.006, 0.0, 0.0, 0.008)
 
 def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: float = 15.0,
         silent: tuple[float, float] = (math.inf, math.inf), period: float = 0.004, tracker_period: float = 0.04,
-        drive: dict | None = None, **params) -> dict[str, np.ndarray]:
+        drive: dict | None = None, push: tuple[float, float, float] | None = None,
+        **params) -> dict[str, np.ndarray]:
     """The paper's task's runtime on the true cell with the drives, one person (``person(t)``: position and
     velocity [m, m/s] in the world), the tracker's estimate every ``tracker_period`` [s] but silent from
     ``silent[0]`` to ``silent[1]`` [s], for ``duration`` [s] at the control ``period`` [s].
@@ -172,7 +173,9 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
     ``acceleration_limits``, ``acceleration_share``, ``lower_level_reach``, ``solve_from``,
     ``joint_limit_margin``, ``joint_limit_horizon``; ValueError for a bad value); ``params``
     override the task runtime's parameters (e.g. ``fallback_speed``). The drives follow each command at
-    the task's acceleration limits in 1 ms steps.
+    the task's acceleration limits in 1 ms steps. ``push = (t0, t1, speed)``: from ``t0`` to ``t1`` [s]
+    robot 2's joints also move, uncommanded, to take the probe off the contour at ``speed`` [m/s] (a
+    disturbance the controller sees only through ``q``).
 
     Returns per period: time ``t`` [s], the true contact force ``force`` [N] (K x penetration, 0 without
     contact), ``distance`` [m] of robot 1's flange from the person, ``lost`` (the tracker fallback in
@@ -199,7 +202,7 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
     reach = np.asarray(ACCELERATION_LIMITS) * 0.001  # the drives' change in one 1 ms step
     sensor_model = RobotScene.from_cell()
     q, qdot = cell.nominal_posture(), np.zeros(12)
-    keys = ("t", "force", "distance", "lost", "command", "camera_offset", "demoted")
+    keys = ("t", "force", "distance", "lost", "command", "camera_offset", "demoted", "contact")
     log: dict[str, list] = {k: [] for k in keys}
     every = max(1, int(round(tracker_period / period)))
     for k in range(int(round(duration / period))):
@@ -218,9 +221,13 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
             raise RuntimeError(f"control step at {t:.3f} s: {res.fault}")
         rt.after_step(t, res)
         command = limits.command(res.qdot, res.solved)
+        pushed = np.zeros(12)
+        if push is not None and push[0] <= t < push[1]:  # robot 2's joints: y3's row, backwards
+            a = ctl.task.A[ctl.task.output_index["y3"], 6:]
+            pushed[6:] = -push[2] * a / float(a @ a)
         for _ in range(int(round(period / 0.001))):  # the sim's drives
             dv = np.clip(command - qdot, -reach, reach)
-            q, qdot = q + 0.001 * (qdot + 0.5 * dv), qdot + dv
+            q, qdot = q + 0.001 * (qdot + 0.5 * dv + pushed), qdot + dv
         head = true.head_in_camera(q, t)  # the true cell at the new q (it updates its scene)
         pos, _ = person(t)
         log["t"].append(t)
@@ -230,6 +237,7 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
         log["command"].append(command)
         log["camera_offset"].append(abs(head[0]) if head[2] > 0.0 else math.inf)
         log["demoted"].append(rt._camera.demoted)
+        log["contact"].append(rt.contact)
     return {k: np.asarray(v) for k, v in log.items()}
 
 

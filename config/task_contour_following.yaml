@@ -90,5 +90,9 @@ contour_following:
     speed: 0.005         # guarded approach: penetration rate until contact [m/s]
     contact_force: 5.0   # contact established above this force [N]
     lost_contact_time: 0.2   # below half that force this long [s]: contact lost, approach again
+    # Back to a contour the model has followed (a lost contact): the model's gap less return_margin [m]
+    # (about the calibration error robot 1's turns carry into the model) closes at up to return_speed [m/s].
+    return_speed: 0.05
+    return_margin: 0.02
   person_timeout: 0.5    # s without a tracker estimate: loops b and c are switched off
   laser_timeout: 0.2     # s without a laser reading: loop d's coordinates are held (at 0 before the first)

@@ -539,6 +539,25 @@ def test_lost_contact_returns_to_the_guarded_approach():
     assert task.constraint("y3").kind == "vel"
 
 
+def test_the_approach_back_to_a_followed_contour_closes_the_model_gap_faster():
+    """``approach.speed`` on the first approach (the model contour a guess) and within ``return_margin`` of
+    the model contour; beyond it, ``speed + K_p (gap - margin)`` up to ``return_speed``."""
+    task = cf.build()
+    phases = cf.ContourPhases(task)
+    a = task.params["approach"]
+    v, v_r, margin, gain = a["speed"], a["return_speed"], a["return_margin"], task.params["gains"]["y3"]
+    assert phases.approach_rate(-0.2) == v  # no contact yet
+    phases.contact_time = 1.0
+    assert phases.approach_rate(-0.2) == pytest.approx(v_r)
+    assert phases.approach_rate(-margin - 0.001) == pytest.approx(v + gain * 0.001)
+    assert phases.approach_rate(-margin) == v and phases.approach_rate(0.004) == v
+    ctl = cf.make_controller(task)
+    ctl.phases.contact_time, ctl.phases.held = 1.0, True  # the runtime holds the probe: y3 is left alone
+    task.constraint("y3").desired = 0.0
+    ctl.step(0.0, cell.nominal_posture(), [Reading("z1", 0.3)])
+    assert task.constraint("y3").desired == 0.0
+
+
 def test_plane_estimate_from_the_laser_is_consistent_nees():
     """Loop d's three plane coordinates seen by one scalar laser distance while robot 2 moves the spot
     over the plane: the estimate converges and its covariance is consistent (NEES, Monte Carlo)."""

@@ -99,7 +99,8 @@ SCHEMA = {
     "joint_weights?": NUMBER_OR_NUMBERS,
     "noise": {"force": NUMBER, "theta_force": NUMBER, "theta_camera": NUMBER, "laser": NUMBER},
     "ekf": {"accel_noise": (7,), "P0_pos": (7,), "P0_vel": (7,), "gate": NUMBER, "rotation_drift?": (7,)},
-    "approach": {"speed": NUMBER, "contact_force": NUMBER, "lost_contact_time?": NUMBER},
+    "approach": {"speed": NUMBER, "contact_force": NUMBER, "lost_contact_time?": NUMBER,
+                 "return_speed?": NUMBER, "return_margin?": NUMBER},
     "person_timeout": NUMBER, "laser_timeout": NUMBER,
 }
 

@@ -26,6 +26,8 @@ class ContourPhases:
     becomes ``contour``: ``y2 = speed``, ``y3 = force / K``. A force below half
     the contact threshold for ``approach.lost_contact_time`` means contact is
     lost: back to ``approach`` (force and vision readings unused meanwhile).
+    Back to a contour the model has followed, the approach closes the model's
+    gap faster (:meth:`approach_rate`).
     """
 
     def __init__(self, task: ContourFollowingTask):
@@ -37,6 +39,11 @@ class ContourPhases:
         self.contact_force = float(p["approach"]["contact_force"])
         self.K = float(p["stiffness"])
         self.lost_contact_time = float(p["approach"].get("lost_contact_time", 0.2))
+        self.return_speed = float(p["approach"].get("return_speed", self.approach_speed))
+        self.return_margin = float(p["approach"].get("return_margin", 0.0))
+        self.return_gain = float(p["gains"]["y3"])
+        #: the task holds the probe (a force limit, a silent F/T sensor): y3's rate is not the phases' to set
+        self.held = False
         self.contact_time: float | None = None
         self._low_since: float | None = None
 
@@ -51,6 +58,19 @@ class ContourPhases:
             t.constraint("y3").kind = "eq"
             t.constraint("y3").desired = self.penetration
         t.refresh()
+
+    def approach_rate(self, y3: float) -> float:
+        """The guarded approach's penetration rate [m/s] at the model's penetration ``y3`` [m] (< 0: a gap).
+
+        The first approach, whose model contour is a guess, and the last ``approach.return_margin`` [m] of a
+        gap move at ``approach.speed``. Back to a contour the model has followed (a lost contact), the rest of
+        the gap closes at ``approach.speed + K_p (-y3 - margin)`` (``K_p``: y3's gain), at most
+        ``approach.return_speed`` [m/s].
+        """
+        if self.contact_time is None:
+            return self.approach_speed
+        extra = self.return_gain * max(0.0, -y3 - self.return_margin)
+        return max(self.approach_speed, min(self.return_speed, self.approach_speed + extra))
 
     def step(self, controller, t: float, readings):
         if controller.phase == CONTOUR:
@@ -71,6 +91,8 @@ class ContourPhases:
             return [r for r in readings if not (self._low_since is not None and r.name in ("z1", "z2", "z3"))]
         if controller.phase != APPROACH:
             return readings
+        if not self.held and self.contact_time is not None:
+            self.task.set_desired("y3", self.approach_rate(self.task.output("y3")))
         forces = [r for r in readings if r.name == "z1" and math.isfinite(r.value)]
         if forces and forces[-1].value > self.contact_force:
             f = forces[-1].value

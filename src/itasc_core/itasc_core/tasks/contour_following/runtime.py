@@ -338,6 +338,7 @@ class ContourFollowingRuntime(TaskRuntime):
         hold = (d.contour_hold, d.retreat)
         if hold != (self.contour_hold, self._retreat):
             self.contour_hold, self._retreat = hold
+            ctl.phases.held = self.contour_hold
             if self.contour_hold:
                 task.constraint("y2").desired = 0.0
                 task.constraint("y3").kind = "vel"
