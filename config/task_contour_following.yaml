@@ -93,6 +93,6 @@ contour_following:
     # Back to a contour the model has followed (a lost contact): the model's gap less return_margin [m]
     # (about the calibration error robot 1's turns carry into the model) closes at up to return_speed [m/s].
     return_speed: 0.05
-    return_margin: 0.02
+    return_margin: 0.01
   person_timeout: 0.5    # s without a tracker estimate: loops b and c are switched off
   laser_timeout: 0.2     # s without a laser reading: loop d's coordinates are held (at 0 before the first)

@@ -216,14 +216,14 @@ def test_a_walker_coming_up_fast_neither_breaks_the_contact_nor_comes_too_close(
 def test_a_lost_contact_comes_back_at_the_return_speed_without_a_force_overshoot():
     """A push (robot 2's joints, uncommanded, 0.08 m/s for 1 s) takes the probe about 70 mm off the contour and
     the contact is lost. The guarded approach back closes the model's gap at up to ``approach.return_speed``
-    and only its last ``return_margin`` at ``approach.speed``: the contact is back within 7 s of the loss
-    (the 5 mm/s approach alone took 13.8 s), and the true force does not overshoot the desired 30 N by more
+    and only its last ``return_margin`` at ``approach.speed``: the contact is back within 5 s of the loss
+    (4.2 s; the 5 mm/s approach alone took 13.8 s), and the true force does not overshoot the desired 30 N by more
     than 10 % when it arrives."""
     log = closed_loop.run(closed_loop.standing(0.9, -2.5), duration=14.0, push=(6.0, 7.0, 0.08))
     t, contact = log["t"], log["contact"]
     lost = t[(t > 6.0) & ~contact]
     assert len(lost), "the push did not take the probe off the contour"
     back = t[(t > lost[0]) & contact]
-    assert len(back) and back[0] - lost[0] < 7.0
+    assert len(back) and back[0] - lost[0] < 5.0
     desired = float(cf.build().params["force"])
     assert log["force"][t >= back[0]].max() < 1.1 * desired
