@@ -22,6 +22,7 @@ from itasc_core.description.cell import (
     load_cell_config,
     nominal_posture,
 )
+from itasc_sim_bridge.workpiece import Workpiece
 
 ROOT = Path(__file__).resolve().parents[2]
 SIM = [str(Path(sys.executable).parent / "itasc-sim-bridge")]
@@ -202,10 +203,13 @@ def test_every_contract_topic_at_its_rate_in_sim_time(launch, graph):
     assert float(values["rate_hz.joint_states"]) == pytest.approx(250.0)
     assert float(values["rate_hz.camera2/image"]) == pytest.approx(10.0)
 
-    # latched topics reach a late subscriber; the description is the NOMINAL cell
+    # latched topics reach a late subscriber; the description is the NOMINAL cell with the plate robot 1
+    # carries (its bounding cylinder, collision only)
     wait_for(lambda: graph.get("/robot_description") and graph.get("/sim/ground_truth/contour"), 10.0,
              what="latched topics")
-    assert graph.get("/robot_description")[0].data == build_cell_urdf(load_cell_config())
+    plate = Workpiece.from_yaml(ROOT / "config" / "workpiece.yaml").bounding_cylinder()
+    assert graph.get("/robot_description")[0].data == build_cell_urdf(load_cell_config(),
+                                                                      carried={"workpiece": plate})
     path = graph.get("/sim/ground_truth/contour")[0]
     assert path.header.frame_id == "workpiece"
     xy = np.array([[p.pose.position.x, p.pose.position.y] for p in path.poses])
