@@ -28,6 +28,9 @@ people_tracker:
     clutter_density: 0.02
     # a confirmed track coasts this long [s] without detection while occluded
     max_coast: 3.0
+    # a track missed while visible may have stopped walking: its motion is kept with probability
+    # exp(-dt / stop_time) per scan [s] (0: always)
+    stop_time: 0.3
     # expected spread of one person's leg points [m] (VBC Wishart prior)
     person_std: 0.12
     # a foreground return with no other within this [m] is a spurious one (dust, mixed pixel,

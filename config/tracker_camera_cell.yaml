@@ -23,6 +23,9 @@ people_tracker:
     detection_probability: 0.9
     clutter_density: 0.02
     max_coast: 3.0
+    # a track missed while visible may have stopped walking: its motion is kept with probability
+    # exp(-dt / stop_time) per scan [s] (0: always)
+    stop_time: 0.3
     person_std: 0.12
     # no circles: the pedestal stands behind the scanner, outside its 180 deg field of view, and at the
     # task's postures the arm stays far above the scan plane

@@ -353,6 +353,38 @@ def test_a_track_that_walks_into_an_ignore_region_ends_and_is_not_reborn_there()
     assert tracked_before
 
 
+
+@pytest.mark.parametrize("method", ["jpdaf", "sjpdaf"])
+def test_a_track_that_loses_its_walker_in_view_slows_down_instead_of_walking_on(method):
+    """A walker at 1.5 m/s vanishes in the open (as a track does that loses its legs to a duplicate when
+    the walker stops). Missed while visible, the track mixes in a stop each scan (``stop_time``): until
+    it is dropped it stays within about ``1.5 m/s x stop_time`` of where it lost him and reports his
+    speed times ``exp(-dt / stop_time)``. Coasting on at 1.5 m/s (``stop_time = 0``) it goes 0.9 m further towards whatever is there."""
+    scene = room()
+    stop = 6.0
+    scene.walkers = [Walker([(2.0, -3.5), (2.0, 3.5)], speed=1.5, start=1.5, stop=stop)]
+    times, R, angles, truth = simulate(scene, duration=stop + 1.0)
+    lost_at = np.array(scene.walkers[0].position(stop)[0])
+    ran_on = {}
+    for stop_time in (0.3, 0.0):
+        trk = PeopleTracker(TrackerConfig(method=method, stop_time=stop_time))
+        far, speed = 0.0, []
+        for k, t in enumerate(times):
+            out = _step(trk, t, R[k], angles)
+            if t > stop and out.tracks:
+                (tr,) = out.tracks
+                far = max(far, float(np.linalg.norm(tr.position - lost_at)))
+                speed.append((t - stop, float(np.linalg.norm(tr.velocity))))
+            elif t <= stop:
+                assert len(out.tracks) == 1 or t < stop - 2.0
+        ran_on[stop_time] = far
+        if stop_time > 0.0:
+            assert far < 1.5 * 1.5 * stop_time
+            # the walker's speed times the chance he still walks, within the filter's own spread
+            assert all(v < 1.5 * np.exp(-dt / stop_time) + 0.15 for dt, v in speed)
+    assert ran_on[0.0] > 0.8
+
+
 # --------------------------------------------------------------------------- spurious returns
 def _with_spurious_returns(R: np.ndarray, rate: float, seed: int, range_max: float) -> np.ndarray:
     """``rate`` isolated false returns a scan (Poisson), on uniform beams, in front of what each beam hits."""

@@ -48,6 +48,17 @@ class KalmanBank:
         for kf in self.filters.values():
             kf.predict(F=F, Q=Q)
 
+    def may_have_stopped(self, track_id: int, keep: float) -> None:
+        """Mix the track's motion with a stop: with probability ``keep`` the person walks on, else stands.
+
+        The velocity's mean becomes ``keep v`` and its covariance ``P_vv + keep (1 - keep) v v^T`` (the two
+        hypotheses' moments, each with the filter's ``P``).
+        """
+        kf = self.filters[track_id]
+        v = kf.x[2:].copy()
+        kf.x[2:] = keep * v
+        kf.P[2:, 2:] += keep * (1.0 - keep) * np.outer(v, v)
+
     def mean_cov(self, track_id: int) -> tuple[np.ndarray, np.ndarray]:
         kf = self.filters[track_id]
         return kf.x.copy(), kf.P.copy()

@@ -66,6 +66,8 @@ PARAMETERS: dict[str, tuple[object, str, str]] = {
     "detection_probability": (TrackerConfig.detection_probability, "probability", "P_D of a visible person"),
     "clutter_density": (TrackerConfig.clutter_density, "1/m^2", "false clusters per square metre per scan"),
     "max_coast": (TrackerConfig.max_coast, "s", "a confirmed track coasts this long unseen while occluded"),
+    "stop_time": (TrackerConfig.stop_time, "s", "a track missed while visible may have stopped: its motion is "
+                  "kept with probability exp(-dt / stop_time) per scan (0: always)"),
     "person_std": (VBCConfig.person_std, "m", "expected spread of one person's leg points (clustering prior)"),
     "isolation_radius": (TrackerConfig.isolation_radius, "m", "a foreground return with no other within this "
                          "is spurious, not a leg"),
@@ -80,7 +82,7 @@ BOUNDS: dict[str, tuple] = {
     "reference_timeout": NON_NEGATIVE, "n_particles": COUNT, "background_threshold": UNIT_INTERVAL,
     "startup_scans": (0, COUNT[1]), "adaptation_time": POSITIVE, "process_noise": NON_NEGATIVE,
     "measurement_std": POSITIVE, "detection_probability": UNIT_INTERVAL, "clutter_density": NON_NEGATIVE,
-    "max_coast": NON_NEGATIVE, "person_std": POSITIVE, "isolation_radius": NON_NEGATIVE,
+    "max_coast": NON_NEGATIVE, "stop_time": NON_NEGATIVE, "person_std": POSITIVE, "isolation_radius": NON_NEGATIVE,
     "robot_mask_margin": NON_NEGATIVE, "max_stamp_ahead": NON_NEGATIVE,
 }
 #: the parameters the node acts on while it runs (the others are read at start-up: a change is refused)
@@ -162,6 +164,7 @@ def _make_node():
                 detection_probability=float(g("detection_probability")),
                 clutter_density=float(g("clutter_density")),
                 max_coast=float(g("max_coast")),
+                stop_time=float(g("stop_time")),
                 isolation_radius=float(g("isolation_radius")),
                 n_particles=int(g("n_particles")),
                 background=BackgroundConfig(

@@ -67,6 +67,11 @@ class ParticleBank:
             p[:, :2] += l11 * e[:, :, 0]
             p[:, 2:] += l21 * e[:, :, 0] + l22 * e[:, :, 1]
 
+    def may_have_stopped(self, track_id: int, keep: float) -> None:
+        """With probability ``1 - keep`` each particle's person stands: its velocity is set to zero."""
+        p = self.particles[track_id]
+        p[self.rng.random(self.n) >= keep, 2:] = 0.0
+
     def mean_cov(self, track_id: int) -> tuple[np.ndarray, np.ndarray]:
         p, w = self.particles[track_id], self.weights[track_id]
         m = w @ p

@@ -34,6 +34,7 @@ scan as arrays with its stamp and returns a :class:`TrackerOutput`. Steps:
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
@@ -68,6 +69,10 @@ class TrackerConfig:
     confirm_hits, confirm_min_travel: detections [scans] and distance walked [m] to confirm a track.
     tentative_max_misses: consecutive misses [scans] that end a tentative track.
     delete_visible_miss: time unseen while visible that ends a confirmed track [s].
+    stop_time: a track missed while visible may have stopped walking: each such scan keeps its motion
+        with probability ``exp(-dt / stop_time)`` and mixes in a stop (0: never) [s]. A walker whose
+        track loses his legs has usually changed his motion, and a track coasting on at walking speed
+        towards a robot makes it retreat from nobody.
     max_coast: time unseen (occluded) that ends a confirmed track [s].
     delete_gone: time unseen that ends a track predicted outside the field of view or behind a wall [s].
     max_position_std: a track whose position std exceeds this is ended [m].
@@ -103,6 +108,7 @@ class TrackerConfig:
     confirm_min_travel: float = 0.2
     tentative_max_misses: int = 3
     delete_visible_miss: float = 0.6
+    stop_time: float = 0.3
     max_coast: float = 3.0
     delete_gone: float = 0.2
     max_position_std: float = 1.0
@@ -433,6 +439,8 @@ class PeopleTracker:
                 tr.misses += 1
                 if pd[i] >= 0.5 * c.detection_probability:
                     tr.visible_miss += dt
+                    if c.stop_time > 0.0:
+                        self.bank.may_have_stopped(tid, math.exp(-dt / c.stop_time))
             if not tr.confirmed:
                 if tr.misses > c.tentative_max_misses:
                     self._drop(tid, removed)
