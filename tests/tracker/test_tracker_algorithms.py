@@ -359,7 +359,8 @@ def test_a_track_that_loses_its_walker_in_view_slows_down_instead_of_walking_on(
     """A walker at 1.5 m/s vanishes in the open (as a track does that loses its legs to a duplicate when
     the walker stops). Missed while visible, the track mixes in a stop each scan (``stop_time``): until
     it is dropped it stays within about ``1.5 m/s x stop_time`` of where it lost him and reports his
-    speed times ``exp(-dt / stop_time)``. Coasting on at 1.5 m/s (``stop_time = 0``) it goes 0.9 m further towards whatever is there."""
+    speed times ``exp(-dt / stop_time)``. Coasting on at 1.5 m/s (``stop_time = 0``) it goes 0.9 m
+    further towards whatever is there."""
     scene = room()
     stop = 6.0
     scene.walkers = [Walker([(2.0, -3.5), (2.0, 3.5)], speed=1.5, start=1.5, stop=stop)]
