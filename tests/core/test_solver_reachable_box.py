@@ -9,6 +9,7 @@ run: such boxes made the release step fail (matmul on a 0-d operand).
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from itasc_core.control.drive_limits import DriveLimits
 from itasc_core.control.solver import Level, PrioritySolver
@@ -155,8 +156,6 @@ def test_the_drive_limits_solve_from_the_present_velocity_when_asked() -> None:
     """Two joints moving together at 0.5 rad/s, one level asking only that they move together: solved
     from the present velocity they keep it (no acceleration), solved from rest the free direction brakes
     at the drives' limit (the box's edge towards rest); a bad value is refused naming the parameter."""
-    import pytest
-
     level = Level.equality(np.array([[1.0, -1.0]]), [0.0])
     accel = np.array([2.0, 2.0])  # rad/s^2: 0.008 rad/s in a 4 ms period
     limits = {sf: DriveLimits(np.full(2, -3.0), np.full(2, 3.0), np.full(2, 2.0), accel, solve_from=sf)
@@ -175,7 +174,6 @@ def test_the_drive_limits_from_the_solver_nodes_parameters() -> None:
     """``config/solver.yaml``'s parameters give the node's limits: the commanded share of the drives'
     acceleration, the solve's start and the box switch; all-zero limits give no acceleration box, and a
     bad value is refused naming its parameter."""
-    import pytest
     import yaml
 
     prm = yaml.safe_load((cell.find_config_dir() / "solver.yaml").read_text())["solver"]["ros__parameters"]
@@ -196,8 +194,6 @@ def test_a_top_level_the_box_cannot_hold_keeps_its_equalities_first_while_a_cont
     brought as close to its target as the box allows (``q1 - q2 = -0.03``) and the retreat takes what that
     leaves; without it one least squares over both rows keeps the arms further apart for a little more
     retreat. Either way the step is reported per the task's levels."""
-    import pytest
-
     now = np.array([0.0, 0.05, 0.0])
     top = Level.stack([Level.equality([[1.0, -1.0, 0.0]], [0.0]), Level.inequality([[1.0, 1.0, 1.0]], lower=[5.0])])
     steps = {}

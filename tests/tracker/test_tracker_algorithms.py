@@ -353,7 +353,6 @@ def test_a_track_that_walks_into_an_ignore_region_ends_and_is_not_reborn_there()
     assert tracked_before
 
 
-
 @pytest.mark.parametrize("method", ["jpdaf", "sjpdaf"])
 def test_a_track_that_loses_its_walker_in_view_slows_down_instead_of_walking_on(method):
     """A walker at 1.5 m/s vanishes in the open (as a track does that loses its legs to a duplicate when

@@ -91,7 +91,6 @@ class Scene:
         )
         self._check_calibration()
         self.true_urdf = build_cell_urdf(self.cell_cfg, self.errors)
-        self.nominal_urdf = build_cell_urdf(self.cell_cfg)
         self.joint_names = joint_names(self.cell_cfg)
 
         self._dirty = True
@@ -105,10 +104,10 @@ class Scene:
             self._load_cell()
             if self.has_frame("workpiece"):
                 self._load_workpiece(config_file(prm["workpiece_config"], "workpiece.yaml"))
-                # the published description carries the plate's bounds: robot 1 lowers it through the
-                # people scanner's plane, and the tracker's robot mask must not take it for a person
-                self.nominal_urdf = build_cell_urdf(self.cell_cfg,
-                                                    carried={"workpiece": self.workpiece.bounding_cylinder()})
+            # the published description carries the plate's bounds: robot 1 lowers it through the
+            # people scanner's plane, and the tracker's robot mask must not take it for a person
+            carried = None if self.workpiece is None else {"workpiece": self.workpiece.bounding_cylinder()}
+            self.nominal_urdf = build_cell_urdf(self.cell_cfg, carried=carried)
             self.environment_ids: list[int] = []
             env_path = config_file(prm["environment_config"], "environment.yaml")
             if environment and env_path is not None:
