@@ -217,11 +217,10 @@ def declared_parameters(make_node) -> set[str]:
     return set(parameters_changeable(make_node))
 
 
-def parameters_changeable(make_node) -> dict[str, bool]:
-    """The ROS parameters the node ``make_node()`` declares, besides ROS's own (``use_sim_time``,
-    ``qos_overrides.*``), each with whether the running node takes a change of it (set again to its own
-    value: a read-at-start-up parameter is refused). The node is made in a context of its own and destroyed
-    again (with its ``scene.close()``, if it has one)."""
+@contextlib.contextmanager
+def node_in_own_context(make_node) -> Iterator:
+    """The node ``make_node()`` makes, in a ROS context of its own, not spun; destroyed again (with its
+    ``scene.close()``, if it has one) and the context shut down on leaving."""
     import rclpy
     import rclpy.node
 
@@ -232,9 +231,8 @@ def parameters_changeable(make_node) -> dict[str, bool]:
     try:
         rclpy.node.Node.__init__ = lambda self, name, **kw: init(self, name, context=context, **kw)
         node = make_node()
-        ros_own = {"use_sim_time", "start_type_description_service"}
-        names = [n for n in node._parameters if n not in ros_own and not n.startswith("qos_overrides.")]
-        return {n: node.set_parameters([node.get_parameter(n)])[0].successful for n in names}
+        rclpy.node.Node.__init__ = init
+        yield node
     finally:
         rclpy.node.Node.__init__ = init
         if node is not None:
@@ -243,6 +241,16 @@ def parameters_changeable(make_node) -> dict[str, bool]:
                 scene.close()
             node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def parameters_changeable(make_node) -> dict[str, bool]:
+    """The ROS parameters the node ``make_node()`` declares, besides ROS's own (``use_sim_time``,
+    ``qos_overrides.*``), each with whether the running node takes a change of it (set again to its own
+    value: a read-at-start-up parameter is refused). The node is made in a context of its own."""
+    with node_in_own_context(make_node) as node:
+        ros_own = {"use_sim_time", "start_type_description_service"}
+        names = [n for n in node._parameters if n not in ros_own and not n.startswith("qos_overrides.")]
+        return {n: node.set_parameters([node.get_parameter(n)])[0].successful for n in names}
 
 
 def help_line_of(help_text: str, name: str) -> str | None:

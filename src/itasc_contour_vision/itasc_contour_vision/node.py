@@ -217,6 +217,8 @@ def _make_node():
             self._camera: CameraModel | None = None
             self.estimator: ContourEstimator | None = None
             self._contact = False
+            # when contact came [s]: an image taken before it is still a frame seen while idle
+            self._contact_time = -np.inf
             # False: nothing pending; None: initialise from the configured seed; (u, v): from that pixel
             self._pending_init: tuple[float, float] | None | bool = False
             self.stats = dict(received=0, processed=0, dropped=0, published=0, bad_images=0, reinit=0)
@@ -286,6 +288,7 @@ def _make_node():
             if value and not self._contact:
                 self.get_logger().info("contact established: initialising the contour on the next image")
                 self._pending_init = None  # initialise from the configured seed
+                self._contact_time = self.get_clock().now().nanoseconds * 1e-9
             elif not value and self._contact:
                 self.get_logger().info("contact lost: contour estimate stopped")
                 self._pending_init = False
@@ -370,8 +373,13 @@ def _make_node():
             est = self.estimator
             t0 = time.perf_counter()
             estimate: ContourEstimate | None = None
+            taken = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             try:
-                if self._pending_init is not False:
+                if self._pending_init is None and not est.initialised and taken < self._contact_time:
+                    # taken before contact but looked at after it (a busy executor): the motion cue's
+                    # reference, so that live and replay initialise on the same image
+                    est.observe(image)
+                elif self._pending_init is not False:
                     seed = self._pending_init
                     self._pending_init = False
                     self._idle_frames = 0
