@@ -180,7 +180,8 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
     Returns per period: time ``t`` [s], the true contact force ``force`` [N] (K x penetration, 0 without
     contact), ``distance`` [m] of robot 1's flange from the person, ``lost`` (the tracker fallback in
     force), ``command`` [rad/s], ``camera_offset`` [m] (the true head's horizontal offset from camera 1's
-    optical axis at its distance) and ``demoted`` (camera pointing below the contact).
+    optical axis at its distance), ``demoted`` (camera pointing below the contact), ``contact`` (the task's
+    phase says so) and ``flange`` [m] (robot 1's flange, world x, y).
     """
     from solver import node_parameters
 
@@ -202,7 +203,7 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
     reach = np.asarray(ACCELERATION_LIMITS) * 0.001  # the drives' change in one 1 ms step
     sensor_model = RobotScene.from_cell()
     q, qdot = cell.nominal_posture(), np.zeros(12)
-    keys = ("t", "force", "distance", "lost", "command", "camera_offset", "demoted", "contact")
+    keys = ("t", "force", "distance", "lost", "command", "camera_offset", "demoted", "contact", "flange")
     log: dict[str, list] = {k: [] for k in keys}
     every = max(1, int(round(tracker_period / period)))
     for k in range(int(round(duration / period))):
@@ -232,7 +233,9 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
         pos, _ = person(t)
         log["t"].append(t)
         log["force"].append(K * max(g["penetration"], 0.0))
-        log["distance"].append(float(np.hypot(*(true.scene.pose("robot1_tool0")[:2, 3] - pos))))
+        flange = true.scene.pose("robot1_tool0")[:2, 3]
+        log["distance"].append(float(np.hypot(*(flange - pos))))
+        log["flange"].append(flange.copy())
         log["lost"].append(rt.person_lost)
         log["command"].append(command)
         log["camera_offset"].append(abs(head[0]) if head[2] > 0.0 else math.inf)
