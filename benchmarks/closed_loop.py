@@ -18,7 +18,8 @@ Per case (a person standing at one place, or walking to and fro) it prints the c
 acceleration (``command_reversal_share``, ``command_acceleration_rms_rad_s2`` as the experiments' report
 computes them), the true force's RMS error, robot 1's least flange distance from the person, camera 1's
 horizontal offset of the true head from its optical axis (RMS, at the head's distance) and the share of
-the steps with camera pointing demoted, from 4 s on. The last line is JSON with every case's figures.
+the steps with camera pointing demoted, from 4 s on, and how far robot 1's flange got from its first place
+over the whole case (drift). The last line is JSON with every case's figures.
 """
 
 from __future__ import annotations
@@ -263,14 +264,43 @@ def to_and_fro(x: float, y: float, dy: float = 1.2, speed: float = 0.3) -> Calla
     return person
 
 
-#: the cases: people in front of robot 1, beside it, out of camera 1's reach, walking to and fro, and walking
-#: up to 0.55 m of robot 1's flange (at 0.87, 0) at 1.5 m/s from 3 m away and back, as the held-out cells draw
+def waypoints(path: list[tuple[float, float, float, float]]) -> Callable[[float], tuple[np.ndarray, np.ndarray]]:
+    """A person walking from point to point, again and again: ``path`` holds ``(x, y, speed, pause)`` [m, m,
+    m/s, s], each point reached at its ``speed`` from the one before (the last leads back to the first) and
+    left after its ``pause``."""
+    legs = []  # (start time, duration, from, to): walking legs and pauses
+    t = 0.0
+    for i, (x, y, _, pause) in enumerate(path):
+        a = np.array([x, y])
+        legs.append((t, pause, a, a))
+        t += pause
+        nx, ny, speed, _ = path[(i + 1) % len(path)]
+        b = np.array([nx, ny])
+        d = float(np.linalg.norm(b - a)) / speed
+        legs.append((t, d, a, b))
+        t += d
+    total = t
+
+    def person(t: float) -> tuple[np.ndarray, np.ndarray]:
+        t = t % total
+        for t0, d, a, b in legs:
+            if t < t0 + d:
+                f = (t - t0) / d if d > 0 else 0.0
+                return a + f * (b - a), (b - a) / d if d > 0 else np.zeros(2)
+        return legs[-1][3], np.zeros(2)
+    return person
+
+
+#: the cases: people in front of robot 1, beside it, out of camera 1's reach, walking to and fro, walking
+#: up to 0.55 m of robot 1's flange (at 0.87, 0) at 1.5 m/s from 3 m away and back, as the held-out cells draw,
+#: and walking up to 0.47 m of it at 1.1 m/s to stand there 5.6 s, then away, again and again (a tuning cell's)
 CASES: dict[str, Callable[[float], tuple[np.ndarray, np.ndarray]]] = {
     "front": standing(1.2, -1.0),
     "left": standing(0.4, -0.9),
     "far": standing(3.0, -2.5),
     "walking": to_and_fro(1.2, -1.0),
     "walk_up": to_and_fro(0.87, -3.0, dy=2.45, speed=1.5),
+    "walk_up_and_stay": waypoints([(1.9, -2.4, 0.8, 0.7), (0.71, -0.44, 1.13, 5.6), (1.25, -1.1, 1.32, 3.7)]),
 }
 #: figures from this time [s] on (the approach and the first contact before it)
 SETTLED = 4.0
@@ -285,7 +315,8 @@ def figures(log: dict[str, np.ndarray], period: float = 0.004) -> dict[str, floa
             "force_rms_error_N": float(np.sqrt(np.mean((log["force"][keep] - 30.0) ** 2))),
             "min_distance_m": float(log["distance"][keep].min()),
             "camera1_offset_rms_m": float(np.sqrt(np.mean(log["camera_offset"][keep] ** 2))),
-            "camera_demoted_share": float(np.mean(log["demoted"][keep]))}
+            "camera_demoted_share": float(np.mean(log["demoted"][keep])),
+            "flange_drift_m": float(np.linalg.norm(log["flange"] - log["flange"][0], axis=1).max())}
 
 
 def main() -> None:
@@ -313,13 +344,14 @@ def main() -> None:
     except ValueError as e:
         raise SystemExit(f"closed_loop.py: {e}") from None
     out = {}
-    print(f"{'case':10s} {'reversals':>9s} {'accel.':>7s} {'force':>6s} {'min d':>6s} {'camera':>7s} {'demoted':>7s}")
-    print(f"{'':10s} {'[%]':>9s} {'[r/s2]':>7s} {'[N]':>6s} {'[m]':>6s} {'[m]':>7s} {'[%]':>7s}")
+    print(f"{'case':16s} {'reversals':>9s} {'accel.':>7s} {'force':>6s} {'min d':>6s} {'camera':>7s} {'demoted':>7s} "
+          f"{'drift':>6s}")
+    print(f"{'':16s} {'[%]':>9s} {'[r/s2]':>7s} {'[N]':>6s} {'[m]':>6s} {'[m]':>7s} {'[%]':>7s} {'[m]':>6s}")
     for name in names:
         f = out[name] = figures(run(CASES[name], duration=args.duration, drive=drive))
-        print(f"{name:10s} {100 * f['command_reversal_share']:9.1f} {f['command_acceleration_rms_rad_s2']:7.2f} "
+        print(f"{name:16s} {100 * f['command_reversal_share']:9.1f} {f['command_acceleration_rms_rad_s2']:7.2f} "
               f"{f['force_rms_error_N']:6.2f} {f['min_distance_m']:6.3f} {f['camera1_offset_rms_m']:7.3f} "
-              f"{100 * f['camera_demoted_share']:7.1f}", flush=True)
+              f"{100 * f['camera_demoted_share']:7.1f} {f['flange_drift_m']:6.2f}", flush=True)
     print(json.dumps({"duration_s": args.duration, "cases": out}))
 
 
