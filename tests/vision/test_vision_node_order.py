@@ -1,13 +1,12 @@
-"""The contour estimator node initialises on the first image taken after contact, however late it looks at
-the images: the same images and contact give the same first estimate whether the executor took the image
-before contact before or after the contact itself (live and replay differ only in such timing).
+"""The contour estimator node initialises on the first image received after contact, however late it looks
+at the images: the same images and contact give the same first estimate whether the executor looked at the
+image received before contact before or after the contact itself (live and replay differ only in such
+timing). The images are stamped by a clock of their own (a camera's), not the node's.
 
 The node is made in this process and its callbacks are called directly, in the two orders.
 """
 
 from __future__ import annotations
-
-import time
 
 import numpy as np
 import pytest
@@ -43,8 +42,8 @@ def _info(stamp: float):
 
 
 def _first_estimate(contact_before_looking: bool) -> tuple[float, tuple[float, float, float]]:
-    """Image A is looked at before contact; image B is taken before contact and looked at before it
-    (``contact_before_looking`` false) or after it; image C is taken after contact. Returns the first
+    """Image A is looked at before contact; image B is received before contact and looked at before it
+    (``contact_before_looking`` false) or after it; image C is received after contact. Returns the first
     published estimate's image stamp [s] and (angle, curvature, confidence)."""
     from std_msgs.msg import Bool
 
@@ -54,7 +53,7 @@ def _first_estimate(contact_before_looking: bool) -> tuple[float, tuple[float, f
         out = []
         node._publish = lambda msg, _image, e: out.append(
             (msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, (e.angle, e.curvature, e.confidence)))
-        t = time.time() - 1.0
+        t = 100.0  # the camera's clock, far behind the node's
         node._on_info(_info(t))
         node._on_image(_image(0.0, t))
         node._process()
@@ -63,8 +62,8 @@ def _first_estimate(contact_before_looking: bool) -> tuple[float, tuple[float, f
             node._process()
         node._on_contact(Bool(data=True))
         node._process()
-        assert not out, "initialised on an image taken before contact"
-        later = time.time()
+        assert not out, "initialised on an image received before contact"
+        later = t + 0.2
         node._on_image(_image(8.0, later))
         node._process()
         assert node.estimator.initialised, node._last_error
