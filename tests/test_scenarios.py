@@ -106,10 +106,12 @@ def test_the_rows_flag_every_figure_that_misses_its_goal() -> None:
 @pytest.mark.slow
 def test_two_short_seeds_run_end_to_end(tmp_path: Path, ros_env: dict[str, str]) -> None:
     """Seeds 1 and 2, 15 s each (the approach, the first 8 s of following, and the first person's walk up to
-    robot 1, there from 6.6-6.8 s), a solver parameter set through ``--solver`` (to its default value): every
-    run ends with its figures, and robot 1 keeps the minimum distance from the people drawn to walk up to it."""
+    robot 1, there from 6.6-6.8 s), a solver parameter set through ``--solver`` (to its default value), both at
+    once (``--jobs 2``: this test's domain and the next): every run ends with its figures, and robot 1 keeps
+    the minimum distance from the people drawn to walk up to it."""
     out = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "scenarios.py"), "--seeds", "2", "--first", "1",
                           "--duration", "15", "--output", str(tmp_path), "--domain", ros_env["ROS_DOMAIN_ID"],
+                          "--jobs", "2",
                           "--solver", "joint_limit_margin=0.02"],
                          env=ros_env, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
