@@ -36,12 +36,14 @@ contour_following:
     y9: 0.3
     y10: 0.5
   # Inequalities: the deceleration [unit/s^2] the robots can keep the bound with. y7 >= 0.7 m is then
-  # approached no faster than sqrt(2 a (y7 - 0.7)) as well as K_p (y7 - 0.7): robot 1 starts to retreat
-  # from a person walking up while it can still reach the person's speed. With the linear feedback alone
-  # a person at 0.5 m/s would ask robot 1 for K_p x 0.5 = 1 m/s^2 when the bound begins to bind, more
-  # than robot 1's flange reaches with robot 2 following it.
+  # approached no faster than sqrt(2 a (y7 - 0.7)) as well as K_p (y7 - 0.7). A person walking up at v
+  # makes robot 1 retreat from v^2 / 2a beyond the bound: with a well below what the drives reach (robot
+  # 2's joints, about 2 m/s^2 at the flange) every walk-up started a retreat metres away, and nothing
+  # brings robot 1 back, so it ratcheted away from its place until robot 2 lost the contour. At 3 m/s^2
+  # the damper binds only for approaches faster than about 3 m/s and K_p's v / K_p sets the retreat's
+  # start (chosen on tuning seeds 201-204, docs/results.md).
   deceleration:
-    y7: 0.3
+    y7: 3.0
   # W_y diagonal. Experiment 2 sets y7..y10 (loops b and c) to 0.
   weights:
     y1: 1.0

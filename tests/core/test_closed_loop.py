@@ -213,6 +213,23 @@ def test_a_walker_coming_up_fast_neither_breaks_the_contact_nor_comes_too_close(
 
 
 @pytest.mark.slow
+def test_robot_1_does_not_ratchet_away_from_a_walker_who_comes_back_to_where_he_stood():
+    """``benchmarks/closed_loop.py``'s ``walk_up_and_stay``: a person walks up at 1.1 m/s to 0.47 m of robot 1's
+    flange, stands there 5.6 s, walks away and comes back to the same place (tuning seed 201's walker). Robot
+    1 retreats from him, and nothing but the posture rows brings it back: each walk-up that starts the
+    retreat early takes it further from its place, until robot 2 can no longer follow the contour. When he
+    stands there the second time, robot 1 keeps within 0.3 m of the 0.7 m bound, never comes nearer than
+    0.68 m, and the contact is never lost."""
+    log = closed_loop.run(closed_loop.CASES["walk_up_and_stay"], duration=23.0)
+    t, distance = log["t"], log["distance"]
+    second_stand = (t >= 17.3) & (t < 22.8)
+    assert distance[second_stand].min() <= 1.0
+    after = t >= closed_loop.SETTLED
+    assert distance[after].min() >= 0.68
+    assert log["force"][after].min() > float(cf.build().params["approach"]["contact_force"])
+
+
+@pytest.mark.slow
 def test_a_lost_contact_comes_back_at_the_return_speed_without_a_force_overshoot():
     """A push (robot 2's joints, uncommanded, 0.08 m/s for 1 s) takes the probe about 70 mm off the contour and
     the contact is lost. The guarded approach back closes the model's gap at up to ``approach.return_speed``
