@@ -2,7 +2,8 @@
 
 In: ``/camera2/image_raw`` (rgb8, bgr8; mono8 degraded), ``/camera2/camera_info``,
 ``/itasc/contact`` (latched Bool: initialise on the first image received after
-its rising edge, stop on its falling edge), ``/contour/seed`` (PointStamped, x = u, y = v: initialise there).
+its rising edge, stop on its falling edge), ``/contour/seed`` (PointStamped,
+x = u, y = v: initialise there).
 Out: ``/contour/tangent`` (Vector3Stamped: x angle, y curvature 1/m, z
 confidence; the image's stamp), ``/contour/path`` (the spline in pixels),
 ``/contour/debug_image``, ``/diagnostics``.
