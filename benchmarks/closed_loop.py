@@ -28,6 +28,7 @@ import argparse
 import json
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -264,30 +265,16 @@ def to_and_fro(x: float, y: float, dy: float = 1.2, speed: float = 0.3) -> Calla
     return person
 
 
-def waypoints(path: list[tuple[float, float, float, float]]) -> Callable[[float], tuple[np.ndarray, np.ndarray]]:
-    """A person walking from point to point, again and again: ``path`` holds ``(x, y, speed, pause)`` [m, m,
-    m/s, s], each point reached at its ``speed`` from the one before (the last leads back to the first) and
-    left after its ``pause``."""
-    legs = []  # (start time, duration, from, to): walking legs and pauses
-    t = 0.0
-    for i, (x, y, _, pause) in enumerate(path):
-        a = np.array([x, y])
-        legs.append((t, pause, a, a))
-        t += pause
-        nx, ny, speed, _ = path[(i + 1) % len(path)]
-        b = np.array([nx, ny])
-        d = float(np.linalg.norm(b - a)) / speed
-        legs.append((t, d, a, b))
-        t += d
-    total = t
+def scripted(path: list[dict[str, Any]]) -> Callable[[float], tuple[np.ndarray, np.ndarray]]:
+    """A person walking ``path`` again and again: waypoints as ``config/people/`` gives them (``xy`` [m],
+    ``speed`` [m/s] from the waypoint before, ``pause`` [s]), timed by the sim's own scripted path."""
+    from itasc_sim_bridge.people import PeopleScenario
+
+    walk = PeopleScenario.from_dict({"persons": [{"id": 1, "path": path, "loop": True}]}).persons[0].path
 
     def person(t: float) -> tuple[np.ndarray, np.ndarray]:
-        t = t % total
-        for t0, d, a, b in legs:
-            if t < t0 + d:
-                f = (t - t0) / d if d > 0 else 0.0
-                return a + f * (b - a), (b - a) / d if d > 0 else np.zeros(2)
-        return legs[-1][3], np.zeros(2)
+        xy, heading, speed = walk.state(t)
+        return xy, speed * np.array([math.cos(heading), math.sin(heading)])
     return person
 
 
@@ -300,7 +287,10 @@ CASES: dict[str, Callable[[float], tuple[np.ndarray, np.ndarray]]] = {
     "far": standing(3.0, -2.5),
     "walking": to_and_fro(1.2, -1.0),
     "walk_up": to_and_fro(0.87, -3.0, dy=2.45, speed=1.5),
-    "walk_up_and_stay": waypoints([(1.9, -2.4, 0.8, 0.7), (0.71, -0.44, 1.13, 5.6), (1.25, -1.1, 1.32, 3.7)]),
+    "walk_up_and_stay": scripted([{"xy": [1.9, -2.4], "pause": 0.7},
+                                  {"xy": [0.71, -0.44], "speed": 1.13, "pause": 5.6},
+                                  {"xy": [1.25, -1.1], "speed": 1.32, "pause": 3.7},
+                                  {"xy": [1.9, -2.4], "speed": 0.8}]),
 }
 #: figures from this time [s] on (the approach and the first contact before it)
 SETTLED = 4.0
