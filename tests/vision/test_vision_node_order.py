@@ -11,14 +11,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import node_in_own_context
+from fault_player import stamp_msg
 from vision_synthetic import disc_image
 
 W, H = 320, 240
 
 
 def _stamped(msg, stamp: float):
-    msg.header.stamp.sec = int(stamp)
-    msg.header.stamp.nanosec = int(round((stamp - int(stamp)) * 1e9))
+    msg.header.stamp = stamp_msg(stamp)
     msg.header.frame_id = "camera2_optical_frame"
     return msg
 

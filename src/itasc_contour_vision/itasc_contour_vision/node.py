@@ -218,9 +218,8 @@ def _make_node():
             self._camera: CameraModel | None = None
             self.estimator: ContourEstimator | None = None
             self._contact = False
-            # the stamp [s] of the newest image received when contact came: it and older ones are frames seen
-            # while idle
-            self._before_contact = -np.inf
+            # the image received before contact but not looked at when contact came: a frame seen while idle
+            self._before_contact: Image | None = None
             # False: nothing pending; None: initialise from the configured seed; (u, v): from that pixel
             self._pending_init: tuple[float, float] | None | bool = False
             self.stats = dict(received=0, processed=0, dropped=0, published=0, bad_images=0, reinit=0)
@@ -290,8 +289,7 @@ def _make_node():
             if value and not self._contact:
                 self.get_logger().info("contact established: initialising the contour on the next image")
                 self._pending_init = None  # initialise from the configured seed
-                # the newest image received by now was taken before contact, whatever clock stamps the images
-                self._before_contact = -np.inf if self._last_image_stamp is None else self._last_image_stamp
+                self._before_contact = self._latest
             elif not value and self._contact:
                 self.get_logger().info("contact lost: contour estimate stopped")
                 self._pending_init = False
@@ -376,9 +374,9 @@ def _make_node():
             est = self.estimator
             t0 = time.perf_counter()
             estimate: ContourEstimate | None = None
-            taken = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+            before_contact, self._before_contact = msg is self._before_contact, None
             try:
-                if self._pending_init is None and not est.initialised and taken <= self._before_contact:
+                if before_contact and self._pending_init is None:
                     # received before contact but looked at after it (a busy executor): the motion cue's
                     # reference, so that live and replay initialise on the same image
                     est.observe(image)
