@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from filterpy.common import Q_discrete_white_noise
 from scipy.stats import chi2
 
 from itasc_core.estimation import UncertaintyEKF
+from itasc_core.estimation.ekf import _gate_threshold
 
 
 def _cv_truth_step(x: np.ndarray, dt: float, sigma_a: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -289,3 +293,19 @@ def test_the_sequential_update_gates_the_stack_as_a_whole() -> None:
     np.testing.assert_array_equal(ekf.P, P)
     assert ekf.nis() == pytest.approx(2 * 0.75 * thr1)
     assert ekf.update(y[:1], np.zeros(1), H[:1], r[:1])
+
+
+def test_the_gate_is_the_chi_square_quantile() -> None:
+    """The gate threshold is scipy.stats' chi-square quantile, computed without importing scipy.stats."""
+    for prob in (0.9, 0.99, 0.999, 0.9999):
+        for dof in (1, 2, 3, 6):
+            assert _gate_threshold(prob, dof) == pytest.approx(chi2.ppf(prob, dof), rel=1e-12)
+    assert _gate_threshold(1.0, 2) == np.inf
+
+
+def test_the_solver_node_starts_without_scipy_stats() -> None:
+    """Importing the solver node leaves out filterpy and scipy.stats (about 0.7 s of CPU per start)."""
+    code = ("import sys, itasc_core.nodes.solver_node; "
+            "print(sorted(m for m in sys.modules if m.split('.')[0] == 'filterpy' or m.startswith('scipy.stats')))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

@@ -10,7 +10,7 @@ uncertainty coordinates and their velocities,
 with a constant velocity motion model ``ddot chi_u = 0`` driven by discrete
 white-noise acceleration of standard deviation ``accel_noise`` per coordinate
 (Bar-Shalom, *Estimation with Applications to Tracking and Navigation*, p. 274;
-filterpy's ``Q_discrete_white_noise(2, dt, var, order_by_dim=False)``):
+the model of filterpy's ``Q_discrete_white_noise(2, dt, var, order_by_dim=False)``):
 
 .. math::
 
@@ -31,8 +31,9 @@ were raw measurements. :meth:`UncertaintyEKF.hold` keeps coordinates at a value
 while nothing observes them (loop d without a laser reading, as in the paper).
 
 Attributes are named as in filterpy and the textbook: ``x``, ``P``, and after
-an update ``y`` (innovation), ``S``, ``K``. filterpy supplies the process noise
-model; the predict and update steps are written out here because filterpy's
+an update ``y`` (innovation), ``S``, ``K``. The process noise is written out in
+closed form (importing filterpy pulls in scipy.stats, about 0.7 s of CPU at
+each node's start); the predict and update steps are written out because filterpy's
 ``ExtendedKalmanFilter`` has one fixed measurement size and copies its inputs
 at every call, while here each sensor brings its own size at its own rate and
 a step must cost microseconds: the prediction keeps ``F`` and ``Q`` for the last
@@ -50,9 +51,8 @@ from collections.abc import Sequence
 from functools import lru_cache
 
 import numpy as np
-from filterpy.common import Q_discrete_white_noise
 from scipy.linalg import blas, lapack
-from scipy.stats import chi2
+from scipy.special import gammaincinv
 
 from itasc_core.numeric import is_float_vector
 
@@ -63,8 +63,9 @@ Index = int | str | slice | Sequence[int] | Sequence[str] | np.ndarray
 
 @lru_cache(maxsize=256)
 def _gate_threshold(prob: float, dof: int) -> float:
-    # chi2.ppf costs ~50 us; the (probability, dimension) pairs in a task are few
-    return float(chi2.ppf(prob, dof)) if prob < 1.0 else np.inf
+    # the chi-square quantile, as scipy.stats.chi2.ppf computes it; the (probability, dimension)
+    # pairs in a task are few
+    return float(2.0 * gammaincinv(0.5 * dof, prob)) if prob < 1.0 else np.inf
 
 
 def _as_matrix(value, k: int, what: str) -> np.ndarray:
@@ -119,18 +120,16 @@ class UncertaintyEKF:
         self.P = np.zeros((n, n))
         self._I = np.eye(n)
         self._diag = np.arange(nu)
-        # Q(dt) = dt^4 Q_pp + dt^3 Q_pv + dt^2 Q_vv: filterpy's discrete white-noise model at dt = 1
-        # (state ordered by derivative) split by powers of dt, scaled per coordinate; only the
-        # powers change from one prediction to the next
-        sa_x = np.concatenate([sa, sa])
-        Q1 = Q_discrete_white_noise(2, dt=1.0, var=1.0, block_size=nu, order_by_dim=False) * np.outer(sa_x, sa_x)
+        # Q(dt) = dt^4 Q_pp + dt^3 Q_pv + dt^2 Q_vv: the discrete white-noise model at dt = 1 (state
+        # ordered by derivative) split by powers of dt, scaled per coordinate; only the powers change
+        # from one prediction to the next
         self._Q_pp = np.zeros((n, n))
-        self._Q_pp[:nu, :nu] = Q1[:nu, :nu]
+        self._Q_pp[:nu, :nu] = np.diag(0.25 * self._var_a)
         self._Q_pv = np.zeros((n, n))
-        self._Q_pv[:nu, nu:] = Q1[:nu, nu:]
-        self._Q_pv[nu:, :nu] = Q1[nu:, :nu]
+        self._Q_pv[:nu, nu:] = np.diag(0.5 * self._var_a)
+        self._Q_pv[nu:, :nu] = np.diag(0.5 * self._var_a)
         self._Q_vv = np.zeros((n, n))
-        self._Q_vv[nu:, nu:] = Q1[nu:, nu:]
+        self._Q_vv[nu:, nu:] = np.diag(self._var_a)
         self._q_dt: tuple = (math.nan, None, None, None)  # (dt, F, F^T, Q) of the last prediction
         self.held = np.zeros(nu, dtype=bool)
         self._any_held = False  # held.any(), kept by the methods that change held
