@@ -170,3 +170,20 @@ def test_the_plate_robot_1_carries_through_the_scan_plane_is_masked():
     assert not arms.covers(xy[on_plate], pose[2]).any()
     beside = xy[on_plate].mean(axis=0) + np.array([0.0, -0.5])  # towards the scanner, where people walk
     assert not mask.covers(beside[None], pose[2]).any()
+
+
+def test_skipping_links_far_from_the_scan_plane_keeps_every_distance_within_reach():
+    """``distance(within=...)`` equals the distance to every link wherever that is within reach."""
+    rng = np.random.default_rng(3)
+    checked = 0
+    for q in (_posture(), _posture(LOW_ARM)):
+        mask = _mask(q)
+        xy = rng.uniform([-1.0, -1.5], [3.3, 1.5], size=(4000, 2))
+        for z in np.linspace(0.0, 1.8, 10):
+            full = mask.distance(xy, z)
+            near = full <= 0.2
+            culled = mask.distance(xy, z, within=0.2)
+            np.testing.assert_array_equal(culled[near], full[near])
+            assert (culled[~near] > 0.2).all()
+            checked += int(near.sum())
+    assert checked > 1000

@@ -84,6 +84,13 @@ def collision_shapes(urdf: str) -> tuple[list[Shape], list[str]]:
     return shapes, unsupported
 
 
+def bounding_radius(shape: Shape) -> float:
+    """Radius [m] of the smallest sphere about the shape's origin that holds the shape."""
+    if shape.kind == "cylinder":
+        return float(np.hypot(shape.size[0], shape.size[1]))
+    return float(np.linalg.norm(shape.size))
+
+
 def surface_distance(q: np.ndarray, shape: Shape) -> np.ndarray:
     """Distance [m] from points ``q`` (N x 3, in the shape's frame) to its surface; negative inside."""
     if shape.kind == "sphere":
@@ -121,6 +128,7 @@ class RobotMask:
             bool(ok) and model.frames[model.getFrameId(s.link)].parentJoint == 0
             for s, ok in zip(self.shapes, self._shape_ok, strict=True)
         ], dtype=bool)
+        self._radius = np.array([bounding_radius(s) for s in self.shapes])
         self.known = False
         self._q = self.scene.q.copy()  # the latest joint positions; the kinematics runs when a scan needs them
         self._poses: np.ndarray | None = None  # (S, 4, 4) T_world_shape at the current joints
@@ -154,16 +162,20 @@ class RobotMask:
             self._poses = poses
         return self._poses
 
-    def distance(self, points_xy: np.ndarray, z: float) -> np.ndarray:
+    def distance(self, points_xy: np.ndarray, z: float, within: float = np.inf) -> np.ndarray:
         """Distance [m] from world points ``(x, y, z)`` (``points_xy`` N x 2, ``z`` the scan plane's
-        height) to the nearest known link surface; ``inf`` where no link is known."""
+        height) to the nearest known link surface; ``inf`` where no link is known.
+
+        within: distances up to this [m] are exact; a link whose bounding sphere is farther than that
+            from the scan plane is skipped, so larger distances may come out as ``inf``.
+        """
         pts = np.asarray(points_xy, dtype=float).reshape(-1, 2)
         out = np.full(len(pts), np.inf)
         if len(pts) == 0 or not self.shapes:
             return out
         P = np.column_stack([pts, np.full(len(pts), float(z))])
-        use = self._shape_ok & (self._fixed | self.known)
         poses = self._shape_poses()
+        use = self._shape_ok & (self._fixed | self.known) & (np.abs(poses[:, 2, 3] - z) <= self._radius + within)
         for k in np.flatnonzero(use):
             T = poses[k]
             q = (P - T[:3, 3]) @ T[:3, :3]  # R^T (p - t) for every point
@@ -172,4 +184,4 @@ class RobotMask:
 
     def covers(self, points_xy: np.ndarray, z: float) -> np.ndarray:
         """Boolean mask of the points within ``margin`` of a robot link (see :meth:`distance`)."""
-        return self.distance(points_xy, z) <= self.margin
+        return self.distance(points_xy, z, within=self.margin) <= self.margin
