@@ -173,17 +173,22 @@ def test_the_plate_robot_1_carries_through_the_scan_plane_is_masked():
 
 
 def test_skipping_links_far_from_the_scan_plane_keeps_every_distance_within_reach():
-    """``distance(within=...)`` equals the distance to every link wherever that is within reach."""
+    """``distance(within=...)`` equals the distance to the nearest of all links wherever that is within
+    reach, and is beyond reach elsewhere."""
     rng = np.random.default_rng(3)
     checked = 0
     for q in (_posture(), _posture(LOW_ARM)):
         mask = _mask(q)
-        xy = rng.uniform([-1.0, -1.5], [3.3, 1.5], size=(4000, 2))
-        for z in np.linspace(0.0, 1.8, 10):
-            full = mask.distance(xy, z)
+        poses = mask._shape_poses()
+        # points about each link: the arms' shapes are small and lie far apart
+        xy = (poses[:, None, :2, 3] + rng.normal(0.0, 0.25, size=(len(poses), 400, 2))).reshape(-1, 2)
+        for z in np.linspace(0.0, 1.9, 39):
+            p = np.column_stack([xy, np.full(len(xy), z)])
+            full = np.min([surface_distance((p - T[:3, 3]) @ T[:3, :3], s)
+                           for s, T in zip(mask.shapes, poses, strict=True)], axis=0)
             near = full <= 0.2
             culled = mask.distance(xy, z, within=0.2)
-            np.testing.assert_array_equal(culled[near], full[near])
+            np.testing.assert_allclose(culled[near], full[near], atol=1e-12)
             assert (culled[~near] > 0.2).all()
             checked += int(near.sum())
-    assert checked > 1000
+    assert checked > 10000
