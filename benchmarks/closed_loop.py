@@ -16,10 +16,11 @@ the place to try a change of the drives' limits before a full lockstep run.
 [--solve-from rest|present]``.
 Per case (a person standing at one place, or walking to and fro) it prints the commands' reversal share and
 acceleration (``command_reversal_share``, ``command_acceleration_rms_rad_s2`` as the experiments' report
-computes them), the true force's RMS error, robot 1's least flange distance from the person, camera 1's
-horizontal offset of the true head from its optical axis (RMS, at the head's distance) and the share of
-the steps with camera pointing demoted, from 4 s on, and how far robot 1's flange got from its first place
-over the whole case (drift). The last line is JSON with every case's figures.
+computes them), the true force's RMS error, the true theta's RMS while in contact, robot 1's least flange
+distance from the person, camera 1's horizontal offset of the true head from its optical axis (RMS, at the
+head's distance) and the share of the steps with camera pointing demoted, from 4 s on, and how far robot 1's
+flange got from its first place over the whole case (drift). The last line is JSON with every case's
+figures.
 """
 
 from __future__ import annotations
@@ -205,7 +206,7 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
     reach = np.asarray(ACCELERATION_LIMITS) * 0.001  # the drives' change in one 1 ms step
     sensor_model = RobotScene.from_cell()
     q, qdot = cell.nominal_posture(), np.zeros(12)
-    keys = ("t", "force", "distance", "lost", "command", "camera_offset", "demoted", "contact", "flange")
+    keys = ("t", "force", "theta", "distance", "lost", "command", "camera_offset", "demoted", "contact", "flange")
     log: dict[str, list] = {k: [] for k in keys}
     every = max(1, int(round(tracker_period / period)))
     for k in range(int(round(duration / period))):
@@ -235,6 +236,7 @@ def run(person: Callable[[float], tuple[np.ndarray, np.ndarray]], duration: floa
         pos, _ = person(t)
         log["t"].append(t)
         log["force"].append(K * max(g["penetration"], 0.0))
+        log["theta"].append(g["theta"] if g["penetration"] > 0.0 else math.nan)
         flange = true.scene.pose("robot1_tool0")[:2, 3]
         log["distance"].append(float(np.hypot(*(flange - pos))))
         log["flange"].append(flange.copy())
@@ -303,6 +305,7 @@ def figures(log: dict[str, np.ndarray], period: float = 0.004) -> dict[str, floa
     return {"command_reversal_share": smooth["command_reversal_share"],
             "command_acceleration_rms_rad_s2": smooth["command_acceleration_rms_rad_s2"],
             "force_rms_error_N": float(np.sqrt(np.mean((log["force"][keep] - 30.0) ** 2))),
+            "theta_rms_deg": float(np.degrees(np.sqrt(np.nanmean(log["theta"][keep] ** 2)))),
             "min_distance_m": float(log["distance"][keep].min()),
             "camera1_offset_rms_m": float(np.sqrt(np.mean(log["camera_offset"][keep] ** 2))),
             "camera_demoted_share": float(np.mean(log["demoted"][keep])),
@@ -334,13 +337,15 @@ def main() -> None:
     except ValueError as e:
         raise SystemExit(f"closed_loop.py: {e}") from None
     out = {}
-    print(f"{'case':16s} {'reversals':>9s} {'accel.':>7s} {'force':>6s} {'min d':>6s} {'camera':>7s} {'demoted':>7s} "
-          f"{'drift':>6s}")
-    print(f"{'':16s} {'[%]':>9s} {'[r/s2]':>7s} {'[N]':>6s} {'[m]':>6s} {'[m]':>7s} {'[%]':>7s} {'[m]':>6s}")
+    print(f"{'case':16s} {'reversals':>9s} {'accel.':>7s} {'force':>6s} {'theta':>6s} {'min d':>6s} {'camera':>7s} "
+          f"{'demoted':>7s} {'drift':>6s}")
+    print(f"{'':16s} {'[%]':>9s} {'[r/s2]':>7s} {'[N]':>6s} {'[deg]':>6s} {'[m]':>6s} {'[m]':>7s} {'[%]':>7s} "
+          f"{'[m]':>6s}")
     for name in names:
         f = out[name] = figures(run(CASES[name], duration=args.duration, drive=drive))
         print(f"{name:16s} {100 * f['command_reversal_share']:9.1f} {f['command_acceleration_rms_rad_s2']:7.2f} "
-              f"{f['force_rms_error_N']:6.2f} {f['min_distance_m']:6.3f} {f['camera1_offset_rms_m']:7.3f} "
+              f"{f['force_rms_error_N']:6.2f} {f['theta_rms_deg']:6.2f} {f['min_distance_m']:6.3f} "
+              f"{f['camera1_offset_rms_m']:7.3f} "
               f"{100 * f['camera_demoted_share']:7.1f} {f['flange_drift_m']:6.2f}", flush=True)
     print(json.dumps({"duration_s": args.duration, "cases": out}))
 

@@ -7,6 +7,11 @@ contour_following:
   force: 30.0            # desired contact force [N] (chosen: docs/readings.md)
   stiffness: 5000.0      # K, contact stiffness [N/m]: y3 = force / K = 0.006 m
   friction: 0.02         # Coulomb coefficient probe/workpiece (materials, like K): turns the force direction z2 by atan(mu)
+  # The friction angle atan(mu) is estimated while sliding, from z2 against camera 2's z3 at the same stamps,
+  # starting from `friction`: a random walk (drift) from a prior (prior_std), both on the angle.
+  friction_estimate:
+    prior_std: 0.1       # [rad] about mu 0.1: the coefficient of the materials is rarely known better
+    drift: 0.001         # [rad/sqrt(s)] the coefficient changes slowly along one workpiece
   depth: 0.01            # y1 = z: contact point below the front plane [m] (chosen)
   min_distance: 0.7      # y7 = x_b >= 0.7 m (horizontal, end effector of robot 1 to the closest person)
   head_height: 1.7       # o2c -> f2c: head height above the floor [m]
@@ -66,7 +71,7 @@ contour_following:
   # Measurement noise (standard deviations) per reading.
   noise:
     force: 1.0           # z1 [N]
-    theta_force: 0.05    # z2 [rad] (friction biases it: kept larger than the camera's)
+    theta_force: 0.05    # z2 [rad]
     theta_camera: 0.03   # z3 [rad] at confidence 1
     # z6 [m]: the sensor's noise is 0.5 mm, but the one laser on the poorly calibrated robot 2 sees the plane
     # relative to robot 1's flange through robot 2's base error, which shifts by millimetres as robot 1

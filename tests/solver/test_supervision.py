@@ -179,10 +179,11 @@ def test_camera_pointing_resumes_below_the_contact_when_demoted_and_returns_by_i
 
 
 def test_force_direction_without_the_friction_turn() -> None:
-    """The solver's z2: a contact force with Coulomb friction against the sliding gives back theta."""
+    """The solver's z2: a contact force with Coulomb friction against the sliding gives back theta once the
+    friction angle is removed."""
     import math
 
-    from itasc_core.tasks.contour_following import force_measurements
+    from itasc_core.tasks.contour_following import FrictionAngle, force_measurements
 
     mu, fn = 0.05, 30.0
     for theta in (-0.3, 0.0, 0.2):
@@ -192,10 +193,12 @@ def test_force_direction_without_the_friction_turn() -> None:
         c, s = math.cos(theta), math.sin(theta)
         o2a = np.array([c * f1a[0] + s * f1a[1], -s * f1a[0] + c * f1a[1]])
         probe = np.array([-o2a[0], o2a[1], 0.0])
-        z1, z2 = force_measurements(probe, friction=mu, sliding=1.0)
-        assert z2 == pytest.approx(theta, abs=1e-12)
+        z1, z2 = force_measurements(probe)
+        assert z2 == pytest.approx(theta + math.atan(mu), abs=1e-12)  # as measured
         assert z1 == pytest.approx(fn * math.hypot(1.0, mu))
-        assert force_measurements(probe)[1] == pytest.approx(theta + math.atan(mu), abs=1e-12)  # uncorrected
+        friction = FrictionAngle(mu, prior_std=0.0, drift=0.0, var_force=1e-4)
+        assert friction.correct(0.0, z2, sliding=1.0) == pytest.approx(theta, abs=1e-12)
+        assert friction.correct(0.0, z2, sliding=0.0) == z2  # not sliding: no known turn
 
 
 def test_camera_pointing_drops_a_level_while_the_primaries_do_not_fit_and_comes_back() -> None:
@@ -280,3 +283,32 @@ def test_the_ft_bias_is_kept_in_a_file_and_a_bad_file_is_named(tmp_path) -> None
         path.write_text(text)
         with pytest.raises(ValueError, match="ft_bias.yaml"):
             load_bias(path)
+
+
+def test_the_friction_angle_is_found_from_the_force_direction_against_the_camera() -> None:
+    """z2 turned by atan(0.08) at 250 Hz, z3 unbiased and noisier at 10 Hz, theta moving: the estimate
+    starts at the model's 0.02 and ends within 0.1 deg of atan(0.08); a misread tangent is refused."""
+    import math
+
+    from itasc_core.tasks.contour_following import FrictionAngle
+
+    rng = np.random.default_rng(5)
+    beta = math.atan(0.08)
+    f = FrictionAngle(0.02, prior_std=0.1, drift=0.001, var_force=0.05**2)
+    errors = []
+    for k in range(250 * 60):
+        t = k / 250.0
+        theta = 0.05 * math.sin(0.3 * t)
+        z2 = f.correct(t, theta + beta + rng.normal(0.0, 0.01), sliding=1.0)
+        errors.append(z2 - theta)
+        if k % 25 == 0 and k >= 25:
+            t3 = t - 0.1  # the image's stamp: 100 ms before it arrives
+            assert f.observe(t3, 0.05 * math.sin(0.3 * t3) + rng.normal(0.0, 0.03), 0.03**2)
+    assert abs(f.angle - beta) < math.radians(0.1)
+    assert f.mu == pytest.approx(0.08, abs=0.002)
+    assert abs(np.mean(errors[-250 * 10:])) < math.radians(0.1)  # z2 unbiased once found
+    assert not f.observe(t - 0.1, 1.0, 0.03**2) and f.refused == 1  # 55 deg off: refused
+    assert not f.observe(t + 1.0, 0.0, 0.03**2)  # no F/T reading at that stamp
+    # sliding the other way the turn changes sign
+    g = FrictionAngle(0.08, prior_std=0.0, drift=0.0, var_force=1e-4)
+    assert g.correct(0.0, -beta, sliding=-1.0) == pytest.approx(0.0, abs=1e-12)

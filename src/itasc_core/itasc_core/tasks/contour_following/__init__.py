@@ -32,6 +32,7 @@ from itasc_core.tasks.contour_following.phases import (
     set_camera_level,
 )
 from itasc_core.tasks.contour_following.sensors import (
+    FrictionAngle,
     camera2_rotation,
     camera_theta,
     contact_force,
@@ -41,6 +42,7 @@ from itasc_core.tasks.contour_following.sensors import (
 __all__ = [
     "APPROACH", "CAMERA_DEMOTED_LEVEL", "CAMERA_ROWS", "CONTOUR", "PERSON_CONSTRAINTS", "PLANE", "PRIMARY",
     "SECONDARY_LEVEL", "UNCERTAINTY", "CameraPriority", "ContourFollowingTask", "ContourModel", "ContourPhases",
+    "FrictionAngle",
     "apply_camera_priority", "build", "camera2_rotation", "camera_theta", "contact_force", "force_measurements",
     "load_config", "make_controller", "plane_uncertainty", "set_camera_level",
 ]

@@ -92,7 +92,8 @@ SECONDARY_LEVEL = 2
 _ROWS = {f"y{i}?": NUMBER for i in range(1, 11)}
 #: what config/task_contour_following.yaml holds (:func:`itasc_core.tasks.config.check`)
 SCHEMA = {
-    "speed": NUMBER, "force": NUMBER, "stiffness": NUMBER, "friction?": NUMBER, "depth": NUMBER,
+    "speed": NUMBER, "force": NUMBER, "stiffness": NUMBER, "friction?": NUMBER,
+    "friction_estimate?": {"prior_std": NUMBER, "drift": NUMBER}, "depth": NUMBER,
     "min_distance": NUMBER, "head_height": NUMBER,
     "gains": {**_ROWS, "secondary": NUMBER}, "max_feedback?": _ROWS, "max_rate?": _ROWS, "deceleration?": _ROWS,
     "weights": {**{f"y{i}": NUMBER for i in range(1, 11)}, "secondary": NUMBER_OR_NUMBERS},

@@ -42,6 +42,7 @@ from itasc_core.tasks.contour_following.phases import (
 )
 from itasc_core.tasks.contour_following.safety import Supervisor, SupervisorConfig, distance_bound
 from itasc_core.tasks.contour_following.sensors import (
+    FrictionAngle,
     bias_file,
     camera2_rotation,
     camera_theta,
@@ -185,6 +186,10 @@ class ContourFollowingRuntime(TaskRuntime):
                                                fallback_speed=float(p["fallback_speed"]),
                                                max_inflation=float(p["max_inflation"])), self._min_distance)
         self._camera = CameraPriority(float(p["camera_demote_hold"]))
+        tp = self.task.params
+        fe = tp.get("friction_estimate", {"prior_std": 0.0, "drift": 0.0})  # absent: the model's coefficient
+        self.friction = FrictionAngle(float(tp.get("friction", 0.0)), float(fe["prior_std"]), float(fe["drift"]),
+                                      float(tp["noise"]["theta_force"]) ** 2)
         self._distance_frame = str(p["distance_frame"])
         if self._distance_frame:
             try:
@@ -260,10 +265,7 @@ class ContourFollowingRuntime(TaskRuntime):
             self._tare(at_start=True)
         task, p = self.task, self.params
         contact = contact_force(f, task.scene.pose("ft_sensor")[:3, :3], float(p["probe_mass"]), self.ft_bias)
-        # sliding along +s while following (y2 = speed > 0); held or approaching: no known direction
-        sliding = (float(np.sign(task.constraint("y2").desired))
-                   if self.controller.phase == CONTOUR and not self.contour_hold else 0.0)
-        z1, z2 = force_measurements(contact, float(task.params.get("friction", 0.0)), sliding)
+        z1, z2 = force_measurements(contact)  # z2 as measured: before_step removes the friction turn
         self.sup.ft(stamp, float(np.linalg.norm(contact)))
         step.readings.append(Reading("z1", z1, stamp=stamp))
         if z1 > float(task.params["approach"]["contact_force"]):
@@ -332,6 +334,7 @@ class ContourFollowingRuntime(TaskRuntime):
     def before_step(self, t: float, step: StepInputs) -> None:
         d = self._decision
         task, ctl = self.task, self.controller
+        self._remove_friction_turn(t, step)
         if ctl.drive_limits is not None:
             # while the probe is on the contour, a box that cannot hold the primaries keeps the contact first
             ctl.drive_limits.keep_equalities = ctl.phase == CONTOUR
@@ -422,12 +425,31 @@ class ContourFollowingRuntime(TaskRuntime):
             t, "workpiece", tuple((x, y, angle) for _, x, y, angle in self.task.contour.path)))
         return {"arc_length_m": self.task.contour.s_total, "camera_demoted": self._camera.demoted,
                 "contact": self.contact, "person_fallback": self.person_lost,
-                "person_fallbacks": self.fallbacks, "person_recoveries": self.recoveries}
+                "person_fallbacks": self.fallbacks, "person_recoveries": self.recoveries,
+                "friction_estimate": round(self.friction.mu, 4), "friction_updates": self.friction.updates,
+                "friction_refused": self.friction.refused}
 
     def start(self) -> None:
         self._publish_contact(False)
 
     # ------------------------------------------------------------------ helpers
+    def _remove_friction_turn(self, t: float, step: StepInputs) -> None:
+        """Each ``z2`` less the estimated friction angle, then camera 2's ``z3`` readings update that angle
+        (:class:`FrictionAngle`)."""
+        # sliding along +s while following (y2 = speed > 0); held or approaching: no known direction
+        sliding = (float(np.sign(self.task.constraint("y2").desired))
+                   if self.controller.phase == CONTOUR and not self.contour_hold else 0.0)
+        readings = step.readings
+        for k, r in enumerate(readings):
+            if r.name == "z2":
+                stamp = t if r.stamp is None else r.stamp
+                readings[k] = Reading("z2", self.friction.correct(stamp, r.value, sliding), r.variance, r.stamp)
+        var_camera = float(self.task.params["noise"]["theta_camera"]) ** 2
+        for r in readings:
+            if r.name == "z3":
+                self.friction.observe(t if r.stamp is None else r.stamp, r.value,
+                                      var_camera if r.variance is None else r.variance)
+
     def _publish_contact(self, contact: bool) -> None:
         """``/itasc/contact`` (latched): whether the contact is made (the vision tracks while it is)."""
         self.host.publish("/itasc/contact", bool(contact))
