@@ -250,7 +250,7 @@ def test_a_lost_contact_comes_back_at_the_return_speed_without_a_force_overshoot
 def test_the_friction_angle_is_estimated_so_theta_is_not_turned_by_it():
     """The true cell's friction (``closed_loop.MU``, 0.05) is not the model's 0.02: with the model's
     coefficient theta is 0.5 deg off while sliding. The runtime estimates the angle from z2 against camera 2's
-    z3, and once that has settled theta is within 0.1 deg RMS (0.06 here)."""
+    z3, and once that has settled theta is within 0.1 deg RMS."""
     assert closed_loop.MU != float(cf.build().params["friction"])
     log = closed_loop.run(closed_loop.CASES["front"], duration=20.0)
     late = (log["t"] >= 10.0) & np.isfinite(log["theta"])
