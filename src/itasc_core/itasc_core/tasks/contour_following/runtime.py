@@ -190,6 +190,7 @@ class ContourFollowingRuntime(TaskRuntime):
         fe = tp.get("friction_estimate", {"prior_std": 0.0, "drift": 0.0})  # absent: the model's coefficient
         self.friction = FrictionAngle(float(tp.get("friction", 0.0)), float(fe["prior_std"]), float(fe["drift"]),
                                       float(tp["noise"]["theta_force"]) ** 2)
+        self._var_camera = float(tp["noise"]["theta_camera"]) ** 2  # z3's variance at confidence 1
         self._distance_frame = str(p["distance_frame"])
         if self._distance_frame:
             try:
@@ -444,11 +445,10 @@ class ContourFollowingRuntime(TaskRuntime):
             if r.name == "z2":
                 stamp = t if r.stamp is None else r.stamp
                 readings[k] = Reading("z2", self.friction.correct(stamp, r.value, sliding), r.variance, r.stamp)
-        var_camera = float(self.task.params["noise"]["theta_camera"]) ** 2
-        for r in readings:
+        for r in readings:  # after every z2 of the step is kept: a z3 pairs with the nearest
             if r.name == "z3":
                 self.friction.observe(t if r.stamp is None else r.stamp, r.value,
-                                      var_camera if r.variance is None else r.variance)
+                                      self._var_camera if r.variance is None else r.variance)
 
     def _publish_contact(self, contact: bool) -> None:
         """``/itasc/contact`` (latched): whether the contact is made (the vision tracks while it is)."""
