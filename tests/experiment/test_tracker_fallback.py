@@ -3,7 +3,7 @@
 Real processes over DDS: sim bridge (lockstep, cameras off, ``config/people/walk_up.yaml``: one person walks
 up to about 1 m from robot 1's flange, stands, steps back and walks up again), people tracker, solver and
 recorder. The tracker is SIGKILLed 1 s before the person gets close and again while they walk up the second
-time, and started again 8 s later each time. Judged on the sim's ground truth: robot 1's flange never comes
+time, and started again 5 s later each time. Judged on the sim's ground truth: robot 1's flange never comes
 closer to the person than the minimum distance allows; the true contact force (``/tf`` and the true contour)
 stays 30 +- 10 N from first contact plus settling to the end and the contact is never lost: a retreat robot 2
 cannot follow is no safe fallback. The solver names the fallback and its recovery on ``/diagnostics``, and
@@ -34,14 +34,17 @@ from itasc_core.analysis.bag_reader import read_messages
 from itasc_core.analysis.report import Series, TrueContact
 from itasc_core.tasks.contour_following.safety import SupervisorConfig
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.exclusive]
 MIN_DISTANCE = 0.7  # m, config/task_contour_following.yaml's min_distance
 #: the first kill [s of sim time]: 1 s before the person is there (9.5 s)
 FIRST_KILL = 8.5
 #: the second: while they walk up again (from 20.5 s, there at 24.2 s), at this time or, if the tracker
 #: started again took longer to be back, 1 s after the solver had its person again; at the latest then
 SECOND_KILL = (21.7, 23.5)
-DOWN = 8.0  # s from a kill to the start again
+#: s from a kill to the start again: 4 s of the fallback's growth after the 1 s prediction, and at least
+#: 9 s of sim time (15 s of wall time) for the started tracker's imports, URDF and discovery before the
+#: second kill
+DOWN = 5.0
 DURATION = 36.0  # s of sim time
 RTF = 0.6  # the sim's real-time factor (lockstep too)
 SETTLE = 3.0  # s after first contact: the approach's rise to 30 N done
@@ -144,7 +147,7 @@ def test_the_fallback_keeps_a_continuous_distance_is_named_and_recovers(fallback
     """Both outages: from 1 s after the kill the solver says it falls back, keeping the minimum distance
     grown at fallback_speed since the prediction ended (no jump) up to max_inflation, the bound on y7 it keeps
     never jumps; the fallback lasts until the tracker's restart and ends with its first estimate (the second
-    restart's comes within the run unless starting the tracker takes more than 5 s of sim time)."""
+    restart's comes within the run unless starting the tracker takes more than 9 s of sim time)."""
     diag, closest = fallback_run.diagnostics, fallback_run.closest
     speed, cap = SupervisorConfig.fallback_speed, SupervisorConfig.max_inflation
     pattern = re.compile(r"people tracker silent for ([\d.]+) s: .*fallback keeps ([\d.]+) m from where the person "
