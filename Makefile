@@ -17,9 +17,11 @@ ARGS ?=
 run: setup
 	@source scripts/env.sh && $(VENV)/bin/itasc-experiment $(EXPERIMENT) --lockstep --rtf 0 $(ARGS)
 
-# pytest exits 5 when it collected no test: that is a failure here, never a pass.
+# pytest exits 5 when it collected no test: that is a failure here, never a pass. TEST_JOBS workers
+# (pytest-xdist), a whole file each; files marked `exclusive` run with the machine to themselves.
+TEST_JOBS ?= 2
 test: setup
-	@source scripts/env.sh && { $(PY) -m pytest $(PYTEST_ARGS); rc=$$?; \
+	@source scripts/env.sh && { $(PY) -m pytest -n $(TEST_JOBS) --dist loadfile $(PYTEST_ARGS); rc=$$?; \
 	  if [ $$rc -eq 5 ]; then echo "[test] error: pytest collected no tests" >&2; fi; exit $$rc; }
 
 # The colcon workspace (ros2_ws/build, install, log), as `ros2 run` users build it.

@@ -5,11 +5,19 @@ Node-graph tests: each pytest process gets
 its own ``ROS_DOMAIN_ID`` and localhost-only discovery, so concurrent test
 runs on the same machine never hear each other. Child nodes are started in
 their own process group and killed as a group at teardown.
+
+Under pytest-xdist (``make test`` runs two workers, a whole file each) every
+worker has its own pair of domains, and a file marked ``exclusive`` (its
+figures depend on wall time: restarts within a sim-time window, replay
+timing, real-time sims) runs with the machine to itself: the other workers
+wait between their files while it runs, and it waits for the files they are
+running to finish.
 """
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
 import signal
 import subprocess
@@ -21,6 +29,8 @@ from pathlib import Path
 
 import pytest
 
+pytest_plugins = ["pytester"]  # tests/test_harness.py runs small pytest sessions
+
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = ROOT / "config"
 # data kept outside the repository (a real scanner's recording): ITASC_SHARED_DIR, else the folder CI
@@ -31,17 +41,80 @@ VENV_BIN = Path(sys.executable).parent
 
 
 def _domain_id() -> int:
-    # 10..99: inside the range Fast DDS maps to fixed ports on Linux, away from 0 (the default)
-    return 10 + os.getpid() % 90
+    """This process's domain: 10..98, inside the range Fast DDS maps to fixed ports on Linux and away from 0
+    (the default). An xdist worker ``gwK`` of ``n`` takes ``base + 2K``, ``base`` shared by the run (from
+    ``ITASC_TEST_DOMAIN_ID`` or the controller's pid), so its tests may use that domain and the next one."""
+    worker = os.environ.get("PYTEST_XDIST_WORKER")
+    given = os.environ.get("ITASC_TEST_DOMAIN_ID")
+    if worker is None:
+        return int(given) if given else 10 + os.getpid() % 89
+    n = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    base = int(given) if given else 10 + (os.getppid() % max(1, 88 // (2 * n))) * 2 * n
+    return base + 2 * int(worker.removeprefix("gw"))
 
 
 # Set before anything imports rclpy, so in-process test nodes join the same isolated domain.
-os.environ["ROS_DOMAIN_ID"] = os.environ.get("ITASC_TEST_DOMAIN_ID", str(_domain_id()))
+os.environ["ROS_DOMAIN_ID"] = str(_domain_id())
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
 os.environ.setdefault("ITASC_CONFIG_DIR", str(CONFIG))
 # ROS's own state (logs, the solver's kept F/T bias) in this test run's own folder, not the user's ~/.ros
 os.environ.setdefault("ROS_HOME", tempfile.mkdtemp(prefix="itasc-test-ros-home-"))
+
+
+class _MachineShare:
+    """A readers-writer lock over the machine for the xdist workers of one run (``flock`` on two files in
+    ``folder``): a file's tests hold it shared, an ``exclusive`` file's hold it alone, from the file's first
+    test to its last. The turnstile gives a waiting exclusive file the next turn."""
+
+    def __init__(self, folder: str):
+        self._turnstile = open(os.path.join(folder, "turnstile"), "a+")
+        self._room = open(os.path.join(folder, "room"), "a+")
+
+    def enter(self, exclusive: bool) -> None:
+        fcntl.flock(self._turnstile, fcntl.LOCK_EX)
+        if not exclusive:
+            fcntl.flock(self._turnstile, fcntl.LOCK_UN)
+        fcntl.flock(self._room, fcntl.LOCK_EX if exclusive else fcntl.LOCK_SH)
+
+    def leave(self) -> None:
+        fcntl.flock(self._room, fcntl.LOCK_UN)
+        fcntl.flock(self._turnstile, fcntl.LOCK_UN)
+
+
+_SHARE = pytest.StashKey[_MachineShare]()
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    folder = getattr(config, "workerinput", {}).get("itasc_machine_share")
+    if folder:
+        config.stash[_SHARE] = _MachineShare(folder)
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_configure_node(node) -> None:
+    """xdist's controller: one lock folder for the run's workers."""
+    config = node.config
+    if not hasattr(config, "_itasc_machine_share"):
+        config._itasc_machine_share = tempfile.mkdtemp(prefix="itasc-test-share-")
+    node.workerinput["itasc_machine_share"] = config._itasc_machine_share
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None):
+    share = item.config.stash.get(_SHARE, None)
+    if share is None:
+        return (yield)
+    first = getattr(item.config, "_itasc_module_held", None) is not item.module
+    if first:
+        share.enter(exclusive=item.get_closest_marker("exclusive") is not None)
+        item.config._itasc_module_held = item.module
+    try:
+        return (yield)
+    finally:
+        if nextitem is None or nextitem.module is not item.module:
+            share.leave()
+            item.config._itasc_module_held = None
 
 
 @pytest.fixture(scope="session")

@@ -23,7 +23,7 @@ from itasc_core.bag.storage import BagReader, BagWriter
 sys.path.insert(0, str(Path(__file__).parent))
 from contract_messages import available_topics, cdr_bytes, message_class, qos_for  # noqa: E402
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.exclusive]
 VENV_BIN = Path(sys.executable).parent
 HERE = Path(__file__).parent
 DEMO = LEG_TRACKER_DEMO

@@ -17,7 +17,7 @@ from conftest import CONFIG, wait_for
 
 from itasc_core.bag.storage import BagReader
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.exclusive]
 VENV_BIN = Path(sys.executable).parent
 # The estimator keeps only the newest image (it drops frames when it is slower than the camera),
 # so live and replay see the same frames only when neither run is short of time: the sim runs

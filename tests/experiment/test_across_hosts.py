@@ -25,7 +25,7 @@ from conftest import CONFIG, NodeProcess, wait_for
 
 from itasc_core.analysis.bag_reader import read_messages
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.exclusive]
 BIN = Path(sys.executable).parent
 PREFIX = "itasc-hosts-"
 SUBNET = "10.213.0"  # a private test subnet, on the namespaces' veths only

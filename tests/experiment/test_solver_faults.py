@@ -22,7 +22,7 @@ from conftest import CONFIG, VENV_BIN, wait_for
 
 from itasc_core.description import cell
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.exclusive]
 PERIOD = 0.004
 
 

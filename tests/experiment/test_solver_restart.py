@@ -22,7 +22,7 @@ from itasc_core.analysis.metrics import Polyline
 from itasc_core.analysis.report import _workpiece_thickness, gather, probe_axes, true_penetration
 from itasc_core.description import cell
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.exclusive]
 STIFFNESS = 5000.0  # N/m, config/sim.yaml's ft.stiffness
 
 

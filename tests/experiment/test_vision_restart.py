@@ -34,7 +34,7 @@ from conftest import (
 from itasc_core.analysis.metrics import Polyline, rms
 from itasc_core.analysis.report import _contact_curvature
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.exclusive]
 SPEED = 0.01  # m/s along the contour, config/task_contour_following.yaml
 MIN_CONFIDENCE = 0.3  # the solver's vision_min_confidence: tangents it takes
 CAMERA_RATE = 5.0  # Hz of camera 2: half the default, enough for the knot tracker at 10 mm/s

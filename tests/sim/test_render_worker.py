@@ -10,6 +10,8 @@ import pytest
 from itasc_sim_bridge.render_worker import RenderWorker
 from itasc_sim_bridge.scene import Scene
 
+pytestmark = pytest.mark.exclusive  # a stop within seconds of wall time
+
 PARAMS = {"camera.noise_std": 0.0, "calibration.robot2_base": [0.004, -0.012, 0.006, 0.0, 0.0, 0.008]}
 
 

@@ -14,7 +14,7 @@ import pytest
 from conftest import CONFIG, wait_for
 from fault_player import FaultPlayer, Row
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.exclusive]
 SIM = [str(Path(sys.executable).parent / "itasc-sim-bridge"), "--ros-args", "--params-file", str(CONFIG / "sim.yaml"),
        "-p", "rates.camera1:=0.0", "-p", "rates.camera2:=0.0", "-p", "rates.scan:=0.0", "-p", "people_scenario:=none"]
 TOPIC = "/joint_velocity_controller/commands"
