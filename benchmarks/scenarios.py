@@ -60,6 +60,10 @@ BASES = (np.array([0.0, 0.0]), np.array([2.3, 0.0]))
 AREA_X, AREA_Y = (-1.8, 3.8), (-3.1, -0.7)
 #: nobody's path comes closer to a base's axis than this [m] (the base's radius and a person's half-width)
 BASE_CLEARANCE = 0.55
+#: nobody stands closer to robot 1's flange in its start posture than the task's minimum distance [m]: a
+#: person inside it when the cell starts breaks the bound before anything can move
+START_DISTANCE = float(yaml.safe_load((ROOT / "config" / "task_contour_following.yaml").read_text())
+                       ["contour_following"]["min_distance"])
 from itasc_core.analysis.report import DEFAULT_STIFFNESS as MODEL_STIFFNESS  # noqa: E402 - N/m, the model's
 
 #: (label, metrics keys, goal test, digits): the row's figures; a figure misses when the test fails
@@ -140,12 +144,14 @@ def _walk(rng: np.random.Generator) -> list[dict[str, Any]]:
 
 
 def _stand_by_a_base(rng: np.random.Generator) -> list[dict[str, Any]]:
-    """Standing still 0.3 m from a robot base's surface (0.55-0.65 m from its axis), on the scanner's side."""
+    """Standing still 0.3 m from a robot base's surface (0.55-0.65 m from its axis), on the scanner's side,
+    and at least :data:`START_DISTANCE` from robot 1's flange."""
     base = BASES[int(rng.integers(0, 2))]
     while True:
         ang = rng.uniform(-math.pi + 0.3, -0.3)
         xy = base + rng.uniform(0.55, 0.65) * np.array([math.cos(ang), math.sin(ang)])
-        if AREA_X[0] <= xy[0] <= AREA_X[1] and _clear(xy):
+        if (AREA_X[0] <= xy[0] <= AREA_X[1] and _clear(xy)
+                and np.linalg.norm(xy.round(3) - FLANGE_1) >= START_DISTANCE):
             return [{"xy": xy.round(3).tolist()}]
 
 

@@ -45,6 +45,8 @@ def test_every_drawn_cell_is_within_the_ranges() -> None:
             for base in scenarios.BASES:
                 assert np.linalg.norm(xy - base, axis=1).min() >= scenarios.BASE_CLEARANCE - 1e-3, (seed, p["id"])
             assert all(wp.get("speed", 1.0) <= 1.5 for wp in p["path"])
+            if p.get("appear", 0.0) == 0.0:  # there when the cell starts: outside the minimum distance
+                assert np.linalg.norm(xy[0] - scenarios.FLANGE_1) >= 0.7, (seed, p["id"], xy[0])
         cal = cell["sim"]["calibration"]
         base = np.asarray(cal["robot2_base"])
         assert np.linalg.norm(base[:3]) <= 0.015 + 1e-5 and np.linalg.norm(base[3:]) <= math.radians(0.5) + 1e-5
