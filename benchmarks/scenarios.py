@@ -7,7 +7,8 @@ Each seed draws a cell none of the defaults was chosen on (:func:`draw_cell`):
 * the people: 1-5 persons, the first always walking up to robot 1 (to 0.35-0.6 m of its flange,
   horizontally, from any side the scanner sees), the others walking loops through the room at up to
   1.5 m/s (crossing and occluding each other), walking up to robot 1 as well, or standing next to a robot
-  base; head heights 1.5-1.9 m (the task assumes 1.7 m);
+  base (never inside the task's minimum distance of robot 1's flange when the cell starts: nothing could
+  have kept it); head heights 1.5-1.9 m (the task assumes 1.7 m);
 * the calibration errors: robot 2's base up to 15 mm and 0.5 deg, the workpiece's front plane up to 3 mm
   (height) and 0.5 deg (tilts);
 * the contact: friction 0-0.1, the sim's stiffness within +-20 % of the solver's model (5000 N/m).
