@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -82,7 +83,9 @@ class _MachineShare:
         fcntl.flock(self._turnstile, fcntl.LOCK_UN)
 
 
-_SHARE = pytest.StashKey[_MachineShare]()
+_SHARE = pytest.StashKey[_MachineShare]()  # a worker's lock
+_SHARE_FOLDER = pytest.StashKey[str]()  # the controller's folder of it, for the run's workers
+_HELD = pytest.StashKey[object]()  # the module whose turn a worker holds
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -91,30 +94,37 @@ def pytest_configure(config: pytest.Config) -> None:
         config.stash[_SHARE] = _MachineShare(folder)
 
 
+def pytest_unconfigure(config: pytest.Config) -> None:
+    folder = config.stash.get(_SHARE_FOLDER, None)
+    if folder:
+        shutil.rmtree(folder, ignore_errors=True)
+
+
 @pytest.hookimpl(optionalhook=True)
 def pytest_configure_node(node) -> None:
     """xdist's controller: one lock folder for the run's workers."""
-    config = node.config
-    if not hasattr(config, "_itasc_machine_share"):
-        config._itasc_machine_share = tempfile.mkdtemp(prefix="itasc-test-share-")
-    node.workerinput["itasc_machine_share"] = config._itasc_machine_share
+    stash = node.config.stash
+    if _SHARE_FOLDER not in stash:
+        stash[_SHARE_FOLDER] = tempfile.mkdtemp(prefix="itasc-test-share-")
+    node.workerinput["itasc_machine_share"] = stash[_SHARE_FOLDER]
 
 
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_protocol(item: pytest.Item, nextitem: pytest.Item | None):
-    share = item.config.stash.get(_SHARE, None)
+    """Under xdist: the machine share taken at a file's first test and given back after its last."""
+    stash = item.config.stash
+    share = stash.get(_SHARE, None)
     if share is None:
         return (yield)
-    first = getattr(item.config, "_itasc_module_held", None) is not item.module
-    if first:
+    if stash.get(_HELD, None) is not item.module:
         share.enter(exclusive=item.get_closest_marker("exclusive") is not None)
-        item.config._itasc_module_held = item.module
+        stash[_HELD] = item.module
     try:
         return (yield)
     finally:
         if nextitem is None or nextitem.module is not item.module:
             share.leave()
-            item.config._itasc_module_held = None
+            stash[_HELD] = None
 
 
 @pytest.fixture(scope="session")
