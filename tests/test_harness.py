@@ -45,14 +45,14 @@ def test_the_machine_share_is_a_readers_writer_lock_with_the_writer_first(tmp_pa
 
     ctx = multiprocessing.get_context("fork")
     spans = ctx.Queue()
-    procs = [ctx.Process(target=_hold, args=(str(tmp_path), exclusive, after, 0.6, spans))
-             for exclusive, after in [(False, 0.0), (True, 0.2), (False, 0.4)]]
+    procs = [ctx.Process(target=_hold, args=(str(tmp_path), exclusive, after, 1.5, spans))
+             for exclusive, after in [(False, 0.0), (True, 0.5), (False, 1.0)]]
     for p in procs:
         p.start()
     got = sorted((spans.get(timeout=30) for _ in procs), key=lambda s: s[2])
     for p in procs:
         p.join(timeout=30)
-    assert [(exclusive, after) for exclusive, after, _, _ in got] == [(False, 0.0), (True, 0.2), (False, 0.4)], got
+    assert [(exclusive, after) for exclusive, after, _, _ in got] == [(False, 0.0), (True, 0.5), (False, 1.0)], got
     (_, _, a0, a1), (_, _, b0, b1), (_, _, c0, c1) = got
     assert a1 <= b0 and b1 <= c0, got
 
