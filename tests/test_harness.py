@@ -26,7 +26,6 @@ def test_waiting_on_a_process_that_exits_fails_at_once_with_its_log(launch) -> N
     wait_for(lambda: True, timeout=0.3, needs=(dying,))  # met at once: a dead process does not matter
 
 
-
 def _hold(folder: str, exclusive: bool, after: float, hold: float, spans) -> None:
     from conftest import _MachineShare
     time.sleep(after)
@@ -62,7 +61,6 @@ def test_an_exclusive_file_runs_with_the_machine_to_itself_under_xdist(pytester:
     file's first test starting and its last test ending (its module fixture's processes included), while
     the files that are not exclusive run side by side."""
     pytester.makeconftest((Path(__file__).parent / "conftest.py").read_text())
-    pytester.makeini("[pytest]\nmarkers =\n    exclusive: alone\n    ros: nodes\n    slow: long\n")
     log = pytester.path / "spans.txt"
     body = ("import time, pytest\n{mark}\n"
             "@pytest.mark.parametrize('k', range({n}))\n"

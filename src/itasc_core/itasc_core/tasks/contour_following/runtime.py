@@ -319,8 +319,8 @@ class ContourFollowingRuntime(TaskRuntime):
         if conf < float(p["vision_min_confidence"]) or self.controller.phase != CONTOUR:
             return
         task = self.task
-        sigma = float(task.params["noise"]["theta_camera"]) / max(conf, 0.1)
-        step.readings.append(Reading("z3", camera_theta(angle, camera2_rotation(task.scene)), sigma**2, stamp))
+        step.readings.append(Reading("z3", camera_theta(angle, camera2_rotation(task.scene)),
+                                     self._var_camera / max(conf, 0.1) ** 2, stamp))
         task.contour.set_curvature(kappa)
 
     # ------------------------------------------------------------------ the step
