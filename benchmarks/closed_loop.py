@@ -146,7 +146,7 @@ def odometry(est: ExternalEstimate, stamp: float):
     """The tracker's closest person as it publishes it (/people/closest)."""
     from nav_msgs.msg import Odometry
 
-    from itasc_core.node_shell import to_stamp
+    from itasc_core.nodes.shell import to_stamp
 
     msg = Odometry()
     msg.header.frame_id, msg.header.stamp, msg.child_frame_id = "world", to_stamp(stamp), "person_1"

@@ -56,7 +56,7 @@ from pathlib import Path
 
 import numpy as np
 
-from itasc_core.node_shell import qos, to_stamp
+from itasc_core.nodes.shell import qos, to_stamp
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent

@@ -151,7 +151,7 @@ class NodeReplay:
 
         from itasc_core.bag.ros_shell import message_class
         from itasc_core.description import cell
-        from itasc_core.node_shell import settle_heap
+        from itasc_core.nodes.shell import settle_heap
         from itasc_core.nodes.solver_node import SolverNode
 
         classes = {t: message_class(ty) for t, ty in types.items()}

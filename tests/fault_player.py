@@ -77,7 +77,7 @@ class FaultPlayer:
 
     def publisher(self, topic: str, msg_type: type, kind: str = "reliable") -> Any:
         """A publisher on ``topic`` with the contract's QoS ``kind`` (``sensor``, ``reliable``, ``latched``)."""
-        from itasc_core.node_shell import qos
+        from itasc_core.nodes.shell import qos
 
         self.pub[topic] = self.node.create_publisher(msg_type, topic, qos(kind))
         return self.pub[topic]

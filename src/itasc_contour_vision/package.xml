@@ -7,7 +7,7 @@
   <maintainer email="itasc-ros2@users.noreply.github.com">iTASC ROS 2 maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- the node shell: itasc_core.node_shell -->
+  <!-- the node shell: itasc_core.nodes.shell -->
   <exec_depend>itasc_core</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

@@ -21,7 +21,7 @@ import pytest
 from conftest import CONFIG, QUIET_CELL, VENV_BIN, NodeProcess, wait_for
 
 from itasc_core.analysis.bag_reader import read_messages
-from itasc_core.node_shell import CLOCK_RESTART
+from itasc_core.nodes.shell import CLOCK_RESTART
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 COMMANDS = "/joint_velocity_controller/commands"

@@ -104,7 +104,7 @@ def test_a_cell_restart_rebuilds_the_task_and_keeps_what_was_set_while_running(c
     from sensor_msgs.msg import JointState
 
     from itasc_core.description import cell
-    from itasc_core.node_shell import to_stamp
+    from itasc_core.nodes.shell import to_stamp
     from itasc_core.nodes.solver_node import SolverNode
 
     node = SolverNode(context=context, parameter_overrides=[

@@ -22,8 +22,8 @@ import time
 
 import numpy as np
 
-from itasc_core.node_shell import COUNT, NON_NEGATIVE, POSITIVE, UNIT_INTERVAL, stamp_fault
-from itasc_core.node_shell import parameter_help as shell_parameter_help
+from itasc_core.nodes.shell import COUNT, NON_NEGATIVE, POSITIVE, UNIT_INTERVAL, stamp_fault
+from itasc_core.nodes.shell import parameter_help as shell_parameter_help
 
 from .estimator import CameraModel, ContourEstimate, ContourEstimator, EstimatorParams, ProbeOcclusion
 
@@ -120,7 +120,7 @@ PARAMETERS: dict[str, tuple[object, str, str]] = {
     "image_timeout": (1.0, "s", "without an image this long /diagnostics warns"),
     "max_stamp_ahead": (0.5, "s", "an image stamped further ahead of the node's clock is refused"),
 }
-#: the values the node's numbers may take (:func:`~itasc_core.node_shell.descriptor`; ints for integers)
+#: the values the node's numbers may take (:func:`~itasc_core.nodes.shell.descriptor`; ints for integers)
 BOUNDS: dict[str, tuple] = {
     "working_distance": POSITIVE, "probe_radius": NON_NEGATIVE, "knot_spacing_fraction": (POSITIVE[0], 1.0),
     "curvature_knot_fraction": (POSITIVE[0], 1.0), "min_quality": UNIT_INTERVAL, "process_period": POSITIVE,
@@ -153,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     Returns the exit status: 0, or 2 for an unknown option or a parameter the
     estimator cannot start with (the message says what to fix).
     """
-    from itasc_core.node_shell import run
+    from itasc_core.nodes.shell import run
 
     return run(_make_node, argv, _parser())
 
@@ -166,7 +166,7 @@ def _make_node():
     from sensor_msgs.msg import CameraInfo, Image
     from std_msgs.msg import Bool
 
-    from itasc_core.node_shell import OVERRIDABLE, Throttle, descriptor, qos
+    from itasc_core.nodes.shell import OVERRIDABLE, Throttle, descriptor, qos
 
     sensor_in = qos("sensor", depth=1)  # only the newest image is kept
     sensor_out = qos("sensor")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from itasc_core.node_shell import split_ros_args
+from itasc_core.nodes.shell import split_ros_args
 
 __all__ = ["parse_with_ros_args", "split_ros_args"]
 

@@ -13,7 +13,7 @@ sources first, so that a node can name what is wrong before it starts:
 
 Sections for a wildcard node name (``/**``, ``/*/x``) apply to every node; only the sections that
 name the node itself are checked for unknown keys. No ROS import: the node shell
-(:func:`itasc_core.node_shell.run`) asks the node what it declares.
+(:func:`itasc_core.nodes.shell.run`) asks the node what it declares.
 """
 
 from __future__ import annotations
@@ -164,7 +164,7 @@ def describe(error: Exception, set_at: dict[str, str]) -> str:
         return text
     m = _OUT_OF_RANGE.fullmatch(message)
     if m:
-        positive = 0.0 < float(m["lo"]) < 1e-6  # node_shell.POSITIVE: rclpy's ranges include their ends
+        positive = 0.0 < float(m["lo"]) < 1e-6  # nodes.shell.POSITIVE: rclpy's ranges include their ends
         if float(m["hi"]) >= 2.0 ** 60:
             expected = "> 0" if positive else f">= {m['lo']}"
         else:

@@ -48,7 +48,7 @@ from itasc_core.controller import Controller, ExternalEstimate, Reading, StepRes
 from itasc_core.model.robots import RobotScene
 from itasc_core.model.task import Task
 
-#: QoS kinds an :class:`Input` or :class:`Publication` may name (:func:`itasc_core.node_shell.qos`)
+#: QoS kinds an :class:`Input` or :class:`Publication` may name (:func:`itasc_core.nodes.shell.qos`)
 QOS_KINDS = ("sensor", "sensor_queue", "reliable", "latched")
 
 

@@ -21,7 +21,7 @@ import sys
 
 import numpy as np
 
-from itasc_core.node_shell import COUNT, NON_NEGATIVE, POSITIVE, UNIT_INTERVAL
+from itasc_core.nodes.shell import COUNT, NON_NEGATIVE, POSITIVE, UNIT_INTERVAL
 
 from .background import BackgroundConfig
 from .person_count import CountConfig
@@ -77,7 +77,7 @@ PARAMETERS: dict[str, tuple[object, str, str]] = {
     "ignore_regions": ([], "m", "[x, y, r, ...] world circles whose scan points are never persons ([]: none)"),
     "max_stamp_ahead": (0.5, "s", "a scan stamped further ahead of the node's clock is refused"),
 }
-#: the values the node's numbers may take (:func:`~itasc_core.node_shell.descriptor`; ints for integers)
+#: the values the node's numbers may take (:func:`~itasc_core.nodes.shell.descriptor`; ints for integers)
 BOUNDS: dict[str, tuple] = {
     "reference_timeout": NON_NEGATIVE, "n_particles": COUNT, "background_threshold": UNIT_INTERVAL,
     "startup_scans": (0, COUNT[1]), "adaptation_time": POSITIVE, "process_noise": NON_NEGATIVE,
@@ -91,7 +91,7 @@ RUNTIME = ("scanner_pose", "closest_to", "ignore_regions", "background_threshold
 
 def parameter_help() -> str:
     """The ``--help`` table of :data:`PARAMETERS`: name, default, unit, meaning."""
-    from itasc_core.node_shell import parameter_help as table
+    from itasc_core.nodes.shell import parameter_help as table
 
     return table(PARAMETERS, "ROS parameters (--ros-args -p NAME:=VALUE, or --params-file config/tracker.yaml):")
 
@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     Returns the exit status: 0, or 2 for an unknown option or parameters the
     tracker cannot start with (the message says what to fix).
     """
-    from itasc_core.node_shell import run
+    from itasc_core.nodes.shell import run
 
     parser = argparse.ArgumentParser(
         prog="people_tracker", description=HELP, epilog=parameter_help(),
@@ -122,7 +122,7 @@ def _make_node():
     from std_msgs.msg import String
     from visualization_msgs.msg import Marker, MarkerArray
 
-    from itasc_core.node_shell import OVERRIDABLE, Throttle, descriptor, qos, stamp_fault
+    from itasc_core.nodes.shell import OVERRIDABLE, Throttle, descriptor, qos, stamp_fault
 
     sensor_qos = qos("sensor")
     reliable_qos = qos("reliable")

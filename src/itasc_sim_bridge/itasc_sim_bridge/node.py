@@ -23,7 +23,7 @@ from typing import Any
 import numpy as np
 from rclpy.node import Node
 
-from itasc_core.node_shell import Throttle, descriptor, exit_status, parameter_help, qos, run, split_ros_args
+from itasc_core.nodes.shell import Throttle, descriptor, exit_status, parameter_help, qos, run, split_ros_args
 from itasc_sim_bridge.config import CAMERA_RATE, parameter_table, parse_outages
 from itasc_sim_bridge.render_worker import FrameTimeout
 
@@ -119,7 +119,7 @@ def command_layout(
 class SimBridge(Node):
     """The ROS side of the cell: a node with the parameters, publishers, subscriptions and the sim thread.
 
-    Run by :func:`itasc_core.node_shell.run`: :meth:`start` starts the sim
+    Run by :func:`itasc_core.nodes.shell.run`: :meth:`start` starts the sim
     thread, :attr:`done` is set when the run ends (its ``duration``, or a
     failure), and :meth:`shutdown` stops the thread and closes the cell.
     """
@@ -693,7 +693,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _make_bridge(duration: float | None) -> SimBridge:
-    """The cell (:func:`~itasc_core.node_shell.run` starts its sim thread once the parameters are checked);
+    """The cell (:func:`~itasc_core.nodes.shell.run` starts its sim thread once the parameters are checked);
     a configuration it cannot run raises ``SystemExit`` with why."""
     try:
         return SimBridge(duration)

@@ -29,7 +29,7 @@ from pathlib import Path
 import yaml
 
 from itasc_core.cli import parse_with_ros_args
-from itasc_core.node_shell import stop_on_signals
+from itasc_core.nodes.shell import stop_on_signals
 
 from .qos import QosProfile, adapt_offer_to_recorded_offers, profile_from_yaml
 from .scheduler import PlaybackClock

@@ -31,7 +31,7 @@ import time
 from dataclasses import dataclass, field
 
 from itasc_core.cli import parse_with_ros_args
-from itasc_core.node_shell import stop_on_signals
+from itasc_core.nodes.shell import stop_on_signals
 
 from .qos import QosProfile, adapt_request_to_offers
 from .storage import COMPRESSIONS, DEFAULT_CHUNK_SIZE, BagError, BagWriteError, BagWriter

@@ -24,7 +24,7 @@ import numpy as np
 from rclpy.node import Node
 
 from itasc_core.control.drive_limits import DriveLimits
-from itasc_core.node_shell import (
+from itasc_core.nodes.shell import (
     COUNT,
     NON_NEGATIVE,
     OVERRIDABLE,
@@ -80,7 +80,7 @@ PARAMETERS: dict[str, tuple[Any, str, str, bool]] = {
     "recover_measurements": (None, "", "the measurements that may re-open their estimate (default: the task's)",
                              False),
 }
-#: the values the node's numbers may take (:func:`~itasc_core.node_shell.descriptor`)
+#: the values the node's numbers may take (:func:`~itasc_core.nodes.shell.descriptor`)
 BOUNDS: dict[str, tuple] = {
     "rate": POSITIVE, "joint_state_timeout_periods": (1.0, math.inf), "joint_limit_margin": NON_NEGATIVE,
     "joint_limit_horizon": POSITIVE, "acceleration_share": (POSITIVE[0], 1.0), "lower_level_reach": UNIT_INTERVAL,
@@ -335,7 +335,7 @@ class SolverNode(Node):
         """Take a joint state: every name of ``joint_names`` present, finite positions (and velocities, if
         any), a stamp newer than the last and not ahead of the node's clock; anything else is refused,
         named and counted, and the commands go to zero once the last good one is stale. A stamp and a node's
-        clock that both went back (:func:`~itasc_core.node_shell.clock_restarted`) are a restarted cell: the
+        clock that both went back (:func:`~itasc_core.nodes.shell.clock_restarted`) are a restarted cell: the
         task is reset (:meth:`_reset`) and the joint state is the new cell's first."""
         names = tuple(msg.name)
         if names != self._js_names:

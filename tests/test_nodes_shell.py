@@ -1,4 +1,4 @@
-"""itasc_core.node_shell: ROS argument splitting, throttled logs, the contract's QoS and run()."""
+"""itasc_core.nodes.shell: ROS argument splitting, throttled logs, the contract's QoS and run()."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from itasc_core.node_shell import CLOCK_RESTART, Throttle, clock_restarted, qos, split_ros_args, stamp_fault
+from itasc_core.nodes.shell import CLOCK_RESTART, Throttle, clock_restarted, qos, split_ros_args, stamp_fault
 
 
 # --- split_ros_args -----------------------------------------------------------------------------------------
@@ -137,7 +137,7 @@ def test_settle_heap_freezes_what_lives_and_frees_it_when_called_again():
     import gc
     import weakref
 
-    from itasc_core.node_shell import settle_heap
+    from itasc_core.nodes.shell import settle_heap
 
     class Node:  # a start-up object that refers to itself, as a task's parts do
         def __init__(self) -> None:
@@ -178,7 +178,7 @@ def test_qos_kinds_are_the_contracts():
 def test_overridable_lists_the_four_policies():
     from rclpy.qos import QoSPolicyKind
 
-    from itasc_core import node_shell
+    from itasc_core.nodes import shell as node_shell
 
     assert set(node_shell.OVERRIDABLE.policy_kinds) == {
         QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY, QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH}
@@ -187,7 +187,7 @@ def test_overridable_lists_the_four_policies():
 
 
 def test_importing_the_module_does_not_import_rclpy():
-    code = "import sys, itasc_core.node_shell; print('rclpy' in sys.modules)"
+    code = "import sys, itasc_core.nodes.shell; print('rclpy' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and out.stdout.strip() == "False", out.stderr
 
@@ -195,7 +195,7 @@ def test_importing_the_module_does_not_import_rclpy():
 # --- run ----------------------------------------------------------------------------------------------------
 NODE_SCRIPT = textwrap.dedent("""
     import argparse, sys, threading
-    from itasc_core.node_shell import run
+    from itasc_core.nodes.shell import run
 
     def make_node():
         from rclpy.node import Node
