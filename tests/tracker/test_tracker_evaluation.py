@@ -9,7 +9,8 @@ of the scanner's 180 degree line, within range_max); scoring starts after 2 s
 The closest-person position error is scored on scans where the nearest person
 is unambiguous (the second one is >= 0.25 m farther from the reference); the
 error of the *distance* to the closest person (what the minimum-distance
-constraint uses) is scored on all scans.
+constraint uses) is scored on all scans, its RMS and, where people pass close to
+each other, its largest overestimate.
 
 Goals: MOTA >= 0.9, <= 2 id switches a scene, count right on >= 90 %
 of scans, closest-person RMSE <= 0.10 m. The tracker masks the scan points on the
@@ -65,6 +66,7 @@ class Result:
     count_accuracy: float
     closest_rmse: float
     closest_distance_rmse: float
+    closest_distance_over: float  # largest overestimate of the distance to the closest person [m]
     max_confirmed: int
     phantoms: list[float]  # confirmed life [s] of each track never near a person
 
@@ -135,6 +137,7 @@ def evaluate(name: str, duration: float, method: str = "jpdaf", clutter: bool = 
         count_accuracy=float(np.mean(count_ok)),
         closest_rmse=float(np.sqrt(np.mean(np.square(pos_err)))),
         closest_distance_rmse=float(np.sqrt(np.mean(np.square(dist_err)))),
+        closest_distance_over=float(max(dist_err, default=0.0)),
         max_confirmed=max_confirmed,
         phantoms=[b - a + float(times[1] - times[0]) for tid, (a, b) in life.items() if tid not in near_person],
     )
@@ -149,10 +152,16 @@ SCENE_BOUNDS = {
     "crossing": (40.0, *GOALS),
     "occlusion": (40.0, *GOALS),
     "appear_leave": (45.0, *GOALS),
+    "pass_close": (40.0, *GOALS),
     # below goal on ids, count and closest: 3 walkers side by side occlude each other whenever they
     # pass in line with the scanner, and a 4th stands half hidden behind a post
     "group": (45.0, 0.9, 13, 0.62, 0.15),
 }
+
+
+# the largest overestimate of the closest person's distance [m] where people pass close to each other:
+# a walker's points taken by a standing person's track put the walker farther than he is
+OVERESTIMATE_BOUND = {"pass_close": 0.3}
 
 
 @pytest.mark.parametrize("name", list(SCENE_BOUNDS))
@@ -164,6 +173,7 @@ def test_scene_jpdaf(name):
     assert r.count_accuracy >= count
     assert r.closest_rmse <= closest
     assert r.closest_distance_rmse <= 0.25
+    assert r.closest_distance_over <= OVERESTIMATE_BOUND.get(name, np.inf)
 
 
 @pytest.mark.parametrize("name", ["crossing", "occlusion"])

@@ -77,6 +77,10 @@ class TrackerConfig:
     delete_gone: time unseen that ends a track predicted outside the field of view or behind a wall [s].
     max_position_std: a track whose position std exceeds this is ended [m].
     merge_distance, merge_time: two tracks closer than this for this long are merged [m, s].
+    merge_separation: two tracks detected on clusters at least this far apart are two people passing
+        close, not one person tracked twice, and are not merged [m]. About 2.5 ``measurement_std``:
+        nearer clusters may be one person's; on the safe side, since a person tracked twice is still
+        kept away from, a person merged into another is not.
     protect_radius: beams within this of a walked track are not learned as background [m].
     point_spacing: foreground points closer than this along the scan are thinned out [m], so a
         person close to the scanner (hundreds of points) weighs as much evidence as one far away
@@ -114,6 +118,7 @@ class TrackerConfig:
     max_position_std: float = 1.0
     merge_distance: float = 0.4
     merge_time: float = 0.5
+    merge_separation: float = 0.2
     protect_radius: float = 0.45
     n_particles: int = 200
     max_exact_events: int = 2000
@@ -424,11 +429,13 @@ class PeopleTracker:
             beta = np.zeros((0, len(Z) + 1))
 
         # track management
+        detected_on: dict[int, int] = {}  # track -> the cluster it was most probably detected on
         for i, tid in enumerate(ids):
             tr = self.tracks[tid]
             x, P = self.bank.mean_cov(tid)
             tr.travel = max(tr.travel, float(np.linalg.norm(x[:2] - tr.origin)))
             if 1.0 - beta[i, 0] > 0.5:
+                detected_on[tid] = int(np.argmax(beta[i, 1:]))
                 if wide[int(np.argmax(beta[i, 1:]))]:
                     tr.wide_hits += 1
                 tr.hits += 1
@@ -460,7 +467,7 @@ class PeopleTracker:
                     or pd[i] < 0.02 and stamp - tr.last_seen > c.delete_gone
                 ):
                     self._drop(tid, removed)
-        self._merge(stamp, dt, removed)
+        self._merge(stamp, dt, removed, detected_on, Z)
 
         # births from clusters no track explains
         explained = beta[:, 1:].sum(axis=0) if len(ids) else np.zeros(len(Z))
@@ -543,8 +550,15 @@ class PeopleTracker:
             return 0.01 if hidden(0.6, True) else c.occluded_detection_probability
         return c.detection_probability
 
-    def _merge(self, stamp: float, dt: float, removed: list[int]) -> None:
-        """Two tracks that sit on one person for merge_time: keep the older one."""
+    def _merge(
+        self, stamp: float, dt: float, removed: list[int], detected_on: dict[int, int], Z: np.ndarray
+    ) -> None:
+        """Two tracks that sit on one person for merge_time: keep the older one.
+
+        Two tracks closer than ``merge_distance`` sit on one person unless this scan detected them on two
+        clusters of ``Z`` (world, [m]) at least ``merge_separation`` apart (``detected_on``: track ->
+        cluster index): then they are two people passing close.
+        """
         c = self.config
         ids = sorted(self.tracks)
         if len(ids) < 2:
@@ -554,7 +568,9 @@ class PeopleTracker:
         close = set()
         for a in range(len(ids)):
             for b in range(a + 1, len(ids)):
-                if d[a, b] < c.merge_distance:
+                ja, jb = detected_on.get(ids[a], -1), detected_on.get(ids[b], -1)
+                two = ja >= 0 and jb >= 0 and float(np.linalg.norm(Z[ja] - Z[jb])) >= c.merge_separation
+                if d[a, b] < c.merge_distance and not two:
                     close.add(ids[b])  # ids are increasing: b is the younger track
         for tid, tr in list(self.tracks.items()):
             if tid in close:
