@@ -1,7 +1,8 @@
 """record and play as real processes over DDS (conftest: isolated domain, processes always killed).
 
 The test process holds its own raw subscriptions: what they receive is what
-was on the wire, and the bag must hold exactly those bytes.
+was on the wire, and the bag must hold exactly those bytes. The player's timing
+is in test_bag_dds_timing.py, which has the machine to itself.
 """
 
 from __future__ import annotations
@@ -9,124 +10,27 @@ from __future__ import annotations
 import os
 import signal
 import sys
-import threading
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 from conftest import LEG_TRACKER_DEMO, wait_for
 
-from itasc_core.bag.qos import QosProfile
 from itasc_core.bag.storage import BagReader, BagWriter
 
 sys.path.insert(0, str(Path(__file__).parent))
 from contract_messages import available_topics, cdr_bytes, message_class, qos_for  # noqa: E402
+from dds_probe import open_probe, record_cmd, same_payloads  # noqa: E402
 
-pytestmark = [pytest.mark.ros, pytest.mark.exclusive]
+pytestmark = [pytest.mark.ros]
 VENV_BIN = Path(sys.executable).parent
 HERE = Path(__file__).parent
 DEMO = LEG_TRACKER_DEMO
 
 
-class Probe:
-    """An rclpy node in the test process, spun in a thread; collects raw messages with arrival times and
-    the publishers' source timestamps."""
-
-    def __init__(self) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.node import Node
-
-        self.rclpy = rclpy
-        rclpy.init()
-        self.node = Node(f"bag_test_probe_{os.getpid()}")
-        self.received: dict[str, list[tuple[int, bytes]]] = {}
-        self.sources: dict[str, list[int]] = {}
-        self.lock = threading.Lock()
-        self.subscribed: set[str] = set()
-        self.executor = SingleThreadedExecutor()
-        self.executor.add_node(self.node)
-        self.thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self.thread.start()
-
-    def subscribe(self, topic: str, cls, qos) -> None:
-        if topic in self.subscribed:
-            return  # one subscription per topic across the module's tests
-        self.subscribed.add(topic)
-
-        def cb(data: bytes, info) -> None:
-            t = time.monotonic_ns()
-            with self.lock:
-                self.received.setdefault(topic, []).append((t, bytes(data)))
-                self.sources.setdefault(topic, []).append(int(info["source_timestamp"]))
-
-        self.node.create_subscription(cls, topic, cb, qos, raw=True)
-
-    def get(self, topic: str) -> list[tuple[int, bytes]]:
-        with self.lock:
-            return list(self.received.get(topic, []))
-
-    def source_stamps(self, topic: str) -> np.ndarray:
-        """When the publisher wrote each message [ns, its system clock], in arrival order."""
-        with self.lock:
-            return np.array(self.sources.get(topic, []), dtype=np.int64)
-
-    def count(self, topic: str) -> int:
-        with self.lock:
-            return len(self.received.get(topic, []))
-
-    def clear(self) -> None:
-        with self.lock:
-            self.received.clear()
-            self.sources.clear()
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.try_shutdown()
-
-
 @pytest.fixture(scope="module")
 def probe():
-    p = Probe()
-    yield p
-    p.close()
-
-
-def same_payloads(wire: list[bytes], stored: list[bytes]) -> bool:
-    """Replayed bytes equal the stored ones, up to the middleware's padding to 4-byte alignment.
-
-    The stored test input is rosbags' CDR (no trailing padding); Fast DDS pads
-    a published payload to a multiple of 4 bytes with zeros.
-    """
-    if len(wire) != len(stored):
-        return False
-    for w, s in zip(wire, stored, strict=True):
-        if len(w) < len(s):
-            w, s = s, w
-        if not (w.startswith(s) and len(w) - len(s) < 4 and not any(w[len(s):])):
-            return False
-    return True
-
-
-def _record_cmd(out: Path, *args: str) -> list[str]:
-    return [str(VENV_BIN / "itasc-record"), "-o", str(out), *args]
-
-
-def _timing_bag(path: Path, intervals_ms: list[float], topic: str = "/bag_test/timing") -> list[int]:
-    """A bag with one String per interval; returns the log times (ns)."""
-    w = BagWriter(path)
-    w.add_topic(topic, "std_msgs/msg/String", [QosProfile(depth=10)])
-    t = 1_700_000_000_000_000_000
-    times = []
-    for i, dt in enumerate([0.0, *intervals_ms]):
-        t += int(dt * 1e6)
-        w.write(topic, cdr_bytes("std_msgs/msg/String", i), t, t)
-        times.append(t)
-    w.close()
-    return times
-
+    yield from open_probe()
 
 def test_round_trip_of_every_contract_type_is_byte_exact(probe, launch, tmp_path):
     from mcap.reader import make_reader
@@ -144,7 +48,7 @@ def test_round_trip_of_every_contract_type_is_byte_exact(probe, launch, tmp_path
         qos.depth = 1000
         probe.subscribe(topic, message_class(type_name), qos)
     bag = tmp_path / "contract"
-    rec = launch(_record_cmd(bag, *[t for t, _, _ in topics], "--max-chunk-age", "0.2"), name="record")
+    rec = launch(record_cmd(bag, *[t for t, _, _ in topics], "--max-chunk-age", "0.2"), name="record")
     time.sleep(1.0)
     pub = launch([sys.executable, str(HERE / "contract_messages.py"), "20", "4", "2"], name="publisher")
     wait_for(lambda: pub.proc.poll() is not None, timeout=30, what="publisher to finish")
@@ -202,81 +106,6 @@ def test_round_trip_of_every_contract_type_is_byte_exact(probe, launch, tmp_path
     assert decoded == n
 
 
-def test_replay_timing_rate_and_start_offset(probe, launch, tmp_path):
-    from std_msgs.msg import String
-
-    rng = np.random.default_rng(3)
-    intervals = list(rng.uniform(20, 80, size=30))
-    times = _timing_bag(tmp_path / "timing", intervals)
-    topic = "/bag_test/timing"
-    probe.subscribe(topic, String, 100)
-    for rate, offset in [(1.0, 0.0), (2.0, 0.5)]:
-        probe.clear()
-        first = next(i for i, t in enumerate(times) if t >= times[0] + offset * 1e9)
-        expected = times[first:]
-        play = launch([str(VENV_BIN / "itasc-play"), str(tmp_path / "timing"), "--rate", str(rate),
-                       "--start-offset", str(offset), "--wait-for-subscribers", "10"], name="play")
-        assert play.proc.wait(timeout=60) == 0, play.log()
-        got = probe.get(topic)
-        sent = [cdr_bytes("std_msgs/msg/String", i) for i in range(first, len(times))]
-        assert same_payloads([d for _, d in got], sent)
-        # when the player wrote each message (the publisher's source timestamp), not when it arrived here:
-        # the schedule is the player's; a sample DDS repaired on localhost arrived 260 ms late once and held
-        # the ones behind it back (reliable, in order), which says nothing about the schedule
-        written = probe.source_stamps(topic)
-        wire_dt = np.diff(written) / 1e6
-        bag_dt = np.diff(expected) / 1e6 / rate
-        err = np.abs(wire_dt - bag_dt)
-        # correctness of the schedule, with a tolerance generous enough for a loaded 2-core host
-        assert np.median(err) < 10.0, (rate, err)
-        assert err.max() < 100.0, (rate, err)
-        # deadlines are absolute: the errors do not add up over the run (no drift). Measured against the
-        # median lag, not the first message's: the first delivery can be late on its own (seen: 82 ms)
-        lag = written / 1e6 - (np.asarray(expected) - expected[0]) / 1e6 / rate
-        lag -= np.median(lag)
-        assert abs(lag[-1]) < 60.0, (rate, lag)
-        print(f"rate {rate}: interval error median {np.median(err):.2f} ms, max {err.max():.2f} ms")
-
-
-def test_loop_clock_and_pause_service(probe, launch, tmp_path):
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-    from rosgraph_msgs.msg import Clock
-    from std_msgs.msg import String
-    from std_srvs.srv import SetBool
-
-    times = _timing_bag(tmp_path / "loop", [50.0] * 9, topic="/bag_test/loop")
-    probe.subscribe("/bag_test/loop", String, 100)
-    clock_ticks: list[int] = []
-    probe.node.create_subscription(
-        Clock, "/clock", lambda m: clock_ticks.append(m.clock.sec * 1_000_000_000 + m.clock.nanosec),
-        QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
-    client = probe.node.create_client(SetBool, "/itasc_play/pause")
-    play = launch([str(VENV_BIN / "itasc-play"), str(tmp_path / "loop"), "--loop", "--clock", "50",
-                   "--wait-for-subscribers", "10"], name="play")
-    wait_for(lambda: probe.count("/bag_test/loop") >= 15, timeout=30, what="a second loop")
-    assert client.wait_for_service(timeout_sec=10)
-
-    def call(flag: bool) -> str:
-        fut = client.call_async(SetBool.Request(data=flag))
-        wait_for(fut.done, timeout=10, what="pause service reply")
-        assert fut.result().success
-        return fut.result().message
-
-    assert "paused" in call(True)
-    time.sleep(0.3)  # in-flight messages land
-    n_paused, ticks_paused = probe.count("/bag_test/loop"), len(clock_ticks)
-    time.sleep(0.6)
-    assert probe.count("/bag_test/loop") == n_paused  # nothing is played while paused
-    assert len(clock_ticks) > ticks_paused and len(set(clock_ticks[ticks_paused:])) == 1  # /clock stands still
-    assert "playing" in call(False)
-    wait_for(lambda: probe.count("/bag_test/loop") >= n_paused + 5, timeout=10, what="playback to resume")
-    assert play.stop() == 0
-    got = [d for _, d in probe.get("/bag_test/loop")]
-    assert same_payloads(got[:20], [cdr_bytes("std_msgs/msg/String", i % 10) for i in range(20)])  # in order
-    # /clock is bag time (a tick can fall just after the last message, before the loop restarts)
-    assert times[0] <= min(clock_ticks) and max(clock_ticks) <= times[-1] + 100_000_000
-
-
 @pytest.mark.skipif(not DEMO.exists(), reason="shared leg_tracker_demo bag not present")
 def test_plays_the_shared_leg_tracker_demo_bag(probe, launch):
     from sensor_msgs.msg import LaserScan
@@ -300,7 +129,7 @@ def test_sigkill_keeps_all_closed_chunks(probe, launch, tmp_path):
     bag = tmp_path / "killed"
     topic = "/bag_test/kill"
     probe.subscribe(topic, String, 100)
-    rec = launch(_record_cmd(bag, topic, "--max-chunk-age", "0.5"), name="record")
+    rec = launch(record_cmd(bag, topic, "--max-chunk-age", "0.5"), name="record")
     time.sleep(1.0)
     from rclpy.qos import QoSProfile
 
@@ -349,7 +178,7 @@ def test_disk_full_stops_recording_with_a_message_and_a_readable_bag(probe, laun
     # RLIMIT_FSIZE stands in for a full disk (no root needed): writes past it fail with EFBIG
     wrapper = (f"import os, resource, sys; resource.setrlimit(resource.RLIMIT_FSIZE, ({limit}, {limit})); "
                "os.execv(sys.argv[1], sys.argv[1:])")
-    rec = launch([sys.executable, "-c", wrapper, *_record_cmd(bag, topic, "--compression-format", "none",
+    rec = launch([sys.executable, "-c", wrapper, *record_cmd(bag, topic, "--compression-format", "none",
                                                               "--chunk-size", "4096")], name="record")
     pub = probe.node.create_publisher(String, topic, QoSProfile(depth=100))
     wait_for(lambda: pub.get_subscription_count() >= 1, timeout=15, what="recorder to subscribe")
@@ -392,7 +221,7 @@ def test_unknown_types_are_reported_and_the_rest_played(probe, launch, tmp_path)
 def test_record_with_sim_time_stamps_messages_with_the_played_clock(launch, tmp_path):
     """play --clock drives /clock from the bag; record --use-sim-time stores that time as log time."""
     bag = tmp_path / "simtime"
-    rec = launch(_record_cmd(bag, "/scan", "--use-sim-time", "--progress-interval", "0"), name="record")
+    rec = launch(record_cmd(bag, "/scan", "--use-sim-time", "--progress-interval", "0"), name="record")
     play = launch([str(VENV_BIN / "itasc-play"), str(DEMO), "--topics", "/scan", "--clock", "100",
                    "--playback-duration", "1.0", "--rate", "2", "--delay", "1.5", "--wait-for-subscribers", "10"],
                   name="play")
