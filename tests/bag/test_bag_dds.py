@@ -139,7 +139,7 @@ def test_sigkill_keeps_all_closed_chunks(probe, launch, tmp_path):
     for i in range(150):
         pub.publish(String(data=f"kill test {i}"))
         time.sleep(0.02)
-    time.sleep(1.0)  # > max-chunk-age: the last chunk is closed
+    time.sleep(2.0)  # > max-chunk-age (0.5 s) with room for a busy host: the last chunk is closed
     for i in range(150, 160):
         pub.publish(String(data=f"kill test {i}"))
     time.sleep(0.1)
