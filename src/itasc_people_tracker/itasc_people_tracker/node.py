@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+from collections.abc import Callable
 
 import numpy as np
 
@@ -96,6 +97,36 @@ def parameter_help() -> str:
     return table(PARAMETERS, "ROS parameters (--ros-args -p NAME:=VALUE, or --params-file config/tracker.yaml):")
 
 
+def tracker_config(
+    get: Callable[[str], object], method: str, scanner_pose: tuple, regions: tuple
+) -> TrackerConfig:
+    """The tracker's configuration from the node's parameters: ``get(name)`` gives one of :data:`PARAMETERS`.
+
+    method, scanner_pose ([x, y, z, yaw], m and rad) and regions (circles (x, y, r), m) come checked.
+    """
+    detection_probability = float(get("detection_probability"))
+    return TrackerConfig(
+        method=method,
+        ignore_regions=regions,
+        scanner_pose=scanner_pose,
+        process_noise=float(get("process_noise")),
+        measurement_std=float(get("measurement_std")),
+        detection_probability=detection_probability,
+        clutter_density=float(get("clutter_density")),
+        max_coast=float(get("max_coast")),
+        stop_time=float(get("stop_time")),
+        isolation_radius=float(get("isolation_radius")),
+        n_particles=int(get("n_particles")),
+        background=BackgroundConfig(
+            threshold=float(get("background_threshold")),
+            startup_scans=int(get("startup_scans")),
+            adaptation_time=float(get("adaptation_time")),
+        ),
+        clustering=VBCConfig(person_std=float(get("person_std"))),
+        count=CountConfig(detection_probability=detection_probability),
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``people_tracker``: run the node until Ctrl-C; ``argv`` default ``sys.argv[1:]``.
 
@@ -155,26 +186,7 @@ def _make_node():
                     f"people_tracker: fix the parameter robot_mask_margin = {self.robot_mask_margin}: "
                     "a finite distance >= 0 m"
                 )
-            cfg = TrackerConfig(
-                method=method,
-                ignore_regions=regions,
-                scanner_pose=pose,
-                process_noise=float(g("process_noise")),
-                measurement_std=float(g("measurement_std")),
-                detection_probability=float(g("detection_probability")),
-                clutter_density=float(g("clutter_density")),
-                max_coast=float(g("max_coast")),
-                stop_time=float(g("stop_time")),
-                isolation_radius=float(g("isolation_radius")),
-                n_particles=int(g("n_particles")),
-                background=BackgroundConfig(
-                    threshold=float(g("background_threshold")),
-                    startup_scans=int(g("startup_scans")),
-                    adaptation_time=float(g("adaptation_time")),
-                ),
-                clustering=VBCConfig(person_std=float(g("person_std"))),
-                count=CountConfig(detection_probability=float(g("detection_probability"))),
-            )
+            cfg = tracker_config(g, method, pose, regions)
             self.tracker = PeopleTracker(cfg)
             self.closest_to = xy
             self.reference: np.ndarray | None = None
