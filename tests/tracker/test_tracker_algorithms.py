@@ -94,6 +94,16 @@ def test_vbc_warm_start_converges_faster_and_prunes_stale_centres():
     assert VariationalClustering().fit(np.zeros((0, 2))).n == 0
 
 
+@pytest.mark.parametrize("max_iter", range(1, 7))
+def test_vbc_component_pruned_in_the_last_iteration(max_iter):
+    # a warm centre 0.3 m off one person's points loses its support at once; when that happened in the
+    # last iteration the final pruning indexed means a step behind the responsibilities (a crash seen on a
+    # recorded run's scans)
+    pts = np.random.default_rng(0).normal([1.0, 2.0], 0.03, (30, 2))
+    cl = VariationalClustering(VBCConfig(max_iter=max_iter)).fit(pts, init_means=np.array([[1.0, 2.0], [1.0, 2.3]]))
+    assert cl.n == 1 and np.allclose(cl.means[0], pts.mean(axis=0), atol=0.01)
+
+
 # --------------------------------------------------------------------------- association
 def _brute_force(L):
     T, M = L.shape

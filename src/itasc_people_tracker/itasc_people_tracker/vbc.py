@@ -206,12 +206,15 @@ class VariationalClustering:
             if Nk_old is not None and len(Nk_old) == len(Nk_new) and np.max(np.abs(Nk_new - Nk_old)) < c.tol * N:
                 break
             Nk_old = Nk_new
-        # final pruning at the full threshold and one M-step for the reported parameters
+        # final pruning at the full threshold and one M-step for the reported parameters; the fallback for
+        # points left without support is the nearest kept mean of the responsibilities themselves (mk is a
+        # step behind them when the last iteration pruned)
         Nk = resp.sum(axis=0)
         keep = Nk >= min(c.min_weight, float(N))
         if not keep.any():
             keep = Nk == Nk.max()
-        resp = _renormalise(resp[:, keep], X, mk[keep])
+        means = (resp.T @ X) / (Nk[:, None] + 1e-10)
+        resp = _renormalise(resp[:, keep], X, means[keep])
         Nk = resp.sum(axis=0) + 1e-10
         xbar = (resp.T @ X) / Nk[:, None]
         beta = c.beta0 + Nk
