@@ -14,7 +14,8 @@ Per run, on the scans after ``--from`` (the background's start-up) where the tru
 (``/sim/ground_truth/people``) is within ``--near`` of the reference: how much the tracker's closest person
 overestimates the distance (the minimum-distance constraint's input; an overestimate lets the robot nearer
 than its bound), its largest value and RMS, the scans overestimated by more than ``--threshold``, and the
-episodes of those. The last line is JSON, one entry per run.
+episodes of those, and the scans the tracker failed on (dropped, as the node drops them). The last line
+is JSON, one entry per run.
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ class Replay:
     stamp: np.ndarray
     true_distance: np.ndarray
     estimated_distance: np.ndarray
+    dropped: list[str]  # the scans the tracker failed on (the node drops them too): stamp and error
 
 
 def parameters(run: Path) -> dict:
@@ -69,6 +71,7 @@ def replay(run: Path, start: float = 2.0) -> Replay:
     mask, joints, truth = None, None, None
     reference, reference_stamp = None, -math.inf
     rows = []
+    dropped: list[str] = []
     for m in read_messages(bags[0].parent, TOPICS):
         if m.topic == "/robot_description" and not prm["robot_description"]:
             mask = RobotMask(m.msg.data, float(prm["robot_mask_margin"]))
@@ -85,15 +88,19 @@ def replay(run: Path, start: float = 2.0) -> Replay:
             ref = reference if reference is not None and m.stamp - reference_stamp <= timeout else None
             tracker.set_reference(ref if ref is not None else np.asarray(prm["closest_to"], dtype=float))
             s = m.msg
-            out = tracker.step(m.stamp, np.asarray(s.ranges), s.angle_min, s.angle_increment, s.range_min,
-                               s.range_max, s.angle_max)
+            try:
+                out = tracker.step(m.stamp, np.asarray(s.ranges), s.angle_min, s.angle_increment, s.range_min,
+                                   s.range_max, s.angle_max)
+            except Exception as e:  # as the node does: the scan is dropped, and counted
+                dropped.append(f"{m.stamp:.2f} s: {type(e).__name__}: {e}")
+                continue
             if m.stamp < start or truth is None or not len(truth):
                 continue
             r = tracker.reference
             est = math.inf if out.closest is None else float(np.linalg.norm(out.closest.position - r))
             rows.append((m.stamp, float(np.linalg.norm(truth - r, axis=1).min()), est))
     a = np.array(rows).reshape(-1, 3)
-    return Replay(a[:, 0], a[:, 1], a[:, 2])
+    return Replay(a[:, 0], a[:, 1], a[:, 2], dropped)
 
 
 def figures(rep: Replay, near: float, threshold: float) -> dict:
@@ -119,6 +126,7 @@ def figures(rep: Replay, near: float, threshold: float) -> dict:
         "rms_error": float(np.sqrt(np.mean(finite**2))) if len(over) else 0.0,
         "scans_over_threshold": int((over > threshold).sum()),
         "episodes": [[round(v, 3) for v in e] for e in episodes],
+        "dropped_scans": rep.dropped,
     }
 
 
@@ -142,6 +150,8 @@ def main(argv: list[str] | None = None) -> int:
         eps = ", ".join(f"{a:.2f}-{b:.2f}: {o:.2f} at {d:.2f}" for a, b, o, d in f["episodes"])
         print(f"{str(run)[-28:]:<28} {f['scans_near']:>6} {f['largest_overestimate']:>8.3f} {f['rms_error']:>6.3f} "
               f"{f['scans_over_threshold']:>5}  {eps}", flush=True)
+        for d in f["dropped_scans"]:
+            print(f"    scan dropped at {d}")
     print(json.dumps(result))
     return 0
 
