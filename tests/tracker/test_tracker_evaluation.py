@@ -156,6 +156,12 @@ SCENE_BOUNDS = {
     # below goal on ids, count and closest: 3 walkers side by side occlude each other whenever they
     # pass in line with the scanner, and a 4th stands half hidden behind a post
     "group": (45.0, 0.9, 13, 0.62, 0.15),
+    # far below goal on MOTA, count and closest: the far person stands there from the start and is
+    # released from the background at the end of its start-up; hidden for 6 s, his track ends (the few
+    # beams passing beside him keep the occlusion test from seeing him hidden), and the released beams,
+    # which relearn fast so the scene behind comes back once a released person leaves, learn him instead
+    # as soon as he is seen again untracked: he is never tracked again
+    "hidden_behind": (40.0, 0.68, 1, 0.06, 0.39),
 }
 
 
