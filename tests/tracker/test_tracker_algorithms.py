@@ -395,6 +395,29 @@ def test_a_track_that_loses_its_walker_in_view_slows_down_instead_of_walking_on(
     assert ran_on[0.0] > 0.8
 
 
+def test_a_walker_passing_just_behind_a_standing_person_keeps_his_own_track():
+    """A walker passes 0.35 m behind a standing person (front to back: a body is about 0.25 m deep) at
+    0.3 m/s, so their tracks are closer than ``merge_distance`` for about a second, longer than
+    ``merge_time``. The scans show two clusters all along: both tracks live on, and the walker's keeps
+    his id. With the tracks merged whenever close (``merge_separation`` = inf) the walker's is dropped."""
+    scene = room()
+    scene.walkers = [Walker([(3.0, 0.0), (3.0, 0.0001)], speed=1e-6),
+                     Walker([(3.35, -1.5), (3.35, 1.5)], speed=0.3, start=1.5)]
+    times, R, angles, truth = simulate(scene, duration=11.0)
+    for separation, kept in ((TrackerConfig.merge_separation, True), (np.inf, False)):
+        trk = PeopleTracker(TrackerConfig(merge_separation=separation))
+        walker_ids = set()
+        for k, t in enumerate(times):
+            out = _step(trk, t, R[k], angles)
+            if 4.0 <= t <= 10.5:  # from 0.75 m before the pass to 1.2 m after it
+                w = np.array(scene.walkers[1].position(t)[0])
+                near = [tr.track_id for tr in out.tracks if np.linalg.norm(tr.position - w) < 0.25]
+                walker_ids.update(near)
+                if kept:
+                    assert near and len(out.tracks) == 2, (t, [tr.position for tr in out.tracks])
+        assert (len(walker_ids) == 1) == kept, walker_ids
+
+
 # --------------------------------------------------------------------------- spurious returns
 def _with_spurious_returns(R: np.ndarray, rate: float, seed: int, range_max: float) -> np.ndarray:
     """``rate`` isolated false returns a scan (Poisson), on uniform beams, in front of what each beam hits."""
