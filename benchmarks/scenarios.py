@@ -8,7 +8,9 @@ Each seed draws a cell none of the defaults was chosen on (:func:`draw_cell`):
   horizontally, from any side the scanner sees), the others walking loops through the room at up to
   1.5 m/s (crossing and occluding each other), walking up to robot 1 as well, or standing next to a robot
   base (never inside the task's minimum distance of robot 1's flange when the cell starts: nothing could
-  have kept it); head heights 1.5-1.9 m (the task assumes 1.7 m);
+  have kept it); nobody walks through anybody else: a person drawn later waits or steps back where his
+  next step would bring him too close to one drawn before (:func:`keep_apart`), over 200 s, longer than a
+  run of the whole contour; head heights 1.5-1.9 m (the task assumes 1.7 m);
 * the calibration errors: robot 2's base up to 15 mm and 0.5 deg, the workpiece's front plane up to 3 mm
   (height) and 0.5 deg (tilts);
 * the contact: friction 0-0.1, the sim's stiffness within +-20 % of the solver's model (5000 N/m).
@@ -67,6 +69,20 @@ START_DISTANCE = float(yaml.safe_load((ROOT / "config" / "task_contour_following
                        ["contour_following"]["min_distance"])
 from itasc_core.analysis.report import DEFAULT_STIFFNESS as MODEL_STIFFNESS  # noqa: E402 - N/m, the model's
 
+#: no two people's torso centres come closer than this [m] (torsos are 0.4 m wide), checked every
+#: :data:`APART_STEP`; between two checks two walkers close in by at most 0.3 m, so they stay 0.45 m apart
+BODY_GAP = 0.5
+#: a person waits while his next step would bring him closer than this to somebody drawn before him [m]
+YIELD_GAP = 0.8
+#: a person who would wait longer than this at one place is drawn again [s]
+MAX_WAIT = 10.0
+#: the fastest anybody walks [m/s]
+MAX_SPEED = 1.5
+#: the time step of the people's drawing [s]
+APART_STEP = 0.1
+#: how many times a person who cannot keep apart is drawn again before he is left out
+REDRAWS = 20
+
 #: (label, metrics keys, goal test, digits): the row's figures; a figure misses when the test fails
 FIGURES: list[tuple[str, tuple[str, ...], Any, int]] = [
     ("force RMS [N]", ("contact_force_rms_error_N",), lambda v: v <= 2.0, 2),
@@ -93,11 +109,23 @@ def _free(xy: np.ndarray) -> bool:
     return AREA_X[0] <= xy[0] <= AREA_X[1] and AREA_Y[0] <= xy[1] <= AREA_Y[1] and _clear(xy)
 
 
-def _area_point(rng: np.random.Generator) -> np.ndarray:
+def _area_point(rng: np.random.Generator, *after: np.ndarray) -> np.ndarray:
+    """A point in the area from which the straight walks to and from each of ``after`` keep clear of both
+    bases."""
     while True:
         xy = np.array([rng.uniform(*AREA_X), rng.uniform(*AREA_Y)])
-        if _free(xy):
+        if _free(xy) and all(_walk_clear(xy, q) for q in after):
             return xy
+
+
+def _walk_clear(a: np.ndarray, b: np.ndarray) -> bool:
+    """Whether the straight walk from ``a`` to ``b`` keeps :data:`BASE_CLEARANCE` from both bases' axes."""
+    d = b - a
+    for base in BASES:
+        s = float(np.clip(np.dot(base - a, d) / max(float(np.dot(d, d)), 1e-12), 0.0, 1.0))
+        if np.linalg.norm(a + s * d - base) < BASE_CLEARANCE:
+            return False
+    return True
 
 
 def _persons(people: dict[str, Any]) -> list[Any]:
@@ -126,7 +154,8 @@ def _walk_up(rng: np.random.Generator) -> list[dict[str, Any]]:
         near = FLANGE_1 + rng.uniform(0.35, 0.6) * np.array([math.cos(ang), math.sin(ang)])
         if _clear(near):
             break
-    start, away = _area_point(rng), _area_point(rng)
+    start = _area_point(rng, near)
+    away = _area_point(rng, near, start)
     speed = lambda: round(float(rng.uniform(0.5, 1.5)), 2)  # noqa: E731 - a draw per leg
     return [{"xy": start.round(3).tolist(), "pause": round(float(rng.uniform(0.0, 6.0)), 1)},
             {"xy": near.round(3).tolist(), "speed": speed(), "pause": round(float(rng.uniform(1.0, 6.0)), 1)},
@@ -136,7 +165,9 @@ def _walk_up(rng: np.random.Generator) -> list[dict[str, Any]]:
 
 def _walk(rng: np.random.Generator) -> list[dict[str, Any]]:
     """A loop through 2-4 room points at 0.5-1.5 m/s, with pauses."""
-    points = [_area_point(rng) for _ in range(int(rng.integers(2, 5)))]
+    points = [_area_point(rng)]
+    for _ in range(1, int(rng.integers(2, 5))):
+        points.append(_area_point(rng, points[-1], *points[:1]))  # the walk on and the one back to the start
     path = [{"xy": points[0].round(3).tolist(), "pause": round(float(rng.uniform(0.0, 2.0)), 1)}]
     for xy in [*points[1:], points[0]]:
         path.append({"xy": xy.round(3).tolist(), "speed": round(float(rng.uniform(0.5, 1.5)), 2),
@@ -156,20 +187,122 @@ def _stand_by_a_base(rng: np.random.Generator) -> list[dict[str, Any]]:
             return [{"xy": xy.round(3).tolist()}]
 
 
-def draw_people(rng: np.random.Generator) -> dict[str, Any]:
-    """A people scenario (config/people/ format): 1-5 persons, the first walking up to robot 1."""
-    persons = []
+def _person(rng: np.random.Generator, pid: int, kind: str) -> dict[str, Any]:
+    """One person of ``kind`` (``walk_up``, ``walk`` or ``stand``) in config/people/ format."""
+    path = {"walk_up": _walk_up, "walk": _walk, "stand": _stand_by_a_base}[kind](rng)
+    person = {"id": pid, **_body(rng), "path": path}
+    if kind == "stand":
+        person["heading"] = round(float(rng.uniform(-math.pi, math.pi)), 3)
+    else:
+        person["loop"] = True
+        person["appear"] = round(float(rng.uniform(0.0, 10.0)), 1)
+    return person
+
+
+def _path_knots(path: Any, lo: float, hi: float) -> np.ndarray:
+    """The times [s after the path's start] of ``path``'s own waypoints strictly between ``lo`` and ``hi``,
+    a looping path's repeated."""
+    base = path.times - path.times[0]
+    if path.loop:
+        period = float(base[-1])
+        base = (base[:-1][None, :] + period * np.arange(int(lo // period), int(hi // period) + 1)[:, None]).ravel()
+    return base[(base > lo + 1e-9) & (base < hi - 1e-9)]
+
+
+def keep_apart(person: dict[str, Any], others: list[np.ndarray], horizon: float) -> dict[str, Any] | None:
+    """``person`` (config/people/ format) retimed so that he never comes within :data:`BODY_GAP` of the
+    ``others`` (their torso positions every :data:`APART_STEP` from 0 to ``horizon`` [s], NaN while
+    absent), or None if he cannot: he appears once his start is :data:`YIELD_GAP` clear of everybody, and
+    walks on along his path while his next step keeps him that clear of everybody, and otherwise takes
+    whichever of a step on, waiting and a step back keeps him farthest from the nearest, waiting at most
+    :data:`MAX_WAIT` at a time. The retimed path is unrolled up to ``horizon`` as waypoints with arrival
+    times (after it he stands); one who never has to wait, and a standing person, is kept as he is."""
+    path = _persons({"persons": [person]})[0].path
+    n = int(round(horizon / APART_STEP)) + 1
+    grid = np.arange(n) * APART_STEP
+    own = path.positions(path.start + grid)  # where he is after tau seconds of walking, tau on the grid
+    standing = len(path.times) == 1
+
+    def nearest(xy: np.ndarray, k: int, among: list[np.ndarray] = others) -> float:
+        return min((math.hypot(xy[0] - o[k, 0], xy[1] - o[k, 1]) for o in among if not math.isnan(o[k, 0])),
+                   default=math.inf)
+
+    # the others standing where they will appear until they do, for the bound on how soon one comes close
+    waiting = [np.where(np.isnan(o), o[np.argmax(~np.isnan(o[:, 0]))], o) for o in others]
+
+    first = int(math.ceil(path.start / APART_STEP - 1e-9))
+    appear = next((k for k in range(first, n) if nearest(own[0], k) >= YIELD_GAP), None)
+    if appear is None or (standing and appear != first):
+        return None
+    taus, waited, k = [0], 0, appear + 1
+    while k < n:
+        now = taus[-1]
+        # nobody can come within YIELD_GAP of him for ``free`` steps: he walks on
+        gap = nearest(own[now], k - 1, waiting)
+        free = n - k if gap == math.inf else min(int((gap - YIELD_GAP) / (2 * MAX_SPEED * APART_STEP)), n - k)
+        if free > 0 and now + free < n:
+            taus.extend(range(now + 1, now + 1 + free))
+            k, waited = k + free, 0
+            continue
+        # on along his path if that keeps him clear, else whichever of on, wait and back keeps him farthest
+        options = [t for t in (now + 1, now, now - 1) if 0 <= t < n]
+        gaps = [nearest(own[t], k) for t in options]
+        tau = options[0] if gaps[0] >= YIELD_GAP else options[int(np.argmax(gaps))]
+        if nearest(own[tau], k) < BODY_GAP:
+            return None
+        waited = 0 if tau != taus[-1] else waited + 1
+        if waited * APART_STEP > MAX_WAIT and not standing:
+            return None
+        taus.append(tau)
+        k += 1
+    if standing or (appear == first and taus == list(range(len(taus)))):
+        return person  # he never waits
+    # the knots where he starts or stops walking, and his path's own waypoints while he walks
+    slope = np.diff(taus)
+    turns = [0, *(i for i in range(1, len(slope)) if slope[i] != slope[i - 1]), len(taus) - 1]
+
+    def knot(xy: np.ndarray, t: float) -> dict[str, Any]:
+        return {"xy": [round(float(v), 6) for v in xy], "t": round(float(t), 6)}
+
+    waypoints = []
+    for i, j in zip(turns, turns[1:], strict=False):
+        waypoints.append(knot(own[taus[i]], grid[appear + i]))
+        if taus[j] != taus[i]:  # his own waypoints (corners, pauses) on the way, none within 1 ms of an end
+            a, b = taus[i] * APART_STEP, taus[j] * APART_STEP
+            way = _path_knots(path, min(a, b) + 1e-3, max(a, b) - 1e-3)
+            for tk in (way if b > a else way[::-1]):
+                waypoints.append(knot(path.positions(path.start + tk), grid[appear + i] + abs(tk - a)))
+    waypoints.append(knot(own[taus[-1]], grid[n - 1]))
+    out = {k: v for k, v in person.items() if k not in ("loop", "path")}
+    out["appear"] = round(float(grid[appear]), 6)
+    out["path"] = waypoints
+    return out
+
+
+def draw_people(rng: np.random.Generator, seed: int = 0, duration: float = 200.0) -> dict[str, Any]:
+    """A people scenario (config/people/ format) of ``duration`` [s]: 1-5 persons, the first walking up to
+    robot 1, each later one kept apart from those before him (:func:`keep_apart`); one who cannot be is
+    drawn again (from a generator of his own, of ``seed``, so that the rest of the cell stays as drawn), up
+    to :data:`REDRAWS` times, then left out."""
+    persons, tracks = [], []
+    n = int(round(duration / APART_STEP)) + 1
+    grid = np.arange(n) * APART_STEP
     for i in range(int(rng.integers(1, 6))):
         kind = "walk_up" if i == 0 else str(rng.choice(["walk_up", "walk", "stand"], p=[0.3, 0.5, 0.2]))
-        path = {"walk_up": _walk_up, "walk": _walk, "stand": _stand_by_a_base}[kind](rng)
-        person = {"id": i + 1, **_body(rng), "path": path}
-        if kind == "stand":
-            person["heading"] = round(float(rng.uniform(-math.pi, math.pi)), 3)
-        else:
-            person["loop"] = True
-            person["appear"] = round(float(rng.uniform(0.0, 10.0)), 1)
+        person = None
+        for attempt in range(REDRAWS + 1):
+            draw = rng if attempt == 0 else np.random.default_rng([20261224, seed, i, attempt])
+            person = keep_apart(_person(draw, len(persons) + 1, kind), tracks, duration)
+            if person is not None:
+                break
+        if person is None:
+            continue
+        spec = _persons({"persons": [person]})[0]
+        xy = spec.path.positions(grid)
+        xy[grid < spec.appear] = np.nan
         persons.append(person)
-    return {"duration": 400.0, "persons": persons}
+        tracks.append(xy)
+    return {"duration": duration, "persons": persons}
 
 
 def _pose_error(rng: np.random.Generator, max_shift: float, max_tilt_deg: float) -> list[float]:
@@ -191,7 +324,7 @@ def draw_cell(seed: int) -> dict[str, Any]:
         "workpiece": {"generator": "random", "seed": int(seed), "perimeter": 1.6,
                       "max_curvature": round(float(rng.uniform(8.0, 12.0)), 2),
                       "min_concave_radius": round(float(rng.uniform(0.1, 0.5)), 3)},
-        "people": draw_people(rng),
+        "people": draw_people(rng, seed),
         "sim": {"calibration": {"robot2_base": _pose_error(rng, 0.015, 0.5), "workpiece": plane},
                 "ft": {"friction": round(float(rng.uniform(0.0, 0.1)), 3),
                        "stiffness": round(MODEL_STIFFNESS * float(rng.uniform(0.8, 1.2)), 1)}},

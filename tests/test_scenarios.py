@@ -3,6 +3,7 @@ cells it writes load in the sim, and two short seeds run end to end with their f
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import subprocess
@@ -19,6 +20,8 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 import scenarios  # noqa: E402 - the benchmark's own module
 
 SEEDS = range(1, 201)
+#: the people's check times [s]: over the drawn scenario's 200 s
+TIMES = np.arange(0.0, 200.0, 0.02)
 
 
 def _waypoints(person: dict) -> np.ndarray:
@@ -37,13 +40,21 @@ def test_every_drawn_cell_is_within_the_ranges() -> None:
         # the first walks up to robot 1's flange, from the scanner's side, to 0.35-0.6 m
         near = np.linalg.norm(_waypoints(persons[0]) - scenarios.FLANGE_1, axis=1).min()
         assert 0.35 - 1e-3 <= near <= 0.6 + 1e-3, (seed, near)
-        heads = [spec.head_height() for spec in PeopleScenario.from_dict(cell["people"]).persons]
+        specs = PeopleScenario.from_dict(cell["people"]).persons
+        heads = [spec.head_height() for spec in specs]
         assert all(1.5 - 1e-2 <= h <= 1.9 + 1e-2 for h in heads), (seed, heads)
+        # walking speeds up to 1.5 m/s, and nobody walks through anybody else (torsos are 0.4 m wide)
+        for spec in specs:
+            dt, step = np.diff(spec.path.times), np.hypot(*np.diff(spec.path.xy, axis=0).T)
+            assert (step[dt > 0] / dt[dt > 0] <= 1.5 + 1e-5).all() and (step[dt <= 0] < 1e-5).all(), (seed, spec.id)
+        tracks = [np.where((TIMES >= spec.appear)[:, None], spec.path.positions(TIMES), np.nan) for spec in specs]
+        for a, b in itertools.combinations(tracks, 2):
+            assert not (np.linalg.norm(a - b, axis=1) <= 0.45).any(), seed
+        for track, base in itertools.product(tracks, scenarios.BASES):  # nor through a robot base
+            assert not (np.linalg.norm(track - base, axis=1) < scenarios.BASE_CLEARANCE - 1e-3).any(), seed
         for p in persons:
             xy = _waypoints(p)
             assert (xy[:, 1] < 0.0).all(), (seed, p["id"])  # in the scanner's half of the room
-            for base in scenarios.BASES:
-                assert np.linalg.norm(xy - base, axis=1).min() >= scenarios.BASE_CLEARANCE - 1e-3, (seed, p["id"])
             assert all(wp.get("speed", 1.0) <= 1.5 for wp in p["path"])
             if p.get("appear", 0.0) == 0.0:  # there when the cell starts: outside the minimum distance
                 assert np.linalg.norm(xy[0] - scenarios.FLANGE_1) >= 0.7, (seed, p["id"], xy[0])
@@ -60,6 +71,27 @@ def test_every_drawn_cell_is_within_the_ranges() -> None:
     assert counts == {1, 2, 3, 4, 5}
     assert scenarios.draw_cell(7) == scenarios.draw_cell(7)  # a seed is one cell
     assert scenarios.draw_cell(7) != scenarios.draw_cell(8)
+
+
+def test_a_person_whose_path_crosses_an_earlier_ones_waits_for_him() -> None:
+    """Two walkers whose paths cross at the same moment: the second waits (or steps back) until the first has
+    passed, stays 0.45 m from him all along, and then walks his whole path as drawn, later."""
+    from itasc_sim_bridge.people import PeopleScenario
+
+    first = {"id": 1, "path": [{"xy": [0.0, -2.0]}, {"xy": [3.0, -2.0], "speed": 1.0}]}
+    second = {"id": 2, "path": [{"xy": [1.5, -3.5]}, {"xy": [1.5, -0.5], "speed": 1.0}]}
+    grid = np.arange(0.0, 20.0 + 1e-9, scenarios.APART_STEP)
+    a = PeopleScenario.from_dict({"persons": [first]}).persons[0]
+    retimed = scenarios.keep_apart(second, [a.path.positions(grid)], 20.0)
+    assert retimed is not None and retimed != second
+    b = PeopleScenario.from_dict({"persons": [retimed]}).persons[0]
+    t = np.arange(0.0, 20.0, 0.01)
+    assert np.linalg.norm(a.path.positions(t) - b.path.positions(t), axis=1).min() > 0.45
+    assert np.allclose(b.path.positions(20.0), [1.5, -0.5])
+    crossed = t[np.argmax(b.path.positions(t)[:, 1] >= -2.0)]
+    assert crossed > 1.5 + 0.3  # later than drawn (he would have crossed at 1.5 s, right on the first)
+    # a standing person the first walks through cannot be kept apart: drawn again
+    assert scenarios.keep_apart({"id": 3, "path": [{"xy": [1.5, -2.0]}]}, [a.path.positions(grid)], 20.0) is None
 
 
 def test_a_written_cell_loads_in_the_sim(tmp_path: Path) -> None:

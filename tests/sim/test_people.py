@@ -94,6 +94,12 @@ def test_path_timing_from_speeds_pauses_and_loops() -> None:
     np.testing.assert_allclose(xy, [2.0, 0.5])
     assert heading == pytest.approx(np.pi / 2) and speed == pytest.approx(0.5)
     np.testing.assert_allclose(path.state(3.0 + 5 * period)[0], [1.0, 0.0], atol=1e-9)
+    # the vectorised positions are the states' (before the start, on the loop, many periods on)
+    t = np.array([0.0, 1.0, 3.0, 5.5, 7.0, 3.0 + 5 * period, 11.7])
+    np.testing.assert_allclose(path.positions(t), [path.state(float(x))[0] for x in t], atol=1e-9)
+    walk = [{"xy": [0.0, 0.0]}, {"xy": [1.0, 0.0], "t": 2.0}]
+    once = PeopleScenario.from_dict({"persons": [{"id": 1, "path": walk}]})
+    np.testing.assert_allclose(once.persons[0].path.positions(np.array([-1.0, 1.0, 5.0])), [[0, 0], [0.5, 0], [1, 0]])
 
 
 @pytest.mark.parametrize(

@@ -125,6 +125,17 @@ class PersonPath:
         h = np.unwrap(self.headings(t + np.linspace(-0.5 * turn_window, 0.5 * turn_window, samples)))
         return float(np.mean(h)), speed
 
+    def positions(self, t: np.ndarray) -> np.ndarray:
+        """Torso ``(x, y)`` [m] at each time of ``t`` [s], shape ``t.shape + (2,)``: :meth:`state`'s
+        position, vectorised."""
+        t = np.asarray(t, dtype=float)
+        times = self.times
+        if len(times) == 1:
+            return np.broadcast_to(self.xy[0], t.shape + (2,)).copy()
+        if self.loop:
+            t = np.where(t <= times[0], times[0], times[0] + (t - times[0]) % (times[-1] - times[0]))
+        return np.stack([np.interp(t, times, self.xy[:, 0]), np.interp(t, times, self.xy[:, 1])], axis=-1)
+
     def state(self, t: float) -> tuple[np.ndarray, float, float]:
         """Torso ``(x, y)`` [m], heading [rad] and speed [m/s] at time ``t`` [s]."""
         times, xy = self.times, self.xy
