@@ -15,6 +15,9 @@ contour_following:
   depth: 0.01            # y1 = z: contact point below the front plane [m] (chosen)
   min_distance: 0.7      # y7 = x_b >= 0.7 m (horizontal, end effector of robot 1 to the closest person)
   head_height: 1.7       # o2c -> f2c: head height above the floor [m]
+  # The published contour estimate (/itasc/contour_estimate) takes its shape below this arc length [m] from
+  # the estimated tangent, above it from the contact points (docs/readings.md); 0: the points as recorded
+  contour_smoothing: 0.05
   # Feedback gains K_p [1/s] of eq. (21); y2 is velocity-only (no feedback).
   gains:
     y1: 2.0

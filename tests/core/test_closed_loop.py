@@ -157,6 +157,34 @@ def test_estimated_contour_lies_on_the_true_contour(experiment1):
     assert np.abs(off).max() < 0.03
 
 
+def test_the_published_contour_takes_its_fine_shape_from_the_tangent():
+    """``fused_path``: points 1 mm apart on a 0.1 m circle that step sideways by 0.1 mm at random (as folding
+    the contour error in moves them) and drift 1 mm over 0.3 m of arc, with the circle's tangent, 2 mrad off
+    at random. Fused over 2 cm the points' curvature is the circle's within a few percent where the raw
+    points' is tens of percent off, the drift stays and the points stay on their circle."""
+    from itasc_core.analysis.metrics import path_curvature
+    from itasc_core.tasks.contour_following.model import fused_path
+
+    rng = np.random.default_rng(3)
+    radius, s = 0.1, np.arange(0.0, 0.5, 0.001)
+    phi = s / radius
+    drift = 1e-3 * np.sin(2 * np.pi * s / 0.3)
+    r = radius + drift + 1e-4 * rng.standard_normal(len(s))
+    xy = np.column_stack([r * np.cos(phi), r * np.sin(phi)])
+    heading = phi + np.pi / 2 + 2e-3 * rng.standard_normal(len(s))
+    np.testing.assert_array_equal(fused_path(xy, heading, 0.0), xy)
+
+    def curvature_error(points):
+        _, k = path_curvature(points)
+        k = k[np.isfinite(k)][20:-20]  # the windows that lie on the path
+        return np.sqrt(np.mean((k - 1 / radius) ** 2)) * radius
+
+    fused = fused_path(xy, heading, 0.02)
+    assert curvature_error(xy) > 0.2 and curvature_error(fused) < 0.05
+    inner = slice(60, -60)  # away from the path's ends, where the average is one-sided
+    np.testing.assert_allclose(np.hypot(*fused[inner].T) - radius, drift[inner], atol=2e-4)
+
+
 def test_reported_arc_length_and_contour_in_the_workpiece_frame(experiment1):
     true, ctl, log = experiment1
     task = ctl.task

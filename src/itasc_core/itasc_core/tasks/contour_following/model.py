@@ -94,7 +94,7 @@ _ROWS = {f"y{i}?": NUMBER for i in range(1, 11)}
 SCHEMA = {
     "speed": NUMBER, "force": NUMBER, "stiffness": NUMBER, "friction?": NUMBER,
     "friction_estimate?": {"prior_std": NUMBER, "drift": NUMBER}, "depth": NUMBER,
-    "min_distance": NUMBER, "head_height": NUMBER,
+    "min_distance": NUMBER, "head_height": NUMBER, "contour_smoothing?": NUMBER,
     "gains": {**_ROWS, "secondary": NUMBER}, "max_feedback?": _ROWS, "max_rate?": _ROWS, "deceleration?": _ROWS,
     "weights": {**{f"y{i}": NUMBER for i in range(1, 11)}, "secondary": NUMBER_OR_NUMBERS},
     "joint_weights?": NUMBER_OR_NUMBERS,
@@ -129,6 +129,34 @@ def plane_uncertainty() -> list:
     return [ch.T("z", "h_u"), ch.R("x", "alpha_u"), ch.R("y", "beta_u")]
 
 
+def fused_path(xy: np.ndarray, heading: np.ndarray, scale: float) -> np.ndarray:
+    """The contact points ``xy`` (N x 2) [m] with their shape below the arc length ``scale`` [m] taken from
+    their tangent ``heading`` (N,) [rad] instead: a complementary filter along the arc.
+
+    ``q`` integrates the tangent along the points' own arc length (``q_0 = xy_0``, ``q_i = q_{i-1} + ds_i
+    t(h_i)`` with the mean heading of the segment) and the result is ``q + G * (xy - q)``, where ``G *``
+    is a Gaussian average of standard deviation ``scale`` over the arc (over the points' index, ``scale``
+    in mean spacings: the contour model records them evenly; normalised where the path ends). The
+    points' slow drift from the integrated tangent is kept; their fast sideways steps, which come from
+    folding the contour error ``y_u`` in at every step without turning the tangent, are not. ``scale``
+    0 returns the points as they are.
+    """
+    xy = np.asarray(xy, dtype=float).reshape(-1, 2)
+    if scale <= 0.0 or len(xy) < 3:
+        return xy.copy()
+    h = np.unwrap(np.asarray(heading, dtype=float))
+    ds = np.hypot(*np.diff(xy, axis=0).T)
+    hm = 0.5 * (h[1:] + h[:-1])
+    q = xy[0] + np.vstack([[0.0, 0.0], np.cumsum(ds[:, None] * np.column_stack([np.cos(hm), np.sin(hm)]), axis=0)])
+    e = xy - q
+    sigma = scale / max(float(ds.mean()), 1e-6)
+    k = min(int(math.ceil(4.0 * sigma)), (len(xy) - 1) // 2)  # a kernel no longer than the path
+    g = np.exp(-0.5 * (np.arange(-k, k + 1) / sigma) ** 2)
+    norm = np.convolve(np.ones(len(xy)), g, mode="same")
+    low = np.column_stack([np.convolve(e[:, i], g, mode="same") for i in range(2)]) / norm[:, None]
+    return q + low
+
+
 @dataclass
 class ContourModel:
     """Loop a's estimated contour (unknown shape): the stored pose of ``f1a'`` in the real workpiece frame.
@@ -149,6 +177,7 @@ class ContourModel:
     path: list[tuple[float, float, float, float]] = field(default_factory=list)  # (s, x, y, tangent angle)
     curvature: list[tuple[float, float]] = field(default_factory=list)  # (s, kappa)
     path_spacing: float = 0.001
+    smoothing: float = 0.0  # [m] the arc length below which the published shape follows the tangent
     _iu: np.ndarray | None = None
     _is: int = 0
     _iy2: int = 0
@@ -162,6 +191,15 @@ class ContourModel:
         if not self.path or math.hypot(x - self.path[-1][1], y - self.path[-1][2]) >= self.path_spacing:
             self.path.append((self.s_total, x, y, math.atan2(self.base.T[1, 0], self.base.T[0, 0])))
             self.curvature.append((self.s_total, self.arc.kappa))
+
+    def published_path(self) -> list[tuple[float, float, float]]:
+        """:attr:`path`'s ``(x, y, tangent angle)``, the points fused with their tangent over
+        :attr:`smoothing` (:func:`fused_path`): ``/itasc/contour_estimate``."""
+        if not self.path:
+            return []
+        path = np.array(self.path)
+        xy = fused_path(path[:, 1:3], path[:, 3], self.smoothing)
+        return [(float(x), float(y), float(a)) for (x, y), a in zip(xy, path[:, 3], strict=True)]
 
     def estimated_contour(self, chi_u: np.ndarray) -> np.ndarray:
         """The contact points (N x 3) in the modelled ``workpiece`` frame (``/itasc/contour_estimate``).
@@ -291,7 +329,7 @@ def build(cfg: Mapping[str, Any] | None = None, cell_cfg: Mapping[str, Any] | No
     Rp = float(cell_cfg["probe"]["radius"])
     K = float(cfg["stiffness"])
     head = float(cfg["head_height"])
-    contour = ContourModel(radius=Rp)
+    contour = ContourModel(radius=Rp, smoothing=float(cfg.get("contour_smoothing", 0.0)))
 
     loop_a = Loop(
         "a", Attachment("workpiece"), Attachment("probe", _rot("y", math.pi)), LOOP_A,

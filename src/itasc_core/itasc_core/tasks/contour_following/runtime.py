@@ -423,7 +423,7 @@ class ContourFollowingRuntime(TaskRuntime):
     def periodic(self, t: float) -> dict[str, Any]:
         # heading along the estimated tangent: a viewer draws the path's heading, the report its curvature
         self.host.publish("/itasc/contour_estimate", StampedPath(
-            t, "workpiece", tuple((x, y, angle) for _, x, y, angle in self.task.contour.path)))
+            t, "workpiece", tuple(self.task.contour.published_path())))
         return {"arc_length_m": self.task.contour.s_total, "camera_demoted": self._camera.demoted,
                 "contact": self.contact, "person_fallback": self.person_lost,
                 "person_fallbacks": self.fallbacks, "person_recoveries": self.recoveries,
