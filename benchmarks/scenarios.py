@@ -247,8 +247,9 @@ def keep_apart(person: dict[str, Any], others: list[np.ndarray], horizon: float)
         # on along his path if that keeps him clear, else whichever of on, wait and back keeps him farthest
         options = [t for t in (now + 1, now, now - 1) if 0 <= t < n]
         gaps = [nearest(own[t], k) for t in options]
-        tau = options[0] if gaps[0] >= YIELD_GAP else options[int(np.argmax(gaps))]
-        if nearest(own[tau], k) < BODY_GAP:
+        pick = 0 if gaps[0] >= YIELD_GAP else int(np.argmax(gaps))
+        tau = options[pick]
+        if gaps[pick] < BODY_GAP:
             return None
         waited = 0 if tau != taus[-1] else waited + 1
         if waited * APART_STEP > MAX_WAIT and not standing:
