@@ -11,7 +11,10 @@ nodes:
   sim_bridge:
     executable: itasc-sim-bridge
     params_files: [sim.yaml]
-    parameters: {people_scenario: experiment1}
+    # time 0 waits for the tracker and the contour estimator too: their first readings at a fixed sim time
+    parameters: {people_scenario: experiment1,
+                 wait_for_topics: [/joint_states, /ft_sensor/wrench, /laser_distance/range, /scan,
+                                   /camera2/image_raw]}
   people_tracker:
     executable: itasc-people-tracker
     params_files: [tracker.yaml]

@@ -14,9 +14,11 @@ sim_bridge:
     max_lag: 0.02
     lockstep: false             # true: after each /joint_states wait for the next command
     lockstep_timeout: 1.0       # wall seconds to wait for it before stepping on
-    # hold sim time 0 until /joint_states, /ft_sensor/wrench and /laser_distance/range each have this
-    # many matched subscribers (e.g. 2: the solver and a recorder), at most the timeout (wall s)
+    # hold sim time 0 until each of wait_for_topics has this many matched subscribers (e.g. 2: the solver
+    # and a recorder) and, in lockstep, each command topic a publisher; at most the timeout (wall s).
+    # itasc-experiment sets it to its nodes and recorder
     wait_for_subscribers: 0
+    wait_for_topics: [/joint_states, /ft_sensor/wrench, /laser_distance/range]
     wait_for_subscribers_timeout: 30.0
     wait_for_subscribers_settle: 0.5   # wall s after they matched, for the readers' side to match too
     duration: 0.0               # stop after this many sim seconds (0 = until Ctrl-C); CLI --duration

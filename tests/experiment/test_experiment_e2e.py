@@ -1,8 +1,10 @@
 """Experiment 1 end to end, short enough for CI.
 
 The real launcher starts the real nodes (sim bridge, tracker, vision, solver,
-recorder) over DDS in an isolated domain, in lockstep so the result does not
-depend on how loaded the machine is; the checks read the recorded bag.
+recorder) over DDS in an isolated domain, in lockstep with time 0 held until
+every node listens, so the result depends on how loaded the machine is only
+through when the tracker's and the contour estimator's readings arrive; the
+checks read the recorded bag.
 """
 
 from __future__ import annotations

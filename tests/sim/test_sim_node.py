@@ -580,6 +580,40 @@ def test_duration_stops_cleanly(launch):
     assert "stopped at sim time 0.500" in sim.log()
 
 
+def test_in_lockstep_time_zero_waits_for_every_listed_topic_and_the_controller(launch, graph):
+    """``wait_for_topics`` names the topics counted (here a tracker's /scan beside /joint_states); in
+    lockstep time 0 also waits for a publisher on the command topic, so the first period is commanded."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from sensor_msgs.msg import JointState, LaserScan
+    from std_msgs.msg import Float64MultiArray
+
+    sim = launch(SIM + ["--duration", "1.2"] + PARAMS + LIGHT + [
+        "-p", "rates.scan:=25.0", "-p", "real_time_factor:=0.0", "-p", "lockstep:=true",
+        "-p", "lockstep_timeout:=5.0", "-p", "wait_for_subscribers:=1", "-p", "wait_for_subscribers_timeout:=120.0",
+        "-p", 'wait_for_topics:=["/joint_states", "/scan"]'], name="sim_wait_lockstep")
+    wait_for(lambda: "cell ready" in sim.log(), 120.0, what="the sim to start")
+    graph.listen("/diagnostics", DiagnosticArray)
+    time.sleep(1.0)
+    assert sim.alive() and "matched on" not in sim.log(), sim.log()  # held: nobody listens yet
+    graph.listen("/scan", LaserScan, "sensor")
+    time.sleep(1.0)
+    assert sim.alive() and "matched on" not in sim.log(), sim.log()  # /joint_states has no subscriber yet
+    pub = []
+    graph.listen("/joint_states", JointState, callback=lambda msg: [p.publish(_command(np.zeros(12))) for p in pub])
+    time.sleep(1.0)
+    assert sim.alive() and "matched on" not in sim.log(), sim.log()  # no controller yet
+    pub.append(graph.publisher("/joint_velocity_controller/commands", Float64MultiArray))
+    wait_for(lambda: not sim.alive(), 120.0, what="the sim to run its 1.2 s once all match")
+    assert sim.proc.returncode == 0 and "1 subscriber(s) matched on /joint_states, /scan; a publisher on " \
+        "/joint_velocity_controller/commands" in sim.log(), sim.log()
+    time.sleep(0.5)
+    assert _t(graph.get("/joint_states")[0].header.stamp) == 0.0
+    sims = [s for m in graph.get("/diagnostics") for s in m.status if s.name.startswith("sim_bridge")]
+    assert sims, "no diagnostics of the sim"
+    values = {kv.key: kv.value for kv in sims[-1].values}
+    assert values["lockstep_timeouts"] == "0" and int(values["commands_received"]) >= 250, values
+
+
 def test_wait_for_subscribers_holds_time_zero_until_they_match(launch, graph):
     """Nothing but the latched topics before the controller inputs have their subscribers; then from t = 0."""
     from geometry_msgs.msg import WrenchStamped

@@ -25,7 +25,8 @@ DEFAULTS: dict[str, Any] = {
     "max_lag": 0.02,                  # wall seconds behind real time before the sim stops catching up
     "lockstep": False,                # each control period waits for the next command
     "lockstep_timeout": 1.0,          # wall seconds to wait for it
-    "wait_for_subscribers": 0,        # before the first step: this many matched subscribers on each controller input
+    "wait_for_subscribers": 0,        # before the first step: this many matched subscribers on each wait_for_topics
+    "wait_for_topics": ["/joint_states", "/ft_sensor/wrench", "/laser_distance/range"],
     "wait_for_subscribers_timeout": 30.0,  # wall seconds; then start anyway (with a warning)
     # wall seconds after they matched: the publisher sees a reader before that reader has matched it, and
     # a best-effort sample sent in between is lost (the F/T sensor's first one, seen in a test)
@@ -88,7 +89,10 @@ DOCS: dict[str, tuple[str, str]] = {
     "max_lag": ("wall s", "behind real time by more, the sim runs on slower instead of catching up"),
     "lockstep": ("bool", "after each /joint_states wait for the next command"),
     "lockstep_timeout": ("wall s", "how long to wait for it before stepping on"),
-    "wait_for_subscribers": ("count", "hold sim time 0 until each controller input has this many subscribers"),
+    "wait_for_subscribers": ("count", "hold sim time 0 until each of wait_for_topics has this many subscribers "
+                             "(and, in lockstep, each command topic a publisher)"),
+    "wait_for_topics": ("topics", "the topics wait_for_subscribers counts on (the controller's inputs; a "
+                        "sensor's processing node's too, for a run that does not depend on its start-up)"),
     "wait_for_subscribers_timeout": ("wall s", "then start anyway"),
     "wait_for_subscribers_settle": ("wall s", "after they matched, for the readers' side to match too"),
     "duration": ("s", "stop after this much sim time (0: until Ctrl-C); --duration overrides it"),

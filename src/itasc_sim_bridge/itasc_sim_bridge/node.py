@@ -162,10 +162,12 @@ class SimBridge(Node):
         self.stats = {"commands": 0, "rejected": 0, "lockstep_timeouts": 0, "step_time": 0.0, "rtf": 0.0}
         from std_msgs.msg import Float64MultiArray
 
-        for k, topic in enumerate(prm["command_topics"]):
+        self._command_subs = [
             self.create_subscription(
                 Float64MultiArray, topic, lambda msg, k=k: self._on_command(k, msg), self.qos_reliable
             )
+            for k, topic in enumerate(prm["command_topics"])
+        ]
         pr = float(prm["physics_rate"])
         self.periods = {key[6:]: period_steps(float(prm[key]), pr, key) for key in prm if key.startswith("rates.")}
         for key in self.ABSENT_OFF:
@@ -357,34 +359,47 @@ class SimBridge(Node):
         finally:
             self.done.set()
 
-    #: what a controller needs from the cell: the topics ``wait_for_subscribers`` counts on (those the cell has)
-    CONTROLLER_INPUTS = ("joint_states", "ft_sensor", "laser_distance")
     #: sensors whose rate is 0 in a cell without them
     ABSENT_OFF = ("ft_sensor", "laser_distance", "scan")
 
     def _wait_for_subscribers(self) -> None:
-        """Hold time 0 until the controller (and a recorder) are matched on every controller input.
+        """Hold time 0 until every topic of ``wait_for_topics`` has ``wait_for_subscribers`` matched
+        subscribers (the controller, a recorder, a sensor's processing node) and, in lockstep, every command
+        topic a publisher.
 
         Without it a recorder that discovers the topics after the first
         control periods misses them, and a replay of the bag starts from a
-        later state than the live run did.
+        later state than the live run did; in lockstep the first periods
+        step on without commands (each after ``lockstep_timeout``), and a
+        tracker or vision node that starts late takes its first reading at
+        another sim time: either way the run depends on how fast the
+        processes started.
         """
         need = int(self.params["wait_for_subscribers"])
         if need <= 0:
             return
+        by_topic = {p.topic_name: p for p in self.pub.values()}
+        wanted = [t for t in self.params["wait_for_topics"] if t]
+        absent = [t for t in wanted if t not in by_topic]
+        if absent:
+            self.log.info(f"wait_for_topics: this cell does not publish {', '.join(absent)}: not waited for")
+        pubs = [by_topic[t] for t in wanted if t in by_topic]
+        subs = self._command_subs if self.params["lockstep"] else []
         deadline = time.monotonic() + float(self.params["wait_for_subscribers_timeout"])
-        pubs = [self.pub[k] for k in self.CONTROLLER_INPUTS if k in self.pub]
         while not self.done.is_set():
             counts = {p.topic_name: p.get_subscription_count() for p in pubs}
             short = {t: n for t, n in counts.items() if n < need}
-            if not short:
-                self.log.info(f"{need} subscriber(s) matched on {', '.join(counts)}")
+            silent = [s.topic_name for s in subs if s.get_publisher_count() < 1]
+            if not short and not silent:
+                self.log.info(f"{need} subscriber(s) matched on {', '.join(counts)}"
+                              + (f"; a publisher on {', '.join(s.topic_name for s in subs)}" if subs else ""))
                 # matching is seen on the publisher's side first: give the readers' side time to match it
                 self.done.wait(float(self.params["wait_for_subscribers_settle"]))
                 return
             if time.monotonic() > deadline:
                 self.log.warning(f"starting without {need} subscriber(s) on: "
-                                 + ", ".join(f"{t} ({n})" for t, n in short.items()))
+                                 + ", ".join([f"{t} ({n})" for t, n in short.items()]
+                                             + [f"{t} (no publisher)" for t in silent]))
                 return
             time.sleep(0.02)
 

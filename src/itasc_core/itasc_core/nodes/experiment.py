@@ -71,6 +71,8 @@ def child_specs(cfg: dict[str, Any], args: argparse.Namespace, config_dir: Path,
                 overrides["real_time_factor"] = args.rtf
             if args.lockstep:
                 overrides["lockstep"] = True
+            # time 0 waits for the nodes (and the recorder, which then hears the run from its start)
+            overrides.setdefault("wait_for_subscribers", 1 if args.no_record else 2)
         if name == cfg.get("solver_node", "solver") and args.lockstep:
             overrides["step_on_joint_states"] = True  # one command per sim control period
         params = [config_dir / f for f in node.get("params_files", [])]
