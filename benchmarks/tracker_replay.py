@@ -14,7 +14,9 @@ Per run, on the scans after ``--from`` (the background's start-up) where the tru
 (``/sim/ground_truth/people``) is within ``--near`` of the reference: how much the tracker's closest person
 overestimates the distance (the minimum-distance constraint's input; an overestimate lets the robot nearer
 than its bound), its largest value and RMS, the scans overestimated by more than ``--threshold``, and the
-episodes of those, and the scans the tracker failed on (dropped, as the node drops them). The last line
+episodes of those; how much slower the tracker has the closest person coming at the reference than he
+does (the constraint's damper brakes on that speed): the largest such underestimate and the RMS error of
+the approach speed; and the scans the tracker failed on (dropped, as the node drops them). The last line
 is JSON, one entry per run.
 """
 
@@ -40,12 +42,23 @@ TOPICS = ("/scan", "/joint_states", "/people/reference_point", "/robot_descripti
 
 @dataclass
 class Replay:
-    """Per scan after the start-up: stamp [s], true and estimated distance of the closest person [m]."""
+    """Per scan after the start-up: stamp [s], true and estimated distance of the closest person [m] and
+    the speed [m/s] at which each has him coming at the reference (``-d'`` of the distance, NaN without an
+    estimate or a previous ground truth)."""
 
     stamp: np.ndarray
     true_distance: np.ndarray
     estimated_distance: np.ndarray
+    true_approach: np.ndarray
+    estimated_approach: np.ndarray
     dropped: list[str]  # the scans the tracker failed on (the node drops them too): stamp and error
+
+
+def approach_speed(position: np.ndarray, velocity: np.ndarray, reference: np.ndarray) -> float:
+    """How fast [m/s] someone at ``position`` moving at ``velocity`` comes at ``reference`` (all world, m and
+    m/s): ``-(p - r) . v / |p - r|``, the rate at which the distance shrinks."""
+    away = position - reference
+    return float(-(away @ velocity) / max(float(np.linalg.norm(away)), 1e-9))
 
 
 def parameters(run: Path) -> dict:
@@ -69,6 +82,7 @@ def replay(run: Path, start: float = 2.0) -> Replay:
     tracker.set_reference(np.asarray(prm["closest_to"], dtype=float))
     timeout = float(prm["reference_timeout"])
     mask, joints, truth = None, None, None
+    truth_velocity, truth_stamp = None, None
     reference, reference_stamp = None, -math.inf
     rows = []
     dropped: list[str] = []
@@ -81,7 +95,10 @@ def replay(run: Path, start: float = 2.0) -> Replay:
         elif m.topic == "/people/reference_point":
             reference, reference_stamp = np.array([m.msg.point.x, m.msg.point.y]), m.stamp
         elif m.topic == "/sim/ground_truth/people":
-            truth = np.array([[p.position.x, p.position.y] for p in m.msg.poses]).reshape(-1, 2)
+            now = np.array([[p.position.x, p.position.y] for p in m.msg.poses]).reshape(-1, 2)
+            same = truth is not None and truth.shape == now.shape and m.stamp > truth_stamp
+            truth_velocity = (now - truth) / (m.stamp - truth_stamp) if same else None
+            truth, truth_stamp = now, m.stamp
         elif m.topic == "/scan":
             if mask is not None and joints is not None:
                 mask.set_joint_positions(*joints)
@@ -97,10 +114,14 @@ def replay(run: Path, start: float = 2.0) -> Replay:
             if m.stamp < start or truth is None or not len(truth):
                 continue
             r = tracker.reference
-            est = math.inf if out.closest is None else float(np.linalg.norm(out.closest.position - r))
-            rows.append((m.stamp, float(np.linalg.norm(truth - r, axis=1).min()), est))
-    a = np.array(rows).reshape(-1, 3)
-    return Replay(a[:, 0], a[:, 1], a[:, 2], dropped)
+            c = out.closest
+            est = math.inf if c is None else float(np.linalg.norm(c.position - r))
+            est_approach = math.nan if c is None else approach_speed(c.position, c.velocity, r)
+            near = int(np.argmin(np.linalg.norm(truth - r, axis=1)))
+            true_approach = math.nan if truth_velocity is None else approach_speed(truth[near], truth_velocity[near], r)
+            rows.append((m.stamp, float(np.linalg.norm(truth[near] - r)), est, true_approach, est_approach))
+    a = np.array(rows).reshape(-1, 5)
+    return Replay(a[:, 0], a[:, 1], a[:, 2], a[:, 3], a[:, 4], dropped)
 
 
 def figures(rep: Replay, near: float, threshold: float) -> dict:
@@ -120,12 +141,16 @@ def figures(rep: Replay, near: float, threshold: float) -> dict:
         else:
             episodes.append([t, t, o, d])
     finite = np.minimum(over, 10.0)  # no confirmed track at all counts as 10 m off
+    slower = (rep.true_approach - rep.estimated_approach)[sel]
+    slower = slower[np.isfinite(slower)]
     return {
         "scans_near": int(sel.sum()),
         "largest_overestimate": float(finite.max()) if len(over) else 0.0,
         "rms_error": float(np.sqrt(np.mean(finite**2))) if len(over) else 0.0,
         "scans_over_threshold": int((over > threshold).sum()),
         "episodes": [[round(v, 3) for v in e] for e in episodes],
+        "largest_approach_underestimate": float(slower.max()) if len(slower) else 0.0,
+        "approach_rms_error": float(np.sqrt(np.mean(slower**2))) if len(slower) else 0.0,
         "dropped_scans": rep.dropped,
     }
 
@@ -138,8 +163,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--from", dest="start", type=float, default=2.0, help="score from this stamp on [s]")
     args = ap.parse_args(argv)
     result = {}
-    print(f"{'run':<28} {'scans':>6} {'largest':>8} {'rms':>6} {'over':>5}  episodes (from-to s: overestimate "
-          "at true distance, m)")
+    print(f"{'run':<28} {'scans':>6} {'largest':>8} {'rms':>6} {'over':>5} {'slower':>7} {'rms':>6}  episodes "
+          "(from-to s: overestimate at true distance, m)")
     for run in args.runs:
         try:
             f = figures(replay(run, args.start), args.near, args.threshold)
@@ -149,7 +174,8 @@ def main(argv: list[str] | None = None) -> int:
         result[str(run)] = f
         eps = ", ".join(f"{a:.2f}-{b:.2f}: {o:.2f} at {d:.2f}" for a, b, o, d in f["episodes"])
         print(f"{str(run)[-28:]:<28} {f['scans_near']:>6} {f['largest_overestimate']:>8.3f} {f['rms_error']:>6.3f} "
-              f"{f['scans_over_threshold']:>5}  {eps}", flush=True)
+              f"{f['scans_over_threshold']:>5} {f['largest_approach_underestimate']:>7.2f} "
+              f"{f['approach_rms_error']:>6.2f}  {eps}", flush=True)
         for d in f["dropped_scans"]:
             print(f"    scan dropped at {d}")
     print(json.dumps(result))
