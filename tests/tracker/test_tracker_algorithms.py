@@ -418,6 +418,48 @@ def test_a_walker_passing_just_behind_a_standing_person_keeps_his_own_track():
         assert (len(walker_ids) == 1) == kept, walker_ids
 
 
+def test_a_walker_setting_off_in_long_strides_keeps_one_track_between_his_legs():
+    """A person stands 4 s, then walks off at 1.25 m/s in strides that take his legs up to 0.59 m apart
+    (the sim's gait at that speed): mid-stride the scan shows two clusters. The track stays on the person
+    (within 0.15 m) and its velocity within 0.3 m/s RMS of his, from 0.5 s after he set off; with every
+    cluster taken as it is (``stride_length`` 0) the track follows one leg, 0.25 m off."""
+    scene = room()
+    scene.walkers = [Walker([(4.0, 1.0), (1.0, -1.0)], speed=1.25, wait=4.0, stride=0.55)]
+    times, R, angles, truth = simulate(scene, duration=7.0)
+    for stride_length in (TrackerConfig.stride_length, 0.0):
+        trk = PeopleTracker(TrackerConfig(stride_length=stride_length))
+        position_error, velocity_error = [], []
+        for k, t in enumerate(times):
+            out = _step(trk, t, R[k], angles)
+            if t >= 4.5:
+                w, u = scene.walkers[0].position(t)
+                assert len(out.tracks) == 1, (t, [tr.position for tr in out.tracks])
+                position_error.append(np.linalg.norm(out.tracks[0].position - w))
+                velocity_error.append(np.linalg.norm(out.tracks[0].velocity - 1.25 * u))
+        if stride_length > 0.0:
+            assert max(position_error) <= 0.15, max(position_error)
+            assert np.sqrt(np.mean(np.square(velocity_error))) <= 0.3, velocity_error
+        else:
+            assert max(position_error) > 0.25, max(position_error)
+
+
+def test_stride_pairs_join_only_clusters_that_straddle_their_track():
+    from itasc_people_tracker.tracker import pair_strides
+
+    # a walker's legs 0.6 m apart around his prediction (1, 0); a standing person at (3, 0) 0.5 m from a
+    # walker's cluster at (3.5, 0), each on his own prediction
+    Z = np.array([[0.7, 0.0], [1.3, 0.0], [3.0, 0.0], [3.5, 0.0]])
+    counts, wide = np.array([4.0, 5.0, 8.0, 6.0]), np.array([False, False, True, False])
+    pred = np.array([[1.02, 0.0], [3.0, 0.0], [3.5, 0.0]])
+    Z2, c2, w2 = pair_strides(Z, counts, wide, pred, 0.8)
+    assert Z2.tolist() == [[3.0, 0.0], [3.5, 0.0], [1.0, 0.0]]
+    assert c2.tolist() == [8.0, 6.0, 9.0] and w2.tolist() == [True, False, True]
+    # legs further apart than a stride, or a prediction on one of them: left as they are
+    assert len(pair_strides(Z[:2] * [2.0, 1.0], counts[:2], wide[:2], pred[:1] * [2.0, 1.0], 0.8)[0]) == 2
+    assert len(pair_strides(Z[:2], counts[:2], wide[:2], Z[:1], 0.8)[0]) == 2
+    assert pair_strides(Z, counts, wide, pred, 0.0)[0] is Z
+
+
 # --------------------------------------------------------------------------- spurious returns
 def _with_spurious_returns(R: np.ndarray, rate: float, seed: int, range_max: float) -> np.ndarray:
     """``rate`` isolated false returns a scan (Poisson), on uniform beams, in front of what each beam hits."""

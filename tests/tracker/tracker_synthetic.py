@@ -24,13 +24,14 @@ class Walker:
     start: float = 0.0
     stop: float = np.inf  # disappears after this time [s]
     stride: float = 0.3  # leg swing amplitude along the heading [m]
+    wait: float = 0.0  # stands at the first waypoint this long after ``start`` before walking [s]
 
     def position(self, t: float) -> tuple[np.ndarray, np.ndarray] | None:
         """Torso centre and heading at time t, or None when absent."""
         if t < self.start or t > self.stop:
             return None
         pts = np.asarray(self.waypoints, dtype=float)
-        s = (t - self.start) * self.speed
+        s = max(0.0, t - self.start - self.wait) * self.speed
         for a, b in zip(pts[:-1], pts[1:], strict=True):
             seg = np.linalg.norm(b - a)
             if s <= seg:
@@ -56,7 +57,8 @@ def legs(walker: Walker, t: float) -> list[tuple[float, float, float]]:
         return []
     c, u = p
     n = np.array([-u[1], u[0]])
-    moving = walker.speed > 0 and t < walker.start + _path_len(walker) / max(walker.speed, 1e-9)
+    walking_from = walker.start + walker.wait
+    moving = walker.speed > 0 and walking_from < t < walking_from + _path_len(walker) / max(walker.speed, 1e-9)
     swing = walker.stride * np.sin(2 * np.pi * 0.9 * t) if moving else 0.0
     l1 = c + 0.1 * n + 0.5 * swing * u
     l2 = c - 0.1 * n - 0.5 * swing * u

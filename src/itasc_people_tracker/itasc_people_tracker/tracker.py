@@ -81,6 +81,9 @@ class TrackerConfig:
         close, not one person tracked twice, and are not merged [m]. About 2.5 ``measurement_std``:
         nearer clusters may be one person's; on the safe side, since a person tracked twice is still
         kept away from, a person merged into another is not.
+    stride_length: two single-leg clusters at most this far apart with a track's prediction between them
+        (nearer their midpoint than either) are that person's legs mid-stride: one measurement at the
+        midpoint [m]. A brisk walk's step at the scanner's height; 0 takes every cluster as it is.
     protect_radius: beams within this of a walked track are not learned as background [m].
     point_spacing: foreground points closer than this along the scan are thinned out [m], so a
         person close to the scanner (hundreds of points) weighs as much evidence as one far away
@@ -119,6 +122,7 @@ class TrackerConfig:
     merge_distance: float = 0.4
     merge_time: float = 0.5
     merge_separation: float = 0.2
+    stride_length: float = 0.8
     protect_radius: float = 0.45
     n_particles: int = 200
     max_exact_events: int = 2000
@@ -406,6 +410,7 @@ class PeopleTracker:
             ok = np.flatnonzero(cl.counts >= c.min_cluster_points)
             Z, counts = cl.means[ok], cl.counts[ok]
             wide = np.array([looks_like_leg_pair(pts_w[cl.labels == k], c.background) for k in ok], dtype=bool)
+            Z, counts, wide = pair_strides(Z, counts, wide, pred, c.stride_length)
             if len(Z):
                 away = Z - tw
                 away /= np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-6)
@@ -581,6 +586,46 @@ class PeopleTracker:
                 # two tracks on one person drift apart now and then: forget slowly, not at once
                 tr.close_time = max(0.0, tr.close_time - 0.5 * dt)
 
+
+
+def pair_strides(Z: np.ndarray, counts: np.ndarray, wide: np.ndarray, pred: np.ndarray,
+                 stride: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One walker's two legs, split into two clusters mid-stride, as one measurement between them.
+
+    ``Z`` (N x 2, world [m]) are the cluster centres with their point ``counts`` and whether each is
+    ``wide`` (looks like a leg pair; a leg seen obliquely may too); ``pred`` (M x 2) the tracks'
+    predicted positions. For each track, of the clusters whose nearest prediction is its own, the pair
+    at most ``stride`` [m] apart
+    whose midpoint is nearer the prediction than either cluster and nearest it of all such pairs
+    becomes one cluster at the midpoint (a leg pair: ``wide``). A cluster joins at most one pair; a
+    cluster on a person of its own is nearer its track's prediction than any midpoint and stays.
+    Returns the new ``(Z, counts, wide)``; unchanged when ``stride`` is 0 or no pair qualifies.
+    """
+    if stride <= 0.0 or len(Z) < 2 or len(pred) == 0:
+        return Z, counts, wide
+    d = np.linalg.norm(Z[:, None] - pred[None], axis=2)  # cluster x track
+    owner = np.argmin(d, axis=1)
+    used = np.zeros(len(Z), dtype=bool)
+    pairs: list[tuple[int, int]] = []
+    for j, p in enumerate(pred):
+        mine = [int(a) for a in np.flatnonzero((owner == j) & ~used)]
+        best, best_d = None, np.inf
+        for ia, a in enumerate(mine):
+            for b in mine[ia + 1:]:
+                if np.linalg.norm(Z[a] - Z[b]) > stride:
+                    continue
+                dm = float(np.linalg.norm(0.5 * (Z[a] + Z[b]) - p))
+                if dm < min(d[a, j], d[b, j]) and dm < best_d:
+                    best, best_d = (a, b), dm
+        if best is not None:
+            used[list(best)] = True
+            pairs.append(best)
+    if not pairs:
+        return Z, counts, wide
+    keep = ~used
+    a, b = np.array(pairs).T
+    return (np.vstack([Z[keep], 0.5 * (Z[a] + Z[b])]), np.concatenate([counts[keep], counts[a] + counts[b]]),
+            np.concatenate([wide[keep], np.ones(len(pairs), dtype=bool)]))
 
 
 def thin_points(points: np.ndarray, spacing: float) -> np.ndarray:
