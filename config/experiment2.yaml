@@ -26,13 +26,8 @@ nodes:
   solver:
     executable: itasc-solver
     params_files: [solver.yaml]
-    # loops b (minimum distance) and c (camera pointing) switched off. With them off nothing asks robot 1
-    # (holding the workpiece) to move, so its posture rows (ys1-ys6) and robot 2's wrist row (ys11) weigh
-    # 10x: robot 2 follows the contour alone and its wrist keeps clear of a5 = 0. Robot 1 turning the
-    # workpiece (up to 130 deg with equal weights, before W_q made robot 1's joints dearer) turns the
-    # robots' calibration error in the workpiece frame: the estimated contour came out 3.8 mm too small
-    # all round (160 s run). Experiment 1 keeps
-    # equal posture weights: robot 1 must move there (held still, the contour stalled at 0.16 m in 125 s).
+    # loops b (minimum distance) and c (camera pointing) off; robot 1's posture rows (ys1-ys6) and robot 2's
+    # wrist row (ys11) weigh 10x so robot 2 alone follows the contour (docs/reference_task.md says why)
     parameters: {use_sim_time: true, weights.loop_b: 0.0, weights.loop_c: 0.0,
                  weights.ys1: 10.0, weights.ys2: 10.0, weights.ys3: 10.0, weights.ys4: 10.0,
                  weights.ys5: 10.0, weights.ys6: 10.0, weights.ys11: 10.0}
