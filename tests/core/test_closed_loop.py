@@ -185,6 +185,39 @@ def test_the_published_contour_takes_its_fine_shape_from_the_tangent():
     np.testing.assert_allclose(np.hypot(*fused[inner].T) - radius, drift[inner], atol=2e-4)
 
 
+@pytest.mark.parametrize("smoothing", [0.05, 0.01, 0.0])
+def test_the_published_contour_is_computed_again_only_where_new_points_reach(smoothing):
+    """``published_path`` as the path grows (1 to 7 points between calls, as at 1 Hz): every call equals
+    ``fused_path`` of the whole path taken every ``published_spacing`` and at its end, and the points
+    further back than the average's reach are the last call's own tuples."""
+    from itasc_core.tasks.contour_following.model import ContourModel, fused_path
+
+    rng = np.random.default_rng(5)
+    model = ContourModel(radius=0.005, smoothing=smoothing)
+    h, x, y, last = 0.0, 0.0, 0.0, []
+    every = round(model.published_spacing / model.path_spacing)
+    for n in range(1, 1301):
+        h += 0.001 / 0.15
+        x += 0.001 * np.cos(h) + 1e-4 * rng.standard_normal()
+        y += 0.001 * np.sin(h) + 1e-4 * rng.standard_normal()
+        model.path.append((n * 0.001, x, y, h))
+        if n % int(rng.integers(1, 8)) and n != 1300:
+            continue
+        got = model.published_path()
+        path = np.array(model.path)
+        want = fused_path(path[:, 1:3], path[:, 3], smoothing, model.path_spacing)
+        index = [*range(0, n, every), *([n - 1] if (n - 1) % every else [])]
+        np.testing.assert_allclose(np.array(got)[:, :2], want[index], rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(np.array(got)[:, 2], path[index, 3])
+        reach = len(last) - int(np.ceil(4 * smoothing / model.path_spacing) / every) - 2
+        if n > 2 * 4 * smoothing / model.path_spacing + 20 and reach > 0:
+            assert all(a is b for a, b in zip(got[:reach], last[:reach], strict=True))
+        last = got
+    model.path.clear()  # a new contour: computed afresh
+    model.path.append((0.0, 1.0, 2.0, 0.5))
+    assert model.published_path() == [(1.0, 2.0, 0.5)]
+
+
 def test_reported_arc_length_and_contour_in_the_workpiece_frame(experiment1):
     true, ctl, log = experiment1
     task = ctl.task

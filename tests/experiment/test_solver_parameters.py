@@ -176,3 +176,30 @@ def test_a_runtimes_plain_values_become_their_messages() -> None:
     assert math.isclose(2 * math.atan2(pose.orientation.z, pose.orientation.w), math.pi / 2)
     other = object()
     assert publication_message(other) is other
+
+
+@pytest.mark.ros
+def test_a_growing_paths_unchanged_poses_are_reused_with_their_stamps() -> None:
+    """``PathMessages``: the next message of a topic's path keeps the poses whose point is as it was (the
+    same objects, stamped when they last changed), updates the changed ones and adds the new ones; the
+    message is the one built afresh but for those stamps. Another topic, or another frame, starts anew."""
+    from itasc_core.nodes.solver_node import PathMessages, publication_message
+    from itasc_core.runtime import StampedPath
+
+    def rows(msg):
+        return [(p.header.frame_id, p.pose.position.x, p.pose.position.y, p.pose.orientation.z, p.pose.orientation.w)
+                for p in msg.poses]
+
+    cache = PathMessages()
+    first = cache.message("/a", StampedPath(1.0, "workpiece", ((0.0, 0.0, 0.0), (0.1, 0.0, 0.2), (0.2, 0.0, 0.4))))
+    kept = list(first.poses)
+    value = StampedPath(2.0, "workpiece", ((0.0, 0.0, 0.0), (0.1, 0.01, 0.2), (0.2, 0.0, 0.4), (0.3, 0.0, 0.6)))
+    second = cache.message("/a", value)
+    assert rows(second) == rows(publication_message(value))
+    assert second.poses[0] is kept[0] and second.poses[2] is kept[2] and second.header.stamp.sec == 2
+    assert [p.header.stamp.sec for p in second.poses] == [1, 2, 1, 2]
+    assert len(cache.message("/a", StampedPath(3.0, "workpiece", value.poses[:2])).poses) == 2
+    other = cache.message("/b", StampedPath(4.0, "workpiece", value.poses))
+    assert all(p.header.stamp.sec == 4 for p in other.poses)
+    moved = cache.message("/a", StampedPath(5.0, "world", value.poses))
+    assert {p.header.frame_id for p in moved.poses} == {"world"} and all(p.header.stamp.sec == 5 for p in moved.poses)

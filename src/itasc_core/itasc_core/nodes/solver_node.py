@@ -192,6 +192,7 @@ class SolverNode(Node):
         self._pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._task_pubs = {pb.topic: self.create_publisher(message_type(pb.msg_type), pb.topic, qos(pb.qos))
                            for pb in rt.publications}
+        self._paths = PathMessages()  # the task's StampedPath publications, their unchanged poses reused
 
         # the step uses the latest joint state only: a queue would hand it the oldest of a burst (a sim that
         # catches up after rendering a camera frame, a stalled network), older than the clock by the burst,
@@ -311,7 +312,10 @@ class SolverNode(Node):
 
     # ------------------------------------------------------------------ the runtime's host
     def publish(self, topic: str, msg: Any) -> None:
-        self._task_pubs[topic].publish(publication_message(msg))
+        from itasc_core.runtime import StampedPath
+
+        value = self._paths.message(topic, msg) if isinstance(msg, StampedPath) else publication_message(msg)
+        self._task_pubs[topic].publish(value)
 
     def warn(self, key: str, text: str) -> None:
         self.throttle.warn(key, text)
@@ -654,20 +658,53 @@ def publication_message(value: Any) -> Any:
     if isinstance(value, StampedPoint):
         return point_message(value.t, value.xyz, value.frame)
     if isinstance(value, StampedPath):
+        return PathMessages().message("", value)
+    return value
+
+
+class PathMessages:
+    """``nav_msgs/Path`` messages of :class:`~itasc_core.runtime.StampedPath` values, one path per topic.
+
+    A pose whose ``(x, y, heading)`` and frame are those it had in the topic's last message is that
+    message's pose again, stamped when it last changed; only the others are built or updated. A path that
+    grows (the contour estimate: hundreds of points, a few new ones a second) then costs its new points,
+    not its length, in the executor that also runs the control step. A message shares its poses with the
+    topic's next one: publish it before asking for that.
+    """
+
+    def __init__(self) -> None:
+        self._last: dict[str, tuple[str, list[tuple[float, float, float]], list[Any]]] = {}
+
+    def message(self, topic: str, value: Any) -> Any:
+        """The ``nav_msgs/Path`` of ``value`` (a StampedPath) published on ``topic``; each pose's x axis along
+        its heading."""
         from geometry_msgs.msg import PoseStamped
         from nav_msgs.msg import Path
 
+        frame, values, poses = self._last.get(topic, ("", [], []))
+        if frame != value.frame:
+            values, poses = [], []
         path = Path()
         path.header.stamp = to_stamp(value.t)
         path.header.frame_id = value.frame
-        for x, y, heading in value.poses:
-            ps = PoseStamped()
-            ps.header = path.header
+        new = list(value.poses)
+        for i, v in enumerate(new):
+            if i < len(values) and values[i] == v:
+                continue
+            if i < len(poses):
+                ps = poses[i]
+            else:
+                ps = PoseStamped()
+                ps.header.frame_id = value.frame
+                poses.append(ps)
+            x, y, heading = v
+            ps.header.stamp = path.header.stamp
             ps.pose.position.x, ps.pose.position.y = float(x), float(y)
             ps.pose.orientation.z, ps.pose.orientation.w = math.sin(heading / 2), math.cos(heading / 2)
-            path.poses.append(ps)
+        del poses[len(new):]
+        path.poses = list(poses)
+        self._last[topic] = (value.frame, new, poses)
         return path
-    return value
 
 
 def _scene(RobotScene, urdf: str, joint_names: list[str], default: list[str]):

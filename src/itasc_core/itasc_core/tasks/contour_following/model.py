@@ -129,14 +129,15 @@ def plane_uncertainty() -> list:
     return [ch.T("z", "h_u"), ch.R("x", "alpha_u"), ch.R("y", "beta_u")]
 
 
-def fused_path(xy: np.ndarray, heading: np.ndarray, scale: float) -> np.ndarray:
+def fused_path(xy: np.ndarray, heading: np.ndarray, scale: float, spacing: float | None = None) -> np.ndarray:
     """The contact points ``xy`` (N x 2) [m] with their shape below the arc length ``scale`` [m] taken from
     their tangent ``heading`` (N,) [rad] instead: a complementary filter along the arc.
 
     ``q`` integrates the tangent along the points' own arc length (``q_0 = xy_0``, ``q_i = q_{i-1} + ds_i
     t(h_i)`` with the mean heading of the segment) and the result is ``q + G * (xy - q)``, where ``G *``
     is a Gaussian average of standard deviation ``scale`` over the arc (over the points' index, ``scale``
-    in mean spacings: the contour model records them evenly; normalised where the path ends). The
+    in ``spacing`` [m], by default the mean spacing: the contour model records them evenly; normalised
+    where the path ends). The
     points' slow drift from the integrated tangent is kept; their fast sideways steps, which come from
     folding the contour error ``y_u`` in at every step without turning the tangent, are not. ``scale``
     0 returns the points as they are.
@@ -149,12 +150,18 @@ def fused_path(xy: np.ndarray, heading: np.ndarray, scale: float) -> np.ndarray:
     hm = 0.5 * (h[1:] + h[:-1])
     q = xy[0] + np.vstack([[0.0, 0.0], np.cumsum(ds[:, None] * np.column_stack([np.cos(hm), np.sin(hm)]), axis=0)])
     e = xy - q
-    sigma = scale / max(float(ds.mean()), 1e-6)
-    k = min(int(math.ceil(4.0 * sigma)), (len(xy) - 1) // 2)  # a kernel no longer than the path
+    sigma, k = _kernel(scale, float(ds.mean()) if spacing is None else spacing, len(xy))
     g = np.exp(-0.5 * (np.arange(-k, k + 1) / sigma) ** 2)
     norm = np.convolve(np.ones(len(xy)), g, mode="same")
     low = np.column_stack([np.convolve(e[:, i], g, mode="same") for i in range(2)]) / norm[:, None]
     return q + low
+
+
+def _kernel(scale: float, spacing: float, n: int) -> tuple[float, int]:
+    """:func:`fused_path`'s Gaussian over ``n`` points ``spacing`` [m] apart: its standard deviation in points
+    and its half width, at most 4 of them and no longer than the path."""
+    sigma = scale / max(spacing, 1e-6)
+    return sigma, min(int(math.ceil(4.0 * sigma)), (n - 1) // 2)
 
 
 @dataclass
@@ -178,9 +185,12 @@ class ContourModel:
     curvature: list[tuple[float, float]] = field(default_factory=list)  # (s, kappa)
     path_spacing: float = 0.001
     smoothing: float = 0.0  # [m] the arc length below which the published shape follows the tangent
+    published_spacing: float = 0.005  # [m] between the published points (every n-th of path_spacing)
     _iu: np.ndarray | None = None
     _is: int = 0
     _iy2: int = 0
+    _published: list[tuple[float, float, float]] = field(default_factory=list)  # the last published_path()
+    _published_of: tuple | None = None  # the path's first point and the smoothing it was computed for
 
     def set_curvature(self, kappa: float) -> None:
         if math.isfinite(kappa):
@@ -194,12 +204,35 @@ class ContourModel:
 
     def published_path(self) -> list[tuple[float, float, float]]:
         """:attr:`path`'s ``(x, y, tangent angle)``, the points fused with their tangent over
-        :attr:`smoothing` (:func:`fused_path`): ``/itasc/contour_estimate``."""
-        if not self.path:
+        :attr:`smoothing` (:func:`fused_path`, at :attr:`path_spacing`), every
+        :attr:`published_spacing` and the last: ``/itasc/contour_estimate``.
+
+        The path only grows, and a point's fused value depends on the points within the Gaussian's half
+        width ``k`` of it: those more than ``k`` before the last call's end are kept as they were (the
+        same tuples), and the rest is computed again from ``k + 1`` points before them on, where the
+        integrated tangent differs from the whole path's by a constant that the average takes out. So a
+        call costs the points added since the last one, not the path's length."""
+        path = self.path
+        if not path:
+            self._published, self._published_of = [], None
             return []
-        path = np.array(self.path)
-        xy = fused_path(path[:, 1:3], path[:, 3], self.smoothing)
-        return [(float(x), float(y), float(a)) for (x, y), a in zip(xy, path[:, 3], strict=True)]
+        key = (path[0], self.smoothing)
+        done = self._published if key == self._published_of and len(self._published) <= len(path) else []
+        # the kernel's full half width, once the last call's path was long enough not to clip it
+        k = _kernel(self.smoothing, self.path_spacing, len(done))[1] if self.smoothing > 0.0 else 0
+        full = self.smoothing > 0.0 and len(done) >= 2 * int(math.ceil(4.0 * self.smoothing / self.path_spacing)) + 1
+        keep = len(done) - k if full or self.smoothing <= 0.0 else 0
+        start = max(0, keep - k - 1)
+        tail = np.array(path[start:])
+        xy = fused_path(tail[:, 1:3], tail[:, 3], self.smoothing, self.path_spacing)
+        fresh = [(float(x), float(y), float(a)) for (x, y), a in zip(xy[keep - start:], tail[keep - start:, 3],
+                                                                     strict=True)]
+        self._published, self._published_of = done[:keep] + fresh, key
+        every = max(1, round(self.published_spacing / self.path_spacing))
+        out = self._published[::every]
+        if (len(self._published) - 1) % every:
+            out.append(self._published[-1])
+        return out
 
     def estimated_contour(self, chi_u: np.ndarray) -> np.ndarray:
         """The contact points (N x 3) in the modelled ``workpiece`` frame (``/itasc/contour_estimate``).
