@@ -11,7 +11,8 @@ setup:
 	@bash scripts/setup_env.sh
 
 # The main job: the paper's experiment in the simulated cell (all nodes, a bag, plots, metrics.json in
-# output/$(EXPERIMENT)/). Lockstep at full speed: results do not depend on how loaded the machine is.
+# output/$(EXPERIMENT)/). Lockstep at full speed: the machine's load moves only when the tracker's and
+# camera 2's readings arrive (README).
 EXPERIMENT ?= experiment1
 ARGS ?=
 run: setup
