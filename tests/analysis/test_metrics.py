@@ -66,6 +66,21 @@ def test_tangent_curvature_of_an_estimate_whose_points_step_sideways() -> None:
     assert "tangent_curvature_rms_error_pct" not in _contour_metrics(Series(contour_est=stepped), curve)
 
 
+def test_the_contour_figures_need_a_curvature_window_of_estimate_not_a_number_of_points() -> None:
+    """The published estimate has a point every 5 mm: 3.5 cm of it (8 points, what a 15 s run holds from
+    5 s after the contact) gets its figures, 1.5 cm does not."""
+    from itasc_core.analysis.report import Series, _contour_metrics
+
+    curve = Polyline(_ellipse())
+    th = np.linspace(0.0, np.pi, 2000)
+    ellipse = np.column_stack([0.3 * np.cos(th), 0.2 * np.sin(th)])
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(ellipse, axis=0), axis=1))])
+    every_5mm = ellipse[np.searchsorted(arc, np.arange(0.0, 0.036, 0.005))]
+    m = _contour_metrics(Series(contour_est=every_5mm), curve)
+    assert len(every_5mm) == 8 and m["contour_max_error_mm"] < 0.1 and "curvature_rms_error_pct" in m
+    assert _contour_metrics(Series(contour_est=every_5mm[:4]), curve) == {}
+
+
 def test_rigid_alignment_recovers_a_known_offset() -> None:
     curve = Polyline(_ellipse())
     ang = np.radians(2.0)

@@ -380,6 +380,11 @@ def _people_metrics(s: Series, t: np.ndarray, t_from: float = -np.inf) -> dict[s
     return m
 
 
+#: the shortest estimate the contour's figures are taken over: a curvature window of arc, in a few points
+CONTOUR_MIN_ARC = 0.02  # [m]
+CONTOUR_MIN_POINTS = 4
+
+
 def _contour_metrics(s: Series, curve: Polyline, from_arc: float = 0.0) -> dict[str, Any]:
     """Contour shape and curvature over the estimate from arc length ``from_arc`` on: like every other
     figure, from 5 s after first contact (the first millimetres are laid while the probe settles)."""
@@ -387,7 +392,7 @@ def _contour_metrics(s: Series, curve: Polyline, from_arc: float = 0.0) -> dict[
         return {}
     keep = arc_length(s.contour_est) >= from_arc
     est = s.contour_est[keep]
-    if len(est) < 10:
+    if len(est) < CONTOUR_MIN_POINTS or arc_length(est)[-1] < CONTOUR_MIN_ARC:
         return {}
     R, tr, ang = rigid_align_2d(est, curve)
     aligned = est @ R.T + tr
