@@ -150,18 +150,19 @@ def fused_path(xy: np.ndarray, heading: np.ndarray, scale: float, spacing: float
     hm = 0.5 * (h[1:] + h[:-1])
     q = xy[0] + np.vstack([[0.0, 0.0], np.cumsum(ds[:, None] * np.column_stack([np.cos(hm), np.sin(hm)]), axis=0)])
     e = xy - q
-    sigma, k = _kernel(scale, float(ds.mean()) if spacing is None else spacing, len(xy))
+    sigma, half = _kernel(scale, float(ds.mean()) if spacing is None else spacing)
+    k = min(half, (len(xy) - 1) // 2)  # a kernel no longer than the path
     g = np.exp(-0.5 * (np.arange(-k, k + 1) / sigma) ** 2)
     norm = np.convolve(np.ones(len(xy)), g, mode="same")
     low = np.column_stack([np.convolve(e[:, i], g, mode="same") for i in range(2)]) / norm[:, None]
     return q + low
 
 
-def _kernel(scale: float, spacing: float, n: int) -> tuple[float, int]:
-    """:func:`fused_path`'s Gaussian over ``n`` points ``spacing`` [m] apart: its standard deviation in points
-    and its half width, at most 4 of them and no longer than the path."""
+def _kernel(scale: float, spacing: float) -> tuple[float, int]:
+    """:func:`fused_path`'s Gaussian over points ``spacing`` [m] apart: its standard deviation and its half
+    width (4 of them), in points; :func:`fused_path` shortens it to a path shorter than the kernel."""
     sigma = scale / max(spacing, 1e-6)
-    return sigma, min(int(math.ceil(4.0 * sigma)), (n - 1) // 2)
+    return sigma, int(math.ceil(4.0 * sigma))
 
 
 @dataclass
@@ -218,10 +219,9 @@ class ContourModel:
             return []
         key = (path[0], self.smoothing)
         done = self._published if key == self._published_of and len(self._published) <= len(path) else []
-        # the kernel's full half width, once the last call's path was long enough not to clip it
-        k = _kernel(self.smoothing, self.path_spacing, len(done))[1] if self.smoothing > 0.0 else 0
-        full = self.smoothing > 0.0 and len(done) >= 2 * int(math.ceil(4.0 * self.smoothing / self.path_spacing)) + 1
-        keep = len(done) - k if full or self.smoothing <= 0.0 else 0
+        # kept: the last call's points beyond the kernel's reach, once its path did not shorten the kernel
+        k = _kernel(self.smoothing, self.path_spacing)[1] if self.smoothing > 0.0 else 0
+        keep = len(done) - k if len(done) >= 2 * k + 1 else 0
         start = max(0, keep - k - 1)
         tail = np.array(path[start:])
         xy = fused_path(tail[:, 1:3], tail[:, 3], self.smoothing, self.path_spacing)
