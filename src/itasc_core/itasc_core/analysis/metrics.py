@@ -155,7 +155,11 @@ def rigid_align_2d(src: np.ndarray, curve: Polyline, iterations: int = 50) -> tu
     return np.array([[c, -s_], [s_, c]]), x[1:].copy(), float(x[0])
 
 
-def path_curvature(points: np.ndarray, window: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+#: the arc length [m] over which the curvature is taken (:func:`path_curvature`, :func:`heading_curvature`)
+CURVATURE_WINDOW = 0.02
+
+
+def path_curvature(points: np.ndarray, window: float = CURVATURE_WINDOW) -> tuple[np.ndarray, np.ndarray]:
     """Arc length and curvature of a sampled 2D path, by a least-squares fit of the tangent angle.
 
     The tangent angle is differentiated over a moving ``window`` of arc
@@ -170,7 +174,8 @@ def path_curvature(points: np.ndarray, window: float = 0.02) -> tuple[np.ndarray
     return s_mid, windowed_slope(s_mid, np.arctan2(seg[:, 1], seg[:, 0]), window)
 
 
-def heading_curvature(points: np.ndarray, heading: np.ndarray, window: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+def heading_curvature(points: np.ndarray, heading: np.ndarray,
+                      window: float = CURVATURE_WINDOW) -> tuple[np.ndarray, np.ndarray]:
     """Arc length and curvature of a sampled 2D path whose tangent angle ``heading`` (rad) is given at each
     point (an estimate that carries its tangent, like ``/itasc/contour_estimate``): ``d heading / ds`` over
     the same moving ``window`` as :func:`path_curvature`, without differentiating the points twice."""

@@ -20,6 +20,7 @@ from scipy.spatial.transform import Rotation
 
 from itasc_core.analysis.bag_reader import read_messages
 from itasc_core.analysis.metrics import (
+    CURVATURE_WINDOW,
     Polyline,
     arc_length,
     heading_curvature,
@@ -380,8 +381,7 @@ def _people_metrics(s: Series, t: np.ndarray, t_from: float = -np.inf) -> dict[s
     return m
 
 
-#: the shortest estimate the contour's figures are taken over: a curvature window of arc, in a few points
-CONTOUR_MIN_ARC = 0.02  # [m]
+#: the fewest points of the estimate the contour's figures are taken over (and at least a curvature window)
 CONTOUR_MIN_POINTS = 4
 
 
@@ -392,7 +392,7 @@ def _contour_metrics(s: Series, curve: Polyline, from_arc: float = 0.0) -> dict[
         return {}
     keep = arc_length(s.contour_est) >= from_arc
     est = s.contour_est[keep]
-    if len(est) < CONTOUR_MIN_POINTS or arc_length(est)[-1] < CONTOUR_MIN_ARC:
+    if len(est) < CONTOUR_MIN_POINTS or arc_length(est)[-1] < CURVATURE_WINDOW:
         return {}
     R, tr, ang = rigid_align_2d(est, curve)
     aligned = est @ R.T + tr
